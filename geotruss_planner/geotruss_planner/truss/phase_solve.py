@@ -1,0 +1,371 @@
+"""Phase configuration solve (eq. source_solve / eq. projection) with CasADi + IPOPT.
+
+One configuration problem finds (q, l) in the morphology set M_{sigma,H} (eq. morphology_set)
+that best meets a phase outcome.  The set is built into the NLP:
+
+* closure g(q, l) = 0 (eq. closure) and stroke bounds on l;
+* contact equalities c(q) = 0: each supporting wheel rim touches its surface, and keeps the
+  lateral (y) position it had in the previous configuration (rolling, no lateral slip);
+* inequalities d(q) >= 0: nodes, wheels and member sample points stay outside the step block
+  and above the ground; a wheel on the top is over the top, a wheel on the wall is on the face;
+* quasi-static balance (eq. static_balance) at a gravity scale beta_req >= 1 with member forces
+  within +-F_max and contact forces in linearised friction cones: so beta* >= beta_req holds by
+  construction, and is re-checked by the LP in :mod:`.morphology`.
+
+Objective:  w_y ||y(q) - y*||^2 + lam ||l - l_ref||^2 + mu_q ||q - q_ref||^2,  with the optional
+constraint |y(q) - y*|_inf <= eps_y.  The source solve (eq. source_solve) uses l_ref = l_nom and a
+small mu_q (gauge); the projection (eq. projection) uses the source configuration as (q_ref,
+l_ref), eps_y, and warm starts.  The NLP is symbolic, with every height-dependent number a
+parameter, so one compiled solver serves all heights; solvers are cached by problem structure.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .contact import Surface
+from .geometry import (
+    DEFAULT_PARAMS,
+    MEMBERS,
+    N_COORDS,
+    N_MEMBERS,
+    N_NODES,
+    N_WHEELS,
+    WHEEL_NODES,
+    FloatArray,
+    TrussModelError,
+    TrussParams,
+)
+from .statics import gravity_wrench
+
+N_FACETS = 8
+NODE_CLEARANCE = 0.04  # m, radius of a node hub for clearance
+MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
+MEMBER_SAMPLES = (0.25, 0.5, 0.75)  # fractions along each member checked for clearance
+STROKE_MARGIN = 0.002  # m kept from each end stop in every planned configuration
+TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
+BETA_REQUIRED = 1.05  # gravity scale the NLP's equilibrium must carry (checked >= 1 afterwards)
+
+
+@dataclass(frozen=True)
+class PointTarget:
+    """Target y*_k: coordinate ``axis`` (0 x, 1 y, 2 z) of node ``node`` should be ``value`` [m]."""
+
+    node: int
+    axis: int
+    value: float
+
+
+@dataclass(frozen=True)
+class ConfigProblem:
+    """One configuration problem (an endpoint or a continuation knot).
+
+    surfaces: surface under each wheel (NONE = lifted).  targets: y*.  height, wall_x: the step
+    [m].  q_ref (27,), l_ref (21,): regularisation references.  fixed_y: (4,) lateral position
+    each supporting wheel keeps [m] (NaN = free).  eps_y: inf-norm bound on target error [m]
+    (inf = none).  Weights w_y, lam, mu_q.  beta_req, force_limit [N], friction [-].
+    """
+
+    surfaces: tuple[Surface, Surface, Surface, Surface]
+    targets: tuple[PointTarget, ...]
+    height: float
+    wall_x: float
+    q_ref: FloatArray
+    l_ref: FloatArray
+    fixed_y: FloatArray
+    eps_y: float = float("inf")
+    w_y: float = 1.0e4
+    lam: float = 1.0
+    mu_q: float = 1.0e-2
+    beta_req: float = BETA_REQUIRED
+    force_limit: float = DEFAULT_PARAMS.member_force_max
+    friction: float = DEFAULT_PARAMS.friction
+
+    def structure(self) -> tuple[Any, ...]:
+        """Key of the symbolic structure (what a compiled solver depends on)."""
+        return (
+            self.surfaces,
+            tuple((t.node, t.axis) for t in self.targets),
+            tuple(bool(np.isfinite(v)) for v in self.fixed_y),
+            bool(np.isfinite(self.eps_y)),
+        )
+
+
+@dataclass(frozen=True)
+class SolveStats:
+    """IPOPT accounting for one solve (or a sum of solves)."""
+
+    objective_evaluations: int = 0
+    constraint_evaluations: int = 0
+    jacobian_evaluations: int = 0
+    iterations: int = 0
+    solves: int = 0
+    time_s: float = 0.0
+
+    def __add__(self, other: SolveStats) -> SolveStats:
+        return SolveStats(
+            self.objective_evaluations + other.objective_evaluations,
+            self.constraint_evaluations + other.constraint_evaluations,
+            self.jacobian_evaluations + other.jacobian_evaluations,
+            self.iterations + other.iterations,
+            self.solves + other.solves,
+            self.time_s + other.time_s,
+        )
+
+
+@dataclass(frozen=True)
+class ConfigSolution:
+    """Result of one configuration solve.
+
+    nodes (9, 3) m, lengths (21,) m, tension (21,) N at beta_req.  target_error: max |y - y*| m.
+    x, lam_x, lam_g: primal/dual vectors for warm starts.
+    """
+
+    nodes: FloatArray
+    lengths: FloatArray
+    tension: FloatArray
+    success: bool
+    message: str
+    target_error: float
+    stats: SolveStats
+    x: FloatArray = field(repr=False)
+    lam_x: FloatArray = field(repr=False)
+    lam_g: FloatArray = field(repr=False)
+
+
+_IPOPT_COMMON = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.tol": 1e-9,
+    "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.max_iter": 400,
+    "ipopt.linear_solver": "mumps",
+}
+_IPOPT_WARM = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+}
+
+
+class _CompiledProblem:
+    """Symbolic NLP for one structure plus a cold and a warm IPOPT instance."""
+
+    def __init__(self, prob: ConfigProblem, params: TrussParams) -> None:
+        active = [w for w in range(N_WHEELS) if prob.surfaces[w] != Surface.NONE]
+        nt = len(prob.targets)
+        nc = len(active)
+        q = ca.SX.sym("q", N_COORDS)
+        ell = ca.SX.sym("l", N_MEMBERS)
+        ten = ca.SX.sym("t", N_MEMBERS)
+        cw = ca.SX.sym("c", nc * N_FACETS)
+        x = ca.vertcat(q, ell, ten, cw)
+        # parameters
+        h, wall = ca.SX.sym("H"), ca.SX.sym("wall")
+        ystar = ca.SX.sym("ystar", nt)
+        qref, lref = ca.SX.sym("qref", N_COORDS), ca.SX.sym("lref", N_MEMBERS)
+        yfix = ca.SX.sym("yfix", N_WHEELS)
+        wy, lam, muq = ca.SX.sym("wy"), ca.SX.sym("lam"), ca.SX.sym("muq")
+        beta, fmax, mu, eps = ca.SX.sym("beta"), ca.SX.sym("fmax"), ca.SX.sym("mu"), ca.SX.sym("e")
+        p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps)
+        self.n_targets = nt
+        self.active = active
+        r = params.wheel_radius
+        pos = ca.reshape(q, 3, N_NODES).T  # (9, 3)
+
+        g: list[ca.SX] = []
+        lbg: list[float] = []
+        ubg: list[float] = []
+
+        def eq(expr: ca.SX) -> None:
+            g.append(expr)
+            lbg.extend([0.0] * expr.numel())
+            ubg.extend([0.0] * expr.numel())
+
+        def ge(expr: ca.SX, lo: float = 0.0) -> None:
+            g.append(expr)
+            lbg.extend([lo] * expr.numel())
+            ubg.extend([ca.inf] * expr.numel())
+
+        # closure (eq. closure)
+        d = ca.vertcat(*[pos[i, :] - pos[j, :] for i, j in MEMBERS])  # (21, 3)
+        eq(0.5 * (ca.sum2(d * d) - ell * ell))
+        # contact equalities and no lateral slip
+        for w in active:
+            c = pos[WHEEL_NODES[w], :]
+            s = prob.surfaces[w]
+            if s == Surface.GROUND:
+                eq(c[2] - r)
+            elif s == Surface.TOP:
+                eq(c[2] - h - r)
+                ge(c[0] - wall - TOP_SEAT_MARGIN * r)
+            elif s == Surface.WALL:
+                eq(wall - r - c[0])
+                ge(c[2] - r)
+                ge(h - c[2])
+            if np.isfinite(prob.fixed_y[w]):
+                eq(c[1] - yfix[w])
+        # clearance: outside the block {x >= wall, z <= H} and above the ground
+        wheel_nodes = set(WHEEL_NODES)
+        for n in range(N_NODES):
+            rad = r if n in wheel_nodes else NODE_CLEARANCE
+            pn = pos[n, :]
+            ge(ca.fmax(wall - pn[0] - rad, pn[2] - h - rad))
+            ge(pn[2] - rad)
+        for i, j in MEMBERS:
+            for f in MEMBER_SAMPLES:
+                pm = (1 - f) * pos[i, :] + f * pos[j, :]
+                ge(ca.fmax(wall - pm[0] - MEMBER_CLEARANCE, pm[2] - h - MEMBER_CLEARANCE))
+                ge(pm[2] - MEMBER_CLEARANCE)
+        # quasi-static balance at beta_req (eq. static_balance), tension positive
+        wg = gravity_wrench(params)
+        force = [ca.SX.zeros(1, 3) for _ in range(N_NODES)]
+        for e, (i, j) in enumerate(MEMBERS):
+            u = d[e, :] / ell[e]
+            force[i] = force[i] - ten[e] * u
+            force[j] = force[j] + ten[e] * u
+        th = 2 * np.pi * np.arange(N_FACETS) / N_FACETS
+        for k, w in enumerate(active):
+            s = prob.surfaces[w]
+            nvec = [0.0, 0.0, 1.0] if s in (Surface.GROUND, Surface.TOP) else [-1.0, 0.0, 0.0]
+            # rolling/lateral directions for a level axle (exact for the straight climbs planned)
+            tvec = [1.0, 0.0, 0.0] if s != Surface.WALL else [0.0, 0.0, 1.0]
+            lvec = np.cross(nvec, tvec)
+            for f in range(N_FACETS):
+                gen = [nvec[a] + mu * (np.cos(th[f]) * tvec[a] + np.sin(th[f]) * lvec[a])
+                       for a in range(3)]  # fmt: skip
+                force[WHEEL_NODES[w]] = force[WHEEL_NODES[w]] + cw[k * N_FACETS + f] * ca.horzcat(*gen)
+        for n in range(N_NODES):
+            eq(force[n].T + beta * ca.DM(wg[3 * n : 3 * n + 3]))
+        # target error and optional eps bound
+        yerr = ca.vertcat(*[pos[t.node, t.axis] for t in prob.targets]) - ystar if nt else ca.SX()
+        if np.isfinite(prob.eps_y) and nt:
+            g.append(yerr - eps)
+            lbg.extend([-ca.inf] * nt)
+            ubg.extend([0.0] * nt)
+            g.append(yerr + eps)
+            lbg.extend([0.0] * nt)
+            ubg.extend([ca.inf] * nt)
+        obj = lam * ca.sumsqr(ell - lref) + muq * ca.sumsqr(q - qref)
+        if nt:
+            obj = obj + wy * ca.sumsqr(yerr)
+        nlp = {"x": x, "p": p, "f": obj, "g": ca.vertcat(*g)}
+        self.lbg = np.array(lbg)
+        self.ubg = np.array(ubg)
+        self.nx = x.numel()
+        self.nc = nc
+        self.cold = ca.nlpsol("cold", "ipopt", nlp, dict(_IPOPT_COMMON))
+        self.warm = ca.nlpsol("warm", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_WARM})
+        self.yerr_fn = ca.Function("yerr", [x, p], [yerr if nt else ca.SX.zeros(1)])
+
+    def bounds(self, prob: ConfigProblem, params: TrussParams) -> tuple[FloatArray, FloatArray]:
+        lo = np.full(self.nx, -np.inf)
+        hi = np.full(self.nx, np.inf)
+        o = N_COORDS
+        lo[o : o + N_MEMBERS] = params.length_min + STROKE_MARGIN
+        hi[o : o + N_MEMBERS] = params.length_max - STROKE_MARGIN
+        o += N_MEMBERS
+        lo[o : o + N_MEMBERS] = -prob.force_limit
+        hi[o : o + N_MEMBERS] = prob.force_limit
+        o += N_MEMBERS
+        lo[o:] = 0.0
+        return lo, hi
+
+
+_CACHE: dict[tuple[Any, ...], _CompiledProblem] = {}
+
+
+def _compiled(prob: ConfigProblem, params: TrussParams) -> _CompiledProblem:
+    key = (prob.structure(), params)
+    if key not in _CACHE:
+        _CACHE[key] = _CompiledProblem(prob, params)
+    return _CACHE[key]
+
+
+def _param_vector(prob: ConfigProblem) -> FloatArray:
+    yfix = np.where(np.isfinite(prob.fixed_y), prob.fixed_y, 0.0)
+    eps = prob.eps_y if np.isfinite(prob.eps_y) else 0.0
+    return np.concatenate(
+        [
+            [prob.height, prob.wall_x],
+            [t.value for t in prob.targets],
+            np.asarray(prob.q_ref, float).reshape(-1),
+            np.asarray(prob.l_ref, float),
+            yfix,
+            [prob.w_y, prob.lam, prob.mu_q, prob.beta_req, prob.force_limit, prob.friction, eps],
+        ]
+    )
+
+
+def solve_configuration(
+    prob: ConfigProblem,
+    init: ConfigSolution | tuple[FloatArray, FloatArray] | None = None,
+    *,
+    warm: bool = False,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> ConfigSolution:
+    """Solve one configuration problem.
+
+    init: a previous solution (its primal and, with ``warm``, dual values start IPOPT), or a
+    (nodes, lengths) pair, or None (start from q_ref / l_ref).  ``warm`` selects the warm-start
+    IPOPT instance (warm_start_init_point, small mu_init); the cold instance otherwise.
+    """
+    if prob.height <= 0 or not np.isfinite(prob.height):
+        raise TrussModelError(f"step height must be finite and > 0 m, got {prob.height}")
+    comp = _compiled(prob, params)
+    pvec = _param_vector(prob)
+    lo, hi = comp.bounds(prob, params)
+    args: dict[str, Any] = {"p": pvec, "lbx": lo, "ubx": hi, "lbg": comp.lbg, "ubg": comp.ubg}
+    if isinstance(init, ConfigSolution) and init.x.size == comp.nx:
+        x0 = init.x.copy()
+        if warm:
+            args["lam_x0"] = init.lam_x
+            args["lam_g0"] = init.lam_g
+    else:
+        if isinstance(init, ConfigSolution):
+            nodes0, l0 = init.nodes, init.lengths
+        elif init is None:
+            nodes0, l0 = np.asarray(prob.q_ref).reshape(N_NODES, 3), np.asarray(prob.l_ref)
+        else:
+            nodes0, l0 = init
+        x0 = np.zeros(comp.nx)
+        x0[:N_COORDS] = np.asarray(nodes0).reshape(-1)
+        x0[N_COORDS : N_COORDS + N_MEMBERS] = np.clip(l0, lo[N_COORDS], hi[N_COORDS])
+        x0[2 * N_MEMBERS + N_COORDS :] = 1.0
+    args["x0"] = np.clip(x0, lo, hi)
+    solver = comp.warm if warm and "lam_g0" in args else comp.cold
+    t0 = time.perf_counter()
+    try:
+        sol = solver(**args)
+    except RuntimeError as err:
+        raise TrussModelError(f"IPOPT failed to run: {err}") from err
+    dt = time.perf_counter() - t0
+    st = solver.stats()
+    stats = SolveStats(
+        int(st.get("n_call_nlp_f", 0)),
+        int(st.get("n_call_nlp_g", 0)),
+        int(st.get("n_call_nlp_jac_g", 0)),
+        int(st.get("iter_count", 0)),
+        1,
+        dt,
+    )
+    x = np.asarray(sol["x"]).reshape(-1)
+    nodes = x[:N_COORDS].reshape(N_NODES, 3)
+    lengths = x[N_COORDS : N_COORDS + N_MEMBERS]
+    tension = x[N_COORDS + N_MEMBERS : N_COORDS + 2 * N_MEMBERS]
+    yerr = float(np.max(np.abs(np.asarray(comp.yerr_fn(x, pvec))))) if prob.targets else 0.0
+    ok = bool(st.get("success", False))
+    return ConfigSolution(
+        nodes, lengths.copy(), tension.copy(), ok, str(st.get("return_status", "")), yerr, stats,
+        x, np.asarray(sol["lam_x"]).reshape(-1), np.asarray(sol["lam_g"]).reshape(-1),
+    )  # fmt: skip
