@@ -28,6 +28,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .constraints import clearance_inequalities, contact_equalities, support_inequalities
 from .contact import Surface
 from .geometry import (
     DEFAULT_PARAMS,
@@ -44,11 +45,7 @@ from .geometry import (
 from .statics import gravity_wrench
 
 N_FACETS = 8
-NODE_CLEARANCE = 0.04  # m, radius of a node hub for clearance
-MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
-MEMBER_SAMPLES = (0.25, 0.5, 0.75)  # fractions along each member checked for clearance
 STROKE_MARGIN = 0.002  # m kept from each end stop in every planned configuration
-TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
 BETA_REQUIRED = 1.05  # gravity scale the NLP's equilibrium must carry (checked >= 1 afterwards)
 
 
@@ -200,33 +197,16 @@ class _CompiledProblem:
         # closure (eq. closure)
         d = ca.vertcat(*[pos[i, :] - pos[j, :] for i, j in MEMBERS])  # (21, 3)
         eq(0.5 * (ca.sum2(d * d) - ell * ell))
-        # contact equalities and no lateral slip
+        # contact equalities, no lateral slip, support and clearance inequalities
+        for _, expr in contact_equalities(pos, prob.surfaces, h, wall, r):
+            eq(expr)
         for w in active:
-            c = pos[WHEEL_NODES[w], :]
-            s = prob.surfaces[w]
-            if s == Surface.GROUND:
-                eq(c[2] - r)
-            elif s == Surface.TOP:
-                eq(c[2] - h - r)
-                ge(c[0] - wall - TOP_SEAT_MARGIN * r)
-            elif s == Surface.WALL:
-                eq(wall - r - c[0])
-                ge(c[2] - r)
-                ge(h - c[2])
             if np.isfinite(prob.fixed_y[w]):
-                eq(c[1] - yfix[w])
-        # clearance: outside the block {x >= wall, z <= H} and above the ground
-        wheel_nodes = set(WHEEL_NODES)
-        for n in range(N_NODES):
-            rad = r if n in wheel_nodes else NODE_CLEARANCE
-            pn = pos[n, :]
-            ge(ca.fmax(wall - pn[0] - rad, pn[2] - h - rad))
-            ge(pn[2] - rad)
-        for i, j in MEMBERS:
-            for f in MEMBER_SAMPLES:
-                pm = (1 - f) * pos[i, :] + f * pos[j, :]
-                ge(ca.fmax(wall - pm[0] - MEMBER_CLEARANCE, pm[2] - h - MEMBER_CLEARANCE))
-                ge(pm[2] - MEMBER_CLEARANCE)
+                eq(pos[WHEEL_NODES[w], 1] - yfix[w])
+        for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
+            ge(expr)
+        for _, expr in clearance_inequalities(pos, h, wall, r, ca.fmax):
+            ge(expr)
         # quasi-static balance at beta_req (eq. static_balance), tension positive
         wg = gravity_wrench(params)
         force = [ca.SX.zeros(1, 3) for _ in range(N_NODES)]

@@ -1,0 +1,335 @@
+"""Source solve, primitive extraction, physics projection and the full-recomputation baseline.
+
+* :func:`plan_source` solves the semantic sequence at H0 (eq. source_solve): knot after knot,
+  each from the previous one (continuation), cold IPOPT.  Its endpoints give B^0
+  (eq. primitive_extract).
+* :func:`project_plan` adapts a source plan to H (eq. projection): every knot is re-solved with
+  the source knot as reference and warm start (primal and dual), the targets at H enforced to
+  eps_y.  Each projected knot is tested against M_{sigma,H}; a phase with a failing knot is
+  recomputed at H with the source formulation, starting from the previous endpoint.
+* :func:`plan_full` is the baseline: the source procedure run at H from the nominal morphology,
+  with the same solver, tolerances and membership tests.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..truss.contact import ContactPhase, Step, Surface, check_height
+from ..truss.geometry import (
+    DEFAULT_PARAMS,
+    N_WHEELS,
+    WHEEL_NODES,
+    FloatArray,
+    TrussModelError,
+    TrussParams,
+)
+from ..truss.morphology import MembershipResult, check_membership
+from ..truss.outcomes import PHASE_SEGMENTS, PHASES, KnotSpec, phase_knots, start_nodes
+from ..truss.phase_solve import ConfigProblem, ConfigSolution, SolveStats, solve_configuration
+from ..types import Configuration, PhasePlan, PlanStats, StepPlan
+
+RECOMPUTE_POLICIES = ("auto", "never", "always")
+
+
+class PlannerError(TrussModelError):
+    """Root of planner errors (bad request, no feasible plan)."""
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Planner settings (YAML ``planner`` node parameters).
+
+    eps_y: target tolerance of the projection [m]; w_y, lam, mu_q: source-solve weights;
+    proj_wq, proj_lam: projection weights on (q - q^0) and (l - l^0); recompute_policy: "auto"
+    (recompute failing phases), "never", "always" (recompute every phase: the full method);
+    force_limit [N]; friction [-]; wall_x [m].
+    """
+
+    eps_y: float = 1e-3
+    w_y: float = 1.0e4
+    lam: float = 1.0
+    mu_q: float = 1.0e-2
+    proj_wq: float = 1.0
+    proj_lam: float = 1.0
+    recompute_policy: str = "auto"
+    force_limit: float = DEFAULT_PARAMS.member_force_max
+    friction: float = DEFAULT_PARAMS.friction
+    wall_x: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("eps_y", "w_y", "lam", "mu_q", "proj_wq", "proj_lam", "force_limit"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise PlannerError(f"planner option {name} must be finite and > 0, got {v!r}")
+        if not (np.isfinite(self.friction) and 0 < self.friction <= 3):
+            raise PlannerError(f"friction must be in (0, 3], got {self.friction!r}")
+        if self.recompute_policy not in RECOMPUTE_POLICIES:
+            raise PlannerError(
+                f"recompute_policy must be one of {RECOMPUTE_POLICIES}, got {self.recompute_policy!r}"
+            )
+        if not np.isfinite(self.wall_x):
+            raise PlannerError(f"wall_x must be finite, got {self.wall_x!r}")
+
+
+@dataclass(frozen=True)
+class SolvedKnot:
+    """A solved knot: its specification, the solver result and the membership test."""
+
+    spec: KnotSpec
+    solution: ConfigSolution
+    membership: MembershipResult
+
+
+@dataclass(frozen=True)
+class SolvedPhase:
+    """A solved phase: name, endpoint support phase, method, reason, knots, solver cost."""
+
+    name: str
+    contact_phase: ContactPhase
+    method: str
+    reason: str
+    knots: tuple[SolvedKnot, ...]
+    stats: SolveStats
+
+    @property
+    def endpoint(self) -> SolvedKnot:
+        return self.knots[-1]
+
+    @property
+    def feasible(self) -> bool:
+        return all(k.solution.success and k.membership.ok for k in self.knots)
+
+    def failure(self) -> str:
+        """First failing knot and why, '' when feasible."""
+        for k in self.knots:
+            if not k.solution.success:
+                return f"knot s={k.spec.s:.2f}: solver {k.solution.message}"
+            if not k.membership.ok:
+                return f"knot s={k.spec.s:.2f}: {k.membership.summary()}"
+        return ""
+
+
+@dataclass(frozen=True)
+class SolvedPlan:
+    """A solved semantic sequence at one height, with its solver cost and wall time."""
+
+    height: float
+    options: PlannerOptions
+    start: FloatArray  # (9, 3) m
+    phases: tuple[SolvedPhase, ...]
+    stats: SolveStats
+    time_s: float
+    params: TrussParams = field(default=DEFAULT_PARAMS, repr=False)
+
+    @property
+    def feasible(self) -> bool:
+        return all(p.feasible for p in self.phases)
+
+    def primitives(self) -> FloatArray:
+        """B = [b_1 .. b_4] (21, 4) m, b_k = l_k - l_{k-1}, l_0 = l_nom (eq. primitive_extract)."""
+        ends = [self.phases[k].endpoint.solution.lengths for k in range(4)]
+        prev = [nominal_lengths_at(self.start)] + ends[:3]
+        return np.column_stack([e - p for e, p in zip(ends, prev, strict=True)])
+
+
+def nominal_lengths_at(nodes: FloatArray) -> FloatArray:
+    from ..truss.kinematics import member_lengths
+
+    return member_lengths(nodes)
+
+
+def _fixed_y(prev: FloatArray, surfaces: tuple[Surface, ...]) -> FloatArray:
+    """Lateral position each supporting wheel keeps from the previous configuration."""
+    y = np.full(N_WHEELS, np.nan)
+    for w in range(N_WHEELS):
+        if surfaces[w] != Surface.NONE:
+            y[w] = prev[WHEEL_NODES[w], 1]
+    return y
+
+
+def _check(sol: ConfigSolution, spec: KnotSpec, step: Step, opt: PlannerOptions,
+           params: TrussParams) -> MembershipResult:  # fmt: skip
+    return check_membership(sol.nodes, sol.lengths, spec.surfaces, step, params,
+                            force_limit=opt.force_limit, friction=opt.friction)  # fmt: skip
+
+
+def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: FloatArray,
+                    l_start: FloatArray, l_nom: FloatArray, height: float,
+                    opt: PlannerOptions) -> ConfigProblem:  # fmt: skip
+    """eq. source_solve for one knot: targets y*(H), l_ref = l_nom (or the restoration blend)."""
+    if spec.length_blend is None:
+        l_ref, lam = l_nom, opt.lam
+    else:
+        b = spec.length_blend
+        l_ref, lam = (1 - b) * l_start + b * l_nom, 1.0e3 * opt.lam
+    return ConfigProblem(
+        surfaces=spec.surfaces, targets=spec.targets, height=height, wall_x=opt.wall_x,
+        q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
+        eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
+        force_limit=opt.force_limit, friction=opt.friction,
+    )  # fmt: skip
+
+
+def _solve_phase_source(
+    k: int, prev: ConfigSolution | None, prev_nodes: FloatArray, l_nom: FloatArray,
+    height: float, opt: PlannerOptions, params: TrussParams, method: str, reason: str,
+) -> SolvedPhase:  # fmt: skip
+    """Solve phase k at ``height`` with the source formulation, knot after knot (cold IPOPT)."""
+    step = Step(height, opt.wall_x)
+    knots: list[SolvedKnot] = []
+    stats = SolveStats()
+    l_start = prev.lengths if prev is not None else nominal_lengths_at(prev_nodes)
+    cur, cur_nodes = prev, prev_nodes
+    for seg in range(PHASE_SEGMENTS[k]):
+        for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
+            prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt)
+            init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
+            sol = solve_configuration(prob, init, warm=False, params=params)
+            stats = stats + sol.stats
+            knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
+            cur, cur_nodes = sol, sol.nodes
+    name, cphase = PHASES[k]
+    return SolvedPhase(name, cphase, method, reason, tuple(knots), stats)
+
+
+def plan_source(
+    height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS,
+    *, method: str = "source",
+) -> SolvedPlan:  # fmt: skip
+    """Solve the whole semantic sequence at ``height`` from the nominal morphology."""
+    opt = options or PlannerOptions()
+    h = check_height(height)
+    t0 = time.perf_counter()
+    start = start_nodes(opt.wall_x, params)
+    l_nom = nominal_lengths_at(start)
+    phases: list[SolvedPhase] = []
+    prev: ConfigSolution | None = None
+    prev_nodes = start
+    stats = SolveStats()
+    for k in range(len(PHASES)):
+        ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, method, "")
+        phases.append(ph)
+        stats = stats + ph.stats
+        prev, prev_nodes = ph.endpoint.solution, ph.endpoint.solution.nodes
+    return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
+
+
+def plan_full(
+    height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS
+) -> SolvedPlan:
+    """Full-recomputation baseline: every phase solved at H from the nominal morphology."""
+    return plan_source(height, options, params, method="recomputed")
+
+
+def project_plan(
+    source: SolvedPlan, height: float, options: PlannerOptions | None = None,
+) -> SolvedPlan:  # fmt: skip
+    """Project a source plan to ``height`` (eq. projection); recompute only failing phases."""
+    opt = options or source.options
+    params = source.params
+    h = check_height(height)
+    step = Step(h, opt.wall_x)
+    t0 = time.perf_counter()
+    start = source.start
+    l_nom = nominal_lengths_at(start)
+    phases: list[SolvedPhase] = []
+    prev: ConfigSolution | None = None
+    prev_nodes = start
+    stats = SolveStats()
+    for k, src_phase in enumerate(source.phases):
+        if opt.recompute_policy == "always":
+            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
+                                     "recompute_policy=always")  # fmt: skip
+        else:
+            ph = _project_phase(k, src_phase, prev, prev_nodes, h, step, opt, params)
+            if not ph.feasible and opt.recompute_policy == "auto":
+                why = ph.failure()
+                rec = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params,
+                                          "recomputed", f"projection failed: {why}")  # fmt: skip
+                ph = replace(rec, stats=rec.stats + ph.stats)
+        phases.append(ph)
+        stats = stats + ph.stats
+        prev, prev_nodes = ph.endpoint.solution, ph.endpoint.solution.nodes
+    return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
+
+
+def _project_phase(
+    k: int, src: SolvedPhase, prev: ConfigSolution | None, prev_nodes: FloatArray, height: float,
+    step: Step, opt: PlannerOptions, params: TrussParams,
+) -> SolvedPhase:  # fmt: skip
+    knots: list[SolvedKnot] = []
+    stats = SolveStats()
+    cur_nodes = prev_nodes
+    i = 0
+    for seg in range(PHASE_SEGMENTS[k]):
+        for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
+            ref = src.knots[i].solution
+            prob = ConfigProblem(
+                surfaces=spec.surfaces, targets=spec.targets, height=height, wall_x=opt.wall_x,
+                q_ref=ref.nodes.reshape(-1), l_ref=ref.lengths,
+                fixed_y=_fixed_y(cur_nodes, spec.surfaces), eps_y=opt.eps_y,
+                w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
+                force_limit=opt.force_limit, friction=opt.friction,
+            )  # fmt: skip
+            sol = solve_configuration(prob, ref, warm=True, params=params)
+            stats = stats + sol.stats
+            knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
+            cur_nodes = sol.nodes
+            i += 1
+    name, cphase = PHASES[k]
+    return SolvedPhase(name, cphase, "projected", "", tuple(knots), stats)
+
+
+@dataclass(frozen=True)
+class MethodComparison:
+    """Primitive (projection) against Full at one target, measured in the same run."""
+
+    target: SolvedPlan
+    full: SolvedPlan | None
+
+
+def compare_methods(
+    source: SolvedPlan, height: float, options: PlannerOptions | None = None,
+    compare_full: bool = True,
+) -> MethodComparison:  # fmt: skip
+    """Run projection (ours) and, optionally, Full at ``height``, one after the other."""
+    target = project_plan(source, height, options)
+    full = plan_full(height, options or source.options, source.params) if compare_full else None
+    return MethodComparison(target, full)
+
+
+def _stats(plan: SolvedPlan | None) -> PlanStats:
+    if plan is None:
+        return PlanStats()
+    s = plan.stats
+    return PlanStats(True, s.objective_evaluations, s.constraint_evaluations,
+                     s.jacobian_evaluations, s.iterations, plan.time_s)  # fmt: skip
+
+
+def to_step_plan(
+    target: SolvedPlan, source_height: float, full: SolvedPlan | None = None, cache_key: str = ""
+) -> StepPlan:
+    """Package a solved plan as the StepPlan value object (message-ready)."""
+    phases = []
+    for ph in target.phases:
+        knots = tuple(Configuration(k.solution.nodes, k.solution.lengths) for k in ph.knots)
+        phases.append(PhasePlan(
+            name=ph.name, contact_phase=int(ph.contact_phase), method=ph.method,
+            reason=ph.reason, endpoint=knots[-1], knots=knots,
+            knot_progress=np.array([k.spec.s for k in ph.knots]),
+            knot_surfaces=tuple(tuple(int(s) for s in k.spec.surfaces) for k in ph.knots),  # type: ignore[misc]
+            min_load_multiplier=min(k.membership.beta for k in ph.knots),
+            min_stroke_reserve=min(k.membership.stroke_reserve for k in ph.knots),
+        ))  # fmt: skip
+    return StepPlan(
+        source_height=source_height, target_height=target.height,
+        step_distance=target.options.wall_x, member_force_limit=target.options.force_limit,
+        friction=target.options.friction,
+        nominal=Configuration(target.start, nominal_lengths_at(target.start)),
+        phases=tuple(phases), primitives=target.primitives(),
+        primitive_stats=_stats(target), full_stats=_stats(full), cache_key=cache_key,
+    )  # fmt: skip

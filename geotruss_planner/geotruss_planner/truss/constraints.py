@@ -1,0 +1,78 @@
+"""Contact equalities c_{sigma,H}(q) = 0 and inequalities d_{sigma,H}(q) >= 0 (eq. morphology_set).
+
+Written once over a generic array namespace so that the CasADi NLP (:mod:`.phase_solve`) and the
+numeric membership test (:mod:`.morphology`) evaluate the very same expressions.  ``pos`` is a
+(9, 3) array-like (numpy array or CasADi SX) indexable as ``pos[node, axis]``; ``fmax`` is the
+element-wise maximum of the namespace (``np.maximum`` or ``casadi.fmax``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from .contact import Surface
+from .geometry import MEMBERS, N_NODES, N_WHEELS, WHEEL_NODES
+
+NODE_CLEARANCE = 0.04  # m, radius of a node hub for clearance
+MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
+MEMBER_SAMPLES = (0.25, 0.5, 0.75)  # fractions along each member checked for clearance
+TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
+
+
+def contact_equalities(
+    pos: Any, surfaces: tuple[Surface, ...], height: Any, wall_x: Any, r: float
+) -> list[tuple[str, Any]]:
+    """Rim-on-surface equalities of the supporting wheels: [(label, expr)], expr = 0 [m]."""
+    out = []
+    for w in range(N_WHEELS):
+        s = surfaces[w]
+        n = WHEEL_NODES[w]
+        if s == Surface.GROUND:
+            out.append((f"wheel {w} on ground", pos[n, 2] - r))
+        elif s == Surface.TOP:
+            out.append((f"wheel {w} on top", pos[n, 2] - height - r))
+        elif s == Surface.WALL:
+            out.append((f"wheel {w} on wall", wall_x - r - pos[n, 0]))
+    return out
+
+
+def support_inequalities(
+    pos: Any, surfaces: tuple[Surface, ...], height: Any, wall_x: Any, r: float
+) -> list[tuple[str, Any]]:
+    """Where on its surface a supporting wheel may be: [(label, expr)], expr >= 0 [m]."""
+    out = []
+    for w in range(N_WHEELS):
+        s = surfaces[w]
+        n = WHEEL_NODES[w]
+        if s == Surface.TOP:
+            out.append((f"wheel {w} over the top", pos[n, 0] - wall_x - TOP_SEAT_MARGIN * r))
+        elif s == Surface.WALL:
+            out.append((f"wheel {w} above ground on wall", pos[n, 2] - r))
+            out.append((f"wheel {w} below edge on wall", height - pos[n, 2]))
+    return out
+
+
+def clearance_inequalities(
+    pos: Any, height: Any, wall_x: Any, r: float, fmax: Callable[[Any, Any], Any]
+) -> list[tuple[str, Any]]:
+    """Nodes, wheels and member sample points outside the step block and above the ground.
+
+    The block is {x >= wall_x, z <= H}; a point of radius rho is clear of it when
+    max(wall_x - x - rho, z - H - rho) >= 0, and clear of the ground when z - rho >= 0.
+    """
+    out = []
+    wheel_nodes = set(WHEEL_NODES)
+    for n in range(N_NODES):
+        rad = r if n in wheel_nodes else NODE_CLEARANCE
+        out.append((f"node {n} clear of step",
+                    fmax(wall_x - pos[n, 0] - rad, pos[n, 2] - height - rad)))  # fmt: skip
+        out.append((f"node {n} above ground", pos[n, 2] - rad))
+    for e, (i, j) in enumerate(MEMBERS):
+        for f in MEMBER_SAMPLES:
+            px = (1 - f) * pos[i, 0] + f * pos[j, 0]
+            pz = (1 - f) * pos[i, 2] + f * pos[j, 2]
+            out.append((f"member {e} at {f:.2f} clear of step",
+                        fmax(wall_x - px - MEMBER_CLEARANCE, pz - height - MEMBER_CLEARANCE)))  # fmt: skip
+            out.append((f"member {e} at {f:.2f} above ground", pz - MEMBER_CLEARANCE))
+    return out

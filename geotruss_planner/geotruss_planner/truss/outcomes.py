@@ -1,0 +1,142 @@
+"""The semantic phase outcomes of a step climb: P1-P4 and restoration (Section 3.4).
+
+The designer states each outcome in the world frame of the step (wall at ``wall_x``), as
+targets y*_k(H) on a few points; eq. source_solve then chooses how all 21 members coordinate.
+Each phase is a sequence of continuation knots gamma_k(s), s in (0, 1]; the last knot is the
+phase endpoint.  A wheel being moved is lifted (its surface NONE) and follows a path up, over
+and down onto the top, clear of the edge; the other three wheels support the truss
+quasi-statically (the NLP carries the equilibrium, so the centre of mass stays over them).
+
+Sequence:
+  start  nominal morphology, front wheel rims ``START_GAP`` from the wall, all on the ground.
+  P1     front-right seating: FR lifted over the edge and set on the top.
+  P2     front-left seating: FL likewise; now both front wheels are on the top.
+  P3     edge-clearance elevation: roll forward until the rear wheels reach the wall, with the
+         middle cell raised clear of the edge (the clearance inequalities force it).
+  P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top.
+  restoration  back to the nominal morphology with all wheels on the top.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import ContactPhase, Surface
+from .geometry import DEFAULT_PARAMS, FL, FR, RL, RR, WHEEL_NODES, FloatArray, TrussParams
+from .phase_solve import PointTarget
+
+START_GAP = 0.005  # m between a front wheel rim and the wall at the start
+LIFT_CLEARANCE = 0.03  # m between a lifted wheel rim and the top surface while it passes over
+LIFT_BACKOFF = 0.01  # m a lifted wheel moves away from the wall before rising
+SEAT_BEYOND_EDGE = 0.03  # m from the edge to a seated wheel's rim
+REAR_APPROACH_GAP = 0.005  # m between a rear wheel rim and the wall at the end of P3
+
+G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
+
+#: Phase names (message/JSON interface) and the support phase each endpoint belongs to.
+PHASES: tuple[tuple[str, ContactPhase], ...] = (
+    ("P1_front_right_seating", ContactPhase.FRONT_WALL),
+    ("P2_front_left_seating", ContactPhase.FRONT_TOP),
+    ("P3_edge_clearance", ContactPhase.REAR_WALL),
+    ("P4_rear_recovery", ContactPhase.TOP),
+    ("restoration", ContactPhase.TOP),
+)
+
+
+@dataclass(frozen=True)
+class KnotSpec:
+    """One continuation knot: progress s, support surfaces, point targets, and for restoration
+    the blend b of the length reference l_ref = (1 - b) l_start + b l_nom (None otherwise)."""
+
+    s: float
+    surfaces: tuple[Surface, Surface, Surface, Surface]
+    targets: tuple[PointTarget, ...]
+    length_blend: float | None = None
+
+
+def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
+    """Nominal morphology placed with the front wheel rims START_GAP before the wall (9, 3)."""
+    from .geometry import nominal_nodes
+
+    p = nominal_nodes(params)
+    p[:, 0] += wall_x - params.wheel_radius - START_GAP - p[FL, 0]
+    return p
+
+
+def _lift(
+    wheel: int, start: FloatArray, base: tuple[Surface, ...], height: float, wall_x: float,
+    params: TrussParams, s0: float, s1: float,
+) -> list[KnotSpec]:  # fmt: skip
+    """Knots that lift one wheel from ``start`` (3,) over the edge onto the top."""
+    r = params.wheel_radius
+    node = WHEEL_NODES[wheel]
+    x0 = min(float(start[0]), wall_x - r) - LIFT_BACKOFF
+    z0 = float(start[2])
+    zc = height + r + LIFT_CLEARANCE
+    x1 = wall_x + SEAT_BEYOND_EDGE + r
+    way = [
+        (float(start[0]), z0),  # weight shift: wheel unloaded in place
+        (x0, 0.5 * (z0 + zc)),
+        (x0, zc),
+        (0.5 * (x0 + x1), zc),
+        (x1, zc),
+        (x1, height + r),  # seated
+    ]
+    s = np.linspace(s0, s1, len(way) + 1)[1:]
+    lifted = tuple(N if w == wheel else base[w] for w in range(4))
+    seated = tuple(T if w == wheel else base[w] for w in range(4))
+    out = []
+    for k, (x, z) in enumerate(way):
+        surf = seated if k == len(way) - 1 else lifted
+        out.append(KnotSpec(float(s[k]), surf, (PointTarget(node, 0, x), PointTarget(node, 2, z))))  # type: ignore[arg-type]
+    return out
+
+
+#: Number of knot segments of each phase; a segment's targets are built from the configuration
+#: reached at the end of the previous segment (P4 lifts RR, then RL from wherever it rolled to).
+PHASE_SEGMENTS: tuple[int, ...] = (1, 1, 1, 2, 1)
+
+
+def phase_knots(
+    phase: int, prev_nodes: FloatArray, height: float, wall_x: float,
+    params: TrussParams = DEFAULT_PARAMS, segment: int = 0,
+) -> list[KnotSpec]:  # fmt: skip
+    """Knot specifications of ``segment`` of phase ``phase`` (0..4), starting from the
+    configuration ``prev_nodes`` (9, 3) reached before it."""
+    p = np.asarray(prev_nodes, dtype=float).reshape(9, 3)
+    r = params.wheel_radius
+    if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < PHASE_SEGMENTS[phase]:
+        raise ValueError(f"no segment {segment} in phase {phase}")
+    if phase == 0:
+        return _lift(1, p[FR], (G, G, G, G), height, wall_x, params, 0.0, 1.0)
+    if phase == 1:
+        return _lift(0, p[FL], (G, T, G, G), height, wall_x, params, 0.0, 1.0)
+    if phase == 2:
+        x_start = 0.5 * (p[RL, 0] + p[RR, 0])
+        x_end = wall_x - r - REAR_APPROACH_GAP
+        out = []
+        for s in (0.25, 0.5, 0.75, 1.0):
+            x = (1 - s) * x_start + s * x_end
+            out.append(KnotSpec(s, (T, T, G, G), (PointTarget(RL, 0, x), PointTarget(RR, 0, x))))
+        return out
+    if phase == 3:
+        if segment == 0:
+            return _lift(3, p[RR], (T, T, G, G), height, wall_x, params, 0.0, 0.5)
+        return _lift(2, p[RL], (T, T, G, T), height, wall_x, params, 0.5, 1.0)
+    return [KnotSpec(s, (T, T, T, T), (), s) for s in (0.25, 0.5, 0.75, 1.0)]
+
+
+def support_configuration_targets(
+    phase: ContactPhase, height: float, wall_x: float, params: TrussParams = DEFAULT_PARAMS
+) -> KnotSpec:
+    """Wall-support configurations of the feasibility analysis: both wheels of an axle pressed
+    on the wall face half-way between the ground and the edge (front or rear)."""
+    r = params.wheel_radius
+    z = r + 0.5 * max(height - r, 0.0)
+    if phase == ContactPhase.FRONT_WALL:
+        return KnotSpec(1.0, (W, W, G, G), (PointTarget(FL, 2, z), PointTarget(FR, 2, z)))
+    if phase == ContactPhase.REAR_WALL:
+        return KnotSpec(1.0, (T, T, W, W), (PointTarget(RL, 2, z), PointTarget(RR, 2, z)))
+    raise ValueError(f"only the wall phases are solved separately, not {phase!r}")
