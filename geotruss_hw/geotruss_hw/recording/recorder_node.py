@@ -1,0 +1,247 @@
+"""``geotruss-recorder-node``: records the graph's topics to one MCAP file per run.
+
+- Raw subscriptions (``raw=True``): the CDR bytes are written as received, with the receive time
+  as log time and the publisher's source timestamp as publish time (as rosbag2 does).
+- QoS: reliable, keep-last ``qos_depth``; transient-local for ``transient_local_topics``
+  (``/step_plan``, latched); best-effort for ``best_effort_topics`` (``/clock``).
+- Every configured topic gets its channel (and ``ros2msg`` schema) when the file is opened, so the
+  file lists it even if nothing was published on it.
+- ``publish_markers``: the node publishes ``/truss_markers`` (see :mod:`.markers`) at
+  ``marker_rate_hz`` from the latest ``/truss_state`` and writes them to the file directly.
+- Metadata records: see :mod:`.run_metadata`.  A ``geotruss.plan`` record per received plan.
+- SIGINT / SIGTERM: rclpy's handlers shut the context down; the spin ends and the file is
+  finished (summary, counts metadata, footer).  After SIGKILL the file is readable up to its
+  last complete chunk (``flush_period_s``).
+
+Parameters: :data:`geotruss_hw.recording.config.SCHEMA`, defaults in
+``geotruss_hw/config/recorder.yaml``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+
+from geotruss_planner.params import ParamError
+
+from . import run_metadata as rmd
+from .config import SCHEMA, RecorderConfig, TopicSpec, config_from_values
+from .errors import ConfigError, RecordingError
+from .markers import build_truss_markers
+from .mcap_writer import McapRunWriter, WriterSummary, offered_qos_yaml
+from .schema import MessageDefinitions, split_type_name
+
+
+def import_message_type(type_name: str) -> type:
+    """``pkg/msg/Type`` -> the generated Python class; raises :class:`ConfigError`."""
+    pkg, name = split_type_name(type_name)
+    try:
+        module = importlib.import_module(f"{pkg}.msg")
+        return getattr(module, name)  # type: ignore[no-any-return]
+    except (ImportError, AttributeError) as err:
+        raise ConfigError(
+            f"message type {type_name} is not importable ({err}); is {pkg} built and installed?"
+        ) from err
+
+
+def subscription_qos(spec: TopicSpec, depth: int) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT
+        if spec.best_effort
+        else ReliabilityPolicy.RELIABLE,
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE
+        ),
+    )
+
+
+class RecorderNode(Node):
+    """Records the configured topics; call :meth:`close` (idempotent) before destroying it."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(SCHEMA.node_name, **kwargs)
+        try:
+            self._values = SCHEMA.declare(self)
+        except ParamError as err:
+            raise ConfigError(str(err)) from err
+        self.cfg: RecorderConfig = config_from_values(self._values)
+        self._types = {t.topic: import_message_type(t.type_name) for t in self.cfg.topics}
+        self.path = self.cfg.resolve_output()
+        self.writer = McapRunWriter(
+            self.path, options=self.cfg.writer, definitions=MessageDefinitions()
+        )
+        self._summary: WriterSummary | None = None
+        self._plans = 0
+        self._plan: Any = None
+        self._latest_state: bytes | None = None
+        self._state_dirty = False
+        self._marker_errors = 0
+
+        for spec in self.cfg.topics:
+            self.writer.add_channel(
+                spec.topic,
+                spec.type_name,
+                offered_qos_profiles=offered_qos_yaml(
+                    reliable=not spec.best_effort,
+                    transient_local=spec.transient_local,
+                    depth=1 if spec.transient_local else 10,
+                ),
+            )
+        self.writer.add_metadata(
+            rmd.RUN,
+            rmd.run_metadata(
+                git_dir=self.cfg.git_dir,
+                step_height=self.cfg.step_height,
+                scenario=self.cfg.scenario,
+                run_label=self.cfg.run_label,
+                output=self.path,
+            ),
+        )
+        self.writer.add_metadata(rmd.PARAMETERS, rmd.parameters_metadata(self._values))
+
+        self._subs = []
+        for spec in self.cfg.recorded_by_subscription:
+            self._subs.append(
+                self.create_subscription(
+                    self._types[spec.topic],
+                    spec.topic,
+                    self._make_callback(spec.topic),
+                    subscription_qos(spec, self.cfg.qos_depth),
+                    raw=True,
+                )
+            )
+        self._marker_pub = None
+        if self.cfg.publish_markers:
+            marker_type = self._types.get(self.cfg.marker_topic) or import_message_type(
+                "visualization_msgs/msg/MarkerArray"
+            )
+            if not self.writer.has_channel(self.cfg.marker_topic):
+                self.writer.add_channel(self.cfg.marker_topic, "visualization_msgs/msg/MarkerArray")
+            self._marker_pub = self.create_publisher(marker_type, self.cfg.marker_topic, 10)
+            self.create_timer(1.0 / self.cfg.marker_rate_hz, self._publish_markers)
+        self.create_timer(min(0.25, self.cfg.writer.flush_period_s / 2.0), self._flush_tick)
+        if self.cfg.log_period_s > 0.0:
+            self.create_timer(self.cfg.log_period_s, self._log_counts)
+        self.get_logger().info(
+            f"recording {len(self.cfg.topics)} topics to {self.path} "
+            f"({self.cfg.writer.compression}, {self.cfg.writer.chunk_size // 1024} KiB chunks, "
+            f"flush every {self.cfg.writer.flush_period_s:g} s)"
+        )
+
+    # --- callbacks ---------------------------------------------------------------------------
+    def _make_callback(self, topic: str) -> Callable[[bytes, Any], None]:
+        def callback(data: bytes, info: Any) -> None:
+            self._on_message(topic, data, info)
+
+        return callback
+
+    def _on_message(self, topic: str, data: bytes, info: Any) -> None:
+        if self.writer.closed:
+            return
+        now = time.time_ns()
+        recv = int(info.get("received_timestamp", 0) or 0) if isinstance(info, dict) else 0
+        src = int(info.get("source_timestamp", 0) or 0) if isinstance(info, dict) else 0
+        log_time = recv or now
+        self.writer.write(topic, data, log_time, src or log_time)
+        if topic == self.cfg.state_topic:
+            self._latest_state = data
+            self._state_dirty = True
+        elif topic == self.cfg.plan_topic:
+            self._on_plan(data)
+
+    def _on_plan(self, data: bytes) -> None:
+        plan_type = self._types.get(self.cfg.plan_topic)
+        if plan_type is None:
+            return
+        try:
+            self._plan = deserialize_message(data, plan_type)
+            self.writer.add_metadata(rmd.PLAN, rmd.plan_metadata(self._plan, self._plans))
+        except Exception as err:  # a malformed plan must not stop the recording
+            self.get_logger().warning(f"cannot read the step plan for metadata: {err}")
+        self._plans += 1
+
+    def _publish_markers(self) -> None:
+        if not self._state_dirty or self._latest_state is None or self.writer.closed:
+            return
+        self._state_dirty = False
+        state_type = self._types.get(self.cfg.state_topic)
+        if state_type is None or self._marker_pub is None:
+            return
+        try:
+            state = deserialize_message(self._latest_state, state_type)
+            markers = build_truss_markers(state, self._plan)
+        except Exception as err:  # keep recording even if a state cannot be drawn
+            self._marker_errors += 1
+            if self._marker_errors <= 3:
+                self.get_logger().warning(f"cannot build truss markers: {err}")
+            return
+        self._marker_pub.publish(markers)
+        now = time.time_ns()
+        self.writer.write(self.cfg.marker_topic, serialize_message(markers), now, now)
+
+    def _flush_tick(self) -> None:
+        if not self.writer.closed:
+            self.writer.maybe_flush()
+
+    def _log_counts(self) -> None:
+        counts = self.writer.message_counts
+        text = ", ".join(f"{t}={n}" for t, n in counts.items())
+        self.get_logger().info(f"recorded {sum(counts.values())} messages: {text}")
+
+    # --- closing -----------------------------------------------------------------------------
+    def close(self) -> WriterSummary:
+        """Finish the file (counts metadata, summary, footer); idempotent."""
+        if self._summary is None:
+            counts = self.writer.message_counts
+            self._summary = self.writer.close(
+                {rmd.COUNTS: rmd.counts_metadata(counts, self.writer.duration_s)}
+            )
+        return self._summary
+
+
+def _log_summary(summary: WriterSummary) -> str:
+    counts = ", ".join(f"{t}={n}" for t, n in summary.message_counts.items())
+    return (
+        f"closed {summary.path}: {summary.total_messages} messages ({counts}), "
+        f"{summary.bytes_written} bytes, {summary.duration_s:.1f} s"
+    )
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node: RecorderNode | None = None
+    code = 0
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RecordingError as err:
+        print(f"geotruss-recorder-node: error: {err}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            try:
+                summary = node.close()
+                print(f"geotruss-recorder-node: {_log_summary(summary)}", file=sys.stderr)
+            except RecordingError as err:
+                print(f"geotruss-recorder-node: error closing: {err}", file=sys.stderr)
+                code = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
