@@ -1,0 +1,1 @@
+"""GeoTrussRover controller: contact-phase sequencer and QP tracking controller."""

@@ -1,0 +1,53 @@
+# Node graphs started by `geotruss-launch GRAPH` (and by launch/GRAPH.launch.py in the Docker image).
+# Each node is a separate process: its console script with
+#   --ros-args -r __node:=<name> --params-file <file>... [-p <name>:=<value>...]
+# Relative params files are looked up in --params-dir, then in <package>/config/.
+# `schema: module:ATTR` names the node's geotruss_planner.params.Schema; the launcher checks every
+# value against it before any process starts. Package owners: add your node's schema here.
+graphs:
+  sim:
+    description: planner, controller, MuJoCo sim bridge and recorder, on simulated time (/clock)
+    stop_timeout_s: 5.0
+    nodes:
+      - name: recorder
+        package: geotruss_hw
+        executable: geotruss-recorder-node
+        params: [recorder.yaml]
+        parameters: {use_sim_time: true}
+        schema: geotruss_hw.recording.config:SCHEMA
+      - name: sim
+        package: geotruss_sim
+        executable: geotruss-sim-node
+        params: [sim.yaml]
+        env: {MUJOCO_GL: egl}
+      - name: planner
+        package: geotruss_planner
+        executable: geotruss-planner-node
+        params: [planner.yaml]
+        parameters: {use_sim_time: true}
+      - name: controller
+        package: geotruss_control
+        executable: geotruss-controller-node
+        params: [controller.yaml]
+        parameters: {use_sim_time: true}
+  robot:
+    description: planner, controller, CAN hardware bridge and recorder, on wall-clock time
+    stop_timeout_s: 5.0
+    nodes:
+      - name: recorder
+        package: geotruss_hw
+        executable: geotruss-recorder-node
+        params: [recorder.yaml]
+        schema: geotruss_hw.recording.config:SCHEMA
+      - name: hw_bridge
+        package: geotruss_hw
+        executable: geotruss-hw-bridge-node
+        params: [hw_bridge.yaml]
+      - name: planner
+        package: geotruss_planner
+        executable: geotruss-planner-node
+        params: [planner.yaml]
+      - name: controller
+        package: geotruss_control
+        executable: geotruss-controller-node
+        params: [controller.yaml]

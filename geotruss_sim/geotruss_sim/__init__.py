@@ -1,0 +1,1 @@
+"""GeoTrussRover MuJoCo simulation bridge."""
