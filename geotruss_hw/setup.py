@@ -11,6 +11,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    package_data={PACKAGE: ["geotruss.dbc"]},  # the CAN protocol (geotruss_hw.protocol)
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -27,6 +28,8 @@ setup(
             "geotruss-recorder-node = geotruss_hw.recording.recorder_node:main",
             "geotruss-analyze = geotruss_hw.recording.analyze:main",
             "geotruss-replay = geotruss_hw.recording.replay:main",
+            "geotruss-hw-bridge-node = geotruss_hw.bridge_node:main",
+            "geotruss-hw-protocol = geotruss_hw.protocol:main",
         ],
     },
 )

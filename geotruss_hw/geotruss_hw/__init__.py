@@ -1,0 +1,1 @@
+"""GeoTrussRover hardware interface: CAN protocol, module emulator and hardware bridge."""

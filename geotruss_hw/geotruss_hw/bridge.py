@@ -1,0 +1,1113 @@
+"""Hardware bridge core (no ROS): actuator commands to CAN frames, CAN feedback to truss state.
+
+:class:`HardwareBridge` is driven by its owner (the lifecycle node, or a test) through
+:meth:`~HardwareBridge.set_command` and one :meth:`~HardwareBridge.cycle` per 50 Hz period, with
+the time passed in, so it is deterministic under test.  Per cycle it
+
+1. drains the received frames and decodes them (undecodable frames are counted, never raised);
+2. supervises the modules: heartbeat and feedback timeouts, stuck members (commanded motion, no
+   encoder change), over-current, module faults, bursts of garbled frames;
+3. sends one set-point per module (HOLD for every module when motion is not allowed or no command
+   arrived for ``command_timeout_periods``), the bridge heartbeat, and the e-stop frame while an
+   e-stop is latched;
+4. builds a :class:`StateSample` when every module has fresh feedback: pin-to-pin lengths from the
+   encoders (0.342 m + extension + 2 hub offsets) and node positions through forward kinematics.
+
+Safety policy.  Faults that stop motion are *latched*: every module holds until :meth:`reset`
+succeeds (it refuses while the cause persists).  Latched: e-stop, silent module, lost feedback,
+stuck member, over-current, module fault, module not enabled, garbled-frame burst, bus error /
+bus-off.  Not latched (reported, motion continues or resumes by itself): clamped command, single
+garbled frame, command timeout (HOLD until commands return), FK failure.
+
+Bus errors (python-can exceptions, error frames flagged bus-off) are wrapped into
+:class:`BusError`, reported, the bus is closed and reopened with exponential backoff.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from enum import IntEnum, StrEnum
+from typing import Any, Protocol
+
+import can
+import numpy as np
+from numpy.typing import NDArray
+
+from geotruss_hw.protocol import (
+    FEEDBACK_BASE,
+    HEARTBEAT_BASE,
+    MEMBER_NODE_IDS,
+    MODULE_NODE_IDS,
+    NODE_ID_MASK,
+    WHEEL_NODE_IDS,
+    Codec,
+    Enable,
+    EStop,
+    EStopCommand,
+    Frame,
+    HardwareError,
+    Heartbeat,
+    MemberFeedback,
+    MemberMode,
+    MemberSetpoint,
+    ModuleFault,
+    ModuleState,
+    ProtocolError,
+    WheelFeedback,
+    WheelMode,
+    WheelSetpoint,
+    is_member,
+    member_index,
+    module_name,
+    wheel_index,
+)
+from geotruss_planner.truss.geometry import (
+    DEFAULT_PARAMS,
+    N_MEMBERS,
+    N_WHEELS,
+    TrussParams,
+    nominal_nodes,
+)
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+__all__ = [
+    "ActuatorCommand",
+    "BridgeConfig",
+    "BridgeStatus",
+    "BusError",
+    "ConfigError",
+    "CycleResult",
+    "FaultCode",
+    "FaultEvent",
+    "HardwareBridge",
+    "HardwareError",
+    "ProtocolError",
+    "Severity",
+    "StateSample",
+    "check_config_value",
+    "load_forward_kinematics",
+]
+
+
+class BusError(HardwareError):
+    """The CAN bus failed (open, send, receive, bus-off)."""
+
+
+class ConfigError(HardwareError):
+    """A bridge parameter has the wrong type or is out of range."""
+
+
+# --------------------------------------------------------------------------------------------
+# Configuration
+# --------------------------------------------------------------------------------------------
+
+VALID_BITRATES = (10_000, 20_000, 50_000, 100_000, 125_000, 250_000, 500_000, 800_000, 1_000_000)
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """Bridge parameters (the node's ROS parameters of the same names)."""
+
+    interface: str = "socketcan"  # python-can interface: socketcan on the robot, virtual in tests
+    channel: str = "can0"
+    bitrate: int = 1_000_000  # bit/s (socketcan ignores it: set with `ip link`)
+    rate_hz: float = 50.0  # set-point / supervision rate
+    heartbeat_hz: float = 10.0  # bridge heartbeat rate
+    member_rate_max: float = DEFAULT_PARAMS.member_rate_max  # m/s, command clamp
+    wheel_speed_max: float = DEFAULT_PARAMS.wheel_speed_max  # rad/s, command clamp
+    length_margin: float = 0.002  # m, no outward motion closer than this to a stroke end
+    heartbeat_timeout_periods: int = 15  # > this many periods without a heartbeat: silent
+    feedback_timeout_periods: int = 10  # > this many periods without valid feedback: lost
+    command_timeout_periods: int = 3  # > this many periods without a command: HOLD
+    stuck_periods: int = 25  # window of the stuck-member test
+    stuck_min_rate: float = 0.001  # m/s, commanded |rate| the stuck test needs
+    stuck_fraction: float = 0.25  # stuck: moved less than this share of the commanded travel
+    overcurrent_force: float = 1.2 * DEFAULT_PARAMS.member_force_max  # N
+    overcurrent_torque: float = 1.2 * DEFAULT_PARAMS.wheel_torque_max  # N m
+    garbled_limit: int = 5  # more garbled frames than this within 1 s: latched fault
+    enable_grace_periods: int = 10  # after enable/reset, module state checks wait this long
+    reopen_backoff_min: float = 0.1  # s
+    reopen_backoff_max: float = 2.0  # s
+    params: TrussParams = DEFAULT_PARAMS
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "params":
+                continue
+            reason = check_config_value(f.name, getattr(self, f.name), self.params)
+            if reason is not None:
+                raise ConfigError(f"{f.name}: {reason}")
+        if self.reopen_backoff_max < self.reopen_backoff_min:
+            raise ConfigError("reopen_backoff_max must be >= reopen_backoff_min")
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def with_(self, **changes: Any) -> BridgeConfig:
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return BridgeConfig(**values)
+
+
+def _num(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def check_config_value(name: str, value: Any, params: TrussParams = DEFAULT_PARAMS) -> str | None:
+    """Why ``value`` is not valid for config field ``name`` (None: valid).
+
+    The node's parameter callback uses this, so YAML and runtime changes are checked alike.
+    """
+    if name in ("interface", "channel"):
+        if not isinstance(value, str) or not value:
+            return f"must be a non-empty string, got {value!r}"
+        return None
+    int_ranges: dict[str, tuple[int, int]] = {
+        "heartbeat_timeout_periods": (2, 500),
+        "feedback_timeout_periods": (2, 500),
+        "command_timeout_periods": (1, 500),
+        "stuck_periods": (5, 5000),
+        "garbled_limit": (0, 10_000),
+        "enable_grace_periods": (1, 500),
+    }
+    if name == "bitrate":
+        if not isinstance(value, int) or isinstance(value, bool) or value not in VALID_BITRATES:
+            return f"must be one of {VALID_BITRATES} bit/s, got {value!r}"
+        return None
+    if name in int_ranges:
+        lo, hi = int_ranges[name]
+        if not isinstance(value, int) or isinstance(value, bool):
+            return f"must be an integer, got {type(value).__name__} {value!r}"
+        if not lo <= value <= hi:
+            return f"must be in [{lo}, {hi}], got {value}"
+        return None
+    float_ranges: dict[str, tuple[float, float]] = {
+        "rate_hz": (1.0, 500.0),
+        "heartbeat_hz": (0.5, 100.0),
+        "member_rate_max": (1e-6, params.member_rate_unloaded),
+        "wheel_speed_max": (1e-3, params.wheel_speed_max),
+        "length_margin": (0.0, 0.25 * params.stroke),
+        "stuck_min_rate": (1e-6, params.member_rate_max),
+        "stuck_fraction": (0.0, 1.0),
+        "overcurrent_force": (1.0, 10.0 * params.member_force_max),
+        "overcurrent_torque": (0.01, 10.0 * params.wheel_torque_max),
+        "reopen_backoff_min": (0.001, 60.0),
+        "reopen_backoff_max": (0.001, 600.0),
+    }
+    if name in float_ranges:
+        lo_f, hi_f = float_ranges[name]
+        if not _num(value):
+            return f"must be a number, got {type(value).__name__} {value!r}"
+        if not math.isfinite(float(value)) or not lo_f <= float(value) <= hi_f:
+            return f"must be in [{lo_f:g}, {hi_f:g}], got {value}"
+        return None
+    return f"unknown bridge parameter {name!r}"
+
+
+# --------------------------------------------------------------------------------------------
+# Values
+# --------------------------------------------------------------------------------------------
+
+
+class Severity(IntEnum):
+    """Same numbers as diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+
+
+class FaultCode(StrEnum):
+    ESTOP = "estop"
+    MODULE_SILENT = "module_silent"
+    FEEDBACK_LOST = "feedback_lost"
+    STUCK = "stuck_member"
+    OVER_CURRENT = "over_current"
+    MODULE_FAULT = "module_fault"
+    MODULE_DISABLED = "module_disabled"
+    GARBLED_FRAME = "garbled_frame"
+    GARBLED_BURST = "garbled_burst"
+    BUS_ERROR = "bus_error"
+    BUS_OFF = "bus_off"
+    BUS_RECOVERED = "bus_recovered"
+    COMMAND_CLAMPED = "command_clamped"
+    COMMAND_INVALID = "command_invalid"
+    COMMAND_TIMEOUT = "command_timeout"
+    FK_FAILED = "fk_failed"
+    RESET = "reset"
+
+
+@dataclass(frozen=True)
+class FaultEvent:
+    stamp: float  # bridge time [s]
+    code: FaultCode
+    severity: Severity
+    message: str
+    node_id: int | None = None
+    latched: bool = False  # motion stays stopped until reset()
+
+    def describe(self) -> str:
+        where = f" [{module_name(self.node_id)}]" if self.node_id is not None else ""
+        return f"{self.code}{where}: {self.message}"
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatorCommand:
+    member_rates: FloatArray  # (21,) m/s
+    wheel_speeds: FloatArray  # (4,) rad/s
+    stop: bool = False
+    length_targets: FloatArray | None = None  # (21,) pin-to-pin m: POSITION mode instead
+
+
+@dataclass(frozen=True, eq=False)
+class StateSample:
+    stamp: float  # bridge time of the cycle [s]
+    lengths: FloatArray  # (21,) pin-to-pin [m]
+    rates: FloatArray  # (21,) [m/s]
+    forces: FloatArray  # (21,) [N], + tension
+    wheel_speeds: FloatArray  # (4,) [rad/s]
+    wheel_torques: FloatArray  # (4,) [N m]
+    nodes: FloatArray  # (9, 3) [m]
+    fk_success: bool
+    fk_residual: float
+    fk_message: str
+    motion_allowed: bool
+
+
+@dataclass(frozen=True)
+class ModuleReport:
+    node_id: int
+    name: str
+    state: ModuleState | None  # None: never heard from
+    faults: ModuleFault
+    heartbeat_age: float  # s since the last heartbeat (inf: never)
+    feedback_age: float  # s since the last valid feedback (inf: never)
+    garbled: int
+    sequence_errors: int
+    position: float  # member extension [m] / wheel angle [rad] (nan: none yet)
+    velocity: float
+
+
+@dataclass(frozen=True)
+class BridgeStatus:
+    stamp: float
+    bus_open: bool
+    motion_allowed: bool
+    estop: bool
+    command_fresh: bool
+    latched: tuple[FaultEvent, ...]
+    warnings: tuple[FaultEvent, ...]
+    modules: tuple[ModuleReport, ...]
+    counters: dict[str, int]
+
+
+@dataclass(frozen=True, eq=False)
+class CycleResult:
+    sample: StateSample | None
+    events: tuple[FaultEvent, ...]
+    frames_sent: int
+    holding: bool  # every module was told to hold this cycle
+
+
+class FKLike(Protocol):
+    nodes: Any
+    residual: float
+    success: bool
+    message: str
+
+
+FKFunction = Callable[[FloatArray, FloatArray], FKLike]
+
+
+@dataclass(frozen=True)
+class GuessFK:
+    """Stand-in FK result: the guess itself (used when the truss FK is not available)."""
+
+    nodes: FloatArray
+    residual: float = math.nan
+    iterations: int = 0
+    success: bool = False
+    message: str = "forward kinematics unavailable: guess returned"
+
+
+def guess_only_fk(lengths: FloatArray, guess_nodes: FloatArray) -> GuessFK:
+    return GuessFK(np.array(guess_nodes, dtype=float))
+
+
+def load_forward_kinematics() -> FKFunction:
+    """``geotruss_planner.truss.kinematics.forward_kinematics``, or :func:`guess_only_fk`.
+
+    Measured lengths may lie a little outside the nominal stroke (encoder at an end-stop, soft
+    limits in simulation), so the stroke check is switched off where the FK offers it.
+    """
+    try:
+        from geotruss_planner.truss.kinematics import forward_kinematics
+    except ImportError:
+        return guess_only_fk
+    if "check_stroke" not in inspect.signature(forward_kinematics).parameters:
+        fk: FKFunction = forward_kinematics
+        return fk
+
+    def measured_fk(lengths: FloatArray, guess_nodes: FloatArray) -> FKLike:
+        result: FKLike = forward_kinematics(lengths, guess_nodes, check_stroke=False)
+        return result
+
+    return measured_fk
+
+
+# --------------------------------------------------------------------------------------------
+# Bridge
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Track:
+    """Bridge-side bookkeeping of one module (internal, mutable)."""
+
+    node_id: int
+    last_heartbeat: float = -math.inf
+    last_feedback: float = -math.inf
+    heartbeat_seen: bool = False
+    feedback: MemberFeedback | WheelFeedback | None = None
+    state: ModuleState | None = None
+    counter: int | None = None
+    garbled: int = 0
+    garbled_times: deque[float] = field(default_factory=deque)
+    last_garbled_report: float = -math.inf
+    sequence_errors: int = 0
+    stuck_window: deque[tuple[float, float]] = field(default_factory=deque)  # (cmd rate, pos)
+
+
+BusFactory = Callable[[], can.BusABC]
+
+_ERROR_FRAME_BUSOFF = 0x40  # linux/can/error.h CAN_ERR_BUSOFF
+_MAX_FRAMES_PER_CYCLE = 2000
+
+
+class HardwareBridge:
+    """ROS-free core of the hardware bridge.  Not thread-safe: call from one thread."""
+
+    def __init__(
+        self,
+        config: BridgeConfig,
+        bus_factory: BusFactory | None = None,
+        fk: FKFunction | None = None,
+    ) -> None:
+        self.config = config
+        self._factory = bus_factory if bus_factory is not None else self._default_factory
+        self._fk: FKFunction = fk if fk is not None else load_forward_kinematics()
+        self.codec = Codec()
+        p = config.params
+        self._ext_max = p.length_max - p.length_min
+        self.bus: can.BusABC | None = None
+        self._tracks = {n: _Track(n) for n in MODULE_NODE_IDS}
+        self._latched: dict[tuple[FaultCode, int | None], FaultEvent] = {}
+        self._warnings: dict[tuple[FaultCode, int | None], FaultEvent] = {}
+        self._events: list[FaultEvent] = []
+        self._estop = False
+        self._enabled = False
+        self._grace_until = -math.inf
+        self._command: ActuatorCommand | None = None
+        self._command_time = -math.inf
+        self._clamped_channels: frozenset[int] = frozenset()
+        self._nodes = nominal_nodes(p)
+        self._cycle_count = 0
+        self._sp_counter = 0
+        self._hb_counter = 0
+        self._estop_seq = 0
+        self._backoff = config.reopen_backoff_min
+        self._next_reopen = math.inf
+        self._bus_ok_since = -math.inf
+        self._now = 0.0
+        self._last_error_report = -math.inf
+        self.last_sent_rates = np.zeros(N_MEMBERS)
+        self.last_sent_speeds = np.zeros(N_WHEELS)
+        self.counters: dict[str, int] = {
+            k: 0
+            for k in (
+                "cycles",
+                "frames_tx",
+                "frames_rx",
+                "garbled",
+                "sequence_errors",
+                "error_frames",
+                "bus_errors",
+                "reopen_attempts",
+                "reopens",
+                "commands",
+                "commands_clamped",
+                "commands_invalid",
+                "command_timeouts",
+                "estops",
+                "fk_failures",
+                "samples",
+            )
+        }
+
+    # -- bus ------------------------------------------------------------------------------
+
+    def _default_factory(self) -> can.BusABC:
+        c = self.config
+        kwargs: dict[str, Any] = {"interface": c.interface, "channel": c.channel}
+        if c.interface != "socketcan":  # socketcan's bit rate is set on the link (ip link)
+            kwargs["bitrate"] = c.bitrate
+        return can.Bus(**kwargs)
+
+    @property
+    def bus_open(self) -> bool:
+        return self.bus is not None
+
+    def open(self, now: float) -> None:
+        """Open the bus (raises :class:`BusError` if it cannot be opened)."""
+        self._now = now
+        if self.bus is not None:
+            return
+        try:
+            self.bus = self._factory()
+        except (can.CanError, OSError, ValueError, ImportError) as err:
+            raise BusError(
+                f"cannot open CAN bus {self.config.interface}:{self.config.channel}: {err}"
+            ) from err
+        self._bus_ok_since = now
+        self._next_reopen = math.inf
+        self._restart_supervision(now)
+
+    def close(self, now: float) -> None:
+        """Tell every module to hold and disable (best effort), then close the bus."""
+        self._now = now
+        if self.bus is not None:
+            self._send_hold_all()
+            self._send(Enable(0, enable=False))
+        self._enabled = False
+        self._shutdown_bus()
+        self._next_reopen = math.inf
+
+    def _shutdown_bus(self) -> None:
+        bus, self.bus = self.bus, None
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except (can.CanError, OSError):
+                pass
+
+    def _bus_failure(self, code: FaultCode, err: BaseException | str) -> None:
+        """Report a bus failure, close the bus and schedule a reopen with backoff."""
+        if isinstance(err, BaseException):
+            wrapped = BusError(f"{type(err).__name__}: {err}")
+            wrapped.__cause__ = err
+            text = str(wrapped)
+        else:
+            text = err
+        self.counters["bus_errors"] += 1
+        self._latch(code, None, f"{text}; motion stopped, reopening in {self._backoff:.2f} s")
+        self._shutdown_bus()
+        self._next_reopen = self._now + self._backoff
+        self._backoff = min(2.0 * self._backoff, self.config.reopen_backoff_max)
+
+    def _try_reopen(self, now: float) -> None:
+        if now < self._next_reopen:
+            return
+        self.counters["reopen_attempts"] += 1
+        try:
+            self.bus = self._factory()
+        except (can.CanError, OSError, ValueError, ImportError) as err:
+            self._next_reopen = now + self._backoff
+            self._emit(
+                FaultCode.BUS_ERROR,
+                Severity.ERROR,
+                f"reopen failed ({type(err).__name__}: {err}); next try in {self._backoff:.2f} s",
+            )
+            self._backoff = min(2.0 * self._backoff, self.config.reopen_backoff_max)
+            return
+        self.counters["reopens"] += 1
+        self._next_reopen = math.inf
+        self._bus_ok_since = now
+        self._restart_supervision(now)
+        self._emit(
+            FaultCode.BUS_RECOVERED,
+            Severity.WARN,
+            "bus reopened; modules held until reset",
+        )
+
+    def _restart_supervision(self, now: float) -> None:
+        """Give every module a fresh timeout budget (after open / reopen / reset)."""
+        for t in self._tracks.values():
+            t.last_heartbeat = now
+            t.last_feedback = now
+            t.garbled_times.clear()
+            t.stuck_window.clear()
+            t.counter = None
+        self._grace_until = now + self.config.enable_grace_periods * self.config.period
+
+    def _send(self, frame: Frame) -> bool:
+        if self.bus is None:
+            return False
+        try:
+            msg = self.codec.encode(frame)
+        except ProtocolError as err:  # a bug, not a bus fault: report, keep going
+            self._emit(FaultCode.COMMAND_INVALID, Severity.ERROR, f"cannot encode: {err}")
+            return False
+        try:
+            self.bus.send(msg, timeout=0.0)
+        except (can.CanError, OSError) as err:
+            self._bus_failure(FaultCode.BUS_ERROR, err)
+            return False
+        self.counters["frames_tx"] += 1
+        return True
+
+    # -- events -----------------------------------------------------------------------------
+
+    def _emit(
+        self, code: FaultCode, severity: Severity, message: str, node: int | None = None
+    ) -> FaultEvent:
+        ev = FaultEvent(self._now, code, severity, message, node, latched=False)
+        self._events.append(ev)
+        return ev
+
+    def _latch(self, code: FaultCode, node: int | None, message: str) -> None:
+        key = (code, node)
+        if key in self._latched:
+            return
+        ev = FaultEvent(self._now, code, Severity.ERROR, message, node, latched=True)
+        self._latched[key] = ev
+        self._events.append(ev)
+
+    def _warn(self, code: FaultCode, node: int | None, message: str) -> None:
+        key = (code, node)
+        if key in self._warnings:
+            return
+        ev = FaultEvent(self._now, code, Severity.WARN, message, node)
+        self._warnings[key] = ev
+        self._events.append(ev)
+
+    def _unwarn(self, code: FaultCode, node: int | None, message: str) -> None:
+        if self._warnings.pop((code, node), None) is not None:
+            self._events.append(FaultEvent(self._now, code, Severity.OK, message, node))
+
+    def drain_events(self) -> tuple[FaultEvent, ...]:
+        events, self._events = tuple(self._events), []
+        return events
+
+    # -- commands -----------------------------------------------------------------------------
+
+    @property
+    def motion_allowed(self) -> bool:
+        return self.bus is not None and self._enabled and not self._estop and not self._latched
+
+    def set_command(self, cmd: ActuatorCommand, now: float) -> ActuatorCommand:
+        """Validate and clamp a command; returns the command as it will be applied."""
+        self._now = now
+        self.counters["commands"] += 1
+        p, c = self.config.params, self.config
+        rates = np.asarray(cmd.member_rates, dtype=float)
+        speeds = np.asarray(cmd.wheel_speeds, dtype=float)
+        targets = None if cmd.length_targets is None else np.asarray(cmd.length_targets, float)
+        problems = []
+        if rates.shape != (N_MEMBERS,):
+            problems.append(f"member_rates shape {rates.shape} != (21,)")
+        if speeds.shape != (N_WHEELS,):
+            problems.append(f"wheel_speeds shape {speeds.shape} != (4,)")
+        if targets is not None and targets.shape != (N_MEMBERS,):
+            problems.append(f"length_targets shape {targets.shape} != (21,)")
+        if not problems:
+            arrays = [rates, speeds] + ([] if targets is None else [targets])
+            if not all(np.all(np.isfinite(a)) for a in arrays):
+                problems.append("non-finite values")
+        if problems:
+            self.counters["commands_invalid"] += 1
+            self._emit(
+                FaultCode.COMMAND_INVALID,
+                Severity.WARN,
+                "command rejected (" + "; ".join(problems) + "): modules held",
+            )
+            held = ActuatorCommand(np.zeros(N_MEMBERS), np.zeros(N_WHEELS), stop=True)
+            self._command, self._command_time = held, now
+            return held
+        clamped_rates = np.clip(rates, -c.member_rate_max, c.member_rate_max)
+        clamped_speeds = np.clip(speeds, -c.wheel_speed_max, c.wheel_speed_max)
+        mask = np.concatenate([clamped_rates != rates, clamped_speeds != speeds])
+        if targets is not None:
+            lo, hi = p.length_min + c.length_margin, p.length_max - c.length_margin
+            clamped_targets = np.clip(targets, lo, hi)
+            mask[:N_MEMBERS] |= clamped_targets != targets
+            targets = clamped_targets
+        applied = ActuatorCommand(clamped_rates, clamped_speeds, bool(cmd.stop), targets)
+        self._note_clamp(mask, rates, speeds)
+        self._command, self._command_time = applied, now
+        return applied
+
+    def _note_clamp(self, mask: BoolArray, rates: FloatArray, speeds: FloatArray) -> None:
+        channels = frozenset(int(i) for i in np.flatnonzero(mask))
+        if channels:
+            self.counters["commands_clamped"] += 1
+        new = channels - self._clamped_channels
+        if new:
+            parts = []
+            for i in sorted(new)[:6]:
+                if i < N_MEMBERS:
+                    parts.append(f"member {i} rate {rates[i]:+.4f} m/s")
+                else:
+                    parts.append(f"wheel {i - N_MEMBERS} speed {speeds[i - N_MEMBERS]:+.3f} rad/s")
+            more = f" (+{len(new) - 6} more)" if len(new) > 6 else ""
+            self._warnings.pop((FaultCode.COMMAND_CLAMPED, None), None)
+            self._warn(
+                FaultCode.COMMAND_CLAMPED,
+                None,
+                f"command outside its limits, clamped to |rate| <= "
+                f"{self.config.member_rate_max} m/s, |speed| <= {self.config.wheel_speed_max} "
+                "rad/s: " + ", ".join(parts) + more,
+            )
+        elif not channels and self._clamped_channels:
+            self._unwarn(FaultCode.COMMAND_CLAMPED, None, "commands within limits again")
+        self._clamped_channels = channels
+
+    def emergency_stop(self, now: float, reason: str = "emergency stop requested") -> bool:
+        """Latch the e-stop and broadcast it now.  Returns whether the frame went out."""
+        self._now = now
+        self.counters["estops"] += 1
+        self._estop = True
+        self._latch(FaultCode.ESTOP, None, reason)
+        sent = self._send_estop()
+        self._send_hold_all()
+        return sent
+
+    def _send_estop(self) -> bool:
+        self._estop_seq = (self._estop_seq + 1) & 0xFF
+        return self._send(EStop(EStopCommand.STOP, self._estop_seq))
+
+    def enable(self, now: float) -> None:
+        """Enable every module (on activation)."""
+        self._now = now
+        self._enabled = True
+        self._grace_until = now + self.config.enable_grace_periods * self.config.period
+        self._send(Enable(0, enable=True))
+
+    def disable(self, now: float) -> None:
+        """Hold and disable every module (on deactivation)."""
+        self._now = now
+        self._enabled = False
+        self._send_hold_all()
+        self._send(Enable(0, enable=False))
+
+    def reset(self, now: float) -> tuple[bool, str]:
+        """Clear latched faults and release the e-stop, if no fault cause persists."""
+        self._now = now
+        if self.bus is None:
+            return False, "bus is not open"
+        silent = [
+            module_name(n)
+            for n, t in self._tracks.items()
+            if now - t.last_heartbeat > self.config.heartbeat_timeout_periods * self.config.period
+        ]
+        if silent:
+            return False, "modules still silent: " + ", ".join(silent)
+        cleared = sorted(ev.describe() for ev in self._latched.values())
+        self._latched.clear()
+        self._estop = False
+        self._send(EStop(EStopCommand.RELEASE, self._estop_seq))
+        self._send(Enable(0, enable=self._enabled, clear_faults=True))
+        self._restart_supervision(now)
+        self._backoff = self.config.reopen_backoff_min
+        msg = "reset: cleared " + ("; ".join(cleared) if cleared else "nothing")
+        self._emit(FaultCode.RESET, Severity.OK, msg)
+        return True, msg
+
+    # -- receive ------------------------------------------------------------------------------
+
+    def _receive(self) -> None:
+        for _ in range(_MAX_FRAMES_PER_CYCLE):
+            if self.bus is None:
+                return
+            try:
+                msg = self.bus.recv(timeout=0.0)
+            except (can.CanError, OSError) as err:
+                self._bus_failure(FaultCode.BUS_ERROR, err)
+                return
+            if msg is None:
+                return
+            self.counters["frames_rx"] += 1
+            if msg.is_error_frame:
+                self._error_frame(msg)
+                continue
+            try:
+                frame = self.codec.decode(msg)
+                self._check_plausible(frame)
+            except ProtocolError as err:
+                self._garbled(msg, err)
+                continue
+            self._accept(frame)
+
+    def _error_frame(self, msg: can.Message) -> None:
+        self.counters["error_frames"] += 1
+        if msg.arbitration_id & _ERROR_FRAME_BUSOFF:
+            self._bus_failure(FaultCode.BUS_OFF, "controller reported bus-off")
+        elif self._now - self._last_error_report >= 1.0:
+            self._last_error_report = self._now
+            self._emit(
+                FaultCode.BUS_ERROR,
+                Severity.WARN,
+                f"error frame class 0x{msg.arbitration_id:03X} data {bytes(msg.data).hex()} "
+                f"({self.counters['error_frames']} so far)",
+            )
+
+    def _check_plausible(self, frame: Frame) -> None:
+        tol = 0.002
+        if isinstance(frame, MemberFeedback) and not -tol <= frame.position <= self._ext_max + tol:
+            raise ProtocolError(f"implausible member position {frame.position:.6f} m")
+        if isinstance(frame, WheelFeedback):
+            if abs(frame.speed) > 2.0 * self.config.params.wheel_speed_max:
+                raise ProtocolError(f"implausible wheel speed {frame.speed:.3f} rad/s")
+
+    def _garbled(self, msg: can.Message, err: ProtocolError) -> None:
+        self.counters["garbled"] += 1
+        node = msg.arbitration_id & NODE_ID_MASK
+        base = msg.arbitration_id & ~NODE_ID_MASK
+        track = (
+            self._tracks.get(node)
+            if base in (FEEDBACK_BASE, HEARTBEAT_BASE) and not msg.is_extended_id
+            else None
+        )
+        if track is None:
+            self._emit(FaultCode.GARBLED_FRAME, Severity.WARN, f"frame ignored: {err}")
+            return
+        track.garbled += 1
+        track.garbled_times.append(self._now)
+        while track.garbled_times and track.garbled_times[0] < self._now - 1.0:
+            track.garbled_times.popleft()
+        if self._now - track.last_garbled_report >= 1.0:
+            track.last_garbled_report = self._now
+            self._emit(
+                FaultCode.GARBLED_FRAME,
+                Severity.WARN,
+                f"frame ignored: {err} ({track.garbled} so far)",
+                track.node_id,
+            )
+        if len(track.garbled_times) > self.config.garbled_limit:
+            self._latch(
+                FaultCode.GARBLED_BURST,
+                track.node_id,
+                f"{len(track.garbled_times)} garbled frames within 1 s: motion stopped",
+            )
+
+    def _accept(self, frame: Frame) -> None:
+        match frame:
+            case Heartbeat(node_id=n) if n in self._tracks:
+                t = self._tracks[n]
+                t.last_heartbeat = self._now
+                t.heartbeat_seen = True
+                t.state = frame.state
+            case MemberFeedback(node_id=n) | WheelFeedback(node_id=n) if n in self._tracks:
+                t = self._tracks[n]
+                if t.counter is not None and frame.status.counter != (t.counter + 1) & 0xF:
+                    t.sequence_errors += 1
+                    self.counters["sequence_errors"] += 1
+                t.counter = frame.status.counter
+                t.feedback = frame
+                t.state = frame.status.state
+                t.last_feedback = self._now
+            case _:
+                pass  # our own frames echoed by another bridge, e-stop from elsewhere
+
+    # -- supervision -----------------------------------------------------------------------------
+
+    def _supervise(self, now: float) -> None:
+        c = self.config
+        hb_limit = c.heartbeat_timeout_periods * c.period + 1e-9
+        fb_limit = c.feedback_timeout_periods * c.period + 1e-9
+        in_grace = now < self._grace_until
+        for n, t in self._tracks.items():
+            if now - t.last_heartbeat > hb_limit:
+                self._latch(
+                    FaultCode.MODULE_SILENT,
+                    n,
+                    f"no heartbeat for {now - t.last_heartbeat:.3f} s "
+                    f"(> {c.heartbeat_timeout_periods} periods): all motion stopped",
+                )
+            if now - t.last_feedback > fb_limit:
+                self._latch(
+                    FaultCode.FEEDBACK_LOST,
+                    n,
+                    f"no valid feedback for {now - t.last_feedback:.3f} s "
+                    f"(> {c.feedback_timeout_periods} periods): all motion stopped",
+                )
+            fb = t.feedback
+            if fb is None:
+                continue
+            faults = fb.status.faults
+            load = fb.force if isinstance(fb, MemberFeedback) else fb.torque
+            limit = c.overcurrent_force if isinstance(fb, MemberFeedback) else c.overcurrent_torque
+            if faults & ModuleFault.OVER_CURRENT or abs(load) > limit:
+                unit = "N" if isinstance(fb, MemberFeedback) else "N m"
+                self._latch(
+                    FaultCode.OVER_CURRENT,
+                    n,
+                    f"load estimate {load:+.2f} {unit} (limit {limit:.2f}), module fault bits "
+                    f"{faults!r}: all motion stopped",
+                )
+            other = faults & ~ModuleFault.OVER_CURRENT
+            if other or fb.status.state == ModuleState.FAULT:
+                self._latch(
+                    FaultCode.MODULE_FAULT,
+                    n,
+                    f"module state {fb.status.state.name}, fault bits {faults!r}",
+                )
+            if (
+                not in_grace
+                and self._enabled
+                and not self._estop
+                and fb.status.state in (ModuleState.DISABLED, ModuleState.BOOT, ModuleState.ESTOP)
+            ):
+                self._latch(
+                    FaultCode.MODULE_DISABLED,
+                    n,
+                    f"module reports {fb.status.state.name} while enabled (rebooted or "
+                    "e-stopped locally)",
+                )
+
+    def _check_stuck(self, rates_sent: FloatArray) -> None:
+        """Window of (rate sent last period, encoder now); the rate drives the next entry."""
+        c = self.config
+        for n in MEMBER_NODE_IDS:
+            t = self._tracks[n]
+            fb = t.feedback
+            i = member_index(n)
+            if not isinstance(fb, MemberFeedback):
+                t.stuck_window.clear()
+                continue
+            t.stuck_window.append((float(rates_sent[i]), fb.position))
+            while len(t.stuck_window) > c.stuck_periods:
+                t.stuck_window.popleft()
+            if len(t.stuck_window) < c.stuck_periods:
+                continue
+            cmds = [r for r, _ in t.stuck_window]
+            if not (
+                all(r >= c.stuck_min_rate for r in cmds)
+                or all(r <= -c.stuck_min_rate for r in cmds)
+            ):
+                continue
+            expected = sum(abs(r) for r in cmds[1:]) * c.period
+            moved = abs(t.stuck_window[-1][1] - t.stuck_window[0][1])
+            if moved < c.stuck_fraction * expected:
+                self._latch(
+                    FaultCode.STUCK,
+                    n,
+                    f"commanded {expected * 1e3:.2f} mm over {c.stuck_periods} periods, encoder "
+                    f"moved {moved * 1e3:.3f} mm: all motion stopped",
+                )
+
+    # -- set-points -------------------------------------------------------------------------------
+
+    def _send_hold_all(self) -> int:
+        sent = 0
+        self._sp_counter = (self._sp_counter + 1) & 0xF
+        for n in MODULE_NODE_IDS:
+            frame: Frame = (
+                MemberSetpoint(n, MemberMode.HOLD, 0.0, 0.0, self._sp_counter)
+                if is_member(n)
+                else WheelSetpoint(n, WheelMode.HOLD, 0.0, self._sp_counter)
+            )
+            sent += int(self._send(frame))
+        self.last_sent_rates = np.zeros(N_MEMBERS)
+        self.last_sent_speeds = np.zeros(N_WHEELS)
+        return sent
+
+    def _send_command(self, cmd: ActuatorCommand) -> int:
+        c, p = self.config, self.config.params
+        rates = np.array(cmd.member_rates, dtype=float)
+        # No outward motion within length_margin of a stroke end (measured length).
+        for n in MEMBER_NODE_IDS:
+            fb, i = self._tracks[n].feedback, member_index(n)
+            if not isinstance(fb, MemberFeedback):
+                continue
+            near_high = fb.position >= self._ext_max - c.length_margin
+            near_low = fb.position <= c.length_margin
+            if (near_high and rates[i] > 0.0) or (near_low and rates[i] < 0.0):
+                self._warn(
+                    FaultCode.COMMAND_CLAMPED,
+                    n,
+                    f"rate {rates[i]:+.4f} m/s into the stroke end (extension "
+                    f"{fb.position * 1e3:.2f} mm of {self._ext_max * 1e3:.1f}): clamped to 0",
+                )
+                rates[i] = 0.0
+            else:
+                self._unwarn(FaultCode.COMMAND_CLAMPED, n, "away from the stroke end")
+        self._sp_counter = (self._sp_counter + 1) & 0xF
+        sent = 0
+        for n in MEMBER_NODE_IDS:
+            i = member_index(n)
+            if cmd.length_targets is not None:
+                target = float(cmd.length_targets[i]) - p.length_min
+                frame: Frame = MemberSetpoint(n, MemberMode.POSITION, 0.0, target, self._sp_counter)
+            else:
+                frame = MemberSetpoint(n, MemberMode.RATE, float(rates[i]), 0.0, self._sp_counter)
+            sent += int(self._send(frame))
+        for n in WHEEL_NODE_IDS:
+            k = wheel_index(n)
+            frame = WheelSetpoint(n, WheelMode.SPEED, float(cmd.wheel_speeds[k]), self._sp_counter)
+            sent += int(self._send(frame))
+        self.last_sent_rates = rates if cmd.length_targets is None else np.zeros(N_MEMBERS)
+        self.last_sent_speeds = np.array(cmd.wheel_speeds, dtype=float)
+        return sent
+
+    # -- cycle ---------------------------------------------------------------------------------
+
+    def cycle(self, now: float) -> CycleResult:
+        """One 50 Hz period.  Never raises for bus or protocol faults (they become events)."""
+        self._now = now
+        self._cycle_count += 1
+        self.counters["cycles"] += 1
+        c = self.config
+        tx0 = self.counters["frames_tx"]
+        if self.bus is None:
+            self._try_reopen(now)
+        if self.bus is None:
+            return CycleResult(None, self.drain_events(), 0, True)
+        if now - self._bus_ok_since > 5.0:
+            self._backoff = c.reopen_backoff_min
+        self._receive()
+        if self.bus is not None:
+            self._supervise(now)
+            self._check_stuck(self.last_sent_rates)  # last period's command vs. this feedback
+
+        fresh = now - self._command_time <= c.command_timeout_periods * c.period + 1e-9
+        if self._command is not None and not fresh:
+            if (FaultCode.COMMAND_TIMEOUT, None) not in self._warnings:
+                self.counters["command_timeouts"] += 1
+            self._warn(
+                FaultCode.COMMAND_TIMEOUT,
+                None,
+                f"no command for > {c.command_timeout_periods} periods: modules told to hold",
+            )
+        elif fresh:
+            self._unwarn(FaultCode.COMMAND_TIMEOUT, None, "commands resumed")
+
+        hold = not self.motion_allowed or self._command is None or not fresh or self._command.stop
+        if self.bus is not None:
+            if self._estop:
+                self._send_estop()
+            if hold:
+                self._send_hold_all()
+            else:
+                assert self._command is not None
+                self._send_command(self._command)
+            every = max(1, round(c.rate_hz / c.heartbeat_hz))
+            if self._cycle_count % every == 0:
+                self._hb_counter = (self._hb_counter + 1) & 0xFF
+                state = (
+                    ModuleState.ENABLED
+                    if self.motion_allowed
+                    else (
+                        ModuleState.ESTOP
+                        if self._estop
+                        else ModuleState.FAULT
+                        if self._latched
+                        else ModuleState.DISABLED
+                    )
+                )
+                self._send(Heartbeat(0, state, self._hb_counter))
+        sample = self._sample(now) if self.bus is not None else None
+        return CycleResult(sample, self.drain_events(), self.counters["frames_tx"] - tx0, hold)
+
+    def _sample(self, now: float) -> StateSample | None:
+        c, p = self.config, self.config.params
+        fb_limit = c.feedback_timeout_periods * c.period + 1e-9
+        lengths = np.empty(N_MEMBERS)
+        rates = np.empty(N_MEMBERS)
+        forces = np.empty(N_MEMBERS)
+        speeds = np.empty(N_WHEELS)
+        torques = np.empty(N_WHEELS)
+        for n, t in self._tracks.items():
+            fb = t.feedback
+            if fb is None or now - t.last_feedback > fb_limit:
+                return None
+            if isinstance(fb, MemberFeedback):
+                i = member_index(n)
+                lengths[i] = p.length_min + fb.position  # 0.342 + extension + 2 hub offsets
+                rates[i] = fb.velocity
+                forces[i] = fb.force
+            else:
+                k = wheel_index(n)
+                speeds[k] = fb.speed
+                torques[k] = fb.torque
+        try:
+            res = self._fk(lengths, self._nodes)
+            nodes = np.asarray(res.nodes, dtype=float).reshape(-1, 3)
+            ok, residual, message = bool(res.success), float(res.residual), str(res.message)
+            if nodes.shape != self._nodes.shape or not np.all(np.isfinite(nodes)):
+                ok, message = False, f"FK returned unusable nodes {nodes.shape}"
+        except Exception as err:  # noqa: BLE001 - FK is foreign code; a failure must not stop us
+            ok, residual, message, nodes = False, math.nan, f"FK raised {err!r}", self._nodes
+        if ok:
+            self._nodes = nodes
+            self._unwarn(FaultCode.FK_FAILED, None, "forward kinematics converges again")
+        else:
+            self.counters["fk_failures"] += 1
+            self._warn(FaultCode.FK_FAILED, None, f"{message}; previous nodes kept")
+            nodes = self._nodes
+        self.counters["samples"] += 1
+        return StateSample(
+            now,
+            lengths,
+            rates,
+            forces,
+            speeds,
+            torques,
+            nodes.copy(),
+            ok,
+            residual,
+            message,
+            self.motion_allowed,
+        )
+
+    # -- status --------------------------------------------------------------------------------
+
+    def status(self, now: float) -> BridgeStatus:
+        c = self.config
+        modules = []
+        for n, t in self._tracks.items():
+            fb = t.feedback
+            modules.append(
+                ModuleReport(
+                    node_id=n,
+                    name=module_name(n),
+                    state=t.state,
+                    faults=fb.status.faults if fb is not None else ModuleFault.NONE,
+                    heartbeat_age=now - t.last_heartbeat if t.heartbeat_seen else math.inf,
+                    feedback_age=now - t.last_feedback if fb is not None else math.inf,
+                    garbled=t.garbled,
+                    sequence_errors=t.sequence_errors,
+                    position=(
+                        math.nan
+                        if fb is None
+                        else fb.position
+                        if isinstance(fb, MemberFeedback)
+                        else fb.angle
+                    ),
+                    velocity=(
+                        math.nan
+                        if fb is None
+                        else fb.velocity
+                        if isinstance(fb, MemberFeedback)
+                        else fb.speed
+                    ),
+                )
+            )
+        fresh = now - self._command_time <= c.command_timeout_periods * c.period + 1e-9
+        return BridgeStatus(
+            stamp=now,
+            bus_open=self.bus is not None,
+            motion_allowed=self.motion_allowed,
+            estop=self._estop,
+            command_fresh=fresh,
+            latched=tuple(self._latched.values()),
+            warnings=tuple(self._warnings.values()),
+            modules=tuple(modules),
+            counters=dict(self.counters),
+        )
