@@ -174,6 +174,33 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
     )  # fmt: skip
 
 
+MAX_BISECTIONS = 3  # adaptive continuation depth: up to 2**3 sub-steps between two knots
+
+
+def _solve_continued(
+    spec: KnotSpec, cur: ConfigSolution | None, cur_nodes: FloatArray, l_start: FloatArray,
+    l_nom: FloatArray, height: float, opt: PlannerOptions, params: TrussParams, depth: int = 0,
+) -> tuple[ConfigSolution, SolveStats]:  # fmt: skip
+    """Solve a knot from the current configuration; if IPOPT fails, bisect the step: solve the
+    half-way targets first and continue from there (adaptive continuation).  The intermediate
+    solves are not knots, but their cost is counted."""
+    prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt)
+    init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
+    sol = solve_configuration(prob, init, warm=False, params=params)
+    if sol.success or depth >= MAX_BISECTIONS or not spec.targets:
+        return sol, sol.stats
+    half = replace(spec, targets=tuple(
+        replace(t, value=0.5 * (t.value + float(cur_nodes[t.node, t.axis]))) for t in spec.targets
+    ))  # fmt: skip
+    mid, st_mid = _solve_continued(half, cur, cur_nodes, l_start, l_nom, height, opt, params,
+                                   depth + 1)  # fmt: skip
+    if not mid.success:
+        return sol, sol.stats + st_mid
+    fin, st_fin = _solve_continued(spec, mid, mid.nodes, l_start, l_nom, height, opt, params,
+                                   depth + 1)  # fmt: skip
+    return fin, sol.stats + st_mid + st_fin
+
+
 def _solve_phase_source(
     k: int, prev: ConfigSolution | None, prev_nodes: FloatArray, l_nom: FloatArray,
     height: float, opt: PlannerOptions, params: TrussParams, method: str, reason: str,
@@ -186,10 +213,8 @@ def _solve_phase_source(
     cur, cur_nodes = prev, prev_nodes
     for seg in range(PHASE_SEGMENTS[k]):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
-            prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt)
-            init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
-            sol = solve_configuration(prob, init, warm=False, params=params)
-            stats = stats + sol.stats
+            sol, st = _solve_continued(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
+            stats = stats + st
             knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
             cur, cur_nodes = sol, sol.nodes
     name, cphase = PHASES[k]

@@ -16,8 +16,20 @@ from .geometry import MEMBERS, N_NODES, N_WHEELS, WHEEL_NODES
 
 NODE_CLEARANCE = 0.04  # m, radius of a node hub for clearance
 MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
-MEMBER_SAMPLES = (0.25, 0.5, 0.75)  # fractions along each member checked for clearance
+MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions checked for clearance
 TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
+SMOOTH_MAX_WIDTH = 0.01  # m, rounding of the step corner in the NLP's smooth clearance
+
+
+def smooth_max_conservative(a: Any, b: Any, sqrt: Callable[[Any], Any]) -> Any:
+    """A smooth lower bound of max(a, b): 1/2 (a + b + sqrt((a - b)^2 + w^2)) - w/2.
+
+    It never exceeds max(a, b), so requiring it >= 0 implies max(a, b) >= 0: the NLP sees the
+    step corner rounded by SMOOTH_MAX_WIDTH and keeps a little extra clearance there, while the
+    membership test checks the exact max.
+    """
+    w = SMOOTH_MAX_WIDTH
+    return 0.5 * (a + b + sqrt((a - b) ** 2 + w * w)) - 0.5 * w
 
 
 def contact_equalities(
@@ -54,19 +66,24 @@ def support_inequalities(
 
 
 def clearance_inequalities(
-    pos: Any, height: Any, wall_x: Any, r: float, fmax: Callable[[Any, Any], Any]
-) -> list[tuple[str, Any]]:
+    pos: Any, surfaces: tuple[Surface, ...], height: Any, wall_x: Any, r: float,
+    fmax: Callable[[Any, Any], Any],
+) -> list[tuple[str, Any]]:  # fmt: skip
     """Nodes, wheels and member sample points outside the step block and above the ground.
 
     The block is {x >= wall_x, z <= H}; a point of radius rho is clear of it when
     max(wall_x - x - rho, z - H - rho) >= 0, and clear of the ground when z - rho >= 0.
+    A wheel supported on the wall or the top is placed by its contact equality and support
+    inequality instead (its rim touches the block by definition).
     """
     out = []
     wheel_nodes = set(WHEEL_NODES)
+    on_block = {WHEEL_NODES[w] for w in range(N_WHEELS) if surfaces[w] in (Surface.WALL, Surface.TOP)}
     for n in range(N_NODES):
         rad = r if n in wheel_nodes else NODE_CLEARANCE
-        out.append((f"node {n} clear of step",
-                    fmax(wall_x - pos[n, 0] - rad, pos[n, 2] - height - rad)))  # fmt: skip
+        if n not in on_block:
+            out.append((f"node {n} clear of step",
+                        fmax(wall_x - pos[n, 0] - rad, pos[n, 2] - height - rad)))  # fmt: skip
         out.append((f"node {n} above ground", pos[n, 2] - rad))
     for e, (i, j) in enumerate(MEMBERS):
         for f in MEMBER_SAMPLES:

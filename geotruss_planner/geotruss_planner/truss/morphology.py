@@ -90,7 +90,7 @@ def check_membership(
         if abs(float(v)) > CONTACT_TOL:
             viol.append(Violation("contact", CONTACT_TOL - abs(float(v)), "m", label))
     ineq = support_inequalities(p, surfaces, step.height, step.wall_x, r)
-    ineq += clearance_inequalities(p, step.height, step.wall_x, r, np.maximum)
+    ineq += clearance_inequalities(p, surfaces, step.height, step.wall_x, r, np.maximum)
     dmin = min(float(v) for _, v in ineq)
     worst = min(ineq, key=lambda lv: float(lv[1]))
     if dmin < -CLEARANCE_TOL:

@@ -11,8 +11,8 @@ Sequence:
   start  nominal morphology, front wheel rims ``START_GAP`` from the wall, all on the ground.
   P1     front-right seating: FR lifted over the edge and set on the top.
   P2     front-left seating: FL likewise; now both front wheels are on the top.
-  P3     edge-clearance elevation: roll forward until the rear wheels reach the wall, with the
-         middle cell raised clear of the edge (the clearance inequalities force it).
+  P3     edge-clearance elevation: raise the middle bottom node MB above the step top, then
+         roll forward until it is past the edge (the rear wheels stop where the shape puts them).
   P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top.
   restoration  back to the nominal morphology with all wheels on the top.
 """
@@ -24,14 +24,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .contact import ContactPhase, Surface
-from .geometry import DEFAULT_PARAMS, FL, FR, RL, RR, WHEEL_NODES, FloatArray, TrussParams
+from .geometry import DEFAULT_PARAMS, FL, FR, MB, RL, RR, WHEEL_NODES, FloatArray, TrussParams
 from .phase_solve import PointTarget
 
 START_GAP = 0.005  # m between a front wheel rim and the wall at the start
 LIFT_CLEARANCE = 0.03  # m between a lifted wheel rim and the top surface while it passes over
 LIFT_BACKOFF = 0.01  # m a lifted wheel moves away from the wall before rising
-SEAT_BEYOND_EDGE = 0.03  # m from the edge to a seated wheel's rim
-REAR_APPROACH_GAP = 0.005  # m between a rear wheel rim and the wall at the end of P3
+SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the edge
+MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
+MB_BEYOND_EDGE = 0.05  # m past the edge the middle bottom node reaches at the end of P3
 
 G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
 
@@ -75,7 +76,7 @@ def _lift(
     x0 = min(float(start[0]), wall_x - r) - LIFT_BACKOFF
     z0 = float(start[2])
     zc = height + r + LIFT_CLEARANCE
-    x1 = wall_x + SEAT_BEYOND_EDGE + r
+    x1 = wall_x + SEAT_BEYOND_EDGE * r
     way = [
         (float(start[0]), z0),  # weight shift: wheel unloaded in place
         (x0, 0.5 * (z0 + zc)),
@@ -114,13 +115,14 @@ def phase_knots(
     if phase == 1:
         return _lift(0, p[FL], (G, T, G, G), height, wall_x, params, 0.0, 1.0)
     if phase == 2:
-        x_start = 0.5 * (p[RL, 0] + p[RR, 0])
-        x_end = wall_x - r - REAR_APPROACH_GAP
-        out = []
-        for s in (0.25, 0.5, 0.75, 1.0):
-            x = (1 - s) * x_start + s * x_end
-            out.append(KnotSpec(s, (T, T, G, G), (PointTarget(RL, 0, x), PointTarget(RR, 0, x))))
-        return out
+        x0, z0 = float(p[MB, 0]), float(p[MB, 2])
+        zc = height + MB_ELEVATION
+        x1 = wall_x + MB_BEYOND_EDGE
+        way = ((x0, 0.5 * (z0 + zc)), (x0, zc), (0.5 * (x0 + x1), zc), (x1, zc))
+        return [
+            KnotSpec(s, (T, T, G, G), (PointTarget(MB, 0, x), PointTarget(MB, 2, z)))
+            for s, (x, z) in zip((0.25, 0.5, 0.75, 1.0), way, strict=True)
+        ]
     if phase == 3:
         if segment == 0:
             return _lift(3, p[RR], (T, T, G, G), height, wall_x, params, 0.0, 0.5)

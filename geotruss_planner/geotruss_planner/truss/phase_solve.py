@@ -28,7 +28,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .constraints import clearance_inequalities, contact_equalities, support_inequalities
+from .constraints import (
+    clearance_inequalities,
+    contact_equalities,
+    smooth_max_conservative,
+    support_inequalities,
+)
 from .contact import Surface
 from .geometry import (
     DEFAULT_PARAMS,
@@ -205,7 +210,8 @@ class _CompiledProblem:
                 eq(pos[WHEEL_NODES[w], 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
-        for _, expr in clearance_inequalities(pos, h, wall, r, ca.fmax):
+        smax = lambda a, b: smooth_max_conservative(a, b, ca.sqrt)  # noqa: E731
+        for _, expr in clearance_inequalities(pos, prob.surfaces, h, wall, r, smax):
             ge(expr)
         # quasi-static balance at beta_req (eq. static_balance), tension positive
         wg = gravity_wrench(params)
