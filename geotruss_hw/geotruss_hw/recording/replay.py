@@ -52,7 +52,9 @@ class Commands:
             stamp=np.array(
                 [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs], dtype=float
             ),
-            member_rates=np.array([list(m.member_rates) for m in msgs], dtype=float).reshape(-1, 21),
+            member_rates=np.array([list(m.member_rates) for m in msgs], dtype=float).reshape(
+                -1, 21
+            ),
             wheel_speeds=np.array([list(m.wheel_speeds) for m in msgs], dtype=float).reshape(-1, 4),
         )
 
@@ -101,7 +103,9 @@ def compare_commands(
             rs = recorded.stamp[order]
             idx = np.clip(np.searchsorted(rs, fresh.stamp), 0, nr - 1)
             prev = np.clip(idx - 1, 0, nr - 1)
-            best = np.where(np.abs(rs[prev] - fresh.stamp) < np.abs(rs[idx] - fresh.stamp), prev, idx)
+            best = np.where(
+                np.abs(rs[prev] - fresh.stamp) < np.abs(rs[idx] - fresh.stamp), prev, idx
+            )
             for f_i, r_i in enumerate(best):
                 if abs(rs[r_i] - fresh.stamp[f_i]) <= tolerance_s:
                     pairs.append((int(order[r_i]), f_i))
@@ -153,7 +157,9 @@ def plan_replay(rec: Recording, topics: Sequence[str] | None) -> ReplayPlan:
         if "transient_local" in rec.channels[t].metadata.get("offered_qos_profiles", "")
         or t == "/step_plan"
     )
-    return ReplayPlan(tuple(msgs), tuple((m.log_time_ns - t0) * 1e-9 for m in msgs), chosen, latched)
+    return ReplayPlan(
+        tuple(msgs), tuple((m.log_time_ns - t0) * 1e-9 for m in msgs), chosen, latched
+    )
 
 
 def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
@@ -246,7 +252,9 @@ def main(argv: list[str] | None = None) -> int:
         description="Republish a recorded GeoTrussRover run with its original timing.",
     )
     ap.add_argument("mcap", help="the recording (RUN.mcap)")
-    ap.add_argument("--rate", type=float, default=1.0, help="time scale (2: twice as fast; 0: ASAP)")
+    ap.add_argument(
+        "--rate", type=float, default=1.0, help="time scale (2: twice as fast; 0: ASAP)"
+    )
     ap.add_argument("--topics", nargs="+", help=f"topics to republish (default {DEFAULT_TOPICS})")
     ap.add_argument("--compare", action="store_true", help="compare fresh /actuator_command")
     ap.add_argument("--match", choices=("stamp", "order"), default="stamp")
