@@ -130,6 +130,20 @@ def phase_knots(
     return [KnotSpec(s, (T, T, T, T), (), s) for s in (0.25, 0.5, 0.75, 1.0)]
 
 
+def knot_surfaces_of_phase(phase: int) -> tuple[tuple[int, int, int, int], ...]:
+    """Support surfaces (Surface values) of each knot of a phase, in order.
+
+    The surfaces depend only on the phase's structure, not on the height, so a receiver of a
+    plan message can restore them from the phase index.
+    """
+    dummy = np.zeros((9, 3))
+    out: list[tuple[int, int, int, int]] = []
+    for seg in range(PHASE_SEGMENTS[phase]):
+        for spec in phase_knots(phase, dummy, 0.1, 0.0, DEFAULT_PARAMS, seg):
+            out.append(tuple(int(s) for s in spec.surfaces))  # type: ignore[arg-type]
+    return tuple(out)
+
+
 def support_configuration_targets(
     phase: ContactPhase, height: float, wall_x: float, params: TrussParams = DEFAULT_PARAMS
 ) -> KnotSpec:
