@@ -32,7 +32,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
-from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import can
@@ -413,9 +413,14 @@ def render_dbc() -> str:
 DBC_RESOURCE = "geotruss.dbc"
 
 
+def dbc_path() -> Path:
+    """The shipped DBC file (package data, next to this module)."""
+    return Path(__file__).resolve().with_name(DBC_RESOURCE)
+
+
 def dbc_text() -> str:
-    """Text of the shipped DBC file (package data)."""
-    return resources.files("geotruss_hw").joinpath(DBC_RESOURCE).read_text(encoding="utf-8")
+    """Text of the shipped DBC file."""
+    return dbc_path().read_text(encoding="utf-8")
 
 
 @functools.cache

@@ -135,5 +135,3 @@ class Rig:
         self.bridge.close(self.t)
         self.emulator.shutdown()
         self.sniffer.shutdown()
-
-
