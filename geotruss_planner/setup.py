@@ -26,6 +26,8 @@ setup(
     entry_points={
         "console_scripts": [
             "geotruss-launch = geotruss_planner.launcher:main",
+            "geotruss-planner-node = geotruss_planner.planner_node:main",
+            "geotruss-plan = geotruss_planner.plan_cli:main",
         ],
     },
 )

@@ -10,18 +10,19 @@ from .core import (
     project_plan,
     to_step_plan,
 )
-
+from .service import PlanCache, PlanRequest, PlanResult, plan_step
 
 __all__ = [
-
-
+    "PlanCache",
+    "PlanRequest",
+    "PlanResult",
     "PlannerError",
     "PlannerOptions",
     "SolvedPlan",
     "compare_methods",
     "plan_full",
     "plan_source",
-
+    "plan_step",
     "project_plan",
     "to_step_plan",
 ]

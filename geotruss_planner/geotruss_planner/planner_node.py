@@ -1,0 +1,116 @@
+"""Planner node: serves /plan_step and publishes the latest plan on /step_plan (latched).
+
+The node declares its parameters (config/planner.yaml), computes the source plan on start in
+a worker thread, and answers requests from a reentrant callback group on a multi-threaded
+executor: a malformed request is answered at once even while a plan is being computed.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import rclpy
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_msgs.srv import PlanStep
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from .conversions import plan_to_msg
+from .params import ParamError
+from .planner_params import SCHEMA, options_from
+from .planning import PlanCache, PlanRequest, plan_step
+from .rosenv import apply as apply_ros_env
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+
+
+class PlannerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("planner")
+        self._values = SCHEMA.declare(self)
+        self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
+        self._cache = PlanCache()
+        self._latest: StepPlanMsg | None = None
+        self._pub = self.create_publisher(StepPlanMsg, "step_plan", LATCHED)
+        self.create_service(PlanStep, "plan_step", self._on_request,
+                            callback_group=ReentrantCallbackGroup())  # fmt: skip
+        self.create_timer(float(self._values["publish_period_s"]), self._republish,
+                          callback_group=MutuallyExclusiveCallbackGroup())  # fmt: skip
+        self._ready = threading.Event()
+        threading.Thread(target=self._solve_source, daemon=True).start()
+
+    def _apply(self, changes: dict[str, object]) -> None:
+        self._values.update(changes)
+
+    def _solve_source(self) -> None:
+        h = float(self._values["source_height"])
+        self.get_logger().info(f"solving the source plan at {h:.3f} m ...")
+        res = plan_step(PlanRequest(target_height=h), self._cache, default_source=h,
+                        max_height=float(self._values["max_height"]),
+                        base=options_from(self._values))  # fmt: skip
+        if res.success:
+            self.get_logger().info(f"source plan ready in {res.time_s:.2f} s: {res.message}")
+        else:
+            self.get_logger().error(f"source plan failed: {res.message}")
+        self._ready.set()
+
+    def _on_request(self, req: PlanStep.Request, resp: PlanStep.Response) -> PlanStep.Response:
+        try:
+            preq = PlanRequest(
+                target_height=float(req.target_height), source_height=float(req.source_height),
+                compare_full=bool(req.compare_full) or bool(self._values["compare_full"]),
+                recompute_policy=str(req.recompute_policy),
+                member_force_limit=float(req.member_force_limit), friction=float(req.friction),
+            )  # fmt: skip
+            res = plan_step(preq, self._cache,
+                            default_source=float(self._values["source_height"]),
+                            max_height=float(self._values["max_height"]),
+                            base=options_from(self._values))  # fmt: skip
+        except Exception as err:  # noqa: BLE001 - a request must never kill the node
+            self.get_logger().error(f"plan_step failed: {err!r}")
+            resp.success, resp.message = False, f"internal error: {err}"
+            return resp
+        resp.success, resp.message = res.success, res.message
+        if res.plan is not None:
+            msg = plan_to_msg(res.plan)
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = "world"
+            resp.plan = msg
+            if res.success:
+                self._latest = msg
+                self._pub.publish(msg)
+        log = self.get_logger().info if res.success else self.get_logger().warning
+        log(f"plan_step(target={req.target_height!r}): {res.message} ({res.time_s:.2f} s)")
+        return resp
+
+    def _republish(self) -> None:
+        if self._latest is not None:
+            self._pub.publish(self._latest)
+
+
+def main(args: list[str] | None = None) -> int:
+    apply_ros_env()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlannerNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except ParamError as err:
+        print(f"geotruss-planner-node: {err}", flush=True)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
