@@ -135,15 +135,33 @@ for p in "${PY_PACKAGES[@]}"; do
   pkg_files+=("$ROOT/$p/setup.py" "$ROOT/$p/setup.cfg" "$ROOT/$p/package.xml")
 done
 pkgs_hash="$(hash_of "${pkg_files[@]}" "$ROOT/geotruss_planner/geotruss_planner/rosenv.py" "$ROOT/scripts/setup.sh")-$deps_hash"
-if stamp_ok pkgs "$pkgs_hash"; then
+pkgs_installed() {  # each package imports from this checkout and every entry point has its script
+  "$VPY" - "$ROOT" "${PY_PACKAGES[@]}" <<'PY' 2>/dev/null
+import importlib.util, os, sys
+from importlib.metadata import distribution
+root, pkgs = sys.argv[1], sys.argv[2:]
+bindir = os.path.dirname(sys.executable)
+for p in pkgs:
+    spec = importlib.util.find_spec(p)
+    if spec is None or not (spec.origin or "").startswith(os.path.join(root, p, p) + os.sep):
+        sys.exit(1)
+    for ep in distribution(p).entry_points:
+        if ep.group == "console_scripts" and not os.path.isfile(os.path.join(bindir, ep.name)):
+            sys.exit(1)
+PY
+}
+if stamp_ok pkgs "$pkgs_hash" && pkgs_installed; then
   say "python packages up to date (${PY_PACKAGES[*]})"
 else
   say "installing ${PY_PACKAGES[*]} (editable)"
   editable=(); for p in "${PY_PACKAGES[@]}"; do editable+=(-e "$ROOT/$p"); done
-  # PEP 660 editable wheels: pip writes the console scripts into .venv/bin (setup.cfg's
-  # lib/<package> script dir is for colcon only).
+  # PEP 660 editable wheels, so that pip writes the console scripts into .venv/bin (setup.cfg's
+  # lib/<package> script dir is for colcon only). editable_mode=compat puts each package folder on
+  # sys.path with a plain .pth: setuptools' default import-hook mode loses against the same-named
+  # top-level folders whenever python runs from the repository root.
   "$VPY" -m pip install --progress-bar off -q --no-deps --no-build-isolation --use-pep517 \
-    "${editable[@]}" 2>&1 | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
+    --config-settings editable_mode=compat "${editable[@]}" 2>&1 \
+    | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
   # rosenv.py is run as a plain file: it must not depend on the package's __init__ being importable.
   "$VPY" "$ROOT/geotruss_planner/geotruss_planner/rosenv.py" --write-pth
   stamp_write pkgs "$pkgs_hash"

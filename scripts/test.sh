@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The test command: set-up (idempotent), then `ruff check` and the whole pytest suite.
+#   scripts/test.sh [PYTEST_ARGS...]      e.g. scripts/test.sh tests/infra -x
+# Fails if either ruff or pytest fails, and also when pytest collected no test (its exit 5).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+
+"$ROOT/scripts/setup.sh"
+
+# The DDS network rule: discovery never leaves this machine. Tests that start graphs also take a
+# distinct ROS_DOMAIN_ID each (geotruss_planner.rosenv.reserve_domain_id).
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+unset ROS_LOCALHOST_ONLY
+export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MUJOCO_GL=egl
+
+echo "[test] ruff check"
+ruff_rc=0
+"$ROOT/.venv/bin/ruff" check "$ROOT" || ruff_rc=$?
+
+echo "[test] pytest $*"
+pytest_rc=0
+"$ROOT/.venv/bin/python" -m pytest "$@" || pytest_rc=$?
+
+if (( pytest_rc == 5 )); then
+  echo "[test] FAILED: pytest collected no test (exit 5)" >&2
+elif (( pytest_rc != 0 )); then
+  echo "[test] FAILED: pytest exit code $pytest_rc" >&2
+fi
+if (( ruff_rc != 0 )); then
+  echo "[test] FAILED: ruff check exit code $ruff_rc" >&2
+fi
+if (( pytest_rc != 0 || ruff_rc != 0 )); then
+  exit 1
+fi
+echo "[test] all checks passed"

@@ -1,0 +1,3 @@
+listener:
+  ros__parameters:
+    topic: /truss_state
