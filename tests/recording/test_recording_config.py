@@ -6,7 +6,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import pytest
-from conftest import REPO
+from recording_support import REPO
 
 from geotruss_hw.recording.config import (
     DEFAULT_TOPICS,

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import threading
 import time
@@ -163,6 +164,9 @@ def plan_replay(rec: Recording, topics: Sequence[str] | None) -> ReplayPlan:
 
 
 def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
+    # the project's DDS rule (the venv's start-up hook sets the same defaults)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -205,6 +209,10 @@ def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
         first = next((t for t in plan.topics if t != "/clock"), None)
         while first and time.monotonic() < deadline and pubs[first].get_subscription_count() == 0:
             time.sleep(0.05)
+        if args.compare:  # the controller's command publisher must be matched before we start
+            while time.monotonic() < deadline and node.count_publishers(COMMAND_TOPIC) == 0:
+                time.sleep(0.05)
+            time.sleep(0.2)
         start = time.monotonic()
         for msg, off in zip(plan.messages, plan.offsets_s, strict=True):
             if not rclpy.ok():
