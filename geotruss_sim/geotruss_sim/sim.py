@@ -1,0 +1,436 @@
+"""ROS-free MuJoCo simulator of GeoTrussRover: :class:`TrussSim`.
+
+::
+
+    sim = TrussSim(get_scenario("source"))
+    sim.reset()                                   # plan start pose, gravity ramp, settle
+    sim.step(ActuatorCommandSample(0.0, rates, wheel_speeds), 0.02)
+    s = sim.state()                               # TrussStateSample (noise-free)
+
+Actuator semantics (the "hardware" the controller talks to)
+-----------------------------------------------------------
+- Member rate commands are clamped to ``+-member_rate_max`` (non-finite -> 0) and integrated
+  into a target length that never leaves ``[length_min, length_max]`` (less a 0.5 mm margin);
+  a stiff servo holds the bar at its target and the tendon end stops bound it.  Whatever is
+  commanded, no member leaves its stroke or moves faster than its rated speed.
+- Self-locking lead screw: a member whose load opposes its motion stalls (its target stops)
+  when moving would take more than ``member_force_max`` of thrust; it keeps holding the load
+  (no backdriving) up to ``hold_force_ratio * member_force_max``.
+- Wheel speed commands are clamped to ``+-wheel_speed_max``; the wheel motor is a velocity
+  servo limited to ``wheel_torque_max``.
+- ``stop`` holds every member and stops every wheel.
+
+Every :meth:`TrussSim.step` checks MuJoCo's warning counters and the state: a bad acceleration
+(MuJoCo silently resets the data then) or a non-finite value raises :class:`SimInstabilityError`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import mujoco
+import numpy as np
+
+from geotruss_planner.truss.contact import Surface, classify_phase
+from geotruss_planner.truss.geometry import (
+    MEMBERS,
+    N_MEMBERS,
+    N_NODES,
+    N_WHEELS,
+    NODE_NAMES,
+    WHEEL_NODES,
+    FloatArray,
+    TrussParams,
+)
+from geotruss_planner.types import ActuatorCommandSample, StepPlan, TrussStateSample
+
+from . import mjcf
+from .errors import SimError, SimInstabilityError
+from .scenarios import Noise, Scenario
+
+PHASE_UNKNOWN = 255
+_I = MEMBERS[:, 0]
+_J = MEMBERS[:, 1]
+#: Surface priority when a wheel touches several (TrussState: "highest-priority one").
+_PRIORITY = {Surface.NONE: 0, Surface.GROUND: 1, Surface.WALL: 2, Surface.TOP: 3}
+
+
+def default_start_nodes(scenario: Scenario, params: TrussParams) -> FloatArray:
+    """The planner's start pose (nominal morphology, front rims just before the wall) plus the
+    scenario's start offset, (9, 3) [m]."""
+    from geotruss_planner.truss.outcomes import start_nodes
+
+    return offset_nodes(start_nodes(scenario.wall_x, params), scenario)
+
+
+def offset_nodes(nodes: FloatArray, scenario: Scenario) -> FloatArray:
+    """Nodes (9, 3) shifted by the scenario's start offset (dx, dy)."""
+    p = np.array(nodes, dtype=float).reshape(N_NODES, 3)
+    p[:, 0] += scenario.start_offset[0]
+    p[:, 1] += scenario.start_offset[1]
+    return p
+
+
+def plan_start_nodes(plan: StepPlan, scenario: Scenario) -> FloatArray:
+    """Start pose of a plan: its nominal configuration plus the scenario's start offset."""
+    return offset_nodes(plan.nominal.nodes, scenario)
+
+
+@dataclass(frozen=True)
+class SimDiagnostics:
+    """Simulator-side facts the published state does not carry.
+
+    targets (21,) m: integrated member target lengths; stalled (21,) bool: stalled in the last
+    substep; stall_time_s (21,) s: accumulated stall time; hold_saturated_time_s (21,) s: time
+    at the holding-force limit (the screw slipping); member_step_penetration_m: deepest member
+    bar axis inside the step or ground now (0 = clear); hub_contacts: names of hubs touching
+    the world now; bad_commands: non-finite command entries replaced by 0 so far.
+    """
+
+    time: float
+    targets: FloatArray
+    stalled: np.ndarray
+    stall_time_s: FloatArray
+    hold_saturated_time_s: FloatArray
+    member_step_penetration_m: float
+    hub_contacts: tuple[str, ...]
+    bad_commands: int
+
+
+class TrussSim:
+    """MuJoCo model of the robot on the scenario's step, stepped with actuator commands.
+
+    ``start_nodes`` (9, 3) m places the model's bodies (default: the planner's start pose plus
+    the scenario's offset); :meth:`reset` may place the robot anywhere afterwards.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        params: TrussParams | None = None,
+        options: mjcf.SimOptions = mjcf.DEFAULT_OPTIONS,
+        start_nodes: FloatArray | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.params = scenario.params() if params is None else params
+        self.options = options
+        p0 = default_start_nodes(scenario, self.params) if start_nodes is None else start_nodes
+        self.start_nodes = np.array(p0, dtype=float).reshape(N_NODES, 3)
+        self.xml = mjcf.build_mjcf(scenario, self.start_nodes, self.params, options)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+        except ValueError as err:
+            raise SimError(f"MuJoCo rejected the generated model: {err}") from err
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        name = mujoco.mj_name2id
+        obj = mujoco.mjtObj
+        self._body_pos0 = self.start_nodes.copy()
+        self._node_qadr = np.array(
+            [[m.jnt_qposadr[name(m, obj.mjOBJ_JOINT, f"{NODE_NAMES[i]}_{a}")] for a in "xyz"]
+             for i in range(N_NODES)], dtype=np.int64)  # fmt: skip
+        self._node_vadr = np.array(
+            [[m.jnt_dofadr[name(m, obj.mjOBJ_JOINT, f"{NODE_NAMES[i]}_{a}")] for a in "xyz"]
+             for i in range(N_NODES)], dtype=np.int64)  # fmt: skip
+        self._wheel_vadr = np.array(
+            [m.jnt_dofadr[name(m, obj.mjOBJ_JOINT, mjcf.wheel_joint(w))] for w in range(N_WHEELS)]
+        )
+        self._member_act = np.array(
+            [name(m, obj.mjOBJ_ACTUATOR, mjcf.member_actuator(e)) for e in range(N_MEMBERS)]
+        )
+        self._member_actadr = m.actuator_actadr[self._member_act].astype(np.int64)
+        self._wheel_act = np.array(
+            [name(m, obj.mjOBJ_ACTUATOR, mjcf.wheel_actuator(w)) for w in range(N_WHEELS)]
+        )
+        self._wheel_geom = {
+            int(name(m, obj.mjOBJ_GEOM, mjcf.wheel_geom(w))): w for w in range(N_WHEELS)
+        }
+        self._hub_geom = {
+            int(name(m, obj.mjOBJ_GEOM, mjcf.hub_geom(i))): NODE_NAMES[i]
+            for i in range(N_NODES) if i not in WHEEL_NODES
+        }  # fmt: skip
+        self._ground = int(name(m, obj.mjOBJ_GEOM, mjcf.GROUND_GEOM))
+        self._gravity = np.array(m.opt.gravity)
+        self._dt = float(m.opt.timestep)
+        self._rate_max = self.params.member_rate_max
+        self._wheel_max = self.params.wheel_speed_max
+        self._fmax = self.params.member_force_max
+        self._hold = options.hold_force_ratio * self._fmax
+        self._kp = options.member_kp
+        self._f6 = np.zeros(6)
+        wall_id = int(name(m, obj.mjOBJ_GEOM, mjcf.WALL_GEOM))
+        top_id = int(name(m, obj.mjOBJ_GEOM, mjcf.TOP_GEOM))
+        self._ground_z = float(m.geom_pos[self._ground][2])
+        self._boxes = tuple(
+            (np.array(m.geom_pos[g]), np.array(m.geom_size[g]), g == top_id)
+            for g in (wall_id, top_id)
+        )
+        self._stall_time = np.zeros(N_MEMBERS)
+        self._hold_time = np.zeros(N_MEMBERS)
+        self._stalled = np.zeros(N_MEMBERS, dtype=bool)
+        self._bad_commands = 0
+        self._warn0 = 0
+        self.reset(settle_s=0.0)
+
+    # --- placement ------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    def place(self, nodes: FloatArray, *, keep_time: bool = True) -> None:
+        """Put the nodes at ``nodes`` (9, 3) m at rest, members held at the resulting lengths."""
+        p = np.asarray(nodes, dtype=float)
+        if p.shape != (N_NODES, 3) or not np.all(np.isfinite(p)):
+            raise SimError(f"nodes must be a finite (9, 3) array, got shape {p.shape}")
+        lengths = np.linalg.norm(p[_I] - p[_J], axis=1)
+        lo, hi = self.params.length_min, self.params.length_max
+        bad = np.flatnonzero((lengths < lo - 1e-6) | (lengths > hi + 1e-6))
+        if bad.size:
+            k = int(bad[0])
+            raise SimError(
+                f"start pose puts member {k} at {lengths[k]:.4f} m, outside its stroke "
+                f"[{lo:.4f}, {hi:.4f}] m"
+            )
+        t = self.time if keep_time else 0.0
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.time = t
+        d.qpos[self._node_qadr.ravel()] = (p - self._body_pos0).ravel()
+        mujoco.mj_forward(m, d)
+        d.act[self._member_actadr] = np.clip(
+            d.ten_length, lo + self.options.end_stop_margin, hi - self.options.end_stop_margin
+        )
+        d.ctrl[:] = 0.0
+        mujoco.mj_forward(m, d)
+        self._warn0 = self._warnings()
+        self._stalled[:] = False
+
+    def settle(self, duration: float = 1.0, gravity_ramp_s: float = 0.3) -> None:
+        """Hold every member, brake every wheel, ramp gravity in, and let the truss come to rest."""
+        n = int(round(duration / self._dt))
+        ramp = max(gravity_ramp_s, 0.0)
+        self.data.ctrl[:] = 0.0
+        try:
+            t0 = self.time
+            for _ in range(0, n, 10):
+                frac = 1.0 if ramp <= 0 else min(1.0, (self.time - t0) / ramp)
+                self.model.opt.gravity[:] = self._gravity * frac
+                mujoco.mj_step(self.model, self.data, nstep=10)
+                self._check()
+        finally:
+            self.model.opt.gravity[:] = self._gravity
+
+    def reset(
+        self, nodes: FloatArray | None = None, settle_s: float = 1.0, *, keep_time: bool = True
+    ) -> TrussStateSample:
+        """Place the robot at ``nodes`` (default: the start pose given at construction), settle
+        it for ``settle_s`` and return its state.  Time keeps running unless ``keep_time`` is
+        False (so /clock stays monotonic across resets)."""
+        self.place(self.start_nodes if nodes is None else nodes, keep_time=keep_time)
+        self._stall_time[:] = 0.0
+        self._hold_time[:] = 0.0
+        self._bad_commands = 0
+        if settle_s > 0.0:
+            self.settle(settle_s)
+        return self.state()
+
+    def reset_to_plan(self, plan: StepPlan, settle_s: float = 1.0) -> TrussStateSample:
+        """Place the robot at the plan's start pose (its nominal, at the wall) plus the
+        scenario's start offset, and settle it."""
+        if abs(plan.step_distance - self.scenario.wall_x) > 1e-6:
+            raise SimError(
+                f"plan step_distance {plan.step_distance} m does not match the sim's wall_x "
+                f"{self.scenario.wall_x} m: rebuild the sim for the plan"
+            )
+        return self.reset(plan_start_nodes(plan, self.scenario), settle_s)
+
+    # --- stepping -------------------------------------------------------------------------
+
+    def clamp_command(self, cmd: ActuatorCommandSample) -> tuple[FloatArray, FloatArray]:
+        """Member rates (21,) m/s and wheel speeds (4,) rad/s actually applied for ``cmd``:
+        non-finite -> 0, clamped to the rated limits; ``stop`` -> all zero."""
+        rates = np.asarray(cmd.member_rates, dtype=float).reshape(-1)
+        wheels = np.asarray(cmd.wheel_speeds, dtype=float).reshape(-1)
+        if rates.shape != (N_MEMBERS,) or wheels.shape != (N_WHEELS,):
+            raise SimError(
+                f"command needs 21 member rates and 4 wheel speeds, got {rates.shape} and "
+                f"{wheels.shape}"
+            )
+        if cmd.stop:
+            return np.zeros(N_MEMBERS), np.zeros(N_WHEELS)
+        bad = ~np.isfinite(rates)
+        badw = ~np.isfinite(wheels)
+        self._bad_commands += int(bad.sum() + badw.sum())
+        rates = np.where(bad, 0.0, np.clip(rates, -self._rate_max, self._rate_max))
+        wheels = np.where(badw, 0.0, np.clip(wheels, -self._wheel_max, self._wheel_max))
+        return rates, wheels
+
+    def step(self, cmd: ActuatorCommandSample, duration: float) -> None:
+        """Apply ``cmd`` for ``duration`` seconds (rounded to whole physics steps)."""
+        if not (math.isfinite(duration) and duration >= 0.0):
+            raise SimError(f"step duration must be finite and >= 0, got {duration!r}")
+        rates, wheels = self.clamp_command(cmd)
+        n = int(round(duration / self._dt))
+        m, d = self.model, self.data
+        d.ctrl[self._wheel_act] = wheels
+        sub = self.options.substep
+        dt_sub = sub * self._dt
+        lead = self._kp * np.abs(rates) * dt_sub  # force the target adds over one substep
+        done = 0
+        while done < n:
+            k = min(sub, n - done)
+            f = d.actuator_force[self._member_act]  # compression +
+            stalled = (rates * f > 0.0) & (np.abs(f) + lead >= self._fmax)
+            self._stalled = stalled
+            d.ctrl[self._member_act] = np.where(stalled, 0.0, rates)
+            mujoco.mj_step(m, d, nstep=k)
+            self._stall_time += stalled * (k * self._dt)
+            self._hold_time += (np.abs(d.actuator_force[self._member_act]) >= self._hold - 1e-9) * (
+                k * self._dt
+            )
+            done += k
+        self._check()
+
+    def _warnings(self) -> int:
+        w = self.data.warning
+        return int(w[mujoco.mjtWarning.mjWARN_BADQACC].number) + int(
+            w[mujoco.mjtWarning.mjWARN_BADQPOS].number
+        ) + int(w[mujoco.mjtWarning.mjWARN_BADQVEL].number)  # fmt: skip
+
+    def _check(self) -> None:
+        d = self.data
+        if self._warnings() > self._warn0:
+            raise SimInstabilityError(
+                f"MuJoCo reported a bad acceleration/position/velocity near t={d.time:.3f} s "
+                "(the data was reset by MuJoCo): the run is invalid"
+            )
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+                and np.all(np.isfinite(d.act))):  # fmt: skip
+            raise SimInstabilityError(f"non-finite simulator state at t={d.time:.3f} s")
+
+    # --- state ----------------------------------------------------------------------------
+
+    def node_positions(self) -> FloatArray:
+        """Node centres (9, 3) [m] (exact, from qpos)."""
+        return self._body_pos0 + self.data.qpos[self._node_qadr]
+
+    def state(self) -> TrussStateSample:
+        """The noise-free truss state now."""
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)  # consistent forces and contacts at the current qpos
+        p = self.node_positions()
+        v = d.qvel[self._node_vadr]
+        dv = p[_I] - p[_J]
+        lengths = np.linalg.norm(dv, axis=1)
+        rates = np.einsum("ij,ij->i", dv, v[_I] - v[_J]) / lengths
+        forces = -np.array(d.actuator_force[self._member_act])  # tension +
+        normal = np.zeros(N_WHEELS)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            w = self._wheel_geom.get(g1, self._wheel_geom.get(g2))
+            if w is None:
+                continue
+            mujoco.mj_contactForce(m, d, i, self._f6)
+            normal[w] += self._f6[0]
+        contact, surface = self._wheel_surfaces(p)
+        phase = classify_phase(tuple(Surface(int(s)) for s in surface))
+        return TrussStateSample(
+            stamp=float(d.time),
+            nodes=p,
+            lengths=lengths,
+            rates=rates,
+            forces=forces,
+            wheel_speeds=np.array(d.qvel[self._wheel_vadr]),
+            wheel_contact=contact,
+            wheel_surface=surface,
+            wheel_normal_forces=normal,
+            axle_loads=np.array([normal[0] + normal[1], normal[2] + normal[3]]),
+            phase=PHASE_UNKNOWN if phase is None else int(phase),
+        )
+
+    def _wheel_surfaces(self, nodes: FloatArray) -> tuple[np.ndarray, np.ndarray]:
+        """Contact flag (4,) and Surface code (4,) of each wheel, from its distance to each world
+        geom (ground plane, wall block, top slab, as compiled in the model): a wheel within
+        ``contact_tolerance`` of a geom touches it.  Touching the top slab is TOP when the
+        nearest point is on its upper face, WALL on its front face.  Several: TOP > WALL >
+        GROUND."""
+        c = nodes[list(WHEEL_NODES)]  # (4, 3) wheel centres
+        r = self.params.wheel_radius
+        tol = self.options.contact_tolerance
+        surface = np.zeros(N_WHEELS, dtype=np.uint8)
+        on_ground = c[:, 2] - self._ground_z - r <= tol
+        surface[on_ground] = int(Surface.GROUND)
+        for centre, half, is_top in self._boxes:
+            near = np.clip(c, centre - half, centre + half)
+            gap = np.linalg.norm(c - near, axis=1) - r  # centre inside: -r (deep contact)
+            out = c - near
+            for w in np.flatnonzero(gap <= tol):
+                vertical = abs(out[w, 2]) >= abs(out[w, 0])
+                s = Surface.TOP if (is_top and vertical) else Surface.WALL
+                if _PRIORITY[s] > _PRIORITY[Surface(int(surface[w]))]:
+                    surface[w] = int(s)
+        return surface > 0, surface
+
+    def diagnostics(self) -> SimDiagnostics:
+        d = self.data
+        hubs = []
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for g in (int(c.geom1), int(c.geom2)):
+                if g in self._hub_geom:
+                    hubs.append(self._hub_geom[g])
+        return SimDiagnostics(
+            time=self.time,
+            targets=np.array(d.act[self._member_actadr]),
+            stalled=self._stalled.copy(),
+            stall_time_s=self._stall_time.copy(),
+            hold_saturated_time_s=self._hold_time.copy(),
+            member_step_penetration_m=member_step_penetration(
+                self.node_positions(), self.scenario.height, self.scenario.wall_x
+            ),
+            hub_contacts=tuple(sorted(set(hubs))),
+            bad_commands=self._bad_commands,
+        )
+
+
+def member_step_penetration(
+    nodes: FloatArray, height: float, wall_x: float, samples: int = 21
+) -> float:
+    """Deepest point of any member axis inside the step block or below the ground [m] (0: clear).
+
+    Tendons do not collide in the sim; this measures how far a bar would have cut into the step.
+    """
+    p = np.asarray(nodes, dtype=float).reshape(N_NODES, 3)
+    s = np.linspace(0.0, 1.0, samples)[None, :, None]
+    pts = p[_I][:, None, :] * (1.0 - s) + p[_J][:, None, :] * s  # (21, samples, 3)
+    x, z = pts[..., 0], pts[..., 2]
+    inside = (x > wall_x) & (z < height)
+    depth_step = np.where(inside, np.minimum(x - wall_x, height - z), 0.0)
+    depth_ground = np.maximum(-z, 0.0)
+    return float(max(depth_step.max(), depth_ground.max()))
+
+
+def add_noise(sample: TrussStateSample, noise: Noise, rng: np.random.Generator) -> TrussStateSample:
+    """The sample with the scenario's Gaussian measurement noise added (contacts unchanged)."""
+    if not noise.enabled:
+        return sample
+
+    def n(a: FloatArray, sd: float) -> FloatArray:
+        a = np.asarray(a, dtype=float)
+        return a + rng.normal(0.0, sd, a.shape) if sd > 0.0 else a.copy()
+
+    normals = n(sample.wheel_normal_forces, noise.normal_force_n)
+    return replace(
+        sample,
+        nodes=n(sample.nodes, noise.node_position_m),
+        lengths=n(sample.lengths, noise.length_m),
+        rates=n(sample.rates, noise.rate_mps),
+        forces=n(sample.forces, noise.force_n),
+        wheel_speeds=n(sample.wheel_speeds, noise.wheel_speed_rps),
+        wheel_normal_forces=normals,
+        axle_loads=np.array([normals[0] + normals[1], normals[2] + normals[3]]),
+    )
