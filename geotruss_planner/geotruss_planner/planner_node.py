@@ -82,8 +82,11 @@ class PlannerNode(Node):
             if res.success:
                 self._latest = msg
                 self._pub.publish(msg)
-        log = self.get_logger().info if res.success else self.get_logger().warning
-        log(f"plan_step(target={req.target_height!r}): {res.message} ({res.time_s:.2f} s)")
+        text = f"plan_step(target={req.target_height!r}): {res.message} ({res.time_s:.2f} s)"
+        if res.success:  # rclpy forbids one call site logging at two severities
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         return resp
 
     def _republish(self) -> None:
