@@ -35,6 +35,7 @@ from typing import Any, Protocol
 
 import can
 import numpy as np
+from can.interfaces import VALID_INTERFACES
 from numpy.typing import NDArray
 
 from geotruss_hw.protocol import (
@@ -65,6 +66,7 @@ from geotruss_hw.protocol import (
     module_name,
     wheel_index,
 )
+from geotruss_planner.params import Param, ParamError, Schema
 from geotruss_planner.truss.geometry import (
     DEFAULT_PARAMS,
     N_MEMBERS,
@@ -90,7 +92,7 @@ __all__ = [
     "ProtocolError",
     "Severity",
     "StateSample",
-    "check_config_value",
+    "SCHEMA",
     "load_forward_kinematics",
 ]
 
@@ -108,11 +110,137 @@ class ConfigError(HardwareError):
 # --------------------------------------------------------------------------------------------
 
 VALID_BITRATES = (10_000, 20_000, 50_000, 100_000, 125_000, 250_000, 500_000, 800_000, 1_000_000)
+_P = DEFAULT_PARAMS
+
+#: Parameters of the ``hw_bridge`` node (``config/hw_bridge.yaml``).  The launcher, the node's
+#: declaration and its on-set-parameters callback, and :class:`BridgeConfig` all check with it.
+SCHEMA = Schema(
+    "hw_bridge",
+    {
+        "interface": Param(
+            str,
+            "socketcan",
+            choices=tuple(sorted(VALID_INTERFACES)),
+            description="python-can interface: socketcan on the robot, virtual in tests",
+        ),
+        "channel": Param(str, "can0", description="python-can channel (SocketCAN interface name)"),
+        "bitrate": Param(
+            int,
+            1_000_000,
+            choices=VALID_BITRATES,
+            unit="bit/s",
+            description="bus bit rate (socketcan: set on the link with `ip link`, not here)",
+        ),
+        "rate_hz": Param(float, 50.0, min=1.0, max=500.0, unit="Hz", description="cycle rate"),
+        "heartbeat_hz": Param(
+            float, 10.0, min=0.5, max=100.0, unit="Hz", description="bridge heartbeat rate"
+        ),
+        "member_rate_max": Param(
+            float,
+            _P.member_rate_max,
+            min=0.0,
+            max=_P.member_rate_unloaded,
+            min_open=True,
+            unit="m/s",
+            description="member rate commands are clamped to +-this",
+        ),
+        "wheel_speed_max": Param(
+            float,
+            _P.wheel_speed_max,
+            min=0.0,
+            max=_P.wheel_speed_max,
+            min_open=True,
+            unit="rad/s",
+            description="wheel speed commands are clamped to +-this",
+        ),
+        "length_margin": Param(
+            float,
+            0.002,
+            min=0.0,
+            max=0.25 * _P.stroke,
+            unit="m",
+            description="no outward member motion closer than this to a stroke end",
+        ),
+        "heartbeat_timeout_periods": Param(
+            int, 15, min=2, max=500, description="periods without a heartbeat: module silent"
+        ),
+        "feedback_timeout_periods": Param(
+            int, 10, min=2, max=500, description="periods without valid feedback: feedback lost"
+        ),
+        "command_timeout_periods": Param(
+            int, 3, min=1, max=500, description="periods without a command: modules told to hold"
+        ),
+        "stuck_periods": Param(
+            int, 25, min=5, max=5000, description="window of the stuck-member test [periods]"
+        ),
+        "stuck_min_rate": Param(
+            float,
+            0.001,
+            min=0.0,
+            max=_P.member_rate_max,
+            min_open=True,
+            unit="m/s",
+            description="stuck test: commanded |rate| at least this over the whole window",
+        ),
+        "stuck_fraction": Param(
+            float,
+            0.25,
+            min=0.0,
+            max=1.0,
+            description="stuck: encoder moved less than this share of the commanded travel",
+        ),
+        "overcurrent_force": Param(
+            float,
+            1.2 * _P.member_force_max,
+            min=0.0,
+            max=10.0 * _P.member_force_max,
+            min_open=True,
+            unit="N",
+            description="member force estimate above this: over-current fault",
+        ),
+        "overcurrent_torque": Param(
+            float,
+            1.2 * _P.wheel_torque_max,
+            min=0.0,
+            max=10.0 * _P.wheel_torque_max,
+            min_open=True,
+            unit="N m",
+            description="wheel torque estimate above this: over-current fault",
+        ),
+        "garbled_limit": Param(
+            int, 5, min=0, max=10_000, description="more garbled frames in 1 s: latched fault"
+        ),
+        "enable_grace_periods": Param(
+            int, 10, min=1, max=500, description="module state checks wait this long after enable"
+        ),
+        "reopen_backoff_min": Param(
+            float, 0.1, min=0.001, max=60.0, unit="s", description="first bus reopen delay"
+        ),
+        "reopen_backoff_max": Param(
+            float, 2.0, min=0.001, max=600.0, unit="s", description="longest bus reopen delay"
+        ),
+        # Node-only parameters (not in BridgeConfig).
+        "autostart": Param(
+            bool, True, description="configure and activate at start (no lifecycle manager)"
+        ),
+        "emulate": Param(
+            bool,
+            False,
+            description="host the 25 emulated modules in-process on the same bus (tests, HIL)",
+        ),
+        "frame_id": Param(str, "world", description="frame_id of /truss_state"),
+        "diagnostics_rate_hz": Param(
+            float, 2.0, min=0.1, max=50.0, unit="Hz", description="periodic /diagnostics rate"
+        ),
+    },
+)
+
+NODE_ONLY_PARAMS = ("autostart", "emulate", "frame_id", "diagnostics_rate_hz")
 
 
 @dataclass(frozen=True)
 class BridgeConfig:
-    """Bridge parameters (the node's ROS parameters of the same names)."""
+    """Bridge parameters (the node's ROS parameters of the same names, checked by SCHEMA)."""
 
     interface: str = "socketcan"  # python-can interface: socketcan on the robot, virtual in tests
     channel: str = "can0"
@@ -140,11 +268,18 @@ class BridgeConfig:
         for f in fields(self):
             if f.name == "params":
                 continue
-            reason = check_config_value(f.name, getattr(self, f.name), self.params)
-            if reason is not None:
-                raise ConfigError(f"{f.name}: {reason}")
+            value = getattr(self, f.name)
+            if SCHEMA.params[f.name].base == "float" and type(value) is int:
+                object.__setattr__(self, f.name, float(value))  # 1 -> 1.0 for Python callers
+            try:
+                SCHEMA.check_value(f.name, getattr(self, f.name), f"BridgeConfig.{f.name}")
+            except ParamError as err:
+                raise ConfigError(str(err)) from err
         if self.reopen_backoff_max < self.reopen_backoff_min:
-            raise ConfigError("reopen_backoff_max must be >= reopen_backoff_min")
+            raise ConfigError(
+                f"reopen_backoff_max ({self.reopen_backoff_max} s) must be >= "
+                f"reopen_backoff_min ({self.reopen_backoff_min} s)"
+            )
 
     @property
     def period(self) -> float:
@@ -155,60 +290,13 @@ class BridgeConfig:
         values.update(changes)
         return BridgeConfig(**values)
 
-
-def _num(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
-def check_config_value(name: str, value: Any, params: TrussParams = DEFAULT_PARAMS) -> str | None:
-    """Why ``value`` is not valid for config field ``name`` (None: valid).
-
-    The node's parameter callback uses this, so YAML and runtime changes are checked alike.
-    """
-    if name in ("interface", "channel"):
-        if not isinstance(value, str) or not value:
-            return f"must be a non-empty string, got {value!r}"
-        return None
-    int_ranges: dict[str, tuple[int, int]] = {
-        "heartbeat_timeout_periods": (2, 500),
-        "feedback_timeout_periods": (2, 500),
-        "command_timeout_periods": (1, 500),
-        "stuck_periods": (5, 5000),
-        "garbled_limit": (0, 10_000),
-        "enable_grace_periods": (1, 500),
-    }
-    if name == "bitrate":
-        if not isinstance(value, int) or isinstance(value, bool) or value not in VALID_BITRATES:
-            return f"must be one of {VALID_BITRATES} bit/s, got {value!r}"
-        return None
-    if name in int_ranges:
-        lo, hi = int_ranges[name]
-        if not isinstance(value, int) or isinstance(value, bool):
-            return f"must be an integer, got {type(value).__name__} {value!r}"
-        if not lo <= value <= hi:
-            return f"must be in [{lo}, {hi}], got {value}"
-        return None
-    float_ranges: dict[str, tuple[float, float]] = {
-        "rate_hz": (1.0, 500.0),
-        "heartbeat_hz": (0.5, 100.0),
-        "member_rate_max": (1e-6, params.member_rate_unloaded),
-        "wheel_speed_max": (1e-3, params.wheel_speed_max),
-        "length_margin": (0.0, 0.25 * params.stroke),
-        "stuck_min_rate": (1e-6, params.member_rate_max),
-        "stuck_fraction": (0.0, 1.0),
-        "overcurrent_force": (1.0, 10.0 * params.member_force_max),
-        "overcurrent_torque": (0.01, 10.0 * params.wheel_torque_max),
-        "reopen_backoff_min": (0.001, 60.0),
-        "reopen_backoff_max": (0.001, 600.0),
-    }
-    if name in float_ranges:
-        lo_f, hi_f = float_ranges[name]
-        if not _num(value):
-            return f"must be a number, got {type(value).__name__} {value!r}"
-        if not math.isfinite(float(value)) or not lo_f <= float(value) <= hi_f:
-            return f"must be in [{lo_f:g}, {hi_f:g}], got {value}"
-        return None
-    return f"unknown bridge parameter {name!r}"
+    @classmethod
+    def from_params(
+        cls, values: dict[str, Any], params: TrussParams = DEFAULT_PARAMS
+    ) -> BridgeConfig:
+        """From checked parameter values (node-only parameters are ignored)."""
+        names = {f.name for f in fields(cls)} - {"params"}
+        return cls(**{k: v for k, v in values.items() if k in names}, params=params)
 
 
 # --------------------------------------------------------------------------------------------

@@ -260,11 +260,27 @@ def test_emergency_stop(rig: Rig) -> None:
 def test_open_failure_is_wrapped() -> None:
     import pytest
 
-    from geotruss_hw.bridge import BridgeConfig, BusError, HardwareBridge, HardwareError
+    from geotruss_hw.bridge import (
+        BridgeConfig,
+        BusError,
+        ConfigError,
+        HardwareBridge,
+        HardwareError,
+    )
 
-    bridge = HardwareBridge(BridgeConfig(interface="no_such_interface", channel="x"))
-    with pytest.raises(BusError) as info:
+    with pytest.raises(ConfigError, match="interface"):
+        BridgeConfig(interface="no_such_interface")
+    with pytest.raises(ConfigError, match="bitrate"):
+        BridgeConfig(bitrate=999)
+    with pytest.raises(ConfigError, match="reopen_backoff_max"):
+        BridgeConfig(reopen_backoff_min=1.0, reopen_backoff_max=0.5)
+
+    def no_bus() -> can.BusABC:
+        raise can.CanInitializationError("can0: No such device")
+
+    bridge = HardwareBridge(BridgeConfig(), bus_factory=no_bus)
+    with pytest.raises(BusError, match="No such device") as info:
         bridge.open(0.0)
     assert isinstance(info.value, HardwareError)
-    assert info.value.__cause__ is not None
+    assert isinstance(info.value.__cause__, can.CanInitializationError)
     assert bridge.cycle(0.02).sample is None  # cycling a closed bridge is harmless
