@@ -25,6 +25,7 @@ graphs:
         executable: geotruss-planner-node
         params: [planner.yaml]
         parameters: {use_sim_time: true}
+        schema: geotruss_planner.planner_params:SCHEMA
       - name: controller
         package: geotruss_control
         executable: geotruss-controller-node
@@ -43,10 +44,12 @@ graphs:
         package: geotruss_hw
         executable: geotruss-hw-bridge-node
         params: [hw_bridge.yaml]
+        schema: geotruss_hw.bridge:SCHEMA
       - name: planner
         package: geotruss_planner
         executable: geotruss-planner-node
         params: [planner.yaml]
+        schema: geotruss_planner.planner_params:SCHEMA
       - name: controller
         package: geotruss_control
         executable: geotruss-controller-node

@@ -270,7 +270,7 @@ def project_plan(
             ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
                                      "recompute_policy=always")  # fmt: skip
         else:
-            ph = _project_phase(k, src_phase, prev, prev_nodes, h, step, opt, params)
+            ph = _project_phase(k, src_phase, prev_nodes, source.height, h, step, opt, params)
             if not ph.feasible and opt.recompute_policy == "auto":
                 why = ph.failure()
                 rec = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params,
@@ -282,8 +282,20 @@ def project_plan(
     return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
 
 
+def _rigid_transfer(ref: ConfigSolution, spec: KnotSpec, dh: float) -> ConfigSolution | None:
+    """The source knot lifted by the height change, when that is an exact candidate: a knot with
+    no point targets whose wheels all stand on the top (restoration).  Its shape, forces and
+    contacts carry over unchanged; the caller still tests it against M_{sigma,H}."""
+    if spec.targets or any(s != Surface.TOP for s in spec.surfaces):
+        return None
+    nodes = ref.nodes + np.array([0.0, 0.0, dh])
+    x = ref.x.copy()
+    x[: nodes.size] = nodes.reshape(-1)
+    return replace(ref, nodes=nodes, stats=SolveStats(), x=x)
+
+
 def _project_phase(
-    k: int, src: SolvedPhase, prev: ConfigSolution | None, prev_nodes: FloatArray, height: float,
+    k: int, src: SolvedPhase, prev_nodes: FloatArray, src_height: float, height: float,
     step: Step, opt: PlannerOptions, params: TrussParams,
 ) -> SolvedPhase:  # fmt: skip
     knots: list[SolvedKnot] = []
@@ -293,6 +305,14 @@ def _project_phase(
     for seg in range(PHASE_SEGMENTS[k]):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
             ref = src.knots[i].solution
+            moved = _rigid_transfer(ref, spec, height - src_height)
+            if moved is not None:
+                mem = _check(moved, spec, step, opt, params)
+                if mem.ok:  # the translated source knot is already in M_{sigma,H}
+                    knots.append(SolvedKnot(spec, moved, mem))
+                    cur_nodes = moved.nodes
+                    i += 1
+                    continue
             prob = ConfigProblem(
                 surfaces=spec.surfaces, targets=spec.targets, height=height, wall_x=opt.wall_x,
                 q_ref=ref.nodes.reshape(-1), l_ref=ref.lengths,

@@ -151,7 +151,7 @@ _IPOPT_COMMON = {
 }
 _IPOPT_WARM = {
     "ipopt.warm_start_init_point": "yes",
-    "ipopt.mu_init": 1e-6,
+    "ipopt.mu_init": 1e-8,
     "ipopt.warm_start_bound_push": 1e-9,
     "ipopt.warm_start_bound_frac": 1e-9,
     "ipopt.warm_start_slack_bound_push": 1e-9,
