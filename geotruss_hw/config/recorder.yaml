@@ -19,7 +19,8 @@ recorder:
     chunk_size_kib: 256                      # KiB of records per chunk
     flush_period_s: 1.0                      # s; after a crash at most this much is lost
     publish_markers: true                    # publish + record /truss_markers from /truss_state
-    marker_rate_hz: 10.0                     # Hz
+    marker_rate_hz: 10.0                     # Hz of truss-state stamp time (sim time in sim)
+    marker_max_wall_hz: 25.0                 # Hz of wall-clock time, cap (faster-than-real-time)
     marker_topic: "/truss_markers"
     state_topic: "/truss_state"
     plan_topic: "/step_plan"

@@ -158,3 +158,12 @@ def test_sigkill_of_a_writing_process_leaves_a_readable_file(tmp_path: Path) -> 
     assert not rec.report.complete
     assert rec.count("/truss_state") >= 50
     assert len(rec.decoded("/truss_state")) == rec.count("/truss_state")
+
+
+def test_cdr_header_stamp_without_deserialising() -> None:
+    pytest.importorskip("rclpy")
+    from geotruss_hw.recording.recorder_node import cdr_header_stamp
+
+    data = encoder(TYPES["/truss_state"])(state_dict(12.34))
+    assert cdr_header_stamp(data) == pytest.approx(12.34, abs=1e-9)
+    assert cdr_header_stamp(b"\x00\x01") is None

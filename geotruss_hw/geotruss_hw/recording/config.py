@@ -87,7 +87,16 @@ SCHEMA = Schema(
             max=100.0,
             min_open=True,
             unit="Hz",
-            description="rate of the published markers",
+            description="markers per second of truss-state stamp time",
+        ),
+        "marker_max_wall_hz": Param(
+            float,
+            25.0,
+            min=0.0,
+            max=200.0,
+            min_open=True,
+            unit="Hz",
+            description="cap on markers per wall-clock second",
         ),
         "marker_topic": Param(str, "/truss_markers", description="topic of the markers"),
         "state_topic": Param(str, "/truss_state", description="truss state topic (markers)"),
@@ -138,6 +147,7 @@ class RecorderConfig:
     writer: WriterOptions
     publish_markers: bool
     marker_rate_hz: float
+    marker_max_wall_hz: float
     marker_topic: str
     state_topic: str
     plan_topic: str
@@ -229,6 +239,7 @@ def config_from_values(values: Mapping[str, Any]) -> RecorderConfig:
         writer=writer,
         publish_markers=bool(v["publish_markers"]),
         marker_rate_hz=float(v["marker_rate_hz"]),
+        marker_max_wall_hz=float(v["marker_max_wall_hz"]),
         marker_topic=v["marker_topic"],
         state_topic=v["state_topic"],
         plan_topic=v["plan_topic"],

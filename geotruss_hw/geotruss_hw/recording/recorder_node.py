@@ -6,8 +6,14 @@
   (``/step_plan``, latched); best-effort for ``best_effort_topics`` (``/clock``).
 - Every configured topic gets its channel (and ``ros2msg`` schema) when the file is opened, so the
   file lists it even if nothing was published on it.
-- ``publish_markers``: the node publishes ``/truss_markers`` (see :mod:`.markers`) at
-  ``marker_rate_hz`` from the latest ``/truss_state`` and writes them to the file directly.
+- ``publish_markers``: the node publishes ``/truss_markers`` (see :mod:`.markers`) from the
+  received ``/truss_state`` and writes them to the file directly: one marker array per
+  ``1 / marker_rate_hz`` of *state stamp* time (sim time in the sim graph, so a faster-than-real-
+  time run still gets 10 markers per simulated second), but never more than
+  ``marker_max_wall_hz`` per wall-clock second (a marker array costs ~1 ms to build).
+  Unstamped states are decimated on wall-clock time.
+- Flushing and logging run on steady-clock timers, so they work under ``use_sim_time`` whether
+  or not ``/clock`` is running.
 - Metadata records: see :mod:`.run_metadata`.  A ``geotruss.plan`` record per received plan.
 - SIGINT / SIGTERM: rclpy's handlers shut the context down; the spin ends and the file is
   finished (summary, counts metadata, footer).  After SIGKILL the file is readable up to its
@@ -20,12 +26,14 @@ Parameters: :data:`geotruss_hw.recording.config.SCHEMA`, defaults in
 from __future__ import annotations
 
 import importlib
+import struct
 import sys
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -46,11 +54,20 @@ def import_message_type(type_name: str) -> type:
     pkg, name = split_type_name(type_name)
     try:
         module = importlib.import_module(f"{pkg}.msg")
-        return getattr(module, name)  # type: ignore[no-any-return]
+        cls: type = getattr(module, name)
+        return cls
     except (ImportError, AttributeError) as err:
         raise ConfigError(
             f"message type {type_name} is not importable ({err}); is {pkg} built and installed?"
         ) from err
+
+
+def cdr_header_stamp(data: bytes) -> float | None:
+    """``header.stamp`` [s] of a CDR message whose first field is a ``std_msgs/Header``."""
+    if len(data) < 12 or data[1] not in (0, 1):  # encapsulation: CDR big / little endian
+        return None
+    sec, nsec = struct.unpack_from(">iI" if data[1] == 0 else "<iI", data, 4)
+    return float(sec) + 1e-9 * float(nsec)
 
 
 def subscription_qos(spec: TopicSpec, depth: int) -> QoSProfile:
@@ -84,8 +101,8 @@ class RecorderNode(Node):
         self._summary: WriterSummary | None = None
         self._plans = 0
         self._plan: Any = None
-        self._latest_state: bytes | None = None
-        self._state_dirty = False
+        self._last_marker_stamp: float | None = None
+        self._last_marker_wall = -1e9
         self._marker_errors = 0
 
         for spec in self.cfg.topics:
@@ -116,7 +133,7 @@ class RecorderNode(Node):
                 self.create_subscription(
                     self._types[spec.topic],
                     spec.topic,
-                    self._make_callback(spec.topic),
+                    cast(Any, self._make_callback(spec.topic)),  # rclpy passes (msg, info)
                     subscription_qos(spec, self.cfg.qos_depth),
                     raw=True,
                 )
@@ -129,10 +146,11 @@ class RecorderNode(Node):
             if not self.writer.has_channel(self.cfg.marker_topic):
                 self.writer.add_channel(self.cfg.marker_topic, "visualization_msgs/msg/MarkerArray")
             self._marker_pub = self.create_publisher(marker_type, self.cfg.marker_topic, 10)
-            self.create_timer(1.0 / self.cfg.marker_rate_hz, self._publish_markers)
-        self.create_timer(min(0.25, self.cfg.writer.flush_period_s / 2.0), self._flush_tick)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        period = min(0.25, self.cfg.writer.flush_period_s / 2.0)
+        self.create_timer(period, self._flush_tick, clock=steady)
         if self.cfg.log_period_s > 0.0:
-            self.create_timer(self.cfg.log_period_s, self._log_counts)
+            self.create_timer(self.cfg.log_period_s, self._log_counts, clock=steady)
         self.get_logger().info(
             f"recording {len(self.cfg.topics)} topics to {self.path} "
             f"({self.cfg.writer.compression}, {self.cfg.writer.chunk_size // 1024} KiB chunks, "
@@ -155,8 +173,7 @@ class RecorderNode(Node):
         log_time = recv or now
         self.writer.write(topic, data, log_time, src or log_time)
         if topic == self.cfg.state_topic:
-            self._latest_state = data
-            self._state_dirty = True
+            self._maybe_publish_markers(data)
         elif topic == self.cfg.plan_topic:
             self._on_plan(data)
 
@@ -171,15 +188,23 @@ class RecorderNode(Node):
             self.get_logger().warning(f"cannot read the step plan for metadata: {err}")
         self._plans += 1
 
-    def _publish_markers(self) -> None:
-        if not self._state_dirty or self._latest_state is None or self.writer.closed:
+    def _maybe_publish_markers(self, data: bytes) -> None:
+        if self._marker_pub is None:
             return
-        self._state_dirty = False
-        state_type = self._types.get(self.cfg.state_topic)
-        if state_type is None or self._marker_pub is None:
+        wall = time.monotonic()
+        if wall - self._last_marker_wall < 1.0 / self.cfg.marker_max_wall_hz:
             return
+        stamp = cdr_header_stamp(data)
+        if stamp is None or stamp == 0.0:
+            stamp = wall
+        last = self._last_marker_stamp
+        if last is not None and 0.0 <= stamp - last < 1.0 / self.cfg.marker_rate_hz:
+            return
+        self._last_marker_stamp = stamp
+        self._last_marker_wall = wall
+        state_type = self._types[self.cfg.state_topic]
         try:
-            state = deserialize_message(self._latest_state, state_type)
+            state = deserialize_message(data, state_type)
             markers = build_truss_markers(state, self._plan)
         except Exception as err:  # keep recording even if a state cannot be drawn
             self._marker_errors += 1

@@ -75,16 +75,17 @@ class CommandComparison:
         return asdict(self)
 
     def text(self) -> str:
-        if not self.matched:
+        mr, mm = self.member_rate_rms, self.member_rate_max
+        wr, wm = self.wheel_speed_rms, self.wheel_speed_max
+        if not self.matched or mr is None or mm is None or wr is None or wm is None:
             return (
                 f"command comparison ({self.match}): no fresh command matched a recorded one "
                 f"(fresh {self.fresh}, recorded {self.recorded})"
             )
         return (
             f"command comparison ({self.match}): {self.matched} matched of {self.fresh} fresh / "
-            f"{self.recorded} recorded; member rates RMS {self.member_rate_rms * 1e3:.4f} mm/s "
-            f"(max {self.member_rate_max * 1e3:.4f}); wheel speeds RMS "
-            f"{self.wheel_speed_rms:.4f} rad/s (max {self.wheel_speed_max:.4f})"
+            f"{self.recorded} recorded; member rates RMS {mr * 1e3:.4f} mm/s "
+            f"(max {mm * 1e3:.4f}); wheel speeds RMS {wr:.4f} rad/s (max {wm:.4f})"
         )
 
 
