@@ -405,10 +405,19 @@ class CycleResult:
 
 
 class FKLike(Protocol):
-    nodes: Any
-    residual: float
-    success: bool
-    message: str
+    """What the bridge reads from a forward-kinematics result (FKResult, GuessFK)."""
+
+    @property
+    def nodes(self) -> Any: ...
+
+    @property
+    def residual(self) -> float: ...
+
+    @property
+    def success(self) -> bool: ...
+
+    @property
+    def message(self) -> str: ...
 
 
 FKFunction = Callable[[FloatArray, FloatArray], FKLike]

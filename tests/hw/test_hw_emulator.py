@@ -86,11 +86,21 @@ def host() -> Iterator[Host]:
     h.close()
 
 
-def _feedback(msgs: list[can.Message], codec: Codec) -> dict[int, MemberFeedback | WheelFeedback]:
+def _feedback(msgs: list[can.Message], codec: Codec) -> dict[int, MemberFeedback]:
+    """Latest member feedback per node."""
     out = {}
     for m in msgs:
         f = codec.decode(m)
-        if isinstance(f, MemberFeedback | WheelFeedback):
+        if isinstance(f, MemberFeedback):
+            out[f.node_id] = f
+    return out
+
+
+def _wheel_feedback(msgs: list[can.Message], codec: Codec) -> dict[int, WheelFeedback]:
+    out = {}
+    for m in msgs:
+        f = codec.decode(m)
+        if isinstance(f, WheelFeedback):
             out[f.node_id] = f
     return out
 
@@ -234,13 +244,14 @@ def test_external_physics_hook() -> None:
         h.send(Enable(0, True))
         h.rates(0.02)  # clamped to 6.5 mm/s by the firmware before the physics sees it
         h.wheels(2.0)
-        fb = _feedback(h.step(), h.codec)
+        got = h.step()
+        fb, wfb = _feedback(got, h.codec), _wheel_feedback(got, h.codec)
         rates, speeds, dt = calls[-1]
         assert np.allclose(rates, P.member_rate_max) and dt == DT
         assert np.all(speeds > 0)
         assert fb[1].force == pytest.approx(-12.5)
         assert fb[1].velocity == pytest.approx(0.5 * P.member_rate_max, abs=1e-6)
-        assert fb[22].speed == pytest.approx(0.9 * speeds[0], abs=1e-3)
+        assert wfb[22].speed == pytest.approx(0.9 * speeds[0], abs=1e-3)
         assert np.allclose(h.emu.lengths(), lengths)
     finally:
         h.close()

@@ -223,6 +223,7 @@ def test_recorded_frames_decode_identically(make_rig: Callable[..., Rig]) -> Non
         assert isinstance(ref, dict)
         assert set(ref) == set(mine)
         for k, v in ref.items():
+            assert isinstance(v, int | float), (msg, k)
             assert float(v) == pytest.approx(mine[k], rel=1e-12, abs=1e-12), (msg, k)
         seen.add(db.get_message_by_frame_id(msg.arbitration_id).name.split("_")[0])
     assert seen == {
