@@ -223,6 +223,10 @@ def read_recording(path: str | Path, topics: Iterable[str] | None = None) -> Rec
         stop_reason = f"{type(err).__name__}: {err}"
     if not complete and not stop_reason:
         stop_reason = "no footer"
+    if not complete and bytes_read == file_bytes:
+        stop_reason = (
+            "no summary or footer after the last complete chunk (the writer did not close it)"
+        )
 
     channels: dict[str, ChannelInfo] = {}
     schemas: dict[str, Schema] = {}
