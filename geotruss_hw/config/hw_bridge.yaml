@@ -10,6 +10,7 @@ hw_bridge:
     channel: "can0"
     bitrate: 1000000                 # bit/s
     emulate: false                   # true: host the 25 emulated modules in this process
+    physics: ""                      # with emulate: 'module:factory' of the HIL physics backend
     autostart: true                  # configure + activate at start (no lifecycle manager)
     rate_hz: 50.0                    # Hz, set-points out / feedback in / truss state out
     heartbeat_hz: 10.0               # Hz, the bridge's own heartbeat (0x700)

@@ -228,6 +228,14 @@ SCHEMA = Schema(
             False,
             description="host the 25 emulated modules in-process on the same bus (tests, HIL)",
         ),
+        "physics": Param(
+            str,
+            "",
+            description=(
+                "with emulate: 'module:factory' of a zero-argument callable returning the "
+                "emulator's PhysicsBackend (hardware-in-the-loop); empty: ideal lead screws"
+            ),
+        ),
         "frame_id": Param(str, "world", description="frame_id of /truss_state"),
         "diagnostics_rate_hz": Param(
             float, 2.0, min=0.1, max=50.0, unit="Hz", description="periodic /diagnostics rate"
@@ -235,7 +243,7 @@ SCHEMA = Schema(
     },
 )
 
-NODE_ONLY_PARAMS = ("autostart", "emulate", "frame_id", "diagnostics_rate_hz")
+NODE_ONLY_PARAMS = ("autostart", "emulate", "physics", "frame_id", "diagnostics_rate_hz")
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ Run: ``geotruss-hw-bridge-node --ros-args --params-file geotruss_hw/config/hw_br
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import time
@@ -58,6 +59,7 @@ from geotruss_hw.bridge import (  # noqa: E402
     ConfigError,
     FaultEvent,
     HardwareBridge,
+    HardwareError,
     Severity,
     StateSample,
 )
@@ -92,6 +94,24 @@ LIVE_PARAMS = frozenset(
         "autostart",
     }
 )
+
+
+def load_physics(ref: str) -> PhysicsBackend | None:
+    """The emulator physics named by the ``physics`` parameter ('module:factory'), or None."""
+    if not ref:
+        return None
+    module_name_, _, attr = ref.partition(":")
+    if not module_name_ or not attr:
+        raise HardwareError(f"physics {ref!r}: expected 'module:factory'")
+    try:
+        factory = getattr(importlib.import_module(module_name_), attr)
+        physics: PhysicsBackend = factory()
+    except Exception as err:  # noqa: BLE001 - foreign code: report whatever it raised
+        raise HardwareError(f"physics {ref!r}: {type(err).__name__}: {err}") from err
+    if not callable(physics):
+        raise HardwareError(f"physics {ref!r}: the factory did not return a callable")
+    return physics
+
 
 _SUCCESS = TransitionCallbackReturn.SUCCESS
 _FAILURE = TransitionCallbackReturn.FAILURE
@@ -190,10 +210,14 @@ class HwBridgeNode(LifecycleNode):
                 return self._fail(
                     f"configure: emulate=true needs interface 'virtual', got '{config.interface}'"
                 )
+            try:
+                physics = self._physics or load_physics(self._values["physics"])
+            except HardwareError as err:
+                return self._fail(f"configure: {err}")
             self.emulator = ModuleEmulator(
                 can.Bus(interface="virtual", channel=config.channel),
                 config=self._emulator_config or EmulatorConfig(rate_hz=config.rate_hz),
-                physics=self._physics,
+                physics=physics,
             )
             self.emulator.start()
         self.bridge = HardwareBridge(config, bus_factory=factory)

@@ -135,3 +135,19 @@ class Rig:
         self.bridge.close(self.t)
         self.emulator.shutdown()
         self.sniffer.shutdown()
+
+
+def loaded_physics() -> PhysicsBackend:
+    """A physics backend factory for the ``physics`` node parameter (HIL hook tests): members
+    that track the applied rate exactly under a constant 12.5 N compression."""
+    from geotruss_hw.emulator import PhysicsSample, nominal_lengths
+
+    lengths = nominal_lengths().copy()
+
+    def physics(
+        rates: NDArray[np.float64], speeds: NDArray[np.float64], dt: float
+    ) -> PhysicsSample:
+        lengths[:] += rates * dt
+        return PhysicsSample(lengths.copy(), rates.copy(), np.full(21, -12.5), speeds.copy())
+
+    return physics

@@ -217,6 +217,23 @@ def test_node_rejects_bad_override(domain_id: int) -> None:
         rclpy.try_shutdown(context=ctx)
 
 
+def test_node_physics_parameter(domain_id: int) -> None:
+    """``physics: module:factory`` backs the emulated modules (the hardware-in-the-loop hook)."""
+    g = Graph(domain_id, physics="hw_rig:loaded_physics")
+    try:
+        assert g.bridge.start_error is None, g.bridge.start_error
+        g.spin_until(lambda: len(g.states) >= 3, 5.0)
+        assert np.allclose(g.states[-1].forces, -12.5)
+    finally:
+        g.close()
+    g = Graph(domain_id, physics="no_such_module:factory")
+    try:
+        assert g.bridge.start_error is not None and "no_such_module" in g.bridge.start_error
+        assert g.bridge.bridge is None
+    finally:
+        g.close()
+
+
 def test_node_lifecycle_transitions(graph: Graph) -> None:
     node = graph.bridge
     graph.command_on = True
