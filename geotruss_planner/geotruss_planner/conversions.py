@@ -13,14 +13,15 @@ from typing import Any
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
+
 from geotruss_msgs.msg import (
     ActuatorCommand,
-    PhasePlan as PhasePlanMsg,
-    PlanStats as PlanStatsMsg,
-    StepPlan as StepPlanMsg,
     TrussConfiguration,
     TrussState,
 )
+from geotruss_msgs.msg import PhasePlan as PhasePlanMsg
+from geotruss_msgs.msg import PlanStats as PlanStatsMsg
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
 
 from .truss.geometry import N_MEMBERS, N_NODES, N_WHEELS, TrussModelError
 from .types import (
@@ -67,7 +68,9 @@ def _points_to_array(name: str, pts: list[Point]) -> np.ndarray:
 
 
 def _array_to_points(a: np.ndarray) -> list[Point]:
-    return [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(a).reshape(-1, 3)]
+    return [
+        Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(a).reshape(-1, 3)
+    ]
 
 
 def state_from_msg(msg: TrussState) -> TrussStateSample:

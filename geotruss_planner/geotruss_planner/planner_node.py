@@ -10,12 +10,13 @@ from __future__ import annotations
 import threading
 
 import rclpy
-from geotruss_msgs.msg import StepPlan as StepPlanMsg
-from geotruss_msgs.srv import PlanStep
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_msgs.srv import PlanStep
 
 from .conversions import plan_to_msg
 from .params import ParamError

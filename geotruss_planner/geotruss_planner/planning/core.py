@@ -69,7 +69,8 @@ class PlannerOptions:
             raise PlannerError(f"friction must be in (0, 3], got {self.friction!r}")
         if self.recompute_policy not in RECOMPUTE_POLICIES:
             raise PlannerError(
-                f"recompute_policy must be one of {RECOMPUTE_POLICIES}, got {self.recompute_policy!r}"
+                f"recompute_policy must be one of {RECOMPUTE_POLICIES}, "
+                f"got {self.recompute_policy!r}"
             )
         if not np.isfinite(self.wall_x):
             raise PlannerError(f"wall_x must be finite, got {self.wall_x!r}")

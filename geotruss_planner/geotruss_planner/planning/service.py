@@ -65,11 +65,14 @@ def validate_request(
     s = _in_range("source_height", s, lo, max_height, "m (0 = configured source)")
     policy = req.recompute_policy or "auto"
     if policy not in RECOMPUTE_POLICIES:
-        raise PlannerError(f"recompute_policy must be one of {RECOMPUTE_POLICIES} or '', got {policy!r}")
+        raise PlannerError(
+            f"recompute_policy must be one of {RECOMPUTE_POLICIES} or '', got {policy!r}"
+        )
     opt = replace(base, recompute_policy=policy)
     if req.member_force_limit != 0:
-        opt = replace(opt, force_limit=_in_range("member_force_limit", req.member_force_limit,
-                                                 *FORCE_LIMIT_RANGE, "N (0 = configured)"))  # fmt: skip
+        fl = _in_range("member_force_limit", req.member_force_limit, *FORCE_LIMIT_RANGE,
+                       "N (0 = configured)")  # fmt: skip
+        opt = replace(opt, force_limit=fl)
     if req.friction != 0:
         opt = replace(opt, friction=_in_range("friction", req.friction, *FRICTION_RANGE,
                                               "(0 = configured)"))  # fmt: skip
@@ -125,7 +128,9 @@ def plan_step(
     """Serve one request: validate, look up the cache, else project (and optionally run Full)."""
     t0 = time.perf_counter()
     try:
-        src_h, tgt_h, opt = validate_request(req, default_source, max_height, base or PlannerOptions())
+        src_h, tgt_h, opt = validate_request(
+            req, default_source, max_height, base or PlannerOptions()
+        )
     except PlannerError as err:
         return PlanResult(False, str(err), None, time.perf_counter() - t0, False)
     key = _key("plan", round(src_h, 6), round(tgt_h, 6), opt, req.compare_full)

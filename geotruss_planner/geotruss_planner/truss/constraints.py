@@ -78,7 +78,9 @@ def clearance_inequalities(
     """
     out = []
     wheel_nodes = set(WHEEL_NODES)
-    on_block = {WHEEL_NODES[w] for w in range(N_WHEELS) if surfaces[w] in (Surface.WALL, Surface.TOP)}
+    on_block = {
+        WHEEL_NODES[w] for w in range(N_WHEELS) if surfaces[w] in (Surface.WALL, Surface.TOP)
+    }
     for n in range(N_NODES):
         rad = r if n in wheel_nodes else NODE_CLEARANCE
         if n not in on_block:
@@ -89,7 +91,7 @@ def clearance_inequalities(
         for f in MEMBER_SAMPLES:
             px = (1 - f) * pos[i, 0] + f * pos[j, 0]
             pz = (1 - f) * pos[i, 2] + f * pos[j, 2]
-            out.append((f"member {e} at {f:.2f} clear of step",
-                        fmax(wall_x - px - MEMBER_CLEARANCE, pz - height - MEMBER_CLEARANCE)))  # fmt: skip
+            clear = fmax(wall_x - px - MEMBER_CLEARANCE, pz - height - MEMBER_CLEARANCE)
+            out.append((f"member {e} at {f:.2f} clear of step", clear))
             out.append((f"member {e} at {f:.2f} above ground", pz - MEMBER_CLEARANCE))
     return out

@@ -73,7 +73,7 @@ PHASE_NAMES: dict[ContactPhase, str] = {
 
 @dataclass(frozen=True)
 class Step:
-    """A vertical step.  height: H [m], in (0, GEOMETRIC_HEIGHT_LIMIT]; wall_x: wall position [m]."""
+    """A vertical step.  height: H [m] in (0, GEOMETRIC_HEIGHT_LIMIT]; wall_x: wall x [m]."""
 
     height: float
     wall_x: float = 0.0
@@ -89,7 +89,9 @@ def check_height(height: float, limit: float = GEOMETRIC_HEIGHT_LIMIT) -> float:
     try:
         h = float(height)
     except (TypeError, ValueError) as err:
-        raise TrussModelError(f"step height must be a number in (0, {limit}] m, got {height!r}") from err
+        raise TrussModelError(
+            f"step height must be a number in (0, {limit}] m, got {height!r}"
+        ) from err
     if not math.isfinite(h) or h <= 0.0 or h > limit:
         raise TrussModelError(f"step height must be finite and in (0, {limit:.3f}] m, got {h!r}")
     return h
@@ -105,7 +107,11 @@ def surface_normal(surface: Surface) -> FloatArray:
 
 
 def wheel_surface_gap(
-    nodes: FloatArray, wheel: int, surface: Surface, step: Step, params: TrussParams = DEFAULT_PARAMS
+    nodes: FloatArray,
+    wheel: int,
+    surface: Surface,
+    step: Step,
+    params: TrussParams = DEFAULT_PARAMS,
 ) -> float:
     """Signed distance from the wheel rim to a surface [m]: 0 in contact, > 0 clear of it."""
     c = as_nodes(nodes)[WHEEL_NODES[wheel]]

@@ -29,7 +29,9 @@ def as_nodes(q: FloatArray) -> FloatArray:
     """Return node positions as a (9, 3) array from (9, 3) or (27,) input; checks finiteness."""
     a = np.asarray(q, dtype=float)
     if a.size != N_COORDS:
-        raise TrussModelError(f"node positions must have 27 values (9 nodes x 3), got shape {a.shape}")
+        raise TrussModelError(
+            f"node positions must have 27 values (9 nodes x 3), got shape {a.shape}"
+        )
     a = a.reshape(N_NODES, 3)
     if not np.all(np.isfinite(a)):
         raise TrussModelError("node positions contain NaN or infinite values")
@@ -39,7 +41,7 @@ def as_nodes(q: FloatArray) -> FloatArray:
 def validate_lengths(
     lengths: FloatArray, params: TrussParams = DEFAULT_PARAMS, *, tol: float = 1e-9
 ) -> FloatArray:
-    """Check a member-length vector: shape (21,), finite, within stroke.  Returns it as float array."""
+    """Check a member-length vector: shape (21,), finite, within stroke; returns it (float)."""
     a = np.asarray(lengths, dtype=float)
     if a.shape != (N_MEMBERS,):
         raise TrussModelError(f"member lengths must have shape (21,), got {a.shape}")

@@ -97,7 +97,8 @@ def check_membership(
         viol.append(Violation("clearance/support", dmin, "m", worst[0]))
     sr = stroke_reserve(ell, params)
     if sr < -1e-9:
-        viol.append(Violation("stroke", sr, "m", f"member {int(np.argmin(np.minimum(ell - params.length_min, params.length_max - ell)))}"))  # noqa: E501
+        worst_member = int(np.argmin(np.minimum(ell - params.length_min, params.length_max - ell)))
+        viol.append(Violation("stroke", sr, "m", f"member {worst_member}"))
     rank = rigidity_rank(p)
     if rank < N_MEMBERS:
         viol.append(Violation("rank", float(rank - N_MEMBERS), "", f"rank R = {rank}"))

@@ -107,7 +107,6 @@ def phase_knots(
     """Knot specifications of ``segment`` of phase ``phase`` (0..4), starting from the
     configuration ``prev_nodes`` (9, 3) reached before it."""
     p = np.asarray(prev_nodes, dtype=float).reshape(9, 3)
-    r = params.wheel_radius
     if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < PHASE_SEGMENTS[phase]:
         raise ValueError(f"no segment {segment} in phase {phase}")
     if phase == 0:

@@ -230,7 +230,9 @@ class _CompiledProblem:
             for f in range(N_FACETS):
                 gen = [nvec[a] + mu * (np.cos(th[f]) * tvec[a] + np.sin(th[f]) * lvec[a])
                        for a in range(3)]  # fmt: skip
-                force[WHEEL_NODES[w]] = force[WHEEL_NODES[w]] + cw[k * N_FACETS + f] * ca.horzcat(*gen)
+                force[WHEEL_NODES[w]] = force[WHEEL_NODES[w]] + cw[k * N_FACETS + f] * ca.horzcat(
+                    *gen
+                )
         for n in range(N_NODES):
             eq(force[n].T + beta * ca.DM(wg[3 * n : 3 * n + 3]))
         # target error and optional eps bound

@@ -110,7 +110,7 @@ def task_jacobian(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatA
     c = p[tri].mean(axis=0)
     s = np.vstack([-_skew(p[n] - c) for n in tri])  # (9, 3): v_n - v_c = -[r_n]x w
     sp = np.linalg.pinv(s)  # (3, 9)
-    for a, n in enumerate(tri):
+    for a in range(len(tri)):
         for b, nb in enumerate(tri):
             coef = (1.0 if a == b else 0.0) - 1.0 / 3.0
             jac[3:6, nb, :] += coef * sp[:, 3 * a : 3 * a + 3]
