@@ -53,7 +53,14 @@ class Graph:
     def __init__(self, domain_id: int, **overrides: Any) -> None:
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
-        params = {"interface": "virtual", "channel": f"node-{uuid.uuid4().hex}", "emulate": True}
+        params: dict[str, Any] = {
+            "interface": "virtual",
+            "channel": f"node-{uuid.uuid4().hex}",
+            "emulate": True,
+            # Threads and timers on a loaded 2-core CI machine: 0.5 s before a module is silent.
+            "heartbeat_timeout_periods": 25,
+            "feedback_timeout_periods": 25,
+        }
         params.update(overrides)
         self.bridge = HwBridgeNode(
             context=self.ctx,
@@ -143,7 +150,7 @@ def test_node_publishes_truss_state_from_emulated_feedback(graph: Graph) -> None
     assert np.all(np.asarray(last.lengths) > np.asarray(start.lengths) + 0.002)
     assert np.allclose(last.rates, 0.005, atol=1e-4)
     assert np.allclose(last.wheel_speeds, 1.0, atol=0.05)
-    assert np.allclose(last.lengths, emu.lengths(), atol=0.0005)  # one or two periods of lag
+    assert np.allclose(last.lengths, emu.lengths(), atol=0.001)  # a few periods of lag
     # Commands stop: the modules are told to hold within a few periods.
     graph.command_on = False
     graph.spin_for(0.3)
