@@ -203,3 +203,21 @@ def test_sigterm_closes_cleanly_and_replay_reproduces_commands(
     elapsed = float(line.rsplit(" in ", 1)[1].split()[0])
     assert "published 151 of 151" in line  # 150 states + the latched plan
     assert 1.2 < elapsed < 3.0, line  # 3 s recorded, replayed at twice the speed
+
+
+@pytest.mark.parametrize(
+    ("param", "message"),
+    [
+        ("qos_depth:=0", "qos_depth: 0 is outside the valid range"),
+        ("topics:=['/a:nopkg/msg/X']", "nopkg/msg/X is not importable"),
+        ("compression:=gzip", "compression"),
+    ],
+)
+def test_bad_parameters_exit_2_naming_the_problem(
+    ros_env: dict[str, str], tmp_path: Path, param: str, message: str
+) -> None:
+    rec = _recorder(ros_env, tmp_path / "x.mcap", param)
+    out = rec.communicate(timeout=30)[0]
+    assert rec.returncode == 2, out
+    assert message in out
+    assert not (tmp_path / "x.mcap").exists()
