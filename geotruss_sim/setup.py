@@ -24,6 +24,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "geotruss-sim-node = geotruss_sim.sim_node:main",
+            "geotruss-sim-run = geotruss_sim.sim_run:main",
         ],
     },
 )

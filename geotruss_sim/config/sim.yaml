@@ -1,0 +1,18 @@
+# MuJoCo sim bridge (geotruss-sim-node, node name "sim"). Checked by geotruss_sim.sim_params.SCHEMA.
+# World parameters (scenario ... member_force_limit) take effect on configure or on /sim/reset.
+sim:
+  ros__parameters:
+    scenario: "source"          # name in geotruss_sim/config/scenarios.yaml
+    scenario_file: ""           # "" = the package's scenarios.yaml
+    height: 0.0                 # m, step height override (0 = the scenario's)
+    friction: 0.0               # friction of every surface override (0 = the scenario's)
+    member_force_limit: 0.0     # N, member thrust limit override (0 = the scenario's)
+    real_time_factor: 0.0       # sim s per wall s; 0 = as fast as possible
+    publish_rate_hz: 50.0       # Hz of sim time: /truss_state and /clock
+    lockstep: true              # wait for the controller's command after each state
+    lockstep_timeout_s: 0.5     # s of wall time to wait for it
+    command_timeout_s: 0.1      # s of sim time: older commands -> hold members, stop wheels
+    wait_for_plan: true         # clock stands still until a plan arrives on /step_plan
+    settle_s: 1.0               # s of sim time: gravity ramp + settling after every reset
+    autostart: true             # configure + activate without a lifecycle manager
+    status_period_s: 10.0       # s of wall time between real-time-factor log lines
