@@ -26,7 +26,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
+from typing import Any, Protocol
 
 import can
 import numpy as np
@@ -66,6 +66,7 @@ from geotruss_planner.truss.geometry import (
     TrussParams,
     nominal_nodes,
 )
+from geotruss_planner.types import ActuatorCommandSample
 
 FloatArray = NDArray[np.float64]
 
@@ -94,6 +95,35 @@ class PhysicsSample:
 #: ``physics(member_rates (21,) m/s, wheel_speeds (4,) rad/s, dt s) -> PhysicsSample``.
 #: The rates are those the modules apply: rate-limited, zero when holding, zero at an end-stop.
 PhysicsBackend = Callable[[FloatArray, FloatArray, float], PhysicsSample]
+
+
+class SimLike(Protocol):
+    """What :func:`physics_from_sim` needs of a simulator (geotruss_sim.sim.TrussSim has it)."""
+
+    @property
+    def time(self) -> float: ...
+
+    def step(self, cmd: ActuatorCommandSample, duration: float) -> None: ...
+
+    def state(self) -> Any: ...  # .lengths .rates .forces .wheel_speeds, as TrussStateSample
+
+
+def physics_from_sim(sim: SimLike) -> PhysicsBackend:
+    """A :data:`PhysicsBackend` that steps ``sim`` with the rates the modules apply and reads
+    the module sensors from its state (hardware-in-the-loop: the sim stands in for the robot
+    behind the CAN bus).  Wheel torques are not measured (reported 0)."""
+
+    def physics(rates: FloatArray, speeds: FloatArray, dt: float) -> PhysicsSample:
+        sim.step(ActuatorCommandSample(sim.time, rates.copy(), speeds.copy(), False), dt)
+        st = sim.state()
+        return PhysicsSample(
+            np.asarray(st.lengths, dtype=float),
+            np.asarray(st.rates, dtype=float),
+            np.asarray(st.forces, dtype=float),
+            np.asarray(st.wheel_speeds, dtype=float),
+        )
+
+    return physics
 
 
 def nominal_lengths(params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
@@ -544,5 +574,7 @@ __all__ = [
     "ModuleEmulator",
     "PhysicsBackend",
     "PhysicsSample",
+    "SimLike",
     "nominal_lengths",
+    "physics_from_sim",
 ]
