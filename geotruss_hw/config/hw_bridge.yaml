@@ -3,9 +3,11 @@
 # A "period" is one cycle of rate_hz (20 ms at 50 Hz).
 hw_bridge:
   ros__parameters:
-    # Bus. The robot: socketcan on can0 (bit rate set on the link: `ip link set can0 type can
-    # bitrate 1000000 restart-ms 100`). Tests / hardware-in-the-loop: interface "virtual" with
-    # emulate: true (python-can's virtual bus only connects buses inside one process).
+    # Bus. The robot: socketcan on can0, with the bit rate, automatic bus-off restart and a
+    # transmit queue for the 26-frame burst per period set on the link:
+    #   ip link set can0 type can bitrate 1000000 restart-ms 100 && ip link set can0 txqueuelen 1000
+    # Tests / hardware-in-the-loop: interface "virtual" with emulate: true (python-can's virtual
+    # bus only connects buses inside one process).
     interface: "socketcan"
     channel: "can0"
     bitrate: 1000000                 # bit/s

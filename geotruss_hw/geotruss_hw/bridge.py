@@ -25,6 +25,7 @@ Bus errors (python-can exceptions, error frames flagged bus-off) are wrapped int
 
 from __future__ import annotations
 
+import errno
 import inspect
 import math
 from collections import deque
@@ -333,6 +334,7 @@ class FaultCode(StrEnum):
     BUS_ERROR = "bus_error"
     BUS_OFF = "bus_off"
     BUS_RECOVERED = "bus_recovered"
+    TX_OVERFLOW = "tx_overflow"
     COMMAND_CLAMPED = "command_clamped"
     COMMAND_INVALID = "command_invalid"
     COMMAND_TIMEOUT = "command_timeout"
@@ -492,6 +494,14 @@ class _Track:
 
 BusFactory = Callable[[], can.BusABC]
 
+
+def _is_tx_overflow(err: BaseException) -> bool:
+    """A full transmit queue (ENOBUFS, or python-can's 'Transmit buffer full'), as opposed to
+    a bus that is down."""
+    code = getattr(err, "error_code", None) or getattr(err, "errno", None)
+    return code == errno.ENOBUFS or "buffer full" in str(err).lower()
+
+
 _ERROR_FRAME_BUSOFF = 0x40  # linux/can/error.h CAN_ERR_BUSOFF
 _MAX_FRAMES_PER_CYCLE = 2000
 
@@ -532,6 +542,9 @@ class HardwareBridge:
         self._bus_ok_since = -math.inf
         self._now = 0.0
         self._last_error_report = -math.inf
+        self._last_overflow_report = -math.inf
+        self._overflow_in_cycle = False
+        self._overflow_streak = 0
         self.last_sent_rates = np.zeros(N_MEMBERS)
         self.last_sent_speeds = np.zeros(N_WHEELS)
         self.counters: dict[str, int] = {
@@ -544,6 +557,7 @@ class HardwareBridge:
                 "sequence_errors",
                 "error_frames",
                 "bus_errors",
+                "tx_overflows",
                 "reopen_attempts",
                 "reopens",
                 "commands",
@@ -662,10 +676,27 @@ class HardwareBridge:
         try:
             self.bus.send(msg, timeout=0.0)
         except (can.CanError, OSError) as err:
-            self._bus_failure(FaultCode.BUS_ERROR, err)
+            if _is_tx_overflow(err):
+                self._tx_overflow(err)
+            else:
+                self._bus_failure(FaultCode.BUS_ERROR, err)
             return False
         self.counters["frames_tx"] += 1
         return True
+
+    def _tx_overflow(self, err: BaseException) -> None:
+        """Transmit queue full: the frame is dropped (the next period resends every set-point,
+        and the modules hold after 100 ms without one).  Persisting overflow is a bus error."""
+        self.counters["tx_overflows"] += 1
+        self._overflow_in_cycle = True
+        if self._now - self._last_overflow_report >= 1.0:
+            self._last_overflow_report = self._now
+            self._emit(
+                FaultCode.TX_OVERFLOW,
+                Severity.WARN,
+                f"transmit queue full ({err}); frame dropped ({self.counters['tx_overflows']} so "
+                "far). On SocketCAN raise the queue: ip link set can0 txqueuelen 1000",
+            )
 
     # -- events -----------------------------------------------------------------------------
 
@@ -1117,6 +1148,15 @@ class HardwareBridge:
                     )
                 )
                 self._send(Heartbeat(0, state, self._hb_counter))
+        self._overflow_streak = self._overflow_streak + 1 if self._overflow_in_cycle else 0
+        self._overflow_in_cycle = False
+        if self.bus is not None and self._overflow_streak > c.heartbeat_timeout_periods:
+            self._overflow_streak = 0
+            self._bus_failure(
+                FaultCode.BUS_ERROR,
+                f"transmit queue full for more than {c.heartbeat_timeout_periods} periods "
+                "(no acknowledgement on the bus?)",
+            )
         sample = self._sample(now) if self.bus is not None else None
         return CycleResult(sample, self.drain_events(), self.counters["frames_tx"] - tx0, hold)
 

@@ -20,6 +20,7 @@ on reopening, until the condition is cleared.
 
 from __future__ import annotations
 
+import errno
 import math
 import threading
 import time
@@ -511,6 +512,7 @@ class BusFaultSwitch:
     a bool and an int written by the test, read by the bridge)."""
 
     bus_off: bool = False
+    tx_full: bool = False  # sends fail with ENOBUFS (transmit queue full), the bus stays up
     pending_error_frames: int = 0
     open_attempts: int = 0
     failed_opens: int = 0
@@ -544,7 +546,11 @@ class FaultInjectionBus(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         if self.switch.bus_off:
-            raise can.CanOperationError("Network is down (bus-off)", error_code=100)
+            raise can.CanOperationError("Network is down (bus-off)", error_code=errno.ENETDOWN)
+        if self.switch.tx_full:
+            raise can.CanOperationError(
+                "Failed to transmit: No buffer space available", error_code=errno.ENOBUFS
+            )
         self.inner.send(msg, timeout)
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
@@ -555,7 +561,7 @@ class FaultInjectionBus(can.BusABC):
             )
             return err, False
         if self.switch.bus_off:
-            raise can.CanOperationError("Network is down (bus-off)", error_code=100)
+            raise can.CanOperationError("Network is down (bus-off)", error_code=errno.ENETDOWN)
         return self.inner.recv(timeout), False
 
     def shutdown(self) -> None:

@@ -166,6 +166,26 @@ def test_send_error_is_wrapped_and_recovered(rig: Rig) -> None:
     rig.assert_told_to_stop()
 
 
+def test_transmit_queue_overflow(rig: Rig) -> None:
+    """ENOBUFS drops frames without closing the bus; only a persistent overflow is a bus error."""
+    _start_moving(rig)
+    rig.switch.tx_full = True
+    rig.run(3, MOVE)
+    rig.switch.tx_full = False
+    assert rig.has_event(FaultCode.TX_OVERFLOW, latched=False)
+    assert rig.bridge.counters["tx_overflows"] >= 3 * 25
+    assert rig.bridge.bus_open and not rig.has_event(FaultCode.BUS_ERROR)
+    rig.run(3, MOVE)
+    assert not rig.results[-1].holding and rig.emulator.moving(1)
+    rig.switch.tx_full = True
+    rig.run(rig.config.heartbeat_timeout_periods + 2, MOVE)
+    assert rig.has_event(FaultCode.BUS_ERROR, latched=True)
+    rig.switch.tx_full = False
+    rig.run_until(lambda: rig.bridge.bus_open, 50, MOVE)
+    rig.run(2, MOVE)
+    rig.assert_told_to_stop()
+
+
 def test_out_of_range_command(rig: Rig) -> None:
     rates = np.full(21, 0.002)
     rates[0] = 0.05  # 7.7x the limit
