@@ -88,7 +88,7 @@ class SimOptions:
     hub_radius: float = 0.03  # m, collision sphere of a non-wheel hub
     member_visual_width: float = 0.012  # m, tendon drawing width
     step_depth: float = 2.5  # m, length of the step box beyond the wall
-    step_halfwidth: float = 1.2  # m
+    step_halfwidth: float = 0.6  # m
     top_slab: float = 0.005  # m, thickness of the top-surface slab
     contact_tolerance: float = 0.001  # m, a wheel within this of a surface touches it
     solref: tuple[float, float] = (0.005, 1.0)  # contact / limit / equality reference
@@ -205,7 +205,7 @@ def build_mjcf(
     slab = min(options.top_slab, 0.5 * h)
     wall_h = h - slab
     cam_x = wx + 0.1
-    cam_z = 0.35 + 0.5 * h
+    cam_z = 0.75 + 0.5 * h
 
     out: list[str] = []
     a = out.append
@@ -229,6 +229,8 @@ def build_mjcf(
     a('    <default class="world"><geom contype="1" conaffinity="2" priority="1"/></default>')
     a('  </default>')
     a('  <asset>')
+    a('    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.85" '
+      'rgb2="0.95 0.95 0.97" width="64" height="64"/>')
     a('    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.78" '
       'rgb2="0.72 0.72 0.68" width="256" height="256"/>')
     a('    <material name="ground" texture="grid" texrepeat="8 8" reflectance="0"/>')
@@ -248,7 +250,8 @@ def build_mjcf(
       f'pos="{_v(wx + d / 2, 0, h - slab / 2)}" size="{_v(d / 2, hw, slab / 2)}" '
       f'material="top" friction="{fr.top:.9g} 0.005 0.0001"/>')
     a(f'    <camera name="{SIDE_CAMERA}" mode="fixed" '
-      f'pos="{_v(cam_x, -options.camera_distance, cam_z)}" xyaxes="1 0 0 0 0 1" fovy="50"/>')
+      f'pos="{_v(cam_x, -options.camera_distance, cam_z)}" xyaxes="1 0 0 0 0.2 0.98" '
+      'fovy="45"/>')
     a('    <light name="sun" directional="true" pos="0 -2 4" dir="0.2 0.5 -1" castshadow="false"/>')
     for i in range(N_NODES):
         x, y, z = nodes[i]
