@@ -4,7 +4,11 @@
 :meth:`~HardwareBridge.set_command` and one :meth:`~HardwareBridge.cycle` per 50 Hz period, with
 the time passed in, so it is deterministic under test.  Per cycle it
 
-1. drains the received frames and decodes them (undecodable frames are counted, never raised);
+1. drains the received frames and decodes them: a frame with an unknown id, a wrong length, an
+   undefined enum value or an implausible value is *garbled* (counted, reported, never raised);
+   a feedback frame whose alive counter is out of sequence is counted and its values not used
+   (together these reject ~98 % of random 8-byte member-feedback payloads; CAN's own CRC-15
+   already rejects corruption on the wire);
 2. supervises the modules: heartbeat and feedback timeouts, stuck members (commanded motion, no
    encoder change), over-current, module faults, bursts of garbled frames;
 3. sends one set-point per module (HOLD for every module when motion is not allowed or no command
@@ -941,10 +945,14 @@ class HardwareBridge:
                 t.state = frame.state
             case MemberFeedback(node_id=n) | WheelFeedback(node_id=n) if n in self._tracks:
                 t = self._tracks[n]
-                if t.counter is not None and frame.status.counter != (t.counter + 1) & 0xF:
+                in_sequence = t.counter is None or frame.status.counter == (t.counter + 1) & 0xF
+                t.counter = frame.status.counter  # resynchronise on the next frame
+                if not in_sequence:
+                    # A lost frame or a corrupted payload that decoded: do not use its values
+                    # (the next frame, 20 ms later, is in sequence again).
                     t.sequence_errors += 1
                     self.counters["sequence_errors"] += 1
-                t.counter = frame.status.counter
+                    return
                 t.feedback = frame
                 t.state = frame.status.state
                 t.last_feedback = self._now

@@ -15,9 +15,11 @@ from geotruss_hw.protocol import (
     FEEDBACK_BASE,
     MEMBER_NODE_IDS,
     EStopCommand,
+    MemberFeedback,
     MemberMode,
     MemberSetpoint,
     ModuleState,
+    ModuleStatusBits,
     WheelSetpoint,
     member_index,
 )
@@ -101,6 +103,12 @@ def test_stuck_member(rig: Rig) -> None:
     rig.assert_told_to_stop()
 
 
+def fb_counter(rig: Rig, node: int) -> int:
+    fb = rig.bridge._tracks[node].feedback
+    assert fb is not None
+    return fb.status.counter
+
+
 def test_garbled_frames(rig: Rig) -> None:
     _start_moving(rig)
     # (a) A single undecodable frame: counted, reported, motion goes on.
@@ -113,6 +121,20 @@ def test_garbled_frames(rig: Rig) -> None:
     assert rig.has_event(FaultCode.GARBLED_FRAME, 4, latched=False)
     assert rig.has_event(FaultCode.GARBLED_FRAME, None, latched=False)
     assert not rig.results[-1].holding
+    # A corrupted payload that still decodes, out of sequence: counted, its values not used.
+    codec = rig.bridge.codec
+    fb = rig.bridge.status(rig.t).modules[3]  # node 4
+    fake = MemberFeedback(
+        4, 0.01, 0.0, 0.0, ModuleStatusBits(ModuleState.ENABLED, counter=(fb_counter(rig, 4) + 5))
+    )
+    rig.emulator.step(rig.dt)  # the module's own frame first, then the fake one
+    rig.sniffer.send(codec.encode(fake))
+    res = rig.bridge.cycle(rig.t + rig.dt)
+    rig.t += rig.dt
+    assert rig.bridge.counters["sequence_errors"] == 1
+    assert res.sample is not None
+    assert abs(res.sample.lengths[member_index(4)] - DEFAULT_PARAMS.length_min - 0.01) > 0.01
+    assert fb.garbled == 1
     # (b) A module that sends only garbage: burst fault, motion stops.
     node = 7
     rig.emulator.inject(node, EmulatedFault.GARBLED)
