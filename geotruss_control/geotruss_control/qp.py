@@ -1,0 +1,643 @@
+"""The 50 Hz whole-body QP (eq. qp) and its two baselines, solved with proxsuite (dense).
+
+Decision and limits
+-------------------
+u = [ldot (21) m/s, omega (4) rad/s] (eq. control).  Every controller keeps, in this order,
+
+- the **input box** lo <= u <= hi: |ldot_i| <= member_rate_limit, |omega_j| <= wheel_speed_limit,
+  intersected with the stroke over one step l_min + m <= l + dt ldot <= l_max - m (m the stroke
+  margin).  A member already measured beyond a stroke end (sensor noise) is not driven further
+  out: that side of its bound becomes zero instead of an infeasible positive rate;
+- the **support inequalities** A_sigma u <= b_sigma + xi, xi >= 0 (:class:`SupportConstraints`).
+
+Cost (the weights are explained in :mod:`geotruss_control.config`)::
+
+    ||G_sigma u - ydot*||_Q^2 + w_P ||(l - l_ref)/dt + ldot||^2 + ||u - u_prev||_S^2 + rho ||xi||^2
+
+Formulations (:data:`CONTROLLERS`):
+
+- ``pg`` PG-QP: x = [u (25), xi (16)]; all terms.
+- ``rf`` RF-QP: the same without the primitive-tracking term (w_P = 0); the task term still pulls
+  toward the reference task outputs.
+- ``ps`` PS-QP: the hard subspace ldot = B phidot: x = [phidot (4), omega (4), xi (16)],
+  u = T x with T = blockdiag(B, I4); the member-rate box becomes 21 inequality rows on B phidot.
+
+Support inequalities (inspectable: :class:`SupportConstraints` carries labels per row)
+--------------------------------------------------------------------------------------
+The truss model gives the least-squares body motion qdot = K u through the member rows
+R qdot = ldot and the rolling rows A qdot = B_w omega of the supports sigma, and the
+compatibility conditions C u = 0 (:func:`geotruss_planner.truss.tasks.input_map`).  Rather than
+bounding C u itself, whose basis (a left null space from an SVD) may rotate from one cycle to
+the next, the rows bound the *same residual expressed in contact coordinates*:
+r(u) = A K u - B_w omega, the normal, rolling and lateral velocity mismatch of each support wheel
+[m/s].  r(u) = -U_c C u with U_c of full column rank (the member rows of R have full row rank), so
+r(u) = 0 if and only if C u = 0; unlike C u it is basis-free, smooth in q and has physical units.
+Rows, with one slack each (two rows share the slack of a two-sided bound):
+
+====================  ==============================  ====================================
+rows                  constraint                      when
+====================  ==============================  ====================================
+0..23                 +-r_{w,d}(u) <= tol + xi_{3w+d}   wheel w in sigma, d = normal/roll/lat
+24..27                n_w^T v_w(u) <= 0 + xi_{12+w}     wheel w in sigma: no separation
+24..27                n_s^T v_w(u) <= -v_app + xi_...   wheel w must reach surface s (missing)
+(any)                 0 <= 1 + xi                       padding (inactive), keeps sizes fixed
+====================  ==============================  ====================================
+
+v_w(u) = K[w] u is the wheel centre velocity.  The slack count (16) and the row count (28) never
+change, so one proxsuite QP object per controller is initialised once and updated in place.
+
+Timing: ``setup_ms`` covers the model (input map, rolling rows), building the QP data and the
+proxsuite ``update``; ``solve_ms`` is the proxsuite ``solve`` call alone.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import proxsuite
+
+from geotruss_planner.truss.contact import (
+    Surface,
+    contact_frames,
+    rolling_constraints,
+    surface_normal,
+)
+from geotruss_planner.truss.geometry import (
+    DEFAULT_PARAMS,
+    N_INPUTS,
+    N_MEMBERS,
+    N_WHEELS,
+    WHEEL_NAMES,
+    WHEEL_NODES,
+    FloatArray,
+    TrussModelError,
+    TrussParams,
+)
+from geotruss_planner.truss.tasks import N_TASK, InputMap, input_map
+
+from .config import ControllerConfig
+from .errors import ControlError, SolverError
+from .sequencer import POSITION_ROWS, ROTATION_ROWS, Reference, task_error
+
+CONTROLLERS: tuple[str, ...] = ("pg", "ps", "rf")
+
+N_DIRS = 3  # normal, rolling, lateral
+DIR_NAMES: tuple[str, ...] = ("normal", "rolling", "lateral")
+N_COMPAT_SLACK = N_WHEELS * N_DIRS  # 12
+N_SLACK = N_COMPAT_SLACK + N_WHEELS  # 16
+N_SUPPORT_ROWS = 2 * N_COMPAT_SLACK + N_WHEELS  # 28
+_INACTIVE_B = 1.0  # right-hand side of a padding row 0 <= 1 + xi
+_INF = np.inf
+
+
+@dataclass(frozen=True)
+class SupportConstraints:
+    """Support inequalities A u <= b + xi[slack_of_row], xi >= 0.
+
+    A: (28, 25) [m/s per input unit]; b: (28,) [m/s]; slack_of_row: (28,) int index into xi (16);
+    labels: (28,) human-readable row meaning; active: (28,) bool (False = padding row);
+    sigma: the support surfaces used (4, Surface, NONE = not a support);
+    approach: the surface each wheel must reach (4, NONE = none required).
+    """
+
+    A: FloatArray
+    b: FloatArray
+    slack_of_row: np.ndarray
+    labels: tuple[str, ...]
+    active: np.ndarray
+    sigma: tuple[Surface, ...]
+    approach: tuple[Surface, ...]
+
+    @property
+    def n_slack(self) -> int:
+        return N_SLACK
+
+    def slack_matrix(self) -> FloatArray:
+        """E (28, 16) with E[i, slack_of_row[i]] = 1, so the rows read A u - E xi <= b."""
+        e = np.zeros((N_SUPPORT_ROWS, N_SLACK))
+        e[np.arange(N_SUPPORT_ROWS), self.slack_of_row] = 1.0
+        return e
+
+    def violation(self, u: FloatArray) -> FloatArray:
+        """max(0, A u - b) per row (28,) [m/s]: what the slack had to absorb."""
+        return np.maximum(self.A @ np.asarray(u, dtype=float) - self.b, 0.0)
+
+    def required_slack(self, u: FloatArray) -> FloatArray:
+        """Smallest xi (16,) that makes ``u`` satisfy every row."""
+        v = self.violation(u)
+        xi = np.zeros(N_SLACK)
+        np.maximum.at(xi, self.slack_of_row, v)
+        return xi
+
+
+def build_support(
+    nodes: FloatArray,
+    imap: InputMap,
+    sigma: tuple[Surface, ...],
+    approach: tuple[Surface, ...],
+    config: ControllerConfig,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> SupportConstraints:
+    """The support rows of one cycle (see the module docstring for their layout).
+
+    ``imap`` must be ``input_map(nodes, sigma)``.  ``approach[w]`` != NONE asks wheel w (not in
+    sigma) to move toward that surface at ``config.approach_speed``.
+    """
+    a = np.zeros((N_SUPPORT_ROWS, N_INPUTS))
+    b = np.full(N_SUPPORT_ROWS, _INACTIVE_B)
+    active = np.zeros(N_SUPPORT_ROWS, dtype=bool)
+    slack = np.empty(N_SUPPORT_ROWS, dtype=np.int64)
+    labels = ["inactive"] * N_SUPPORT_ROWS
+    slack[: 2 * N_COMPAT_SLACK] = np.repeat(np.arange(N_COMPAT_SLACK), 2)
+    slack[2 * N_COMPAT_SLACK :] = N_COMPAT_SLACK + np.arange(N_WHEELS)
+    tol = config.support_tolerance
+    if any(s != Surface.NONE for s in sigma):
+        jc, bw = rolling_constraints(nodes, sigma, params)  # (3 nc, 27), (3 nc, 4)
+        res = jc @ imap.K  # contact-point velocity of the least-squares motion
+        res[:, N_MEMBERS:] -= bw  # minus the rolling velocity r*omega
+        frames = contact_frames(nodes, sigma)
+        for k, f in enumerate(frames):
+            w = f.wheel
+            for d in range(N_DIRS):
+                row = res[3 * k + d]
+                i = 2 * (N_DIRS * w + d)
+                a[i], a[i + 1] = row, -row
+                b[i] = b[i + 1] = tol
+                active[i] = active[i + 1] = True
+                name = f"{WHEEL_NAMES[w]} {DIR_NAMES[d]} residual on {f.surface.name}"
+                labels[i], labels[i + 1] = f"+{name}", f"-{name}"
+            i = 2 * N_COMPAT_SLACK + w
+            a[i] = f.normal @ imap.K[3 * f.node : 3 * f.node + 3]
+            b[i] = 0.0
+            active[i] = True
+            labels[i] = f"{WHEEL_NAMES[w]} no separation from {f.surface.name}"
+    for w, s in enumerate(approach):
+        if s == Surface.NONE or sigma[w] != Surface.NONE:
+            continue
+        node = WHEEL_NODES[w]
+        i = 2 * N_COMPAT_SLACK + w
+        a[i] = surface_normal(s) @ imap.K[3 * node : 3 * node + 3]
+        b[i] = -config.approach_speed
+        active[i] = True
+        labels[i] = f"{WHEEL_NAMES[w]} approach {s.name} at {config.approach_speed:g} m/s"
+    return SupportConstraints(a, b, slack, tuple(labels), active, tuple(sigma), tuple(approach))
+
+
+@dataclass(frozen=True)
+class QPProblem:
+    """The physical QP of one cycle (eq. qp), independent of the formulation.
+
+    dt [s]; G: (12, 25) G_sigma; ydot_star: (12,) [m/s | rad/s]; Q: (12,) diagonal weights;
+    lengths, l_ref: (21,) [m] measured lengths and the reference at the end of this cycle;
+    u_prev: (25,) previous command; lo, hi: (25,) input box (rates and stroke over one step);
+    support: the support rows; task_error: (12,) reference minus measured outputs (rows 3-5 a
+    rotation vector [rad]); tracking_error: ||l - l_ref||_inf [m].
+    """
+
+    dt: float
+    G: FloatArray
+    ydot_star: FloatArray
+    Q: FloatArray
+    lengths: FloatArray
+    l_ref: FloatArray
+    u_prev: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    support: SupportConstraints
+    task_error: FloatArray
+    tracking_error: float
+    model_ms: float = 0.0
+
+
+def input_box(
+    lengths: FloatArray, config: ControllerConfig, params: TrussParams = DEFAULT_PARAMS
+) -> tuple[FloatArray, FloatArray]:
+    """(lo, hi) (25,) of u: rate limits intersected with the stroke over one control step."""
+    dt = config.dt
+    vmax, wmax = config.member_rate_limit, config.wheel_speed_limit
+    lmin = params.length_min + config.stroke_margin
+    lmax = params.length_max - config.stroke_margin
+    lo = np.empty(N_INPUTS)
+    hi = np.empty(N_INPUTS)
+    lo[:N_MEMBERS] = np.clip((lmin - lengths) / dt, -vmax, 0.0)
+    hi[:N_MEMBERS] = np.clip((lmax - lengths) / dt, 0.0, vmax)
+    lo[N_MEMBERS:] = -wmax
+    hi[N_MEMBERS:] = wmax
+    return lo, hi
+
+
+def task_velocity_reference(
+    err: FloatArray, ydot_ff: FloatArray, config: ControllerConfig
+) -> FloatArray:
+    """ydot* = ydot_ff + sat(k_y * e_y) (12,).
+
+    e_y: reference task outputs (of the interpolated reference configuration) minus the measured
+    ones, rows 3-5 the rotation vector from the measured to the reference body orientation.
+    The proportional part is clipped per row at task_correction_max [m/s] (position and span
+    rows) and angular_correction_max [rad/s] (body rate rows).  The feed-forward is the velocity
+    of the reference along the current knot segment (zero while the sequencer holds).
+    """
+    corr = config.task_gain * err
+    corr[POSITION_ROWS] = np.clip(corr[POSITION_ROWS], -config.task_correction_max,
+                                  config.task_correction_max)
+    corr[ROTATION_ROWS] = np.clip(corr[ROTATION_ROWS], -config.angular_correction_max,
+                                  config.angular_correction_max)
+    return ydot_ff + corr
+
+
+def build_problem(
+    nodes: FloatArray,
+    lengths: FloatArray,
+    reference: Reference,
+    u_prev: FloatArray,
+    config: ControllerConfig,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> tuple[QPProblem, InputMap]:
+    """Evaluate the model at the measured state and assemble the physical QP of one cycle."""
+    t0 = time.perf_counter()
+    try:
+        imap = input_map(nodes, reference.sigma, params)
+        support = build_support(nodes, imap, reference.sigma, reference.approach, config, params)
+        err = task_error(nodes, reference.y_ref, reference.nodes_ref, params)
+    except TrussModelError as exc:
+        raise ControlError(f"truss model evaluation failed: {exc}") from exc
+    ydot_star = task_velocity_reference(err, reference.ydot_ff, config)
+    lo, hi = input_box(lengths, config, params)
+    prob = QPProblem(
+        dt=config.dt,
+        G=imap.G,
+        ydot_star=ydot_star,
+        Q=np.asarray(config.task_weights),
+        lengths=np.asarray(lengths, dtype=float),
+        l_ref=reference.l_ref,
+        u_prev=np.asarray(u_prev, dtype=float),
+        lo=lo,
+        hi=hi,
+        support=support,
+        task_error=err,
+        tracking_error=float(np.max(np.abs(lengths - reference.l_ref))),
+        model_ms=(time.perf_counter() - t0) * 1e3,
+    )
+    return prob, imap
+
+
+@dataclass(frozen=True)
+class QPData:
+    """A QP in proxsuite's form: min 1/2 x^T H x + g^T x, A x = b, l <= C x <= u,
+    l_box <= x <= u_box.
+
+    H (n, n), g (n,), A (0, n), b (0,), C (n_in, n), l, u (n_in,), l_box, u_box (n,) in physical
+    units of x.  T: (25, n_dec) with u = T x[:n_dec]; slack: the slice of x holding xi (16);
+    scale: (n,) diagonal variable scaling handed to the solver (x = scale * z);
+    names: (n,) variable names; row_names: (n_in,) names of the rows of C.
+    """
+
+    H: FloatArray
+    g: FloatArray
+    A: FloatArray
+    b: FloatArray
+    C: FloatArray
+    l: FloatArray
+    u: FloatArray
+    l_box: FloatArray
+    u_box: FloatArray
+    T: FloatArray
+    slack: slice
+    scale: FloatArray
+    names: tuple[str, ...]
+    row_names: tuple[str, ...]
+
+    @property
+    def n(self) -> int:
+        return int(self.H.shape[0])
+
+    @property
+    def n_in(self) -> int:
+        return int(self.C.shape[0])
+
+    def objective(self, x: FloatArray) -> float:
+        return float(0.5 * x @ self.H @ x + self.g @ x)
+
+    def max_violation(self, x: FloatArray) -> float:
+        """Largest violation of any constraint or box bound at x (0 if feasible)."""
+        cx = self.C @ x
+        v = [0.0, float(np.max(self.l - cx, initial=0.0)), float(np.max(cx - self.u, initial=0.0)),
+             float(np.max(self.l_box - x, initial=0.0)), float(np.max(x - self.u_box, initial=0.0))]
+        if self.A.shape[0]:
+            v.append(float(np.max(np.abs(self.A @ x - self.b))))
+        return max(v)
+
+
+@dataclass(frozen=True)
+class QPResult:
+    """Solution of one cycle.
+
+    u: (25,) command [m/s, rad/s], inside the input box; xi: (16,) slack [m/s] (>= 0);
+    slack_norm: ||xi||_2; status: proxsuite status name; iterations; setup_ms, solve_ms [ms];
+    objective: cost at the solution (without the constant); data: the QP that was solved;
+    x: the solver's solution of ``data`` (before u was clipped to the input box).
+    """
+
+    u: FloatArray
+    xi: FloatArray
+    slack_norm: float
+    status: str
+    iterations: int
+    setup_ms: float
+    solve_ms: float
+    objective: float
+    data: QPData
+    x: FloatArray
+
+    @property
+    def member_rates(self) -> FloatArray:
+        return self.u[:N_MEMBERS]
+
+    @property
+    def wheel_speeds(self) -> FloatArray:
+        return self.u[N_MEMBERS:]
+
+
+_INPUT_NAMES = tuple(f"ldot[{i}]" for i in range(N_MEMBERS)) + tuple(
+    f"omega[{w}]" for w in WHEEL_NAMES
+)
+_SLACK_NAMES = tuple(f"xi[{i}]" for i in range(N_SLACK))
+
+
+def jacobi_scale(h: FloatArray) -> FloatArray:
+    """Variable scaling x = scale * z with unit Hessian diagonal in z: 1/sqrt(H_ii).
+
+    The physical problem spans ~4 decades (member rates of mm/s, wheel speeds of rad/s, slack
+    weighted by rho); without it proxsuite's absolute tolerances are meaningless for the member
+    rates and its infeasibility test fires on feasible problems.
+    """
+    d = np.diag(h)
+    floor = 1e-12 * max(float(np.max(d)), 1e-300)
+    return 1.0 / np.sqrt(np.maximum(d, floor))
+
+
+class QPController:
+    """One formulation of eq. (qp) with its own warm-started proxsuite dense QP object.
+
+    ``formulate`` builds the :class:`QPData` (pure, testable); ``solve`` formulates, updates the
+    proxsuite object in place (``init`` on the first call only) and solves.
+    """
+
+    name = "base"
+    n_dec = N_INPUTS
+    n_extra_rows = 0
+
+    def __init__(
+        self,
+        config: ControllerConfig,
+        primitives: FloatArray | None = None,
+        params: TrussParams = DEFAULT_PARAMS,
+    ) -> None:
+        self.config = config
+        self.params = params
+        self._B = np.zeros((N_MEMBERS, 4))
+        if primitives is not None:
+            self.set_primitives(primitives)
+        n = self.n_dec + N_SLACK
+        n_in = N_SUPPORT_ROWS + self.n_extra_rows
+        self._qp = proxsuite.proxqp.dense.QP(n, 0, n_in, True)
+        self._initialized = False
+        self._configure_solver()
+
+    # -- configuration ------------------------------------------------------------------------
+
+    def _configure_solver(self) -> None:
+        s = self._qp.settings
+        s.eps_abs = self.config.solver_eps_abs
+        s.eps_rel = 0.0
+        s.max_iter = self.config.solver_max_iter
+        s.verbose = False
+        s.compute_timings = False
+        s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+
+    def set_config(self, config: ControllerConfig) -> None:
+        """New weights/limits; the QP object (and its warm start) is kept."""
+        if config.rate_hz != self.config.rate_hz:
+            raise ControlError("rate_hz cannot change at run time")
+        self.config = config
+        self._configure_solver()
+
+    def set_primitives(self, primitives: FloatArray) -> None:
+        """Primitives B (21, 4) [m] of the current plan."""
+        b = np.asarray(primitives, dtype=float)
+        if b.shape != (N_MEMBERS, 4) or not np.all(np.isfinite(b)):
+            raise ControlError(f"primitives must be a finite (21, 4) array, got {b.shape}")
+        self._B = b.copy()
+
+    @property
+    def primitives(self) -> FloatArray:
+        return self._B
+
+    def reset(self) -> None:
+        """Forget the warm start (the next solve re-initialises the same object cold)."""
+        self._initialized = False
+
+    # -- formulation --------------------------------------------------------------------------
+
+    def _input_cost(self, p: QPProblem) -> tuple[FloatArray, FloatArray]:
+        """(H_u (25, 25), g_u (25,)) of the u-part of the cost (factor 2 included)."""
+        cfg = self.config
+        gq = p.G.T * p.Q  # (25, 12)
+        h = gq @ p.G
+        g = -gq @ p.ydot_star
+        wp = self._primitive_weight()
+        if wp > 0.0:
+            h[:N_MEMBERS, :N_MEMBERS] += wp * np.eye(N_MEMBERS)
+            g[:N_MEMBERS] += wp * (p.lengths - p.l_ref) / p.dt
+        s = np.empty(N_INPUTS)
+        s[:N_MEMBERS] = cfg.smoothing_weight_members
+        s[N_MEMBERS:] = cfg.smoothing_weight_wheels * self.params.wheel_radius**2
+        h[np.diag_indices(N_INPUTS)] += s + cfg.regularization
+        g -= s * p.u_prev
+        return 2.0 * h, 2.0 * g
+
+    def _primitive_weight(self) -> float:
+        return self.config.primitive_weight
+
+    def formulate(self, p: QPProblem) -> QPData:
+        """The QP of this formulation for problem ``p`` (PG/RF: x = [u, xi])."""
+        hu, gu = self._input_cost(p)
+        n = N_INPUTS + N_SLACK
+        h = np.zeros((n, n))
+        h[:N_INPUTS, :N_INPUTS] = hu
+        h[N_INPUTS:, N_INPUTS:] = 2.0 * self.config.slack_weight * np.eye(N_SLACK)
+        g = np.concatenate([gu, np.zeros(N_SLACK)])
+        sup = p.support
+        c = np.hstack([sup.A, -sup.slack_matrix()])
+        scale = jacobi_scale(h)
+        return QPData(
+            H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c,
+            l=np.full(N_SUPPORT_ROWS, -_INF), u=sup.b.copy(),
+            l_box=np.concatenate([p.lo, np.zeros(N_SLACK)]),
+            u_box=np.concatenate([p.hi, np.full(N_SLACK, _INF)]),
+            T=np.eye(N_INPUTS), slack=slice(N_INPUTS, n), scale=scale,
+            names=_INPUT_NAMES + _SLACK_NAMES, row_names=sup.labels,
+        )  # fmt: skip
+
+    # -- solve ----------------------------------------------------------------------------------
+
+    def solve(self, p: QPProblem) -> QPResult:
+        """Formulate, update the warm-started proxsuite object in place, solve, map back to u.
+
+        Raises :class:`SolverError` when proxsuite raises or does not reach a solution.
+        """
+        t0 = time.perf_counter()
+        d = self.formulate(p)
+        for name in ("H", "g", "C", "u", "l_box", "u_box"):
+            a = getattr(d, name)
+            if np.any(np.isnan(a)) or (name in ("H", "g", "C") and not np.all(np.isfinite(a))):
+                raise SolverError(f"{self.name}-QP: QP data {name} is not finite "
+                                  "(model or reference produced NaN/inf); not solved")
+        sc = d.scale
+        hs = d.H * sc[:, None] * sc[None, :]
+        gs = d.g * sc
+        cs = d.C * sc[None, :]
+        lbox, ubox = d.l_box / sc, d.u_box / sc
+        try:
+            if not self._initialized:
+                self._qp.init(hs, gs, None, None, cs, d.l, d.u, lbox, ubox)
+                self._initialized = True
+            else:
+                self._qp.update(hs, gs, None, None, cs, d.l, d.u, lbox, ubox)
+            t1 = time.perf_counter()
+            self._qp.solve()
+            t2 = time.perf_counter()
+        except Exception as err:  # noqa: BLE001 - proxsuite raises plain RuntimeError/ValueError
+            self._initialized = False
+            raise SolverError(f"{self.name}-QP: proxsuite failed: {err}") from err
+        info = self._qp.results.info
+        status = info.status
+        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            # one cold retry on the same object before giving up
+            self._qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
+            try:
+                self._qp.solve()
+            finally:
+                self._qp.settings.initial_guess = (
+                    proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+                )
+            t2 = time.perf_counter()
+            info = self._qp.results.info
+            status = info.status
+        x = np.asarray(self._qp.results.x, dtype=float) * sc
+        ok = status in (
+            proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED,
+            proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE,
+        )
+        if not ok or not np.all(np.isfinite(x)):
+            self._initialized = False
+            raise SolverError(
+                f"{self.name}-QP: proxsuite returned {status.name} after {info.iter} iterations "
+                f"(primal residual {info.pri_res:.2e}, dual residual {info.dua_res:.2e})"
+            )
+        u = d.T @ x[: d.T.shape[1]]
+        u = np.clip(u, p.lo, p.hi)  # exact limits: removes the solver's eps-level violations
+        xi = np.maximum(x[d.slack], 0.0)
+        return QPResult(
+            u=u, xi=xi, slack_norm=float(np.linalg.norm(xi)), status=status.name,
+            iterations=int(info.iter), setup_ms=(t1 - t0) * 1e3 + p.model_ms,
+            solve_ms=(t2 - t1) * 1e3, objective=d.objective(x), data=d, x=x,
+        )  # fmt: skip
+
+
+class PGQP(QPController):
+    """PG-QP: primitive-guided full-space QP (eq. qp), all 25 inputs free."""
+
+    name = "pg"
+
+
+class RFQP(QPController):
+    """RF-QP baseline: full space, no primitive-tracking term (task term toward the reference
+    task outputs, smoothing and support terms as PG-QP)."""
+
+    name = "rf"
+
+    def _primitive_weight(self) -> float:
+        return 0.0
+
+
+class PSQP(QPController):
+    """PS-QP baseline: hard primitive subspace ldot = B phidot, x = [phidot (4), omega (4), xi].
+
+    Same cost terms, weights, limits and support rows as PG-QP, written in x through
+    u = T x, T = blockdiag(B, I4).  The member-rate box becomes 21 rows lo <= B phidot <= hi.
+    """
+
+    name = "ps"
+    n_dec = 4 + N_WHEELS
+    n_extra_rows = N_MEMBERS
+
+    def _t(self) -> FloatArray:
+        t = np.zeros((N_INPUTS, self.n_dec))
+        t[:N_MEMBERS, :4] = self._B
+        t[N_MEMBERS:, 4:] = np.eye(N_WHEELS)
+        return t
+
+    def formulate(self, p: QPProblem) -> QPData:
+        hu, gu = self._input_cost(p)
+        t = self._t()
+        nd = self.n_dec
+        n = nd + N_SLACK
+        h = np.zeros((n, n))
+        h[:nd, :nd] = t.T @ hu @ t
+        h[nd:, nd:] = 2.0 * self.config.slack_weight * np.eye(N_SLACK)
+        g = np.concatenate([t.T @ gu, np.zeros(N_SLACK)])
+        sup = p.support
+        c = np.zeros((N_SUPPORT_ROWS + N_MEMBERS, n))
+        c[:N_SUPPORT_ROWS, :nd] = sup.A @ t
+        c[:N_SUPPORT_ROWS, nd:] = -sup.slack_matrix()
+        c[N_SUPPORT_ROWS:, :4] = self._B
+        lo = np.concatenate([np.full(N_SUPPORT_ROWS, -_INF), p.lo[:N_MEMBERS]])
+        hi = np.concatenate([sup.b, p.hi[:N_MEMBERS]])
+        scale = jacobi_scale(h)
+        names = tuple(f"phidot[{k}]" for k in range(4)) + _INPUT_NAMES[N_MEMBERS:] + _SLACK_NAMES
+        rows = sup.labels + tuple(f"member rate {i} in box" for i in range(N_MEMBERS))
+        return QPData(
+            H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c, l=lo, u=hi,
+            l_box=np.concatenate([np.full(4, -_INF), p.lo[N_MEMBERS:], np.zeros(N_SLACK)]),
+            u_box=np.concatenate([np.full(4, _INF), p.hi[N_MEMBERS:], np.full(N_SLACK, _INF)]),
+            T=t, slack=slice(nd, n), scale=scale, names=names, row_names=rows,
+        )  # fmt: skip
+
+
+def make_controller(
+    name: str,
+    config: ControllerConfig,
+    primitives: FloatArray | None = None,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> QPController:
+    """``pg`` | ``ps`` | ``rf`` -> a controller with its own proxsuite QP object."""
+    classes: dict[str, type[QPController]] = {"pg": PGQP, "ps": PSQP, "rf": RFQP}
+    try:
+        cls = classes[name]
+    except KeyError as err:
+        raise ControlError(f"unknown controller {name!r} (valid: pg, ps, rf)") from err
+    return cls(config, primitives, params)
+
+
+__all__ = [
+    "CONTROLLERS",
+    "N_SLACK",
+    "N_SUPPORT_ROWS",
+    "N_TASK",
+    "PGQP",
+    "PSQP",
+    "QPController",
+    "QPData",
+    "QPProblem",
+    "QPResult",
+    "RFQP",
+    "SupportConstraints",
+    "build_problem",
+    "build_support",
+    "input_box",
+    "make_controller",
+    "task_velocity_reference",
+]

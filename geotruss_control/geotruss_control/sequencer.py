@@ -1,0 +1,594 @@
+"""Contact-phase sequencer: progress s along a plan's knots, the reference l_ref(s, H) and sigma.
+
+The plan's knots are flattened into one list (P1 knots, P2 knots, ..., restoration knots).  The
+controller tracks one *segment* at a time, from a start (the measured state for the first
+segment, the previous knot afterwards) to a target knot k.
+
+Reference along a segment
+-------------------------
+A phase variable tau in [0, 1] moves the reference on the straight line from start to knot k:
+l_ref = l_s + tau (l_k - l_s), nodes_ref = p_s + tau (p_k - p_s).  tau advances by dt / T_k with
+T_k = max(max_i |dl_i| / (f v_max), max |dy| / v_task, |dtheta| / w_ref, dt), so no member of the
+reference moves faster than f * member_rate_limit (f = reference_rate_fraction < 1: the
+reference is reachable with a rate margin for feedback) and wheel-driven translation and body
+rotation stay within reference_task_speed / reference_angular_speed.  tau is advanced *before*
+the QP is solved, so l_ref is the reference at the end of the cycle, which is what l + dt ldot
+is compared with in eq. (qp).  tau waits (does not advance) while the tracking error
+||l - l_ref||_inf exceeds lag_length_max or the task position error exceeds lag_task_max, so the
+reference never runs away from a robot that is held back.  Progress s within the plan phase is
+s_{k-1} + tau (s_k - s_{k-1}) with the plan's knot_progress (s_{k-1} = 0 at a phase's first knot).
+
+Task reference: y_ref = y(nodes_ref) (positions, spans) and the orientation of nodes_ref's middle
+triangle; the feed-forward ydot_ff = (y_k - y_s) / T_k (rotation rows: rotation vector from start
+to knot over T_k) while tau advances, zero while it waits.
+
+Contacts (driven by the measured state)
+---------------------------------------
+The measured surface of wheel w is ``wheel_surface[w]`` (NONE when ``wheel_contact[w]`` is false),
+debounced over contact_debounce_cycles cycles.  With surf_s and surf_k the surfaces of the
+segment's start and target:
+
+- sigma[w] (a support in the QP's kinematics) = the measured surface when it is not NONE, the
+  target knot does not lift the wheel (surf_k[w] != NONE) and it is one of surf_s[w], surf_k[w]
+  (so a wheel rolling from the wall onto the top is a support on whichever it touches); a wheel
+  lifted in the target knot is never a support;
+- required contacts: every wheel with surf_k[w] != NONE.  When tau reaches 1 the sequencer
+  *holds* (does not advance to knot k+1) until every required contact is measured, and asks the
+  QP for an approach of the missing wheel toward its surface (``approach``); the reason is in
+  ``Reference.note``;
+- a planned support (surf_s[w] == surf_k[w] != NONE) measured off its surface also holds tau
+  and is asked to approach.
+
+Advance to knot k+1 when tau = 1, ||l - l_k||_inf < knot_length_tolerance, the task position
+error (CoM x/z, axles, spans) < knot_task_tolerance, the roll/pitch error < knot_angle_tolerance,
+the yaw error < knot_yaw_tolerance, the lateral CoM error < knot_lateral_tolerance and every
+required contact is established.  Yaw and lateral position have their own (looser) tolerances:
+the step is a straight wall, and with three or four wheels on parallel axles and no lateral slip
+the robot corrects heading only by reshaping, against the primitive reference.  After the last
+knot of the restoration phase the sequencer is FINISHED.
+
+``gate_lengths`` (the ControllerCore sets it for PG-QP only): the length conditions (lag and
+knot tolerance) apply only to a controller that tracks member lengths in full.  RF-QP has no
+length reference and PS-QP can only reach l + span(B); for them a knot is reached when the task
+and the contacts are, so a baseline fails on what it cannot do (pose, contacts), not on a length
+criterion it structurally cannot meet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from geotruss_planner.truss.contact import (
+    PHASE_SURFACES,
+    ContactPhase,
+    Step,
+    Surface,
+    classify_phase,
+    wheel_surface_gap,
+)
+from geotruss_planner.truss.geometry import (
+    DEFAULT_PARAMS,
+    MB,
+    ML,
+    MR,
+    N_MEMBERS,
+    N_NODES,
+    N_WHEELS,
+    WHEEL_NAMES,
+    WHEEL_NODES,
+    FloatArray,
+    TrussModelError,
+    TrussParams,
+)
+from geotruss_planner.truss.kinematics import member_lengths
+from geotruss_planner.truss.tasks import N_TASK, task_outputs
+from geotruss_planner.types import PHASE_ORDER, StepPlan, TrussStateSample
+
+from .config import ControllerConfig
+from .errors import PlanError, StateError
+
+#: Task rows that are positions or spans [m] and rows that are body angular velocity [rad/s].
+POSITION_ROWS = np.array([0, 1, 2, 6, 7, 8, 9, 10, 11], dtype=np.int64)
+ROTATION_ROWS = np.array([3, 4, 5], dtype=np.int64)
+#: Rows checked against knot_task_tolerance / lag_task_max: every position and span row except
+#: the lateral CoM position (the step is a straight wall: lateral offset is checked separately).
+ARRIVAL_ROWS = np.array([0, 2, 6, 7, 8, 9, 10, 11], dtype=np.int64)
+_COM_Y = 1
+_BODY = (ML, MR, MB)  # the middle triangle is the body frame of the task outputs
+#: Plan consistency: max |member_lengths(nodes) - lengths| of a knot [m].
+PLAN_CLOSURE_TOL = 0.002
+#: Plan stroke tolerance: lengths may exceed the stroke by at most this [m].
+PLAN_STROKE_TOL = 0.001
+N_PHASES = len(PHASE_ORDER)
+FINISHED_PHASE = N_PHASES  # ControllerStatus.plan_phase when finished
+
+
+class SequencerMode(IntEnum):
+    """What the sequencer is doing this cycle."""
+
+    TRACKING = 0  # reference moving (or waiting for the robot to catch up)
+    HOLDING = 1  # a required contact is missing: progress stopped, approach requested
+    FINISHED = 2  # restoration phase completed
+
+
+# --- task-space helpers ------------------------------------------------------------------------
+
+
+def rotation_between(nodes_from: FloatArray, nodes_to: FloatArray) -> FloatArray:
+    """Rotation vector (3,) [rad, world frame] of the rotation taking the middle triangle of
+    ``nodes_from`` onto that of ``nodes_to`` (Kabsch fit)."""
+    a = np.asarray(nodes_from, dtype=float).reshape(N_NODES, 3)[list(_BODY)]
+    b = np.asarray(nodes_to, dtype=float).reshape(N_NODES, 3)[list(_BODY)]
+    a = a - a.mean(axis=0)
+    b = b - b.mean(axis=0)
+    u, _, vt = np.linalg.svd(a.T @ b)
+    d = 1.0 if np.linalg.det(vt.T @ u.T) >= 0 else -1.0
+    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    v = 0.5 * np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    s = float(np.linalg.norm(v))
+    c = 0.5 * (float(np.trace(rot)) - 1.0)
+    if s < 1e-12:
+        return v
+    return v * (np.arctan2(s, c) / s)
+
+
+def task_error(
+    nodes: FloatArray,
+    y_ref: FloatArray,
+    nodes_ref: FloatArray,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> FloatArray:
+    """Reference minus measured task outputs (12,): position/span rows [m], rows 3-5 the rotation
+    vector from the measured to the reference body orientation [rad]."""
+    e = np.asarray(y_ref, dtype=float) - task_outputs(nodes, params)
+    e[ROTATION_ROWS] = rotation_between(nodes, nodes_ref)
+    return e
+
+
+# --- plan checks and knot surfaces -------------------------------------------------------------
+
+
+def classify_wheel(
+    nodes: FloatArray, wheel: int, step: Step, threshold: float, params: TrussParams
+) -> Surface:
+    """Surface a wheel of a configuration touches (rim gap below ``threshold``), else NONE."""
+    c = np.asarray(nodes, dtype=float).reshape(N_NODES, 3)[WHEEL_NODES[wheel]]
+    r = params.wheel_radius
+    best, gap_best = Surface.NONE, threshold
+    candidates = []
+    if c[0] <= step.wall_x:
+        candidates.append(Surface.GROUND)
+    if c[0] >= step.wall_x - r * 0.5:
+        candidates.append(Surface.TOP)
+    if c[2] - r < step.height and c[0] <= step.wall_x:
+        candidates.append(Surface.WALL)
+    for s in candidates:
+        gap = abs(wheel_surface_gap(nodes, wheel, s, step, params))
+        if gap < gap_best:
+            best, gap_best = s, gap
+    return best
+
+
+def plan_knot_surfaces(
+    plan: StepPlan, threshold: float, params: TrussParams = DEFAULT_PARAMS
+) -> list[tuple[Surface, ...]]:
+    """Per flattened knot the surface under each wheel: the plan's knot_surfaces when given,
+    else classified from the knot geometry and the plan's step (rim gap < ``threshold``)."""
+    out: list[tuple[Surface, ...]] = []
+    step = None
+    for ph in plan.phases:
+        if ph.knot_surfaces:
+            out.extend(tuple(Surface(int(v)) for v in ks) for ks in ph.knot_surfaces)
+            continue
+        if step is None:
+            try:
+                step = Step(plan.target_height, plan.step_distance)
+            except TrussModelError as err:
+                raise PlanError(f"plan step is invalid: {err}") from err
+        for k in ph.knots:
+            out.append(tuple(classify_wheel(k.nodes, w, step, threshold, params)
+                             for w in range(N_WHEELS)))
+    return out
+
+
+def validate_plan(plan: StepPlan, params: TrussParams = DEFAULT_PARAMS) -> None:
+    """Raise :class:`PlanError` naming the first reason a plan cannot be tracked.
+
+    Checks: five phases in PHASE_ORDER; every phase has >= 1 knot, as many knot_progress values,
+    finite and strictly increasing in (0, 1]; knot_surfaces empty or one 4-tuple of valid Surface
+    values per knot; every configuration (nominal, endpoints, knots) finite, (9, 3)/(21,), within
+    the stroke (+-1 mm) and closed (|member_lengths(nodes) - lengths| <= 2 mm); primitives
+    (21, 4) finite.
+    """
+    if not isinstance(plan, StepPlan):
+        raise PlanError(f"expected a StepPlan, got {type(plan).__name__}")
+    b = np.asarray(plan.primitives)
+    if b.shape != (N_MEMBERS, 4) or not np.all(np.isfinite(b)):
+        raise PlanError(f"primitives must be a finite (21, 4) array, got shape {b.shape}")
+    if len(plan.phases) != N_PHASES:
+        raise PlanError(f"plan must have {N_PHASES} phases ({', '.join(PHASE_ORDER)}), "
+                        f"got {len(plan.phases)}")
+    lo, hi = params.length_min - PLAN_STROKE_TOL, params.length_max + PLAN_STROKE_TOL
+
+    def check_config(where: str, nodes: FloatArray, lengths: FloatArray) -> None:
+        n = np.asarray(nodes, dtype=float)
+        ln = np.asarray(lengths, dtype=float)
+        if n.shape != (N_NODES, 3) or ln.shape != (N_MEMBERS,):
+            raise PlanError(f"{where}: nodes/lengths must have shapes (9, 3)/(21,), "
+                            f"got {n.shape}/{ln.shape}")
+        if not (np.all(np.isfinite(n)) and np.all(np.isfinite(ln))):
+            raise PlanError(f"{where}: non-finite node positions or lengths")
+        bad = np.flatnonzero((ln < lo) | (ln > hi))
+        if bad.size:
+            i = int(bad[0])
+            raise PlanError(f"{where}: member {i} length {ln[i]:.4f} m outside the stroke "
+                            f"[{params.length_min:.4f}, {params.length_max:.4f}] m")
+        gap = float(np.max(np.abs(member_lengths(n) - ln)))
+        if gap > PLAN_CLOSURE_TOL:
+            raise PlanError(f"{where}: lengths do not match the node positions "
+                            f"(max mismatch {gap * 1e3:.1f} mm > {PLAN_CLOSURE_TOL * 1e3:.0f} mm)")
+
+    check_config("nominal", plan.nominal.nodes, plan.nominal.lengths)
+    for p, ph in enumerate(plan.phases):
+        where = f"phase {p} ({ph.name})"
+        if ph.name != PHASE_ORDER[p]:
+            raise PlanError(f"{where}: expected phase name {PHASE_ORDER[p]!r}")
+        nk = len(ph.knots)
+        if nk == 0:
+            raise PlanError(f"{where}: no knots")
+        s = np.asarray(ph.knot_progress, dtype=float)
+        if s.shape != (nk,):
+            raise PlanError(f"{where}: {nk} knots but knot_progress has shape {s.shape}")
+        if not np.all(np.isfinite(s)) or s[0] <= 0.0 or s[-1] > 1.0 + 1e-9 or np.any(
+            np.diff(s) <= 0.0
+        ):
+            raise PlanError(f"{where}: knot_progress must be finite, strictly increasing, "
+                            f"in (0, 1]; got {np.round(s, 4).tolist()}")
+        if ph.knot_surfaces:
+            if len(ph.knot_surfaces) != nk:
+                raise PlanError(f"{where}: {nk} knots but {len(ph.knot_surfaces)} knot_surfaces")
+            for i, ks in enumerate(ph.knot_surfaces):
+                if len(ks) != N_WHEELS or any(int(v) not in (0, 1, 2, 3) for v in ks):
+                    raise PlanError(f"{where}: knot {i} surfaces {ks!r} are not 4 Surface values")
+        check_config(f"{where} endpoint", ph.endpoint.nodes, ph.endpoint.lengths)
+        for i, k in enumerate(ph.knots):
+            check_config(f"{where} knot {i}", k.nodes, k.lengths)
+
+
+# --- the sequencer ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the sequencer hands the QP each cycle.
+
+    l_ref: (21,) [m] member lengths at the end of this cycle; nodes_ref: (9, 3) [m] reference
+    configuration (interpolated knots); y_ref: (12,) its task outputs; ydot_ff: (12,)
+    feed-forward task velocity [m/s, rad/s]; sigma: (4,) support surfaces (NONE = not a
+    support); approach: (4,) surface a wheel must reach (NONE = none); plan_phase: 0..4, 5 when
+    finished; progress: s in [0, 1] within the plan phase; knot: index of the target knot in the
+    flattened list; contact_phase: ContactPhase value of the target knot (255 if none); mode;
+    note: human-readable hold/wait reason ("" when tracking normally); tau: segment phase.
+    """
+
+    l_ref: FloatArray
+    nodes_ref: FloatArray
+    y_ref: FloatArray
+    ydot_ff: FloatArray
+    sigma: tuple[Surface, ...]
+    approach: tuple[Surface, ...]
+    plan_phase: int
+    progress: float
+    knot: int
+    contact_phase: int
+    mode: SequencerMode
+    note: str
+    tau: float
+
+    @property
+    def finished(self) -> bool:
+        return self.mode == SequencerMode.FINISHED
+
+
+@dataclass(frozen=True)
+class _Knot:
+    phase: int
+    s: float
+    s_prev: float  # progress of the previous knot of the same phase (0 at a phase's first)
+    lengths: FloatArray
+    nodes: FloatArray
+    y: FloatArray
+    surfaces: tuple[Surface, ...]
+    contact_phase: int
+
+
+NONE4: tuple[Surface, ...] = (Surface.NONE,) * N_WHEELS
+
+
+class Sequencer:
+    """State machine over the knots of one plan (see the module docstring)."""
+
+    def __init__(
+        self,
+        plan: StepPlan,
+        config: ControllerConfig,
+        params: TrussParams = DEFAULT_PARAMS,
+        *,
+        gate_lengths: bool = True,
+    ) -> None:
+        validate_plan(plan, params)
+        self.plan = plan
+        self.gate_lengths = gate_lengths
+        self.config = config
+        self.params = params
+        surfaces = plan_knot_surfaces(plan, config.contact_gap_threshold, params)
+        knots: list[_Knot] = []
+        i = 0
+        for p, ph in enumerate(plan.phases):
+            prev = 0.0
+            for k, s in zip(ph.knots, np.asarray(ph.knot_progress, dtype=float), strict=True):
+                surf = surfaces[i]
+                cp = classify_phase(surf)
+                knots.append(_Knot(p, float(s), prev, np.asarray(k.lengths, dtype=float),
+                                   np.asarray(k.nodes, dtype=float),
+                                   task_outputs(k.nodes, params), surf,
+                                   int(cp) if cp is not None else int(ph.contact_phase)))
+                prev = float(s)
+                i += 1
+        self.knots: tuple[_Knot, ...] = tuple(knots)
+        self._k = 0  # index of the target knot
+        self._tau = 0.0
+        self._started = False
+        self._finished = False
+        self._l_s = np.zeros(N_MEMBERS)
+        self._p_s = np.zeros((N_NODES, 3))
+        self._y_s = np.zeros(N_TASK)
+        self._surf_s: tuple[Surface, ...] = NONE4
+        self._T = 1.0
+        self._rot_sk = np.zeros(3)
+        self._contact = list(NONE4)
+        self._candidate = list(NONE4)
+        self._count = [0] * N_WHEELS
+
+    # -- public -----------------------------------------------------------------------------------
+
+    @property
+    def n_knots(self) -> int:
+        return len(self.knots)
+
+    @property
+    def finished(self) -> bool:
+        return self._finished
+
+    @property
+    def measured_contacts(self) -> tuple[Surface, ...]:
+        """Debounced measured surface of each wheel."""
+        return tuple(self._contact)
+
+    def set_config(self, config: ControllerConfig) -> None:
+        self.config = config
+
+    def update(self, state: TrussStateSample) -> Reference:
+        """Advance one control period with the measured state and return the reference."""
+        nodes = np.asarray(state.nodes, dtype=float)
+        lengths = np.asarray(state.lengths, dtype=float)
+        if nodes.shape != (N_NODES, 3) or lengths.shape != (N_MEMBERS,):
+            raise StateError(f"state nodes/lengths must be (9, 3)/(21,), "
+                             f"got {nodes.shape}/{lengths.shape}")
+        raw = self._raw_contacts(state)
+        if not self._started:
+            self._contact = list(raw)
+            self._candidate = list(raw)
+            self._start_segment(0, lengths, nodes, tuple(raw))
+            self._started = True
+        else:
+            self._debounce(raw)
+        if self._finished:
+            return self._reference(nodes, lengths, advancing=False, mode=SequencerMode.FINISHED,
+                                   note="plan finished", approach=NONE4)
+        cfg = self.config
+        kn = self.knots[self._k]
+        meas = tuple(self._contact)
+        lost = [w for w in range(N_WHEELS)
+                if self._surf_s[w] == kn.surfaces[w] != Surface.NONE and meas[w] != kn.surfaces[w]]
+        missing = [w for w in range(N_WHEELS)
+                   if kn.surfaces[w] != Surface.NONE and meas[w] != kn.surfaces[w]]
+        advancing = False
+        mode = SequencerMode.TRACKING
+        note = ""
+        approach = list(NONE4)
+        if self._tau < 1.0:
+            l_ref, p_ref = self._interp(self._tau)
+            lag_l = float(np.max(np.abs(lengths - l_ref)))
+            lag_y = float(np.max(np.abs(task_error(nodes, task_outputs(p_ref, self.params),
+                                                   p_ref, self.params)[ARRIVAL_ROWS])))
+            if lost:
+                mode = SequencerMode.HOLDING
+                note = "holding: support lost: " + self._describe(lost, kn.surfaces, meas)
+                for w in lost:
+                    approach[w] = kn.surfaces[w]
+            elif (self.gate_lengths and lag_l > cfg.lag_length_max) or lag_y > cfg.lag_task_max:
+                note = (f"reference waiting for the robot (length lag {lag_l * 1e3:.1f} mm, "
+                        f"task lag {lag_y * 1e3:.1f} mm)")
+            else:
+                self._tau = min(1.0, self._tau + cfg.dt / self._T)
+                advancing = True
+        else:
+            err_l = float(np.max(np.abs(lengths - kn.lengths)))
+            e = task_error(nodes, kn.y, kn.nodes, self.params)
+            err_y = float(np.max(np.abs(e[ARRIVAL_ROWS])))
+            err_r = float(np.linalg.norm(e[ROTATION_ROWS][:2]))  # roll and pitch
+            err_yaw = abs(float(e[ROTATION_ROWS][2]))
+            err_lat = abs(float(e[_COM_Y]))
+            converged = ((err_l < cfg.knot_length_tolerance or not self.gate_lengths)
+                         and err_y < cfg.knot_task_tolerance and err_r < cfg.knot_angle_tolerance
+                         and err_yaw < cfg.knot_yaw_tolerance
+                         and err_lat < cfg.knot_lateral_tolerance)
+            if missing:
+                mode = SequencerMode.HOLDING
+                note = (f"holding at knot {self._k}: required contact not established: "
+                        + self._describe(missing, kn.surfaces, meas))
+                for w in missing:
+                    approach[w] = kn.surfaces[w]
+            elif converged:
+                if self._k == self.n_knots - 1:
+                    self._finished = True
+                    return self._reference(nodes, lengths, advancing=False,
+                                           mode=SequencerMode.FINISHED, note="plan finished",
+                                           approach=NONE4)
+                self._start_segment(self._k + 1, kn.lengths, kn.nodes, kn.surfaces)
+                self._tau = min(1.0, cfg.dt / self._T)
+                advancing = True
+            else:
+                note = (f"settling at knot {self._k} (length error {err_l * 1e3:.2f} mm, task "
+                        f"error {err_y * 1e3:.1f} mm, roll/pitch {err_r:.3f} rad, yaw "
+                        f"{err_yaw:.3f} rad, lateral {err_lat * 1e3:.1f} mm)")
+        return self._reference(nodes, lengths, advancing=advancing, mode=mode, note=note,
+                               approach=tuple(approach))
+
+    def reference_at(self, knot: int, tau: float, state: TrussStateSample) -> Reference:
+        """Reference on segment ``knot`` at phase ``tau``, from knot-1 (benchmarks, tests).
+
+        Re-targets the sequencer: the segment starts at the previous knot (the plan's nominal for
+        knot 0) and the measured contacts are taken from ``state`` without debouncing.
+        """
+        if not 0 <= knot < self.n_knots:
+            raise IndexError(f"knot {knot} outside [0, {self.n_knots})")
+        if knot == 0:
+            surf0 = PHASE_SURFACES[ContactPhase.GROUND]
+            self._start_segment(0, self.plan.nominal.lengths, self.plan.nominal.nodes, surf0)
+        else:
+            kp = self.knots[knot - 1]
+            self._start_segment(knot, kp.lengths, kp.nodes, kp.surfaces)
+        raw = self._raw_contacts(state)
+        self._contact = list(raw)
+        self._candidate = list(raw)
+        self._started = True
+        self._finished = False
+        self._tau = float(np.clip(tau, 0.0, 1.0))
+        kn = self.knots[knot]
+        approach = tuple(kn.surfaces[w] if (kn.surfaces[w] != Surface.NONE and self._tau >= 1.0
+                                            and raw[w] != kn.surfaces[w]) else Surface.NONE
+                         for w in range(N_WHEELS))
+        return self._reference(np.asarray(state.nodes, dtype=float),
+                               np.asarray(state.lengths, dtype=float), advancing=self._tau < 1.0,
+                               mode=SequencerMode.TRACKING, note="", approach=approach)
+
+    # -- internals ------------------------------------------------------------------------------
+
+    @staticmethod
+    def _raw_contacts(state: TrussStateSample) -> list[Surface]:
+        out = []
+        surf = np.asarray(state.wheel_surface).reshape(-1)
+        cont = np.asarray(state.wheel_contact).reshape(-1)
+        if surf.shape != (N_WHEELS,) or cont.shape != (N_WHEELS,):
+            raise StateError("wheel_surface and wheel_contact must have 4 entries")
+        for w in range(N_WHEELS):
+            v = int(surf[w])
+            out.append(Surface(v) if (bool(cont[w]) and v in (1, 2, 3)) else Surface.NONE)
+        return out
+
+    def _debounce(self, raw: list[Surface]) -> None:
+        n = self.config.contact_debounce_cycles
+        for w in range(N_WHEELS):
+            if raw[w] == self._contact[w]:
+                self._candidate[w] = raw[w]
+                self._count[w] = 0
+                continue
+            if raw[w] == self._candidate[w]:
+                self._count[w] += 1
+            else:
+                self._candidate[w] = raw[w]
+                self._count[w] = 1
+            if self._count[w] >= n:
+                self._contact[w] = raw[w]
+                self._count[w] = 0
+
+    def _start_segment(
+        self, k: int, l_s: FloatArray, p_s: FloatArray, surf_s: tuple[Surface, ...]
+    ) -> None:
+        cfg = self.config
+        kn = self.knots[k]
+        self._k = k
+        self._tau = 0.0
+        self._l_s = np.asarray(l_s, dtype=float).copy()
+        self._p_s = np.asarray(p_s, dtype=float).reshape(N_NODES, 3).copy()
+        self._y_s = task_outputs(self._p_s, self.params)
+        self._surf_s = tuple(surf_s)
+        self._rot_sk = rotation_between(self._p_s, kn.nodes)
+        dl = float(np.max(np.abs(kn.lengths - self._l_s)))
+        dy = float(np.max(np.abs((kn.y - self._y_s)[POSITION_ROWS])))
+        dth = float(np.linalg.norm(self._rot_sk))
+        self._T = max(dl / (cfg.reference_rate_fraction * cfg.member_rate_limit),
+                      dy / cfg.reference_task_speed, dth / cfg.reference_angular_speed, cfg.dt)
+
+    def _interp(self, tau: float) -> tuple[FloatArray, FloatArray]:
+        kn = self.knots[self._k]
+        return (self._l_s + tau * (kn.lengths - self._l_s),
+                self._p_s + tau * (kn.nodes - self._p_s))
+
+    def _sigma(self, meas: tuple[Surface, ...]) -> tuple[Surface, ...]:
+        kn = self.knots[self._k]
+        out = []
+        for w in range(N_WHEELS):
+            m = meas[w]
+            ok = (m != Surface.NONE and kn.surfaces[w] != Surface.NONE
+                  and m in (self._surf_s[w], kn.surfaces[w]))
+            out.append(m if ok else Surface.NONE)
+        return tuple(out)
+
+    @staticmethod
+    def _describe(wheels: list[int], want: tuple[Surface, ...], meas: tuple[Surface, ...]) -> str:
+        return ", ".join(f"{WHEEL_NAMES[w]} expected on {want[w].name}, measured {meas[w].name}"
+                         for w in wheels)
+
+    def _reference(
+        self,
+        nodes: FloatArray,
+        lengths: FloatArray,
+        *,
+        advancing: bool,
+        mode: SequencerMode,
+        note: str,
+        approach: tuple[Surface, ...],
+    ) -> Reference:
+        kn = self.knots[self._k]
+        tau = 1.0 if mode == SequencerMode.FINISHED else self._tau
+        l_ref, p_ref = self._interp(tau)
+        ff = np.zeros(N_TASK)
+        if advancing:
+            ff = (kn.y - self._y_s) / self._T
+            ff[ROTATION_ROWS] = self._rot_sk / self._T
+        finished = mode == SequencerMode.FINISHED
+        return Reference(
+            l_ref=l_ref,
+            nodes_ref=p_ref,
+            y_ref=task_outputs(p_ref, self.params),
+            ydot_ff=ff,
+            sigma=self._sigma(tuple(self._contact)),
+            approach=approach,
+            plan_phase=FINISHED_PHASE if finished else kn.phase,
+            progress=1.0 if finished else kn.s_prev + tau * (kn.s - kn.s_prev),
+            knot=self._k,
+            contact_phase=kn.contact_phase,
+            mode=mode,
+            note=note,
+            tau=tau,
+        )
+
+
+__all__ = [
+    "FINISHED_PHASE",
+    "POSITION_ROWS",
+    "ROTATION_ROWS",
+    "Reference",
+    "Sequencer",
+    "SequencerMode",
+    "plan_knot_surfaces",
+    "rotation_between",
+    "task_error",
+    "validate_plan",
+]
