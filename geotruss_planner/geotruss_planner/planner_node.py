@@ -22,7 +22,7 @@ from .conversions import plan_to_msg
 from .params import ParamError
 from .planner_params import SCHEMA, options_from
 from .planning import PlanCache, PlanRequest, plan_step
-from .rosenv import apply as apply_ros_env
+from .rosenv import apply_for_node
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
@@ -96,7 +96,7 @@ class PlannerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    apply_ros_env()
+    apply_for_node()
     rclpy.init(args=args)
     node = None
     try:

@@ -120,6 +120,14 @@ def apply(
     return env
 
 
+def apply_for_node() -> dict[str, str]:
+    """For a node's ``main``: like :func:`apply`, but a discovery range already in the
+    environment (set by ``geotruss-launch --discovery-range SUBNET`` or exported by the user)
+    is kept, so that an explicit widening reaches every node; unset, it is LOCALHOST."""
+    current = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or None
+    return apply(discovery_range=current)
+
+
 def describe(env: Mapping[str, str] | None = None) -> str:
     """One line naming the settings that matter, for logs."""
     e = os.environ if env is None else env
