@@ -91,7 +91,9 @@ if stamp_ok deps "$deps_hash"; then
 else
   say "installing $(grep -vc '^\s*#' "$ROOT/requirements.lock") pinned packages from requirements.lock (about a minute on a fresh venv)"
   # pip warns about each configured extra index that lacks a package: noise, not an error.
-  "$VPY" -m pip install --progress-bar off -q -r "$ROOT/requirements.lock" 2>&1 \
+  # --no-compile: byte-compiling ~170 distributions up front costs a third of the install time;
+  # Python compiles (and caches) each module on its first import instead.
+  "$VPY" -m pip install --progress-bar off -q --no-compile -r "$ROOT/requirements.lock" 2>&1 \
     | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
   say "applying the CMake export path fix to the ROS wheels"
   "$VPY" "$ROOT/scripts/fix_cmake_exports.py" "$VENV"

@@ -339,8 +339,8 @@ def resolve_node(spec: NodeSpec, graph: Graph, params_dir: Path | None,
     ros_args = ["--ros-args"]
     if spec.remap_name:
         ros_args += ["-r", f"__node:={spec.name}"]
-    for f in files:
-        ros_args += ["--params-file", str(f)]
+    for pf in files:
+        ros_args += ["--params-file", str(pf)]
     for k, v in spec.parameters.items():
         ros_args += ["-p", f"{k}:={_ros_arg_value(v)}"]
     env = dict(base_env)
@@ -634,7 +634,8 @@ def generate_launch_description(graph_name: str, graph_file: str | Path | None =
     ``launch/<graph>.launch.py``). Launch arguments: ``params_dir``, ``domain_id``,
     ``discovery_range`` (LOCALHOST unless given). The parameters are checked exactly as by
     ``geotruss-launch``; any node's exit shuts the whole launch down."""
-    from launch import LaunchDescription
+    # (in the venv, mypy and Python see geotruss_planner/launch/ as a namespace package `launch`)
+    from launch import LaunchDescription  # type: ignore[attr-defined,unused-ignore]
     from launch.actions import (
         DeclareLaunchArgument,
         ExecuteProcess,
