@@ -24,6 +24,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "geotruss-controller-node = geotruss_control.controller_node:main",
+            "geotruss-control-benchmark = geotruss_control.benchmark:main",
         ],
     },
 )

@@ -73,14 +73,26 @@ def integrate_compatible(
     return q, member_lengths(q)
 
 
+def planner_knot_counts() -> tuple[int, ...]:
+    """Knots per phase of the planner's semantic sequence (what StepPlan messages carry)."""
+    from geotruss_planner.truss.outcomes import knot_surfaces_of_phase
+
+    return tuple(len(knot_surfaces_of_phase(p)) for p in range(len(PHASE_ORDER)))
+
+
 def synthetic_plan(
     seed: int = 0, scale: float = 0.012, drive: float = 0.03,
-    params: TrussParams = DEFAULT_PARAMS,
+    params: TrussParams = DEFAULT_PARAMS, knots_per_phase: tuple[int, ...] = (2, 2, 2, 2, 2),
+    planner_surfaces: bool = False,
 ) -> StepPlan:
-    """A feasible five-phase flat-ground plan (2 knots per phase), primitives from endpoints.
+    """A feasible five-phase flat-ground plan, primitives from the phase endpoints.
 
     Each of P1-P4 applies a random compatible member change of about ``scale`` m (inf-norm) and
-    rolls forward by ``drive`` m; the restoration returns to the nominal lengths.
+    rolls forward by ``drive`` m, spread over its knots; the restoration returns to the nominal
+    lengths.  ``knots_per_phase`` sets the knot counts; ``planner_surfaces`` labels the knots with
+    the planner's semantic support sequence (:func:`geotruss_planner.truss.outcomes.
+    knot_surfaces_of_phase`, the knot counts must then be the planner's) instead of all-ground:
+    what a plan that went through a StepPlan message looks like to the controller.
     """
     rng = np.random.default_rng(seed)
     q0 = nominal_nodes(params)
@@ -91,26 +103,35 @@ def synthetic_plan(
     r = params.wheel_radius
     for p, name in enumerate(PHASE_ORDER):
         knots = []
-        for i in range(2):
+        nk = knots_per_phase[p]
+        for i in range(nk):
             if p < 4:
                 shape = np.zeros(N_MEMBERS + N_WHEELS)
                 shape[:N_MEMBERS] = rng.normal(size=N_MEMBERS)
                 shape = compatible_input(q, shape, params=params)
-                shape *= 0.5 * scale / max(float(np.max(np.abs(shape[:N_MEMBERS]))), 1e-12)
+                shape *= scale / nk / max(float(np.max(np.abs(shape[:N_MEMBERS]))), 1e-12)
                 roll = np.zeros(N_MEMBERS + N_WHEELS)
-                roll[N_MEMBERS:] = 0.5 * drive / r  # rad over the 1 s knot segment
+                roll[N_MEMBERS:] = drive / nk / r  # rad over the 1 s knot segment
                 uc = shape + compatible_input(q, roll, params=params)
-            else:  # restoration: half-way back to the nominal lengths, then the rest
+            else:  # restoration: back to the nominal lengths in equal parts
                 u = np.zeros(N_MEMBERS + N_WHEELS)
-                u[:N_MEMBERS] = (l0 - ln) * (0.5 if i == 0 else 1.0)
+                u[:N_MEMBERS] = (l0 - ln) / (nk - i)
                 uc = compatible_input(q, u, params=params)
             q, ln = integrate_compatible(q, ln, uc, 1.0, 10, params=params)
             knots.append(Configuration(q.copy(), ln.copy()))
         endpoints.append(ln.copy())
+        if planner_surfaces:
+            from geotruss_planner.truss.outcomes import knot_surfaces_of_phase
+
+            surf = knot_surfaces_of_phase(p)
+            if len(surf) != nk:
+                raise ValueError(f"phase {name}: the planner has {len(surf)} knots, not {nk}")
+        else:
+            surf = tuple(tuple(int(s) for s in GROUND4) for _ in knots)
         phases.append(PhasePlan(
             name=name, contact_phase=int(ContactPhase.GROUND), method="source", reason="",
-            endpoint=knots[-1], knots=tuple(knots), knot_progress=np.array([0.5, 1.0]),
-            knot_surfaces=tuple(tuple(int(s) for s in GROUND4) for _ in knots),
+            endpoint=knots[-1], knots=tuple(knots),
+            knot_progress=np.arange(1, nk + 1, dtype=float) / nk, knot_surfaces=surf,
         ))  # fmt: skip
     b = np.column_stack([endpoints[k + 1] - endpoints[k] for k in range(4)])
     return StepPlan(

@@ -1,0 +1,220 @@
+"""Controller node: /truss_state + /step_plan in, /actuator_command + /controller_status out.
+
+A thin rclpy wrapper around :class:`geotruss_control.loop.ControllerCore`:
+
+- a timer at ``rate_hz`` on the node clock (ROS time: it follows /clock under use_sim_time)
+  runs one control cycle and publishes one ActuatorCommand and one ControllerStatus;
+- ``truss_state`` (TrussState, reliable, depth 10) feeds the watchdog with its receive time on
+  the node clock; a state older than ``watchdog_periods`` periods stops every actuator
+  (``stop`` = true, FAULT_STALE_STATE) until fresh state arrives;
+- ``step_plan`` (StepPlan, transient-local, reliable, depth 1, as the planner publishes it):
+  a plan that does not convert or validate is rejected with the reason logged; the last good
+  plan stays in use and the status reports FAULT_BAD_PLAN;
+- parameters from ``config/controller.yaml`` (:data:`geotruss_control.config.SCHEMA`), checked at
+  start-up and on every set (wrong type or range rejected with the reason); ``controller``
+  (pg | ps | rf) switches the formulation at run time.
+
+Message <-> core conversions are :mod:`geotruss_planner.conversions`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_planner import rosenv
+from geotruss_planner.conversions import (
+    ConversionError,
+    command_to_msg,
+    plan_from_msg,
+    seconds_to_stamp,
+    state_from_msg,
+)
+from geotruss_planner.params import ParamError
+
+from .config import SCHEMA, ControllerConfig
+from .errors import ConfigError, ControlError, PlanError
+from .loop import ControllerCore, CycleOutput, Fault, StatusSample
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def status_to_msg(s: StatusSample) -> ControllerStatus:
+    """StatusSample -> geotruss_msgs/ControllerStatus."""
+    msg = ControllerStatus()
+    msg.header.stamp = seconds_to_stamp(max(s.stamp, 0.0))
+    msg.controller = s.controller
+    msg.contact_phase = int(s.contact_phase) & 0xFF
+    msg.plan_phase = int(s.plan_phase)
+    msg.progress = float(s.progress)
+    msg.qp_setup_ms = float(s.qp_setup_ms)
+    msg.qp_solve_ms = float(s.qp_solve_ms)
+    msg.qp_iterations = int(s.qp_iterations)
+    msg.slack_norm = float(s.slack_norm)
+    msg.e_perp_ratio = float(s.e_perp_ratio)
+    msg.tracking_error = float(s.tracking_error)
+    msg.saturated = [bool(b) for b in s.saturated]
+    msg.fault_code = int(s.fault_code)
+    msg.fault_text = s.fault_text
+    return msg
+
+
+class ControllerNode(Node):
+    """The 50 Hz controller (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("controller", **kwargs)
+        values = SCHEMA.declare(self)  # raises ParamError with file, key and valid range
+        try:
+            self.config = ControllerConfig.from_values(values)
+        except ConfigError as err:
+            raise ParamError(str(err)) from err
+        self.core = ControllerCore(self.config)
+        self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
+        self._cmd_pub = self.create_publisher(ActuatorCommand, "actuator_command", STREAM)
+        self._status_pub = self.create_publisher(ControllerStatus, "controller_status", STREAM)
+        self.create_subscription(TrussState, "truss_state", self._on_state, STREAM)
+        self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
+        self._timer = self.create_timer(self.config.dt, self._on_timer)  # node clock
+        self._last_fault = -1
+        self._last_note = ""
+        #: steady-clock time of every timer callback (period statistics), last 10 min at 50 Hz
+        self.tick_times: deque[float] = deque(maxlen=30000)
+        self.cycle_ms: deque[float] = deque(maxlen=30000)
+        self.get_logger().info(
+            f"controller '{self.config.controller}' at {self.config.rate_hz:g} Hz "
+            f"({rosenv.describe()})"
+        )
+
+    # -- parameters ---------------------------------------------------------------------------
+
+    def _apply(self, changes: dict[str, Any]) -> None:
+        try:
+            cfg = self.config.replace(**changes)
+            self.core.set_config(cfg)
+        except (ConfigError, ControlError) as err:
+            raise ParamError(str(err)) from err
+        if cfg.controller != self.config.controller:
+            self.get_logger().info(f"controller switched to '{cfg.controller}'")
+        self.config = cfg
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_state(self, msg: TrussState) -> None:
+        now = self._now()
+        try:
+            state = state_from_msg(msg)
+        except ConversionError as err:
+            self.core.feed_bad_state(str(err), now)
+            return
+        self.core.feed_state(state, now)
+
+    def _on_plan(self, msg: StepPlanMsg) -> None:
+        try:
+            plan = plan_from_msg(msg)
+            self.core.set_plan(plan)
+        except (ConversionError, PlanError) as err:
+            self.core.reject_plan(f"plan rejected: {err}")
+            kept = "keeping the previous plan" if self.core.plan is not None else "no plan"
+            self.get_logger().error(f"plan rejected ({kept}): {err}")
+            return
+        self.get_logger().info(
+            f"plan accepted: {plan.source_height:.3f} -> {plan.target_height:.3f} m, "
+            f"{sum(len(p.knots) for p in plan.phases)} knots"
+        )
+
+    # -- the cycle ------------------------------------------------------------------------------
+
+    def _on_timer(self) -> None:
+        t0 = time.perf_counter()
+        self.tick_times.append(time.monotonic())
+        now = self._now()
+        try:
+            out = self.core.tick(now)
+        except Exception as err:  # noqa: BLE001 - never leave the actuators running on a bug
+            self.get_logger().error(f"control cycle failed: {err!r}")
+            self._publish_stop(now)
+            return
+        self._publish(out)
+        self.cycle_ms.append((time.perf_counter() - t0) * 1e3)
+        self._log(out)
+
+    def _publish(self, out: CycleOutput) -> None:
+        cmd = command_to_msg(out.command)
+        self._cmd_pub.publish(cmd)
+        self._status_pub.publish(status_to_msg(out.status))
+
+    def _publish_stop(self, now: float) -> None:
+        msg = ActuatorCommand()
+        msg.header.stamp = seconds_to_stamp(max(now, 0.0))
+        msg.member_rates = np.zeros(21)
+        msg.wheel_speeds = np.zeros(4)
+        msg.stop = True
+        self._cmd_pub.publish(msg)
+
+    def _log(self, out: CycleOutput) -> None:
+        code = out.status.fault_code
+        if code != self._last_fault:
+            text = out.status.fault_text
+            if code == Fault.NONE:
+                self.get_logger().info("controller running")
+            else:
+                self.get_logger().warning(f"{Fault(code).name}: {text}")
+            self._last_fault = code
+        note = out.reference.note if out.reference is not None else ""
+        if note != self._last_note and not note.startswith(("settling", "reference waiting")):
+            if note:
+                self.get_logger().info(note)
+            self._last_note = note
+
+    def period_stats(self) -> dict[str, float]:
+        """Timer period statistics over the recorded callbacks (steady clock) [ms]."""
+        t = np.asarray(self.tick_times)
+        if t.size < 3:
+            return {"n": float(t.size)}
+        p = np.diff(t) * 1e3
+        dev = np.abs(p - self.config.dt * 1e3)
+        return {"n": float(p.size), "mean_ms": float(p.mean()), "sd_ms": float(p.std()),
+                "max_ms": float(p.max()), "p99_abs_dev_ms": float(np.percentile(dev, 99))}
+
+
+def main(args: list[str] | None = None) -> int:
+    rosenv.apply_for_node()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ControllerNode()
+        rclpy.spin(node)
+    except ParamError as err:
+        print(f"geotruss-controller-node: {err}", flush=True)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                if rclpy.ok():
+                    node._publish_stop(node._now())
+            except Exception:  # noqa: BLE001 - best effort on the way out
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,178 @@
+"""The controller node across processes: commands, watchdog stop/resume, bad plan, parameters.
+
+The node runs as its console script (a separate process); this test drives it from an rclpy
+context of its own on a reserved ROS domain id, closing the loop with a kinematic robot.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("geotruss_msgs.msg")
+
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from geotruss_control.config import default_config_path  # noqa: E402
+from geotruss_control.testing import (  # noqa: E402
+    KinematicTruss,
+    planner_knot_counts,
+    synthetic_plan,
+)
+from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState  # noqa: E402
+from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
+from geotruss_planner import rosenv  # noqa: E402
+from geotruss_planner.conversions import plan_to_msg, stamp_to_seconds, state_to_msg  # noqa: E402
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+PERIOD = 0.02
+
+
+class Rig:
+    """Test-side node: publishes plan and state, records commands and statuses."""
+
+    def __init__(self, ctx, plan) -> None:
+        self.node = rclpy.create_node("controller_test_rig", context=ctx)
+        self.ex = SingleThreadedExecutor(context=ctx)
+        self.ex.add_node(self.node)
+        self.plan_pub = self.node.create_publisher(StepPlanMsg, "step_plan", LATCHED)
+        self.state_pub = self.node.create_publisher(TrussState, "truss_state", 10)
+        self.cmds: list[tuple[float, ActuatorCommand]] = []
+        self.status: list[ControllerStatus] = []
+        self.node.create_subscription(ActuatorCommand, "actuator_command",
+                                      lambda m: self.cmds.append((time.monotonic(), m)), 10)
+        self.node.create_subscription(ControllerStatus, "controller_status",
+                                      self.status.append, 10)
+        self.robot = KinematicTruss(plan.nominal.nodes, plan.nominal.lengths)
+        self.publishing = True
+        self.last_state_stamp = 0.0
+        self.node.create_timer(PERIOD, self._tick)
+        self.param_cli = self.node.create_client(SetParameters, "/controller/set_parameters")
+
+    def _tick(self) -> None:
+        if self.cmds and not self.cmds[-1][1].stop:
+            m = self.cmds[-1][1]
+            self.robot.step(np.r_[m.member_rates, m.wheel_speeds], PERIOD)
+        if not self.publishing:
+            return
+        now = self.node.get_clock().now()
+        msg = state_to_msg(self.robot.state())
+        msg.header.stamp = now.to_msg()
+        self.state_pub.publish(msg)
+        self.last_state_stamp = now.nanoseconds * 1e-9
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.005)
+
+    def wait_for(self, cond, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.005)
+            if cond():
+                return True
+        return False
+
+    def set_param(self, name: str, value: ParameterValue):
+        assert self.param_cli.wait_for_service(timeout_sec=10.0)
+        fut = self.param_cli.call_async(SetParameters.Request(
+            parameters=[Parameter(name=name, value=value)]))
+        assert self.wait_for(fut.done, 10.0)
+        return fut.result().results[0]
+
+
+@pytest.mark.timeout(120)
+def test_controller_node(tmp_path: Path) -> None:
+    plan = synthetic_plan(seed=0, knots_per_phase=planner_knot_counts(), planner_surfaces=True)
+    with rosenv.reserve_domain_id() as dom:
+        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "OMP_NUM_THREADS": "1",
+               "ROS_LOG_DIR": str(tmp_path / "log")}  # fmt: skip
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        exe = Path(sys.executable).with_name("geotruss-controller-node")
+        proc = subprocess.Popen(
+            [str(exe), "--ros-args", "--params-file", str(default_config_path())],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=dom)
+        rig = None
+        try:
+            rig = Rig(ctx, plan)
+            # before any plan: actuators stopped, NO_PLAN (or STALE until state arrives)
+            assert rig.wait_for(lambda: len(rig.status) > 3, 30.0), "controller never spoke"
+            assert rig.cmds[-1][1].stop and rig.status[-1].fault_code in (1, 2)
+            rig.plan_pub.publish(plan_to_msg(plan))
+            assert rig.wait_for(lambda: rig.status and rig.status[-1].fault_code == 0, 10.0), \
+                rig.status[-1].fault_text
+            rig.spin(1.5)
+            running = [m for _, m in rig.cmds[-40:]]
+            assert not any(m.stop for m in running)
+            assert any(np.any(np.asarray(m.member_rates) != 0.0) for m in running)
+            assert all(np.max(np.abs(m.member_rates)) <= 0.0065 + 1e-12 for m in running)
+            assert rig.status[-1].controller == "pg" and rig.status[-1].plan_phase <= 5
+
+            # watchdog: stop publishing state
+            rig.publishing = False
+            last = rig.last_state_stamp
+            n0 = len(rig.cmds)
+            assert rig.wait_for(lambda: any(m.stop for _, m in rig.cmds[n0:]), 2.0)
+            first_stop = next(m for _, m in rig.cmds[n0:] if m.stop)
+            delay = stamp_to_seconds(first_stop.header.stamp) - last
+            # stale after 3 periods; the next 50 Hz tick stops (+ message latency and jitter)
+            assert delay <= 4 * PERIOD + 0.03, f"stopped {delay * 1e3:.0f} ms after last state"
+            assert not np.any(np.asarray(first_stop.member_rates))
+            assert rig.wait_for(lambda: rig.status[-1].fault_code == 1, 1.0)
+            assert "old" in rig.status[-1].fault_text
+            # resume on fresh state
+            rig.publishing = True
+            assert rig.wait_for(lambda: rig.status[-1].fault_code == 0
+                                and not rig.cmds[-1][1].stop, 2.0)
+
+            # a plan of the wrong shape is rejected, the previous one kept
+            bad = plan_to_msg(plan)
+            bad.phases[2].knot_progress = [0.5]  # 2 knots, 1 progress value
+            rig.plan_pub.publish(bad)
+            assert rig.wait_for(lambda: rig.status[-1].fault_code == 3, 3.0)
+            assert "knot_progress" in rig.status[-1].fault_text
+            rig.spin(0.3)
+            assert not rig.cmds[-1][1].stop  # still tracking the previous plan
+
+            # parameters: wrong type and out of range rejected with a reason, valid ones applied
+            r = rig.set_param("primitive_weight", ParameterValue(
+                type=ParameterType.PARAMETER_INTEGER, integer_value=1))
+            assert not r.successful and r.reason
+            r = rig.set_param("member_rate_limit", ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE, double_value=0.02))
+            assert not r.successful and "range" in r.reason
+            r = rig.set_param("controller", ParameterValue(
+                type=ParameterType.PARAMETER_STRING, string_value="rf"))
+            assert r.successful, r.reason
+            assert rig.wait_for(lambda: rig.status[-1].controller == "rf", 2.0)
+            assert proc.poll() is None, "controller node died"
+        finally:
+            if rig is not None:
+                rig.node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
+            out = proc.stdout.read() if proc.stdout else ""
+        assert proc.returncode in (0, -signal.SIGINT), out[-3000:]
+        assert "plan rejected" in out
