@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
@@ -56,7 +57,6 @@ from geotruss_planner.conversions import (
     ConversionError,
     command_from_msg,
     plan_from_msg,
-    seconds_to_stamp,
     state_to_msg,
 )
 from geotruss_planner.params import ParamError
@@ -73,6 +73,17 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
 PAUSED_REPUBLISH_S = 0.2  # wall s between state/clock re-publications while waiting for a plan
 SERVICE_EVERY = 5  # periods between spins of the lifecycle node's executor (10 Hz of sim time)
+
+
+def _stamp(t: float) -> Time:
+    """Seconds -> builtin_interfaces/Time, carrying a nanosecond part that rounds up to 1 s."""
+    sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    return Time(sec=sec, nanosec=nsec)
+
+
+def _stamped(msg: TrussState, stamp: Time) -> TrussState:
+    msg.header.stamp = stamp
+    return msg
 
 
 class _Taker:
@@ -330,12 +341,14 @@ class SimNode(LifecycleNode):
         truth = sim.state()
         sc = self._scenario
         assert sc is not None
+        stamp = _stamp(truth.stamp)
         if sc.noise.enabled:
-            self._truth_pub.publish(state_to_msg(truth))
-            self._state_pub.publish(state_to_msg(add_noise(truth, sc.noise, self._rng)))
+            self._truth_pub.publish(_stamped(state_to_msg(truth), stamp))
+            noisy = add_noise(truth, sc.noise, self._rng)
+            self._state_pub.publish(_stamped(state_to_msg(noisy), stamp))
         else:
-            self._state_pub.publish(state_to_msg(truth))
-        self._clock_pub.publish(Clock(clock=seconds_to_stamp(truth.stamp)))
+            self._state_pub.publish(_stamped(state_to_msg(truth), stamp))
+        self._clock_pub.publish(Clock(clock=stamp))
 
     def _command_now(self, sim: TrussSim) -> ActuatorCommandSample:
         cmd = self._cmd
