@@ -26,6 +26,7 @@ setup(
     entry_points={
         "console_scripts": [
             "geotruss-launch = geotruss_planner.launcher:main",
+            "geotruss-feasibility = geotruss_planner.feasibility:main",
             "geotruss-plan-figures = geotruss_planner.figures:main",
             "geotruss-planner-node = geotruss_planner.planner_node:main",
             "geotruss-plan = geotruss_planner.plan_cli:main",
