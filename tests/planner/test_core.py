@@ -1,0 +1,377 @@
+"""Planner core (ROS-free): Primitive (projection + recompute of failing phases) against Full,
+membership of every returned configuration, primitives B, recompute policies, option checks.
+
+Issue 4, "Must show".  The membership conditions are re-derived here from the raw solver output
+(node positions and member lengths), not read back from the planner's own MembershipResult:
+closure from the node distances, stroke from the length limits, rank from an SVD of the rigidity
+matrix built here, contact from the wheel positions; only beta* uses the project's LP (it is the
+definition of the load multiplier).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from geotruss_planner.planning.core import (
+    PlannerError,
+    PlannerOptions,
+    SolvedPlan,
+    plan_full,
+    plan_source,
+    project_plan,
+)
+from geotruss_planner.truss.contact import Surface
+from geotruss_planner.truss.geometry import (
+    DEFAULT_PARAMS,
+    MEMBERS,
+    N_MEMBERS,
+    N_NODES,
+    WHEEL_NODES,
+    FloatArray,
+    TrussModelError,
+)
+from geotruss_planner.truss.statics import load_multiplier
+
+SOURCE_H = 0.10
+TARGET_H = 0.075
+#: Issue 4 / paper Section 4.3: objective evaluations fall by at least 63.7% against Full.
+EVALUATION_TARGET = 1.0 - 0.637
+#: Heights used to tune nothing (the tuning heights were 0.075, 0.10, 0.20, 0.30).
+UNTUNED_HEIGHTS = (0.06, 0.085, 0.12)
+CLOSURE_TOL = 1e-6  # m
+CONTACT_TOL = 1e-5  # m
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def independent_violations(
+    nodes: FloatArray, lengths: FloatArray, surfaces: tuple[Surface, ...], height: float,
+    opt: PlannerOptions,
+) -> list[str]:  # fmt: skip
+    """Conditions of M_{sigma,H} the configuration violates, computed from scratch."""
+    p = DEFAULT_PARAMS
+    q = np.asarray(nodes, dtype=float)
+    ell = np.asarray(lengths, dtype=float)
+    out: list[str] = []
+    if q.shape != (N_NODES, 3) or ell.shape != (N_MEMBERS,):
+        return [f"shapes nodes {q.shape}, lengths {ell.shape}"]
+    d = q[MEMBERS[:, 0]] - q[MEMBERS[:, 1]]
+    dist = np.linalg.norm(d, axis=1)
+    clo = float(np.max(np.abs(dist - ell)))
+    if not clo < CLOSURE_TOL:
+        out.append(f"closure residual {clo:.2e} m")
+    if np.any(ell < p.length_min) or np.any(ell > p.length_max):
+        out.append(f"stroke: lengths in [{ell.min():.4f}, {ell.max():.4f}] m, "
+                   f"limits [{p.length_min:.4f}, {p.length_max:.4f}] m")  # fmt: skip
+    rig = np.zeros((N_MEMBERS, 3 * N_NODES))
+    u = d / dist[:, None]
+    for e, (i, j) in enumerate(MEMBERS):
+        rig[e, 3 * i : 3 * i + 3] = u[e]
+        rig[e, 3 * j : 3 * j + 3] = -u[e]
+    sv = np.linalg.svd(rig, compute_uv=False)
+    rank = int(np.sum(sv > 1e-8 * sv[0]))
+    if rank != N_MEMBERS:
+        out.append(f"rank {rank}")
+    r = p.wheel_radius
+    for w, s in enumerate(surfaces):
+        c = q[WHEEL_NODES[w]]
+        gap = {Surface.GROUND: c[2] - r, Surface.TOP: c[2] - height - r,
+               Surface.WALL: opt.wall_x - r - c[0]}.get(Surface(s))  # fmt: skip
+        if gap is not None and abs(gap) > CONTACT_TOL:
+            out.append(f"wheel {w} {Surface(s).name} gap {gap:.2e} m")
+    beta = load_multiplier(q, surfaces, force_limit=opt.force_limit, mu=opt.friction).beta
+    if not beta >= 1.0:
+        out.append(f"beta* = {beta:.3f}")
+    return out
+
+
+def assert_honest(plan: SolvedPlan) -> int:
+    """Every knot the plan calls good passes the independent checks; the plan's feasibility is
+    the conjunction of its knots'; an infeasible phase says which knot failed.  Returns the
+    number of knots checked."""
+    n = 0
+    for ph in plan.phases:
+        for k in ph.knots:
+            n += 1
+            reported_ok = k.solution.success and k.membership.ok
+            viol = independent_violations(k.solution.nodes, k.solution.lengths, k.spec.surfaces,
+                                          plan.height, plan.options)  # fmt: skip
+            assert not (reported_ok and viol), (
+                f"H={plan.height}: {ph.name} knot s={k.spec.s:.2f} reported in M but {viol}"
+            )
+        if not ph.feasible:
+            assert ph.failure().startswith("knot s="), ph.failure()
+    assert plan.feasible == all(ph.feasible for ph in plan.phases)
+    return n
+
+
+def evaluations(plan: SolvedPlan) -> int:
+    return plan.stats.objective_evaluations
+
+
+# --------------------------------------------------------------------------- fixtures
+
+
+@pytest.fixture(scope="module")
+def source() -> SolvedPlan:
+    plan = plan_source(SOURCE_H, PlannerOptions())
+    assert plan.feasible, [ph.failure() for ph in plan.phases]
+    return plan
+
+
+@pytest.fixture(scope="module")
+def transfer(source: SolvedPlan) -> tuple[SolvedPlan, SolvedPlan]:
+    """0.10 -> 0.075 m: Primitive, then Full, in this process with the same options."""
+    prim = project_plan(source, TARGET_H)
+    full = plan_full(TARGET_H, source.options, source.params)
+    return prim, full
+
+
+_UNTUNED: dict[tuple[str, float], SolvedPlan] = {}
+
+
+def untuned_plan(source: SolvedPlan, method: str, height: float) -> SolvedPlan:
+    key = (method, height)
+    if key not in _UNTUNED:
+        if method == "primitive":
+            _UNTUNED[key] = project_plan(source, height)
+        else:
+            _UNTUNED[key] = plan_full(height, source.options, source.params)
+    return _UNTUNED[key]
+
+
+# --------------------------------------------------------------------------- 0.10 -> 0.075 m
+
+
+def test_transfer_0075_projects_every_phase(transfer: tuple[SolvedPlan, SolvedPlan]) -> None:
+    prim, full = transfer
+    assert [ph.method for ph in prim.phases] == ["projected"] * len(prim.phases), [
+        (ph.name, ph.method, ph.reason) for ph in prim.phases
+    ]
+    assert all(ph.reason == "" for ph in prim.phases)
+    assert prim.feasible, [ph.failure() for ph in prim.phases]
+    assert full.feasible, [ph.failure() for ph in full.phases]
+    assert [ph.method for ph in full.phases] == ["recomputed"] * len(full.phases)
+
+
+def test_transfer_0075_objective_evaluations_fall_by_637_percent(
+    transfer: tuple[SolvedPlan, SolvedPlan],
+) -> None:
+    prim, full = transfer
+    ratio = evaluations(prim) / evaluations(full)
+    assert evaluations(prim) <= EVALUATION_TARGET * evaluations(full), (
+        f"Primitive {evaluations(prim)} vs Full {evaluations(full)} objective evaluations: "
+        f"ratio {ratio:.3f} > {EVALUATION_TARGET:.3f}"
+    )
+
+
+def test_transfer_0075_accounting_is_the_sum_of_the_phases(
+    transfer: tuple[SolvedPlan, SolvedPlan],
+) -> None:
+    for plan in transfer:
+        assert evaluations(plan) == sum(ph.stats.objective_evaluations for ph in plan.phases)
+        assert plan.stats.iterations == sum(ph.stats.iterations for ph in plan.phases)
+        assert plan.time_s > 0
+
+
+def test_transfer_0075_primitive_is_faster(
+    source: SolvedPlan, transfer: tuple[SolvedPlan, SolvedPlan]
+) -> None:
+    """Synthesis wall time, same run; on a loaded machine best of up to three runs of each."""
+    prim, full = transfer
+    tp, tf = prim.time_s, full.time_s
+    for _ in range(2):
+        if tp < tf:
+            break
+        tp = min(tp, project_plan(source, TARGET_H).time_s)
+        tf = min(tf, plan_full(TARGET_H, source.options, source.params).time_s)
+    assert tp < tf, f"Primitive {tp:.3f} s is not faster than Full {tf:.3f} s"
+
+
+# --------------------------------------------------------------------------- membership
+
+
+@pytest.mark.parametrize("method", ["primitive", "full"])
+@pytest.mark.parametrize("height", UNTUNED_HEIGHTS)
+def test_every_returned_configuration_is_in_M(
+    source: SolvedPlan, method: str, height: float
+) -> None:
+    plan = untuned_plan(source, method, height)
+    n = assert_honest(plan)
+    assert n == sum(len(ph.knots) for ph in plan.phases) > len(plan.phases)
+    if plan.feasible:
+        for ph in plan.phases:
+            for k in ph.knots:
+                assert k.solution.success, (ph.name, k.spec.s, k.solution.message)
+                viol = independent_violations(k.solution.nodes, k.solution.lengths,
+                                              k.spec.surfaces, height, plan.options)  # fmt: skip
+                assert viol == [], (ph.name, k.spec.s, viol)
+                assert k.membership.rank == N_MEMBERS
+                assert k.membership.beta >= 1.0
+                assert k.membership.closure_residual < CLOSURE_TOL
+                assert k.membership.stroke_reserve >= 0.0
+    else:
+        failures = [ph.failure() for ph in plan.phases if not ph.feasible]
+        assert failures and all(failures), "an infeasible plan must say which knot failed"
+
+
+def test_independent_check_detects_violations(source: SolvedPlan) -> None:
+    """The checker above is not vacuous: it flags closure, stroke, contact and load failures."""
+    k = source.phases[0].endpoint
+    args = (k.spec.surfaces, source.height, source.options)
+    assert independent_violations(k.solution.nodes, k.solution.lengths, *args) == []
+    bad = independent_violations(k.solution.nodes, k.solution.lengths + 1e-5, *args)
+    assert any(v.startswith("closure") for v in bad)
+    stretched = 1.01 * k.solution.nodes  # uniform scaling keeps rank, breaks contact
+    long = np.full(N_MEMBERS, DEFAULT_PARAMS.length_max + 1e-3)
+    assert any(v.startswith("stroke") for v in independent_violations(stretched, long, *args))
+    assert any(v.startswith("wheel") for v in
+               independent_violations(stretched, k.solution.lengths, *args))  # fmt: skip
+    airborne = (Surface.NONE,) * 4  # no support at all: no equilibrium, beta* = 0
+    floating = independent_violations(k.solution.nodes, k.solution.lengths, airborne,
+                                      source.height, source.options)  # fmt: skip
+    assert any(v.startswith("beta") for v in floating)
+
+
+def test_untuned_heights_are_not_all_infeasible(source: SolvedPlan) -> None:
+    """Keeps the membership test above from passing vacuously."""
+    feasible = [h for h in UNTUNED_HEIGHTS if untuned_plan(source, "primitive", h).feasible]
+    assert feasible, "no projected plan at the untuned heights is feasible"
+
+
+_SLIP_REASON = (
+    "projection rigidly transfers the source restoration knots (core._rigid_transfer): their "
+    "wheels keep the SOURCE lateral positions, so between the projected P4 endpoint and "
+    "restoration s=0.25 supported wheels jump sideways (measured 0.3-10 mm at 0.06/0.075/0.12 m) "
+    "although the NLP enforces no lateral slip (fixed_y) for every solved knot"
+)
+
+
+@pytest.mark.parametrize(
+    "method", [pytest.param("primitive", marks=pytest.mark.xfail(strict=True, reason=_SLIP_REASON)),
+               "full"],
+)  # fmt: skip
+def test_supported_wheels_do_not_slip_sideways(source: SolvedPlan, method: str) -> None:
+    """A wheel supported in two consecutive configurations keeps its lateral (y) position."""
+    plan = untuned_plan(source, method, 0.085)
+    prev, prev_surf = plan.start, (Surface.GROUND,) * 4
+    slips = []
+    for ph in plan.phases:
+        for k in ph.knots:
+            for w in range(4):
+                if k.spec.surfaces[w] != Surface.NONE and prev_surf[w] != Surface.NONE:
+                    dy = abs(k.solution.nodes[WHEEL_NODES[w], 1] - prev[WHEEL_NODES[w], 1])
+                    if dy > 1e-5:
+                        slips.append((ph.name, round(k.spec.s, 2), w, f"{1e3 * dy:.2f} mm"))
+            prev, prev_surf = k.solution.nodes, k.spec.surfaces
+    assert slips == []
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+@pytest.mark.parametrize("which", ["source", "projected"])
+def test_primitives_reconstruct_the_endpoints(
+    source: SolvedPlan, transfer: tuple[SolvedPlan, SolvedPlan], which: str
+) -> None:
+    plan = source if which == "source" else transfer[0]
+    b = plan.primitives()
+    assert b.shape == (N_MEMBERS, 4)
+    assert np.all(np.isfinite(b))
+    nominal = np.linalg.norm(plan.start[MEMBERS[:, 0]] - plan.start[MEMBERS[:, 1]], axis=1)
+    for k in range(4):
+        rebuilt = nominal + b[:, : k + 1].sum(axis=1)
+        np.testing.assert_allclose(rebuilt, plan.phases[k].endpoint.solution.lengths,
+                                   rtol=0, atol=1e-12)  # fmt: skip
+    # the primitives are not trivial: every phase changes the shape
+    assert np.all(np.max(np.abs(b), axis=0) > 1e-4)
+
+
+# --------------------------------------------------------------------------- recompute policies
+
+
+def test_recompute_never_reports_infeasible_phases(source: SolvedPlan) -> None:
+    """At 0.15 m (where the source solve itself fails in rear recovery) pure projection must
+    return every phase as projected and say which fails, not hide it."""
+    plan = project_plan(source, 0.15, replace(source.options, recompute_policy="never"))
+    assert [ph.method for ph in plan.phases] == ["projected"] * len(plan.phases)
+    assert_honest(plan)
+    failing = [ph for ph in plan.phases if not ph.feasible]
+    assert failing, "projection to 0.15 m reported feasible without recomputation"
+    assert not plan.feasible
+    for ph in failing:
+        k = next(k for k in ph.knots if not (k.solution.success and k.membership.ok))
+        assert f"s={k.spec.s:.2f}" in ph.failure()
+
+
+def test_recompute_auto_recomputes_only_failing_phases(source: SolvedPlan) -> None:
+    never = project_plan(source, 0.15, replace(source.options, recompute_policy="never"))
+    auto = project_plan(source, 0.15, replace(source.options, recompute_policy="auto"))
+    for ph_a in auto.phases:
+        if ph_a.method == "recomputed":
+            assert ph_a.reason.startswith("projection failed: knot s="), ph_a.reason
+        else:
+            assert ph_a.method == "projected" and ph_a.reason == ""
+    first_bad = next(i for i, ph in enumerate(never.phases) if not ph.feasible)
+    assert all(ph.method == "projected" for ph in auto.phases[:first_bad])
+    assert auto.phases[first_bad].method == "recomputed"
+    assert_honest(auto)
+
+
+def test_recompute_always_is_full(source: SolvedPlan) -> None:
+    plan = project_plan(source, 0.085, replace(source.options, recompute_policy="always"))
+    assert all(ph.method == "recomputed" and ph.reason == "recompute_policy=always"
+               for ph in plan.phases)  # fmt: skip
+    full = untuned_plan(source, "full", 0.085)
+    assert evaluations(plan) == evaluations(full)
+    for a, b in zip(plan.phases, full.phases, strict=True):
+        np.testing.assert_allclose(a.endpoint.solution.lengths, b.endpoint.solution.lengths,
+                                   atol=1e-9)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- option validation
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "needle"),
+    [
+        ("eps_y", 0.0, "eps_y must be finite and > 0"),
+        ("eps_y", -1e-3, "eps_y must be finite and > 0"),
+        ("eps_y", float("nan"), "eps_y must be finite and > 0"),
+        ("w_y", float("inf"), "w_y must be finite and > 0"),
+        ("lam", -1.0, "lam must be finite and > 0"),
+        ("mu_q", 0.0, "mu_q must be finite and > 0"),
+        ("proj_wq", -2.0, "proj_wq must be finite and > 0"),
+        ("proj_lam", float("nan"), "proj_lam must be finite and > 0"),
+        ("force_limit", 0.0, "force_limit must be finite and > 0"),
+        ("force_limit", float("inf"), "force_limit must be finite and > 0"),
+        ("friction", 0.0, "friction must be in (0, 3]"),
+        ("friction", 3.5, "friction must be in (0, 3]"),
+        ("friction", float("nan"), "friction must be in (0, 3]"),
+        ("recompute_policy", "sometimes", "one of ('auto', 'never', 'always')"),
+        ("wall_x", float("inf"), "wall_x must be finite"),
+        ("wall_x", float("nan"), "wall_x must be finite"),
+    ],
+)
+def test_planner_options_reject_bad_values(field: str, value: object, needle: str) -> None:
+    with pytest.raises(PlannerError) as err:
+        PlannerOptions(**{field: value})  # type: ignore[arg-type]
+    assert needle in str(err.value)
+    assert repr(value) in str(err.value) or str(value) in str(err.value)
+
+
+def test_planner_options_accept_the_range_ends() -> None:
+    assert PlannerOptions(friction=3.0).friction == 3.0
+    assert PlannerOptions(eps_y=1e-9, recompute_policy="never").recompute_policy == "never"
+
+
+@pytest.mark.parametrize("height", [float("nan"), float("inf"), -0.1, 0.0, 0.75])
+def test_bad_heights_are_rejected_before_any_solve(source: SolvedPlan, height: float) -> None:
+    for call in (lambda: project_plan(source, height), lambda: plan_full(height),
+                 lambda: plan_source(height)):  # fmt: skip
+        with pytest.raises(TrussModelError, match=r"\(0, 0\.700\] m"):
+            call()
