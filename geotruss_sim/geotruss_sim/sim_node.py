@@ -60,7 +60,7 @@ from geotruss_planner.conversions import (
     state_to_msg,
 )
 from geotruss_planner.params import ParamError
-from geotruss_planner.rosenv import apply as apply_ros_env
+from geotruss_planner.rosenv import apply_for_node
 from geotruss_planner.types import ActuatorCommandSample, StepPlan
 
 from .errors import SimError, SimInstabilityError
@@ -380,6 +380,7 @@ class SimNode(LifecycleNode):
         wall0, sim0 = time.monotonic(), -1.0
         last_status = time.monotonic()
         k = 0
+        waited, periods = 0.0, 0
         while rclpy.ok():
             sim = self._sim
             if not self._active or sim is None:
@@ -401,10 +402,13 @@ class SimNode(LifecycleNode):
                 self._cmd_new = False
                 self._publish(sim)
                 if self._values["lockstep"]:
-                    self._wait_command(time.monotonic() + float(self._values["lockstep_timeout_s"]))
+                    w0 = time.monotonic()
+                    self._wait_command(w0 + float(self._values["lockstep_timeout_s"]))
+                    waited += time.monotonic() - w0
                 else:
                     self._poll_commands()
                 sim.step(self._command_now(sim), 1.0 / float(self._values["publish_rate_hz"]))
+                periods += 1
             except SimError as err:
                 what = "unstable" if isinstance(err, SimInstabilityError) else "error"
                 log.fatal(f"simulation {what}: {err}")
@@ -423,12 +427,15 @@ class SimNode(LifecycleNode):
                 self._sleep_until(executor, wall0 + (t - sim0) / rtf)
             sp = float(self._values["status_period_s"])
             if sp > 0.0 and now - last_status >= sp:
-                log.info(f"t={t:.2f} s, real-time factor {(t - sim0) / max(now - wall0, 1e-9):.1f}")
-                last_status = now
+                el = max(now - wall0, 1e-9)
+                log.info(f"t={t:.2f} s, real-time factor {(t - sim0) / el:.1f}; waiting for "
+                         f"commands {100.0 * waited / (now - last_status):.0f} % of the wall "
+                         f"time, {1e3 * waited / max(periods, 1):.2f} ms per period")
+                last_status, waited, periods = now, 0.0, 0
 
 
 def main(args: list[str] | None = None) -> int:
-    apply_ros_env()
+    apply_for_node()
     rclpy.init(args=args)
     node = None
     code = 0

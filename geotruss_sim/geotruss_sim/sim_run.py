@@ -156,6 +156,9 @@ def build_graph(
             p["controller"] = controller
         elif spec.name == "planner":
             p["step_distance"] = float(scenario.wall_x)
+            # the planner needs no sim time: on it, it would take every /clock message (50 Hz of
+            # sim time, i.e. hundreds per wall second) through its executor for nothing
+            p["use_sim_time"] = False
         elif spec.name == "recorder":
             p.update({
                 "output": str(mcap),
@@ -190,21 +193,25 @@ def _body_tipped(nodes: np.ndarray) -> tuple[bool, str]:
 
 
 def drive(
-    scenario: Scenario, sup: _Supervisor, *, wall_timeout: float, plan_timeout: float
+    scenario: Scenario, sup: _Supervisor, live: LiveRun, *, wall_timeout: float,
+    plan_timeout: float,
 ) -> LiveRun:
-    """Request the plan, watch the run, decide when it is over (the graph is running)."""
+    """Request the plan, watch the run, decide when it is over (the graph is running).
+
+    The monitor samples the latest state and status at ~10 Hz (keep-last-1 subscriptions, so
+    DDS drops the rest without costing this process any Python work); the verdict is computed
+    afterwards from the complete recording.  ``live`` is filled in as the run goes, so an
+    interrupted run still reports what happened.
+    """
     import rclpy
-    from rosgraph_msgs.msg import Clock
 
     from geotruss_msgs.msg import ControllerStatus, TrussState
     from geotruss_msgs.srv import PlanStep
 
-    live = LiveRun()
     t_wall0 = time.monotonic()
     rclpy.init(args=None)
     node = rclpy.create_node("sim_run", enable_rosout=False)
-    st: dict[str, Any] = {"clock": -1.0, "status": None, "n": 0, "top_since": None,
-                          "tipped": "", "last": None}  # fmt: skip
+    st: dict[str, Any] = {"status": None, "n": 0, "top_since": None, "last": None}
     truth_topic = "/sim/truth" if scenario.noise.enabled else "/truss_state"
 
     def on_state(msg: Any) -> None:
@@ -212,19 +219,20 @@ def drive(
         st["n"] += 1
         st["last"] = (t, msg)
 
-    def on_clock(msg: Any) -> None:
-        st["clock"] = msg.clock.sec + 1e-9 * msg.clock.nanosec
-
     def on_status(msg: Any) -> None:
         st["status"] = msg
 
-    node.create_subscription(TrussState, truth_topic, on_state, 50)
-    node.create_subscription(Clock, "/clock", on_clock, 10)
-    node.create_subscription(ControllerStatus, "/controller_status", on_status, 50)
+    node.create_subscription(TrussState, truth_topic, on_state, 1)
+    node.create_subscription(ControllerStatus, "/controller_status", on_status, 1)
     client = node.create_client(PlanStep, "/plan_step")
 
+    def clock() -> float:
+        return st["last"][0] if st["last"] is not None else -1.0
+
     def spin(dt: float) -> None:
-        rclpy.spin_once(node, timeout_sec=dt)
+        time.sleep(dt)
+        for _ in range(3):  # state, status, service response: each at most once per sample
+            rclpy.spin_once(node, timeout_sec=0.0)
 
     def died() -> bool:
         d = sup.dead()
@@ -278,7 +286,7 @@ def drive(
             return live
         log(f"plan ready in {live.plan_wall_s:.1f} s: {resp.message}")
         # 3. the sim places the robot and the controller takes the plan
-        t_clock_plan = st["clock"]
+        t_clock_plan = clock()
         while True:
             if died() or over_time():
                 live.stop_reason = live.died or "wall-time limit before the run started"
@@ -286,18 +294,18 @@ def drive(
             s = st["status"]
             started = s is not None and int(s.fault_code) != FAULT_NO_PLAN \
                 and int(s.plan_phase) < PLAN_FINISHED  # fmt: skip
-            if started and st["clock"] > t_clock_plan and st["last"] is not None:
+            if started and clock() > t_clock_plan:
                 break
             spin(0.05)
         live.t_start = st["last"][0]
         live.wall_start = time.monotonic()
         log(f"run started at sim t={live.t_start:.2f} s")
         # 4. run to a verdict
-        last_progress_wall, last_clock = time.monotonic(), st["clock"]
+        last_progress_wall, last_clock = time.monotonic(), clock()
         finished_at: float | None = None
         next_log = time.monotonic() + 10.0
         while True:
-            spin(0.05)
+            spin(0.1)
             if died():
                 live.stop_reason = live.died
                 break
@@ -305,8 +313,8 @@ def drive(
                 live.stop_reason = f"wall-time limit {wall_timeout:.0f} s reached"
                 break
             now = time.monotonic()
-            if st["clock"] > last_clock:
-                last_clock, last_progress_wall = st["clock"], now
+            if clock() > last_clock:
+                last_clock, last_progress_wall = clock(), now
             elif now - last_progress_wall > STALL_WALL_S:
                 live.stop_reason = f"sim time stood still for {STALL_WALL_S:.0f} s of wall time"
                 break
@@ -341,6 +349,7 @@ def drive(
             if t - live.t_start > scenario.timeout_s:
                 live.stop_reason = f"sim-time limit {scenario.timeout_s:.0f} s reached"
                 break
+            live.t_end, live.wall_end, live.states = t, now, st["n"]
             if now >= next_log:
                 el = now - live.wall_start
                 log(f"sim t={t - live.t_start:6.1f} s  wall {el:6.1f} s  "
@@ -351,6 +360,9 @@ def drive(
         live.t_end = st["last"][0] if st["last"] is not None else float("nan")
         live.wall_end = time.monotonic()
         live.states = st["n"]
+        return live
+    except KeyboardInterrupt:
+        live.stop_reason = "interrupted (Ctrl-C)"
         return live
     finally:
         node.destroy_node()
@@ -555,8 +567,8 @@ def main(argv: list[str] | None = None) -> int:
         live = LiveRun()
         try:
             if sup.start():
-                live = drive(scenario, sup, wall_timeout=args.timeout,
-                             plan_timeout=args.plan_timeout)  # fmt: skip
+                drive(scenario, sup, live, wall_timeout=args.timeout,
+                      plan_timeout=args.plan_timeout)  # fmt: skip
             else:
                 live.stop_reason = f"node {sup.died} could not start"
         except KeyboardInterrupt:
