@@ -70,9 +70,8 @@ from .truss.geometry import (
 )
 from .truss.kinematics import member_lengths
 from .truss.morphology import check_membership
-from .truss.outcomes import support_configuration_targets
+from .truss.outcomes import start_nodes, support_configuration_targets
 from .truss.phase_solve import ConfigProblem, ConfigSolution, solve_configuration
-from .truss.statics import load_multiplier
 from .truss.tasks import InputMode, task_achievement
 
 DEFAULT_HEIGHTS: tuple[float, ...] = (0.10, 0.15, 0.20, 0.25, 0.46)
@@ -128,6 +127,16 @@ def _num(x: float | None) -> float | None:
     return float(x) + 0.0
 
 
+def _arr(a: FloatArray) -> list[Any]:
+    """JSON-safe nested list (9 decimals), None where a value is not finite."""
+    r = np.round(np.asarray(a, dtype=float), 9)
+    if r.ndim == 0:
+        return [_num(float(r))]
+    if r.ndim == 1:
+        return [_num(float(v)) for v in r]
+    return [_arr(row) for row in r]
+
+
 @dataclass(frozen=True)
 class WallSolve:
     """How a wall-support configuration was found."""
@@ -180,8 +189,8 @@ class PhaseEvaluation:
             "closure_residual": _num(self.closure_residual),
             "contact_error": _num(self.contact_error),
             "min_clearance": _num(self.min_clearance),
-            "nodes": np.round(self.nodes, 9).tolist(),
-            "lengths": np.round(self.lengths, 9).tolist(),
+            "nodes": _arr(self.nodes),
+            "lengths": _arr(self.lengths),
             "in_morphology_set": self.in_morphology_set,
             "reason": self.reason,
             "solve": None if self.solve is None else {
@@ -325,8 +334,7 @@ def evaluate_configuration(
         except TrussModelError as err:
             alpha[mode.value] = None
             notes.append(f"alpha[{mode.value}]: {err}")
-    beta = load_multiplier(p, surfaces, params, force_limit=options.force_limit,
-                           mu=options.friction).beta  # fmt: skip
+    beta = mem.beta  # the LP of statics.load_multiplier, run by the membership test
     reason = "" if mem.ok else mem.summary()
     if solve is not None and not solve.success:
         reason = f"wall solve failed ({'; '.join(solve.attempts)}); {reason}".rstrip("; ")
@@ -342,31 +350,73 @@ def evaluate_configuration(
     )  # fmt: skip
 
 
+def failed_evaluation(phase: ContactPhase, height: float, reason: str) -> PhaseEvaluation:
+    """A support configuration that could not be produced or evaluated (reported, not raised)."""
+    nan = float("nan")
+    return PhaseEvaluation(
+        height=height, phase=phase, source=CONFIG_SOURCES[phase], surfaces=PHASE_SURFACES[phase],
+        nodes=np.full((9, 3), nan), lengths=np.full(21, nan),
+        alpha={m.value: None for m in MODES}, beta=nan, stroke_reserve=nan, rank=0,
+        closure_residual=nan, contact_error=nan, min_clearance=nan, in_morphology_set=False,
+        reason=reason, solve=None, eval_time_s=0.0,
+    )  # fmt: skip
+
+
+def _guarded(phase: ContactPhase, height: float,
+             make: Callable[[], PhaseEvaluation]) -> PhaseEvaluation:  # fmt: skip
+    try:
+        return make()
+    except (TrussModelError, ValueError) as err:
+        return failed_evaluation(phase, height, f"evaluation failed: {err}")
+
+
 def support_configurations(
-    plan: SolvedPlan, options: PlannerOptions, params: TrussParams = DEFAULT_PARAMS
+    plan: SolvedPlan | None,
+    options: PlannerOptions,
+    params: TrussParams = DEFAULT_PARAMS,
+    *,
+    height: float | None = None,
 ) -> list[PhaseEvaluation]:
-    """The five support-phase configurations of a planned step, evaluated (PHASE_ORDER)."""
-    h = plan.height
-    start = plan.start
+    """The five support-phase configurations of a planned step, evaluated (PHASE_ORDER).
+
+    With ``plan`` None (plan_source raised), GROUND and FRONT_WALL, which need no plan, are
+    still evaluated at ``height``; the three plan-derived configurations are reported missing.
+    """
+    h = plan.height if plan is not None else check_height(height)  # type: ignore[arg-type]
+    start = plan.start if plan is not None else start_nodes(options.wall_x, params)
     l_nom = member_lengths(start)
+    G, FW, FT, RW, T = PHASE_ORDER  # noqa: N806
+
+    def wall(phase: ContactPhase, nodes: FloatArray, lengths: FloatArray) -> PhaseEvaluation:
+        sol, info = solve_wall_configuration(phase, h, nodes, lengths, l_nom, options, params)
+        return evaluate_configuration(sol.nodes, sol.lengths, phase, h, options, params,
+                                      solve=info)  # fmt: skip
+
+    out = [
+        _guarded(G, h, lambda: evaluate_configuration(start, l_nom, G, h, options, params)),
+        _guarded(FW, h, lambda: wall(FW, start, l_nom)),
+    ]
+    if plan is None:
+        out += [failed_evaluation(ph, h, "no plan (plan_source raised)") for ph in (FT, RW, T)]
+        return out
     by_name = {ph.name: ph for ph in plan.phases}
     p2 = by_name["P2_front_left_seating"].endpoint.solution
     p3 = by_name["P3_edge_clearance"].endpoint.solution
     rest = by_name["restoration"].endpoint.solution
-    out = [evaluate_configuration(start, l_nom, ContactPhase.GROUND, h, options, params)]
-    fw, fw_info = solve_wall_configuration(ContactPhase.FRONT_WALL, h, start, l_nom, l_nom,
-                                           options, params)  # fmt: skip
-    out.append(evaluate_configuration(fw.nodes, fw.lengths, ContactPhase.FRONT_WALL, h, options,
-                                      params, solve=fw_info))  # fmt: skip
-    out.append(evaluate_configuration(p2.nodes, p2.lengths, ContactPhase.FRONT_TOP, h, options,
-                                      params))  # fmt: skip
-    rw, rw_info = solve_wall_configuration(ContactPhase.REAR_WALL, h, p3.nodes, p3.lengths,
-                                           l_nom, options, params)  # fmt: skip
-    out.append(evaluate_configuration(rw.nodes, rw.lengths, ContactPhase.REAR_WALL, h, options,
-                                      params, solve=rw_info))  # fmt: skip
-    out.append(evaluate_configuration(rest.nodes, rest.lengths, ContactPhase.TOP, h, options,
-                                      params))  # fmt: skip
+    out += [
+        _guarded(FT, h, lambda: evaluate_configuration(p2.nodes, p2.lengths, FT, h, options,
+                                                       params)),  # fmt: skip
+        _guarded(RW, h, lambda: wall(RW, p3.nodes, p3.lengths)),
+        _guarded(T, h, lambda: evaluate_configuration(rest.nodes, rest.lengths, T, h, options,
+                                                      params)),  # fmt: skip
+    ]
     return out
+
+
+def _plan_error(height: float, err: Exception, t: float) -> PlanCheck:
+    nan = float("nan")
+    return PlanCheck(height, False, None, None, None, f"plan_source raised: {err}", nan, nan, 0,
+                     0, t)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -411,22 +461,26 @@ def evaluate_height(
     """
     h = check_height(height)
     t0 = time.perf_counter()
-    plan = plan_source(h, options, params)
-    chk = check_plan(plan)
+    plan: SolvedPlan | None
+    try:
+        plan = plan_source(h, options, params)
+        chk = check_plan(plan)
+    except TrussModelError as err:  # the height was valid: a solver-level failure, reported
+        plan, chk = None, _plan_error(h, err, time.perf_counter() - t0)
     if plans is not None:
         plans[round(h, 9)] = chk
     state = "all knots in M" if chk.feasible else (
-        f"INFEASIBLE at {chk.failing_phase} knot {chk.failing_knot} (s={chk.failing_s:.2f}): "
+        f"INFEASIBLE at {chk.failing_phase} knot {chk.failing_knot} (s={_fmt(chk.failing_s)}): "
         f"{chk.reason}")  # fmt: skip
-    progress(f"[feasibility] H={h:.3f} m: plan {plan.time_s:.1f} s, {chk.n_knots} knots, "
+    progress(f"[feasibility] H={h:.3f} m: plan {chk.time_s:.1f} s, {chk.n_knots} knots, "
              f"{state}")  # fmt: skip
-    confs = support_configurations(plan, options, params)
+    confs = support_configurations(plan, options, params, height=h)
     for c in confs:
         a = c.alpha
         progress(
             f"[feasibility]   {c.phase.name:10s} alpha w/s/a "
-            f"{_fmt(a['wheel'])}/{_fmt(a['shape'])}/{_fmt(a['augmented'])}  beta* {c.beta:.2f}  "
-            f"stroke {1e3 * c.stroke_reserve:.1f} mm  "
+            f"{_fmt(a['wheel'])}/{_fmt(a['shape'])}/{_fmt(a['augmented'])}  "
+            f"beta* {_fmt(_num(c.beta))}  stroke {_fmt(_num(1e3 * c.stroke_reserve), '.1f')} mm  "
             f"{'in M' if c.in_morphology_set else 'NOT in M: ' + c.reason}"
         )
     return HeightResult(h, chk, tuple(confs), time.perf_counter() - t0)
@@ -446,7 +500,11 @@ def plan_check_at(
     key = round(check_height(height), 9)
     if plans is not None and key in plans:
         return plans[key]
-    chk = check_plan(plan_source(key, options, params))
+    t0 = time.perf_counter()
+    try:
+        chk = check_plan(plan_source(key, options, params))
+    except TrussModelError as err:
+        chk = _plan_error(key, err, time.perf_counter() - t0)
     if plans is not None:
         plans[key] = chk
     return chk
@@ -735,7 +793,7 @@ def format_report(rep: Report) -> str:
         )  # fmt: skip
         if not x.plan.feasible:
             lines.append(f"      plan fails at {x.plan.failing_phase} knot {x.plan.failing_knot} "
-                         f"(s={x.plan.failing_s:.2f}): {x.plan.reason}")  # fmt: skip
+                         f"(s={_fmt(x.plan.failing_s)}): {x.plan.reason}")  # fmt: skip
         for c in bad:
             lines.append(f"      {c.phase.name} not in M: {c.reason}")
     cl = doc["claims"]

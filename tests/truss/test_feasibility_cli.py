@@ -195,3 +195,25 @@ def test_bisection_rejects_bad_ranges() -> None:
         fz.bisect_max_height(0.1, 0.9, 0.01, PlannerOptions())
     with pytest.raises(fz.TrussModelError, match="tolerance"):
         fz.bisect_max_height(0.1, 0.2, 0.0, PlannerOptions())
+
+
+def test_solver_errors_are_reported_not_raised(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A valid height whose plan_source raises (solver failure) is an infeasible height with the
+    reason; the configurations that need no plan are still evaluated; the JSON stays valid."""
+
+    def broken(*_: Any, **__: Any) -> Any:
+        raise fz.TrussModelError("IPOPT failed to run: simulated")
+
+    monkeypatch.setattr(fz, "plan_source", broken)
+    monkeypatch.setattr(fz, "solve_wall_configuration", broken)
+    rep = fz.run([0.12], PlannerOptions(), bisect=True, bisect_range=(0.10, 0.20), tol=0.05)
+    (r,) = rep.results
+    assert not r.plan.feasible and "simulated" in r.plan.reason
+    assert [c.phase.name for c in r.configurations] == list(PHASES)
+    ground, *rest = r.configurations
+    assert ground.in_morphology_set
+    assert all(not c.in_morphology_set and c.reason for c in rest)
+    assert rep.bisection is not None and rep.bisection.max_feasible_height is None
+    doc = json.loads(json.dumps(rep.to_json(), allow_nan=False))
+    assert doc["configurations"][1]["nodes"][0] == [None, None, None]
+    assert "plan fails" in fz.format_report(rep) or "INFEASIBLE" in fz.format_report(rep)
