@@ -98,3 +98,13 @@ def test_check_membership_rejects_bad_lengths_with_truss_model_error() -> None:
     with pytest.raises(TrussModelError, match=re.escape("(21,)")):
         check_membership(nominal_nodes(), np.ones(20), PHASE_SURFACES[ContactPhase.GROUND],
                          Step(0.1))  # fmt: skip
+
+
+@pytest.mark.parametrize("kwargs,match", [({"mu": -0.1}, "friction"), ({"mu": float("nan")},
+                                          "friction"), ({"force_limit": 0.0}, "force limit"),
+                                          ({"n_facets": 2}, "facets")])  # fmt: skip
+def test_load_multiplier_rejects_bad_parameters(kwargs: dict[str, float], match: str) -> None:
+    from geotruss_planner.truss.statics import load_multiplier
+
+    with pytest.raises(TrussModelError, match=match):
+        load_multiplier(nominal_nodes(), PHASE_SURFACES[ContactPhase.GROUND], **kwargs)  # type: ignore[arg-type]

@@ -96,3 +96,20 @@ def test_forward_kinematics_steps_are_orthogonal_to_rigid_motions() -> None:
     dq = (fk.nodes - p).reshape(-1)
     # first-order statement: the rigid component is second order in the length change
     assert np.linalg.norm(basis.T @ dq) < 1e-2 * np.linalg.norm(dq)
+
+
+@pytest.mark.parametrize("axis,angle", [((1, 0, 0), 0.2), ((0, 1, 0), -0.3), ((1, 1, 0), 0.5)])
+def test_place_on_ground_fixes_the_support_gauge(axis: tuple[int, int, int], angle: float) -> None:
+    """A rigidly tilted and shifted truss is put back with its wheels on z = r, shape unchanged."""
+    from geotruss_planner.truss.geometry import WHEEL_NODES, WHEEL_RADIUS
+    from geotruss_planner.truss.kinematics import place_on_ground
+
+    p = nominal_nodes()
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    rot = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+    q = p @ rot.T + np.array([0.3, 0.1, 0.5])
+    g = place_on_ground(q, WHEEL_NODES, WHEEL_RADIUS)
+    np.testing.assert_allclose(g[list(WHEEL_NODES), 2], WHEEL_RADIUS, atol=1e-12)
+    np.testing.assert_allclose(member_lengths(g), member_lengths(p), atol=1e-12)
+    assert np.all(g[[2, 8], 2] > 0.4)  # top nodes up, not flipped
