@@ -283,13 +283,23 @@ def project_plan(
     return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
 
 
-def _rigid_transfer(ref: ConfigSolution, spec: KnotSpec, dh: float) -> ConfigSolution | None:
+SLIP_TOL = 1e-6  # m of lateral wheel motion allowed between knots (rolling without slip)
+
+
+def _rigid_transfer(
+    ref: ConfigSolution, spec: KnotSpec, dh: float, prev_nodes: FloatArray
+) -> ConfigSolution | None:
     """The source knot lifted by the height change, when that is an exact candidate: a knot with
-    no point targets whose wheels all stand on the top (restoration).  Its shape, forces and
-    contacts carry over unchanged; the caller still tests it against M_{sigma,H}."""
+    no point targets whose wheels all stand on the top (restoration), and whose supporting
+    wheels then sit at the lateral positions they have now (no lateral slip between knots).
+    Its shape, forces and contacts carry over unchanged; the caller still tests it against
+    M_{sigma,H}."""
     if spec.targets or any(s != Surface.TOP for s in spec.surfaces):
         return None
     nodes = ref.nodes + np.array([0.0, 0.0, dh])
+    wheels = list(WHEEL_NODES)
+    if np.max(np.abs(nodes[wheels, 1] - prev_nodes[wheels, 1])) > SLIP_TOL:
+        return None
     x = ref.x.copy()
     x[: nodes.size] = nodes.reshape(-1)
     return replace(ref, nodes=nodes, stats=SolveStats(), x=x)
@@ -306,7 +316,7 @@ def _project_phase(
     for seg in range(PHASE_SEGMENTS[k]):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
             ref = src.knots[i].solution
-            moved = _rigid_transfer(ref, spec, height - src_height)
+            moved = _rigid_transfer(ref, spec, height - src_height, cur_nodes)
             if moved is not None:
                 mem = _check(moved, spec, step, opt, params)
                 if mem.ok:  # the translated source knot is already in M_{sigma,H}
