@@ -71,7 +71,8 @@ def test_plan_step_service_across_processes(tmp_path: Path) -> None:
             out = json.loads(res.stdout.strip().splitlines()[-1])
             assert len(out["bad"]) == 100
             assert not any(ok for ok, _ in out["bad"])
-            assert all(("range" in msg or "must be" in msg) for _, msg in out["bad"]), out["bad"][:10]
+            named = [("range" in msg or "must be" in msg) for _, msg in out["bad"]]
+            assert all(named), out["bad"][:10]
             ok, msg, dt, nphases, nprim = out["good"]
             assert ok, msg
             assert nphases == 5 and nprim == 84
