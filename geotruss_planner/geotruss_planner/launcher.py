@@ -11,15 +11,19 @@ The graphs are data: ``geotruss_planner/config/graphs.yaml`` (or ``--graph-file`
         description: planner, controller, sim bridge, recorder
         stop_timeout_s: 5.0       # optional: SIGINT -> wait -> SIGTERM -> 2 s -> SIGKILL
         nodes:
-          - name: planner                       # ROS node name (passed as -r __node:=planner)
+          - name: planner                       # the node's ROS name (its params-file key)
             package: geotruss_planner           # its config/ dir holds the params files
             executable: geotruss-planner-node   # console script (or `command: [...]`, see below)
             params: [planner.yaml]              # each passed as --params-file
             parameters: {use_sim_time: true}    # optional inline overrides (-p name:=value)
-            schema: geotruss_planner.node_params:SCHEMA   # optional params.Schema to check with
+            schema: geotruss_planner.planner_params:SCHEMA  # optional params.Schema to check with
             args: []                            # optional arguments before --ros-args
             env: {}                             # optional extra environment variables
+            remap_name: false                   # optional: true adds -r __node:=<name>
 
+``name`` must be the name the node gives itself in its code: by default the launcher does not
+rename nodes, because ``-r __node:=<name>`` renames *every* rclpy node of the process (a node
+with a helper node inside would get two nodes of the same name). ``remap_name: true`` renames.
 ``command: ["{python}", "{graph_dir}/nodes/talker.py"]`` replaces ``executable`` for nodes that
 are not console scripts (tests); ``{python}`` is this interpreter, ``{graph_dir}`` the graph
 file's folder. A relative params file is looked up in ``--params-dir`` first, then in the node
@@ -133,7 +137,7 @@ class NodeSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
     schema: str | None = None
     env: dict[str, str] = field(default_factory=dict)
-    remap_name: bool = True
+    remap_name: bool = False
 
 
 @dataclass
@@ -219,7 +223,7 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
                 parameters=dict(parameters),
                 schema=n.get("schema"),
                 env={str(k): str(v) for k, v in env.items()},
-                remap_name=bool(n.get("remap_name", True)),
+                remap_name=bool(n.get("remap_name", False)),
             )
             if spec.command is not None and not spec.command:
                 raise GraphError(f"{nw}.command: empty")
@@ -668,7 +672,7 @@ def generate_launch_description(graph_name: str, graph_file: str | Path | None =
             on_exit = Shutdown(reason=f"node '{spec.name}' exited")
             if spec.command is not None:
                 cmd = [_substitute(a, graph) for a in spec.command]
-                ros = ["--ros-args", "-r", f"__node:={spec.name}"]
+                ros = ["--ros-args"] + (["-r", f"__node:={spec.name}"] if spec.remap_name else [])
                 for f in files:
                     ros += ["--params-file", f]
                 actions.append(ExecuteProcess(cmd=cmd + spec.args + ros, name=spec.name,
@@ -678,10 +682,11 @@ def generate_launch_description(graph_name: str, graph_file: str | Path | None =
             parameters: list[Any] = list(files)
             if spec.parameters:
                 parameters.append(dict(spec.parameters))
+            extra = {"name": spec.name} if spec.remap_name else {}   # name= renames all nodes
             actions.append(Node(
-                package=spec.package, executable=spec.executable, name=spec.name,
+                package=spec.package, executable=spec.executable,
                 parameters=parameters, arguments=spec.args, output="screen",
-                additional_env=spec.env or None, on_exit=on_exit))
+                additional_env=spec.env or None, on_exit=on_exit, **extra))
         return actions
 
     return LaunchDescription([

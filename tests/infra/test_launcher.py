@@ -238,9 +238,19 @@ def test_dry_run_command_lines(tmp_path, capsys) -> None:
     assert rc == 0, out
     line = next(x for x in out.splitlines() if "truss_talker.py" in x and "--ros-args" in x)
     assert line.startswith(sys.executable + " ")
-    assert "-r __node:=talker --params-file " + str(tmp_path / "config" / "talker.yaml") in line
+    assert "--ros-args --params-file " + str(tmp_path / "config" / "talker.yaml") in line
+    assert "__node" not in line                     # nodes keep the name they give themselves
     assert "discovery widened explicitly: ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET" in out
     assert "ROS_DOMAIN_ID=5" in out
+
+
+def test_remap_name_renames(tmp_path, capsys) -> None:
+    g = _graph(tmp_path)
+    g.write_text(g.read_text().replace("params: [talker.yaml]",
+                                       "params: [talker.yaml]\n        remap_name: true"))
+    rc, out = _run(["g", "--graph-file", str(g), "--dry-run"], capsys)
+    assert rc == 0, out
+    assert "--ros-args -r __node:=talker --params-file" in out
 
 
 def test_params_dir_takes_precedence(tmp_path, capsys) -> None:
@@ -263,7 +273,8 @@ def test_real_graphs_are_well_formed() -> None:
     assert sim["planner"].executable == "geotruss-planner-node"
     assert robot["hw_bridge"].executable == "geotruss-hw-bridge-node"
     assert sim["sim"].executable == "geotruss-sim-node"
-    assert all(n.parameters.get("use_sim_time") for k, n in sim.items() if k != "sim")
+    assert all(sim[k].parameters.get("use_sim_time") for k in ("controller", "recorder"))
+    assert not any(n.parameters.get("use_sim_time") for n in robot.values())
 
 
 # --- ROS 2 launch files (launch / launch_ros are not on PyPI: exercised with stand-ins) --------
@@ -336,7 +347,7 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
     node = next(a for a in actions if type(a).__name__ == "Node")
     assert node.kwargs["package"] == "geotruss_planner"
     assert node.kwargs["executable"] == "geotruss-planner-node"
-    assert node.kwargs["name"] == "talker"
+    assert "name" not in node.kwargs                # launch_ros would rename every node
     assert node.kwargs["parameters"] == [str(cfg), {"use_sim_time": True}]
     assert type(node.kwargs["on_exit"]).__name__ == "Shutdown"
     _write(cfg, "talker:\n  ros__parameters:\n    rate_hz: 1000.0\n")
