@@ -299,7 +299,10 @@ class SimNode(LifecycleNode):
             sim = self._sim
             assert sim is not None
             resp.success = True
-            resp.message = f"reset at t={sim.time:.3f} s ({self._scenario_name()})"
+            sc = self._scenario
+            assert sc is not None
+            resp.message = (f"reset at t={sim.time:.3f} s (scenario '{sc.name}', "
+                            f"H={sc.height:.3f} m)")  # fmt: skip
         except SimError as err:
             resp.success, resp.message = False, f"reset failed: {err}"
         self.get_logger().info(resp.message)

@@ -78,7 +78,9 @@ class LiveRun:
     stop_reason: str = ""
     died: str = ""
     last_plan_phase: int = -1
+    last_progress: float = float("nan")
     last_contact_phase: int = 255
+    last_fault: str = ""
     states: int = 0
     plan_phases: list[dict[str, Any]] = field(default_factory=list)
 
@@ -339,6 +341,9 @@ def drive(
             s = st["status"]
             if s is not None:
                 live.last_plan_phase = int(s.plan_phase)
+                live.last_progress = float(s.progress)
+                if s.fault_text:
+                    live.last_fault = str(s.fault_text)
                 if int(s.plan_phase) >= PLAN_FINISHED and finished_at is None:
                     finished_at = t
             live.last_contact_phase = int(msg.phase)
@@ -370,6 +375,18 @@ def drive(
 
 
 # --- evaluation ---------------------------------------------------------------------------------
+
+
+def _where(live: LiveRun) -> str:
+    """Where the run was when it stopped: plan phase and progress, contact phase, fault."""
+    from geotruss_planner.types import PHASE_ORDER
+
+    k = live.last_plan_phase
+    name = PHASE_ORDER[k] if 0 <= k < len(PHASE_ORDER) else ("finished" if k == 5 else "?")
+    c = live.last_contact_phase
+    contact = PHASE_NAMES[ContactPhase(c)] if 0 <= c < len(ContactPhase) else "unclassified"
+    out = f"plan phase {name} at s={live.last_progress:.2f}, contacts: {contact}"
+    return out + (f", controller: {live.last_fault}" if live.last_fault else "")
 
 
 def _saturation_by_phase(status: Any) -> dict[str, Any]:
@@ -453,7 +470,7 @@ def evaluate(
     if live.died:
         reason = f"{live.died}; {reason}"
     elif not v.passed:
-        reason = f"{reason} (run stopped: {live.stop_reason})"
+        reason = f"{reason} (run stopped: {live.stop_reason}; {_where(live)})"
     qp = summary.get("qp_solve_ms") or {}
     out.update({
         "passed": bool(v.passed and not live.died),

@@ -51,6 +51,11 @@ def test_commands_and_states_cross_processes(
     assert r["reset"] is True, r["reset_message"]
     assert r["reset_x"] == pytest.approx(r["start_x"], abs=2e-3)
     assert r["time_monotonic"]
+    # parameters: refused with the reason, or applied (world parameters on the next reset)
+    assert r["set_bad_rtf"][0] is False and "real_time_factor" in r["set_bad_rtf"][1]
+    assert r["set_bad_scenario"][0] is False and "unknown scenario" in r["set_bad_scenario"][1]
+    assert r["set_height"][0] is True
+    assert "H=0.200 m" in r["reset_after_height"]
     sim.interrupt()
     assert sim.wait(10.0) == 0
 

@@ -55,6 +55,26 @@ class Client:
                 m.wheel_speeds = np.full(4, np.nan)
             self.pub.publish(m)
 
+    def set_param(self, name: str, value: Any) -> list[Any]:
+        """[successful, reason] of setting one parameter of the sim node."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        cli = self.node.create_client(SetParameters, "/sim/set_parameters")
+        if not cli.wait_for_service(timeout_sec=10.0):
+            return [False, "no service"]
+        v = ParameterValue()
+        if isinstance(value, float):
+            v.type, v.double_value = ParameterType.PARAMETER_DOUBLE, value
+        else:
+            v.type, v.string_value = ParameterType.PARAMETER_STRING, str(value)
+        fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=v)]))
+        self.spin_until(fut.done, 10.0)
+        if not fut.done():
+            return [False, "timeout"]
+        res = fut.result().results[0]
+        return [bool(res.successful), str(res.reason)]
+
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -115,6 +135,13 @@ def commands(c: Client) -> dict[str, Any]:
     out["reset_x"] = float(c.states[-1].nodes[0, 0])
     out["start_x"] = x0
     out["time_monotonic"] = bool(c.states[-1].stamp >= t_before)
+    # 5. parameters: checked by the on-set callback; a world parameter applies on reset
+    out["set_bad_rtf"] = c.set_param("real_time_factor", -1.0)
+    out["set_bad_scenario"] = c.set_param("scenario", "nowhere")
+    out["set_height"] = c.set_param("height", 0.2)
+    fut = c.reset.call_async(Trigger.Request())
+    c.spin_until(fut.done, 20.0)
+    out["reset_after_height"] = fut.result().message if fut.done() else "timeout"
     return out
 
 

@@ -1,0 +1,60 @@
+"""Sim-in-the-loop traversal of the 0.10 m source step through the whole ROS graph (planner,
+controller, sim bridge, recorder: four processes), as ``geotruss-sim-run`` runs it.
+
+The machinery is asserted hard: the run starts, messages cross between the processes into the
+recording, the JSON holds every field, the verdict comes from the recording.  Whether the climb
+passes is the planner's and controller's result, reported as measured: when it does not, the test
+is marked xfail with the run's reason (phase, saturated limit), so CI shows it without blocking.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+from sim_helpers import VENV_BIN
+
+from geotruss_hw.recording.mcap_reader import read_recording
+
+pytestmark = pytest.mark.slow
+
+FIELDS = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
+          "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",
+          "qp_solve_ms", "mcap")  # fmt: skip
+
+
+@pytest.mark.timeout(330)
+def test_source_step_traversal_through_the_ros_graph(
+    tmp_path: Path, sim_ros_env: dict[str, str]
+) -> None:
+    out = tmp_path / "run"
+    js = tmp_path / "result.json"
+    cmd = [str(VENV_BIN / "geotruss-sim-run"), "--height", "0.10", "--controller", "pg",
+           "--out", str(out), "--json", str(js), "--timeout", "240"]  # fmt: skip
+    env = dict(sim_ros_env)
+    env.pop("ROS_DOMAIN_ID", None)  # the runner reserves its own
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=320,
+                          cwd=tmp_path)  # fmt: skip
+    text = proc.stdout + proc.stderr
+    assert proc.returncode in (0, 1), text
+    r = json.loads(js.read_text())
+    for f in FIELDS:
+        assert f in r, f
+    assert set(r["qp_solve_ms"]) >= {"median", "p99"}
+    assert r["height"] == 0.10 and r["scenario"] == "source" and r["controller"] == "pg"
+    assert r["plan"]["ok"], r["plan"]
+    # messages really crossed between the processes: the recorder (its own process) holds the
+    # sim's states and clock, the controller's commands and status, the planner's plan
+    rec = read_recording(r["mcap"])
+    for topic in ("/truss_state", "/clock", "/actuator_command", "/controller_status",
+                  "/step_plan"):  # fmt: skip
+        assert rec.count(topic) > 0, (topic, dict(rec.counts))
+    assert r["sim_time_s"] is not None and r["sim_time_s"] > 5.0
+    rtf = r["real_time_factor"]
+    print(f"sim-in-the-loop: passed={r['passed']} RTF={rtf} reason={r['reason']}")
+    if not r["passed"]:
+        pytest.xfail(f"traversal did not pass (RTF {rtf}): {r['reason']}")
+    assert rtf >= 5.0, f"real-time factor {rtf} < 5"
+    assert proc.returncode == 0
