@@ -100,7 +100,7 @@ class _Taker:
 
     def take_all(self) -> list[Any]:
         """Every message queued now (oldest first), without waiting."""
-        out = []
+        out: list[Any] = []
         with self.sub.handle:
             while True:
                 info = self.sub.handle.take_message(self.sub.msg_type, self.sub.raw)
@@ -173,7 +173,7 @@ class SimNode(LifecycleNode):
         self._state_pub = self.create_publisher(TrussState, "/truss_state", 10)
         self._truth_pub = self.create_publisher(TrussState, "/sim/truth", 10)
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self._io = rclpy.create_node(f"{self.get_name()}_io", context=self.context,
+        self._io: Any = rclpy.create_node(f"{self.get_name()}_io", context=self.context,
                                      start_parameter_services=False, enable_rosout=False)
         self._cmd_taker = _Taker(self._io, ActuatorCommand, "/actuator_command")
         self._entities = [
