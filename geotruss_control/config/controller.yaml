@@ -47,4 +47,5 @@ controller:
     # solver and metrics
     solver_eps_abs: 1.0e-7
     solver_max_iter: 200
+    solver_max_iter_in: 100
     saturation_tolerance: 0.001

@@ -129,6 +129,9 @@ SCHEMA = Schema(
                                 description="proxsuite eps_abs (on the scaled problem)"),
         "solver_max_iter": Param(int, 200, min=5, max=100000,
                                  description="proxsuite max_iter"),
+        "solver_max_iter_in": Param(int, 100, min=5, max=100000,
+                                    description="proxsuite max_iter_in (inner iterations per "
+                                    "outer one; bounds the worst-case solve time)"),
         "saturation_tolerance": Param(float, 1e-3, min=0.0, max=0.5,
                                       description="input counts as saturated within this "
                                       "fraction of its limit from a bound"),
@@ -171,6 +174,7 @@ class ControllerConfig:
     contact_gap_threshold: float = 0.003
     solver_eps_abs: float = 1e-7
     solver_max_iter: int = 200
+    solver_max_iter_in: int = 100
     saturation_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:

@@ -337,7 +337,8 @@ class QPResult:
     u: (25,) command [m/s, rad/s], inside the input box; xi: (16,) slack [m/s] (>= 0);
     slack_norm: ||xi||_2; status: proxsuite status name; iterations; setup_ms, solve_ms [ms];
     objective: cost at the solution (without the constant); data: the QP that was solved;
-    x: the solver's solution of ``data`` (before u was clipped to the input box).
+    x: the solver's solution of ``data`` (before u was clipped to the input box);
+    solve_cpu_ms: CPU time of this thread inside the solve (immune to preemption) [ms].
     """
 
     u: FloatArray
@@ -350,6 +351,7 @@ class QPResult:
     objective: float
     data: QPData
     x: FloatArray
+    solve_cpu_ms: float = float("nan")
 
     @property
     def member_rates(self) -> FloatArray:
@@ -413,6 +415,7 @@ class QPController:
         s.eps_abs = self.config.solver_eps_abs
         s.eps_rel = 0.0
         s.max_iter = self.config.solver_max_iter
+        s.max_iter_in = self.config.solver_max_iter_in
         s.verbose = False
         s.compute_timings = False
         s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
@@ -507,8 +510,10 @@ class QPController:
             else:
                 self._qp.update(hs, gs, None, None, cs, d.l, d.u, lbox, ubox)
             t1 = time.perf_counter()
+            c1 = time.thread_time()
             self._qp.solve()
             t2 = time.perf_counter()
+            c2 = time.thread_time()
         except Exception as err:  # noqa: BLE001 - proxsuite raises plain RuntimeError/ValueError
             self._initialized = False
             raise SolverError(f"{self.name}-QP: proxsuite failed: {err}") from err
@@ -524,6 +529,7 @@ class QPController:
                     proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
                 )
             t2 = time.perf_counter()
+            c2 = time.thread_time()
             info = self._qp.results.info
             status = info.status
         x = np.asarray(self._qp.results.x, dtype=float) * sc
@@ -544,6 +550,7 @@ class QPController:
             u=u, xi=xi, slack_norm=float(np.linalg.norm(xi)), status=status.name,
             iterations=int(info.iter), setup_ms=(t1 - t0) * 1e3 + p.model_ms,
             solve_ms=(t2 - t1) * 1e3, objective=d.objective(x), data=d, x=x,
+            solve_cpu_ms=(c2 - c1) * 1e3,
         )  # fmt: skip
 
 
@@ -567,16 +574,31 @@ class PSQP(QPController):
     """PS-QP baseline: hard primitive subspace ldot = B phidot, x = [phidot (4), omega (4), xi].
 
     Same cost terms, weights, limits and support rows as PG-QP, written in x through
-    u = T x, T = blockdiag(B, I4).  The member-rate box becomes 21 rows lo <= B phidot <= hi.
+    u = T x, T = blockdiag(U_B, I4).  The member-rate box becomes 21 rows lo <= U_B phidot <= hi.
+
+    U_B is an orthonormal basis of span(B) (left singular vectors of B with singular value above
+    1e-9 of the largest; columns beyond the rank are zero).  It is the same subspace as
+    ldot = B phidot, so the same controller; only the coordinates phidot differ.  B itself is
+    badly conditioned (singular values 0.11 to 0.0007 m on the 0.10 m planner plan): in B
+    coordinates proxsuite's warm start occasionally ran away (10^5 inner iterations, NaN dual
+    residual); in U_B coordinates the scaled Hessian's condition number drops from ~1e4 to ~10.
     """
 
     name = "ps"
     n_dec = 4 + N_WHEELS
     n_extra_rows = N_MEMBERS
 
+    def set_primitives(self, primitives: FloatArray) -> None:
+        super().set_primitives(primitives)
+        u, sv, _ = np.linalg.svd(self._B, full_matrices=False)
+        rank = int(np.sum(sv > 1e-9 * sv[0])) if sv.size and sv[0] > 0.0 else 0
+        basis = np.zeros((N_MEMBERS, 4))
+        basis[:, :rank] = u[:, :rank]
+        self._basis = basis
+
     def _t(self) -> FloatArray:
         t = np.zeros((N_INPUTS, self.n_dec))
-        t[:N_MEMBERS, :4] = self._B
+        t[:N_MEMBERS, :4] = getattr(self, "_basis", self._B)
         t[N_MEMBERS:, 4:] = np.eye(N_WHEELS)
         return t
 
@@ -593,7 +615,8 @@ class PSQP(QPController):
         c = np.zeros((N_SUPPORT_ROWS + N_MEMBERS, n))
         c[:N_SUPPORT_ROWS, :nd] = sup.A @ t
         c[:N_SUPPORT_ROWS, nd:] = -sup.slack_matrix()
-        c[N_SUPPORT_ROWS:, :4] = self._B
+        c[N_SUPPORT_ROWS:, :4] = t[:N_MEMBERS, :4]
+        h[np.diag_indices(4)] += np.where(np.any(t[:N_MEMBERS, :4] != 0.0, axis=0), 0.0, 1.0)
         lo = np.concatenate([np.full(N_SUPPORT_ROWS, -_INF), p.lo[:N_MEMBERS]])
         hi = np.concatenate([sup.b, p.hi[:N_MEMBERS]])
         scale = jacobi_scale(h)

@@ -180,15 +180,17 @@ class KinematicStepTruss:
 
     Per step: the supports S are the wheels in contact, except a wheel the controller no longer
     counts as a support (``release[w]`` NONE) whose motion without it separates it from its
-    surface; the body follows qdot = K_S u; the lengths follow the commanded rates (clipped to
-    the stroke); a Gauss-Newton pass re-closes the truss and keeps the support wheels on their
-    surfaces; a free wheel that reaches a surface (rim gap <= 0) becomes a contact.  No collision
-    with the step corner or the wall is modelled: use the MuJoCo sim for closed-loop results.
+    surface faster than ``release_speed``; the body follows qdot = K_S u; the lengths follow the
+    commanded rates (clipped to the stroke); a Gauss-Newton pass re-closes the truss and keeps
+    the support wheels on their surfaces; a free wheel that reaches a surface (rim gap <= 0)
+    becomes a contact.  No collision with the step corner or the wall is modelled: use the
+    MuJoCo sim for closed-loop results.
     """
 
     def __init__(
         self, nodes: FloatArray, step_height: float, wall_x: float,
         params: TrussParams = DEFAULT_PARAMS, contact_tol: float = 1e-3,
+        release_speed: float = 1e-4,
     ) -> None:  # fmt: skip
         from geotruss_planner.truss.contact import Step
 
@@ -198,6 +200,7 @@ class KinematicStepTruss:
         self.lengths = member_lengths(self.nodes)
         self.t = 0.0
         self.contact_tol = contact_tol
+        self.release_speed = release_speed
         self.surfaces: list[Surface] = [self._touching(w) for w in range(N_WHEELS)]
 
     def _gap(self, w: int, s: Surface, nodes: FloatArray | None = None) -> float:
@@ -224,7 +227,7 @@ class KinematicStepTruss:
             trial[w] = Surface.NONE
             k = input_map(self.nodes, tuple(trial), self.params).K
             v = (k @ u)[3 * WHEEL_NODES[w]: 3 * WHEEL_NODES[w] + 3]
-            if float(surface_normal(sup[w]) @ v) > 0.0:
+            if float(surface_normal(sup[w]) @ v) > self.release_speed:
                 sup[w] = Surface.NONE
         return tuple(sup)
 
