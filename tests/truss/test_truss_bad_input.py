@@ -87,13 +87,6 @@ def test_bad_node_arrays() -> None:
         forward_kinematics(ell, bad)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="MODEL BUG (morphology.py check_membership): wrong-shaped or non-finite lengths raise "
-    "a plain ValueError, not TrussModelError ('root of every error raised by the truss model'), "
-    "so callers catching TrussModelError (planner, CLIs) crash on it.  Use "
-    "kinematics.validate_lengths-style checks (shape message names (21,)).",
-)
 def test_check_membership_rejects_bad_lengths_with_truss_model_error() -> None:
     with pytest.raises(TrussModelError, match=re.escape("(21,)")):
         check_membership(nominal_nodes(), np.ones(20), PHASE_SURFACES[ContactPhase.GROUND],

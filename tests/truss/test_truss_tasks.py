@@ -45,13 +45,14 @@ def test_at_the_wall_only_the_augmented_input_does_the_task(
     which: str, request: pytest.FixtureRequest
 ) -> None:
     """Shape only: held wheels pin their contact points, so the axle on the wall cannot rise
-    (alpha* = 0).  Wheel only: a rigid truss with attitude held can only translate, and the
-    ground (or top) contacts forbid vertical translation (alpha* = 0).  Together: alpha* > 0.
+    (alpha* = 0).  Wheel only: a rigid truss with attitude held (within tasks.HOLD_BAND) can only
+    translate, and the ground (or top) contacts forbid vertical translation, so only the
+    attitude band is left (alpha* = HOLD_BAND-sized, < 0.1).  Together: alpha* > 0.5.
     (The paper reports 0.53/0.049/0.82 front and 0.41/0.049/0.74 rear; see RESULTS.)"""
     c: SupportConfig = request.getfixturevalue(which)
     a = _alphas(c.nodes, c.phase)
     assert a[InputMode.SHAPE] == pytest.approx(0.0, abs=1e-9)
-    assert a[InputMode.WHEEL] == pytest.approx(0.0, abs=1e-9)
+    assert a[InputMode.WHEEL] < 0.1
     assert a[InputMode.AUGMENTED] > 0.5
 
 
@@ -76,15 +77,6 @@ def test_wheel_alpha_exact_when_axles_parallel() -> None:
     assert task_achievement(q, ContactPhase.GROUND, InputMode.WHEEL) == pytest.approx(1.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="MODEL BUG (tasks.py): alpha* is discontinuous in q.  Held task components are exact "
-    "equalities (omega_z = 0 ...), so with the two axles a few 1e-5 rad from parallel the only "
-    "rigid rolling motion is a turn about the axles' intersection (omega_z ~ 1e-5 rad/s), and "
-    "wheel-only alpha* on the ground/top drops from 1 to 0.  Every planned FRONT_TOP/TOP "
-    "configuration has ~1.5e-3 rad of axle misalignment, so geotruss-feasibility reports "
-    "wheel-only alpha* = 0 there (paper: 1.0).  Fix: hold components within a tolerance band.",
-)
 def test_wheel_alpha_continuous_under_tiny_axle_misalignment() -> None:
     q, ang = _yawed_front_axle(5e-4)
     assert 1e-6 < ang < 1e-2, ang

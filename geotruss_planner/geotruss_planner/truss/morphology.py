@@ -13,7 +13,7 @@ import numpy as np
 
 from .constraints import clearance_inequalities, contact_equalities, support_inequalities
 from .contact import Step, Surface
-from .geometry import DEFAULT_PARAMS, N_MEMBERS, FloatArray, TrussParams
+from .geometry import DEFAULT_PARAMS, N_MEMBERS, FloatArray, TrussModelError, TrussParams
 from .kinematics import as_nodes, closure_residual, rigidity_rank
 from .statics import load_multiplier
 
@@ -80,7 +80,7 @@ def check_membership(
     r = params.wheel_radius
     viol: list[Violation] = []
     if ell.shape != (N_MEMBERS,) or not np.all(np.isfinite(ell)):
-        raise ValueError(f"lengths must be 21 finite values, got shape {ell.shape}")
+        raise TrussModelError(f"lengths must be 21 finite values, shape (21,), got {ell.shape}")
     clo = float(np.max(np.abs(closure_residual(p, ell)) / ell))
     if clo > CLOSURE_TOL:
         viol.append(Violation("closure", CLOSURE_TOL - clo, "m", f"residual {clo:.2e} m"))

@@ -74,6 +74,10 @@ DESIRED_TASK_VELOCITY: dict[ContactPhase, dict[str, float]] = {
 }  # fmt: skip
 
 
+#: Tolerance on held task components in alpha* [m/s or rad/s]: 5 % of the task speed.
+HOLD_BAND = 0.05 * TASK_SPEED
+
+
 def desired_task_velocity(phase: ContactPhase) -> tuple[FloatArray, FloatArray]:
     """(indices into y, desired ydot values) of a phase's task."""
     spec = DESIRED_TASK_VELOCITY[phase]
@@ -184,8 +188,8 @@ def task_achievement(
     their limits produce exactly, through the truss and rolling constraints (an LP).
 
     Variables (qdot 27, u 25, alpha): R qdot = ldot, rolling A qdot = B omega,
-    J_y[sel] qdot = alpha ydot*[sel]; |ldot| <= member_rate_max, |omega| <= wheel_speed_max
-    (zeroed by the mode); maximise alpha.
+    J_y[sel] qdot = alpha ydot*[sel] (held ones within +-HOLD_BAND);
+    |ldot| <= member_rate_max, |omega| <= wheel_speed_max (zeroed by the mode); maximise alpha.
     """
     surf = PHASE_SURFACES[phase] if surfaces is None else surfaces
     m, e = constraint_system(q, surf, params)
@@ -193,16 +197,22 @@ def task_achievement(
     jy = task_jacobian(q, params)[idx]
     nq, nu = N_COORDS, N_INPUTS
     top = np.hstack([m, -e, np.zeros((m.shape[0], 1))])
+    drive = ydes != 0.0
     task = np.hstack([jy, np.zeros((len(idx), nu)), -ydes[:, None]])
-    a_eq = np.vstack([top, task])
+    a_eq = np.vstack([top, task[drive]])
+    # held components (desired 0) within +-HOLD_BAND, so alpha* is continuous in q: with the
+    # axles 1e-5 rad from parallel, exact holding would forbid the rigid rolling motion
+    held = task[~drive]
+    a_ub = np.vstack([held, -held])
+    b_ub = np.full(a_ub.shape[0], HOLD_BAND)
     vmax = params.member_rate_max if mode != InputMode.WHEEL else 0.0
     wmax = params.wheel_speed_max if mode != InputMode.SHAPE else 0.0
     bounds = ([(None, None)] * nq + [(-vmax, vmax)] * N_MEMBERS + [(-wmax, wmax)] * N_WHEELS
               + [(0.0, 1.0)])  # fmt: skip
     cost = np.zeros(nq + nu + 1)
     cost[-1] = -1.0
-    # scale the rolling rows' tolerance issue: equality system is exact, HiGHS handles it
-    res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(a_eq.shape[0]), bounds=bounds, method="highs")
+    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=np.zeros(a_eq.shape[0]),
+                  bounds=bounds, method="highs")  # fmt: skip
     if res.status != 0:
         raise TrussModelError(f"task-achievement LP failed: {res.message}")
     return float(res.x[-1])
