@@ -174,6 +174,10 @@ class PhaseEvaluation:
     reason: str
     solve: WallSolve | None
     eval_time_s: float
+    #: True when every knot of the plan up to the configuration's source (P2, P3 endpoint,
+    #: restoration endpoint) is in its morphology set; the start and the front wall solve from
+    #: it are reached trivially.  None: no plan.
+    reached_by_feasible_plan: bool | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -199,6 +203,7 @@ class PhaseEvaluation:
                 "time_s": self.solve.time_s, "attempts": list(self.solve.attempts),
             },
             "eval_time_s": self.eval_time_s,
+            "reached_by_feasible_plan": self.reached_by_feasible_plan,
         }  # fmt: skip
 
 
@@ -410,7 +415,14 @@ def support_configurations(
         _guarded(T, h, lambda: evaluate_configuration(rest.nodes, rest.lengths, T, h, options,
                                                       params)),  # fmt: skip
     ]
-    return out
+    prefix: dict[str, bool] = {}
+    ok = True
+    for ph in plan.phases:
+        ok = ok and all(k.membership.ok for k in ph.knots)
+        prefix[ph.name] = ok
+    reached = (True, True, prefix["P2_front_left_seating"], prefix["P3_edge_clearance"],
+               prefix["restoration"])  # fmt: skip
+    return [replace(c, reached_by_feasible_plan=r) for c, r in zip(out, reached, strict=True)]
 
 
 def _plan_error(height: float, err: Exception, t: float) -> PlanCheck:
@@ -487,7 +499,10 @@ def evaluate_height(
 
 
 def _fmt(x: float | None, spec: str = ".2f") -> str:
-    return "n/a" if x is None else format(x, spec)
+    """format(x, spec), or 'n/a' padded to the same width when x is None."""
+    if x is None:
+        return "n/a".rjust(len(format(0.0, spec)))
+    return format(x, spec)
 
 
 def plan_check_at(
@@ -796,6 +811,10 @@ def format_report(rep: Report) -> str:
                          f"(s={_fmt(x.plan.failing_s)}): {x.plan.reason}")  # fmt: skip
         for c in bad:
             lines.append(f"      {c.phase.name} not in M: {c.reason}")
+        detached = [c.phase.name for c in valid if c.reached_by_feasible_plan is False]
+        if detached:
+            lines.append(f"      in M but derived from the plan after its failing knot: "
+                         f"{', '.join(detached)} (counted in the table)")  # fmt: skip
     cl = doc["claims"]
     lines.append("")
     lines.append("paper claims on our model:")

@@ -75,6 +75,7 @@ def test_json_document(one_height: tuple[subprocess.CompletedProcess[str], dict[
         assert set(c["alpha"]) == {"wheel", "shape", "augmented"}
         assert isinstance(c["in_morphology_set"], bool)
         assert isinstance(c["rank"], int)
+        assert c["reached_by_feasible_plan"] in (True, False)
         if c["in_morphology_set"]:
             assert c["reason"] == ""
             assert c["rank"] == 21 and c["beta"] >= 1.0 and c["closure_residual"] < 1e-6
