@@ -513,7 +513,7 @@ def _render(scenario: Scenario, mcap: Path, path: Path, t_start: float, fps: flo
     wheels = np.array([list(m.wheel_speeds) for m in msgs])
     t = t[keep]
     duration = float(t[-1] - t[0])
-    speedup = max(1.0, duration / 60.0)  # at most a one-minute animation
+    speedup = max(1.0, duration / 40.0)  # at most a 40 s animation (~200 frames at 5 fps)
     res = render_states(scenario, t, nodes, path, wheel_speeds=wheels, fps=fps, speedup=speedup)
     return (f"{res.path} ({res.frames} frames at {res.fps:g} fps, {speedup:.1f}x speed, "
             f"rendered in {res.seconds:.0f} s)")  # fmt: skip
@@ -541,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="run directory for the MCAP and logs (default runs/sim_<scenario>_...)")
     ap.add_argument("--real-time-factor", type=float, default=0.0,
                     help="cap on sim speed (0 = as fast as the controller keeps up)")
-    ap.add_argument("--render-fps", type=float, default=10.0, help="animation frame rate")
+    ap.add_argument("--render-fps", type=float, default=5.0, help="animation frame rate")
     return ap
 
 
