@@ -5,6 +5,7 @@ controller:
   ros__parameters:
     controller: pg                 # pg | ps | rf
     rate_hz: 50.0                  # [Hz] loop rate, QP step dt = 1/rate_hz (read-only)
+    sched_priority: 20             # SCHED_FIFO priority of the control thread, 0 = off (read-only)
     watchdog_periods: 3.0          # state older than this many periods -> stop + FAULT_STALE_STATE
 
     # eq. (qp) weights; every cost term is in (m/s)^2 (see config.py)

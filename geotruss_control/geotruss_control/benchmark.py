@@ -248,7 +248,9 @@ def print_solve_table(res: dict[str, Any], pg_key: str = "pg") -> None:
 # --- loop timing with the real node --------------------------------------------------------------
 
 
-def loop_timing(plan: StepPlan, duration: float, config_path: Path) -> dict[str, Any]:
+def loop_timing(
+    plan: StepPlan, duration: float, config_path: Path, sched_priority: int | None = None
+) -> dict[str, Any]:
     """Run the controller node for ``duration`` s against a 50 Hz kinematic rig."""
     try:
         import rclpy
@@ -270,8 +272,10 @@ def loop_timing(plan: StepPlan, duration: float, config_path: Path) -> dict[str,
     with rosenv.reserve_domain_id() as dom, tempfile.TemporaryDirectory() as logdir:
         env = {**os.environ, **rosenv.ros_env(domain_id=dom), "ROS_LOG_DIR": logdir}
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(config_path)],
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        cmd = [str(exe), "--ros-args", "--params-file", str(config_path)]
+        if sched_priority is not None:
+            cmd += ["-p", f"sched_priority:={sched_priority}"]
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True, start_new_session=True)  # fmt: skip
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=dom)
@@ -316,8 +320,11 @@ def loop_timing(plan: StepPlan, duration: float, config_path: Path) -> dict[str,
             t_end = time.monotonic() + 30.0
             while time.monotonic() < t_end and not stamps:
                 ex.spin_once(timeout_sec=0.01)
+            ex.spin_once(timeout_sec=0.1)
             stamps.clear()
             arrivals.clear()
+            solve_ms.clear()
+            faults.clear()
             t_end = time.monotonic() + duration
             while time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.005)
@@ -350,38 +357,10 @@ def loop_timing(plan: StepPlan, duration: float, config_path: Path) -> dict[str,
     }  # fmt: skip
 
 
-# --- main ----------------------------------------------------------------------------------------
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="geotruss-control-benchmark", description=__doc__.split(
-        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--height", type=float, default=0.10, help="target step height [m]")
-    ap.add_argument("--source-height", type=float, default=0.10, help="source height [m]")
-    ap.add_argument("--synthetic", action="store_true", help="use the synthetic flat plan")
-    ap.add_argument("--states", type=Path, help="recorded states (.npz) instead of the "
-                    "closed-loop kinematic traversal")
-    ap.add_argument("--noise", type=float, default=0.0, help="measurement noise [m] in the "
-                    "closed-loop traversal")
-    ap.add_argument("--max-time", type=float, default=400.0,
-                    help="longest closed-loop traversal [s of robot time]")
-    ap.add_argument("--config", type=Path, default=None, help="controller.yaml")
-    ap.add_argument("--loop-duration", type=float, default=60.0,
-                    help="node loop-timing run [s]; 0 skips it")
-    ap.add_argument("--baselines-closed-loop", action="store_true",
-                    help="also run RF-QP and PS-QP in closed loop on the kinematic robot")
-    ap.add_argument("--json", type=Path, help="write every number to this file")
-    args = ap.parse_args(argv)
-    cfg_path = args.config or default_config_path()
-    cfg = load_config(cfg_path)
-    report: dict[str, Any] = {
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
-                    "load_avg_start": os.getloadavg()},
-    }  # fmt: skip
-    plan, plan_text = get_plan(args)
-    print(f"plan: {plan_text}")
-    report["plan"] = plan_text
+def solve_benchmark(
+    args: argparse.Namespace, plan: StepPlan, cfg: ControllerConfig, report: dict[str, Any]
+) -> int:
+    """Traversal, then the three controllers' solve times over it (and closed-loop runs)."""
     t0 = time.perf_counter()
     if args.states is not None:
         tr = recorded_traversal(args.states, plan, cfg)
@@ -413,10 +392,55 @@ def main(argv: list[str] | None = None) -> int:
             report["closed_loop"][c] = {"finished": t.finished, "time_s": t.sim_time_s,
                                         "knots_reached": t.knots_reached,
                                         "e_perp_ratio": t.e_perp_ratio}  # fmt: skip
+    return 0
+
+
+# --- main ----------------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="geotruss-control-benchmark", description=__doc__.split(
+        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--height", type=float, default=0.10, help="target step height [m]")
+    ap.add_argument("--source-height", type=float, default=0.10, help="source height [m]")
+    ap.add_argument("--synthetic", action="store_true", help="use the synthetic flat plan")
+    ap.add_argument("--states", type=Path, help="recorded states (.npz) instead of the "
+                    "closed-loop kinematic traversal")
+    ap.add_argument("--noise", type=float, default=0.0, help="measurement noise [m] in the "
+                    "closed-loop traversal")
+    ap.add_argument("--max-time", type=float, default=400.0,
+                    help="longest closed-loop traversal [s of robot time]")
+    ap.add_argument("--config", type=Path, default=None, help="controller.yaml")
+    ap.add_argument("--loop-duration", type=float, default=60.0,
+                    help="node loop-timing run [s]; 0 skips it")
+    ap.add_argument("--sched-priority", type=int, default=None,
+                    help="run the node with this SCHED_FIFO priority (default: the config's)")
+    ap.add_argument("--skip-solve", action="store_true", help="only the node loop timing")
+    ap.add_argument("--baselines-closed-loop", action="store_true",
+                    help="also run RF-QP and PS-QP in closed loop on the kinematic robot")
+    ap.add_argument("--json", type=Path, help="write every number to this file")
+    args = ap.parse_args(argv)
+    cfg_path = args.config or default_config_path()
+    cfg = load_config(cfg_path)
+    report: dict[str, Any] = {
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
+                    "load_avg_start": os.getloadavg()},
+    }  # fmt: skip
+    plan, plan_text = get_plan(args)
+    print(f"plan: {plan_text}")
+    report["plan"] = plan_text
+    if not args.skip_solve:
+        status = solve_benchmark(args, plan, cfg, report)
+        if status:
+            return status
     if args.loop_duration > 0:
+        prio = args.sched_priority if args.sched_priority is not None else cfg.sched_priority
         print(f"\nnode loop timing: {args.loop_duration:.0f} s of the controller node "
-              "(separate process) against a 50 Hz kinematic rig ...")
-        lt = loop_timing(plan, args.loop_duration, cfg_path)
+              f"(separate process, sched_priority {prio}) against a 50 Hz kinematic rig ...")
+        lt = loop_timing(plan, args.loop_duration, cfg_path, args.sched_priority)
+        lt["sched_priority"] = (args.sched_priority if args.sched_priority is not None
+                                else cfg.sched_priority)
         report["loop"] = lt
         if "skipped" in lt:
             print(f"  skipped: {lt['skipped']}")

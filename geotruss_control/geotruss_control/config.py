@@ -47,6 +47,10 @@ SCHEMA = Schema(
                             "ps (hard primitive subspace), rf (reference-free full space)"),
         "rate_hz": Param(float, 50.0, min=5.0, max=500.0, unit="Hz", read_only=True,
                          description="control loop rate (also the QP step dt = 1/rate_hz)"),
+        "sched_priority": Param(int, 0, min=0, max=99, read_only=True,
+                                description="SCHED_FIFO priority of the control thread "
+                                "(0 = normal scheduling); keeps the 50 Hz period under CPU "
+                                "contention"),
         "watchdog_periods": Param(float, 3.0, min=1.0, max=100.0,
                                   description="truss state older than this many periods stops "
                                   "every actuator (FAULT_STALE_STATE)"),
@@ -145,6 +149,7 @@ class ControllerConfig:
 
     controller: str = "pg"
     rate_hz: float = 50.0
+    sched_priority: int = 0
     watchdog_periods: float = 3.0
     task_weights: tuple[float, ...] = DEFAULT_TASK_WEIGHTS
     primitive_weight: float = 1.0

@@ -19,6 +19,7 @@ Message <-> core conversions are :mod:`geotruss_planner.conversions`.
 
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
 from typing import Any
@@ -87,6 +88,7 @@ class ControllerNode(Node):
         self.create_subscription(TrussState, "truss_state", self._on_state, STREAM)
         self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
         self._timer = self.create_timer(self.config.dt, self._on_timer)  # node clock
+        self._set_priority(self.config.sched_priority)
         self._last_fault = -1
         self._last_note = ""
         #: steady-clock time of every timer callback (period statistics), last 10 min at 50 Hz
@@ -96,6 +98,18 @@ class ControllerNode(Node):
             f"controller '{self.config.controller}' at {self.config.rate_hz:g} Hz "
             f"({rosenv.describe()})"
         )
+
+    def _set_priority(self, prio: int) -> None:
+        """SCHED_FIFO for the thread that spins the executor (the timer runs on it)."""
+        if prio <= 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        except (PermissionError, OSError) as err:
+            self.get_logger().warning(f"sched_priority {prio}: cannot use SCHED_FIFO ({err}); "
+                                      "running with normal scheduling")
+            return
+        self.get_logger().info(f"control thread runs SCHED_FIFO priority {prio}")
 
     # -- parameters ---------------------------------------------------------------------------
 

@@ -155,7 +155,7 @@ def test_e_perp_and_run_metrics() -> None:
 
 
 def test_config_file_and_validation(tmp_path: Path) -> None:
-    assert load_config(default_config_path()) == ControllerConfig()
+    assert load_config(default_config_path()) == ControllerConfig(sched_priority=20)
     with pytest.raises(ConfigError, match="expected float, got int"):
         ControllerConfig(primitive_weight=1)  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="outside the valid range"):
