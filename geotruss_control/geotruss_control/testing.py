@@ -127,7 +127,8 @@ def synthetic_plan(
             if len(surf) != nk:
                 raise ValueError(f"phase {name}: the planner has {len(surf)} knots, not {nk}")
         else:
-            surf = tuple(tuple(int(s) for s in GROUND4) for _ in knots)
+            g = int(Surface.GROUND)
+            surf = tuple((g, g, g, g) for _ in knots)
         phases.append(PhasePlan(
             name=name, contact_phase=int(ContactPhase.GROUND), method="source", reason="",
             endpoint=knots[-1], knots=tuple(knots),

@@ -176,3 +176,16 @@ def test_controller_node(tmp_path: Path) -> None:
             out = proc.stdout.read() if proc.stdout else ""
         assert proc.returncode in (0, -signal.SIGINT), out[-3000:]
         assert "plan rejected" in out
+
+
+@pytest.mark.timeout(60)
+def test_node_rejects_bad_parameter_file(tmp_path: Path) -> None:
+    bad = tmp_path / "controller.yaml"
+    bad.write_text("controller:\n  ros__parameters:\n    controller: mpc\n")
+    with rosenv.reserve_domain_id() as dom:
+        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "ROS_LOG_DIR": str(tmp_path)}
+        exe = Path(sys.executable).with_name("geotruss-controller-node")
+        res = subprocess.run([str(exe), "--ros-args", "--params-file", str(bad)], env=env,
+                             capture_output=True, text=True, timeout=50)  # fmt: skip
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert "'mpc' is not valid" in res.stdout and "controller.yaml" in res.stdout
