@@ -84,7 +84,8 @@ class SimDiagnostics:
     targets (21,) m: integrated member target lengths; stalled (21,) bool: stalled in the last
     substep; stall_time_s (21,) s: accumulated stall time; hold_saturated_time_s (21,) s: time
     at the holding-force limit (the screw slipping); member_step_penetration_m: deepest member
-    bar axis inside the step or ground now (0 = clear); hub_contacts: names of hubs touching
+    bar axis inside the step or ground now (0 = clear), max_member_step_penetration_m: the
+    deepest over the diagnostics taken since the reset; hub_contacts: names of hubs touching
     the world now; bad_commands: non-finite command entries replaced by 0 so far.
     """
 
@@ -94,6 +95,7 @@ class SimDiagnostics:
     stall_time_s: FloatArray
     hold_saturated_time_s: FloatArray
     member_step_penetration_m: float
+    max_member_step_penetration_m: float
     hub_contacts: tuple[str, ...]
     bad_commands: int
 
@@ -170,6 +172,7 @@ class TrussSim:
         self._hold_time = np.zeros(N_MEMBERS)
         self._stalled = np.zeros(N_MEMBERS, dtype=bool)
         self._bad_commands = 0
+        self._max_pen = 0.0
         self._warn0 = 0
         self.reset(settle_s=0.0)
 
@@ -233,6 +236,7 @@ class TrussSim:
         self._stall_time[:] = 0.0
         self._hold_time[:] = 0.0
         self._bad_commands = 0
+        self._max_pen = 0.0
         if settle_s > 0.0:
             self.settle(settle_s)
         return self.state()
@@ -383,15 +387,18 @@ class TrussSim:
             for g in (int(c.geom1), int(c.geom2)):
                 if g in self._hub_geom:
                     hubs.append(self._hub_geom[g])
+        pen = member_step_penetration(
+            self.node_positions(), self.scenario.height, self.scenario.wall_x
+        )
+        self._max_pen = max(self._max_pen, pen)
         return SimDiagnostics(
             time=self.time,
             targets=np.array(d.act[self._member_actadr]),
             stalled=self._stalled.copy(),
             stall_time_s=self._stall_time.copy(),
             hold_saturated_time_s=self._hold_time.copy(),
-            member_step_penetration_m=member_step_penetration(
-                self.node_positions(), self.scenario.height, self.scenario.wall_x
-            ),
+            member_step_penetration_m=pen,
+            max_member_step_penetration_m=self._max_pen,
             hub_contacts=tuple(sorted(set(hubs))),
             bad_commands=self._bad_commands,
         )

@@ -11,7 +11,10 @@ Topics and services
 -------------------
 publishes  ``/clock`` (rosgraph_msgs/Clock), ``/truss_state`` (geotruss_msgs/TrussState, with the
            scenario's measurement noise), ``/sim/truth`` (noise-free TrussState, only when the
-           scenario has noise), at ``publish_rate_hz`` of sim time (50 Hz).
+           scenario has noise), at ``publish_rate_hz`` of sim time (50 Hz);
+           ``/sim/diagnostics`` (std_msgs/Float64MultiArray, every ``DIAG_EVERY`` periods):
+           [t, member stall time (21) s, member time at the holding limit (21) s,
+           max member_step_penetration m, bad command entries] (see :class:`.sim.SimDiagnostics`).
 subscribes ``/actuator_command`` (geotruss_msgs/ActuatorCommand); a command older than
            ``command_timeout_s`` of sim time, a missing one and a malformed one (NaN, wrong
            size) all mean: hold every member, stop every wheel.
@@ -49,6 +52,7 @@ from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from geotruss_msgs.msg import ActuatorCommand, TrussState
@@ -73,6 +77,7 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
 PAUSED_REPUBLISH_S = 0.2  # wall s between state/clock re-publications while waiting for a plan
 SERVICE_EVERY = 5  # periods between spins of the lifecycle node's executor (10 Hz of sim time)
+DIAG_EVERY = 10  # periods between /sim/diagnostics messages (5 Hz of sim time)
 
 
 def _stamp(t: float) -> Time:
@@ -173,11 +178,12 @@ class SimNode(LifecycleNode):
         self._state_pub = self.create_publisher(TrussState, "/truss_state", 10)
         self._truth_pub = self.create_publisher(TrussState, "/sim/truth", 10)
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._diag_pub = self.create_publisher(Float64MultiArray, "/sim/diagnostics", 10)
         self._io: Any = rclpy.create_node(f"{self.get_name()}_io", context=self.context,
                                      start_parameter_services=False, enable_rosout=False)
         self._cmd_taker = _Taker(self._io, ActuatorCommand, "/actuator_command")
         self._entities = [
-            self._state_pub, self._truth_pub, self._clock_pub,
+            self._state_pub, self._truth_pub, self._clock_pub, self._diag_pub,
             self.create_subscription(StepPlanMsg, "/step_plan", self._on_plan, LATCHED),
             self.create_service(Trigger, "/sim/reset", self._on_reset),
         ]  # fmt: skip
@@ -353,6 +359,12 @@ class SimNode(LifecycleNode):
             self._state_pub.publish(_stamped(state_to_msg(truth), stamp))
         self._clock_pub.publish(Clock(clock=stamp))
 
+    def _publish_diagnostics(self, sim: TrussSim) -> None:
+        d = sim.diagnostics()
+        data = [d.time, *d.stall_time_s.tolist(), *d.hold_saturated_time_s.tolist(),
+                d.max_member_step_penetration_m, float(d.bad_commands + self._bad_commands)]
+        self._diag_pub.publish(Float64MultiArray(data=data))
+
     def _command_now(self, sim: TrussSim) -> ActuatorCommandSample:
         cmd = self._cmd
         if cmd is None or sim.time - self._cmd_rx_time > float(self._values["command_timeout_s"]):
@@ -397,6 +409,8 @@ class SimNode(LifecycleNode):
                 sim = self._sim
                 if sim is None or not self._active:
                     continue
+                if k % DIAG_EVERY == 0:
+                    self._publish_diagnostics(sim)
                 if self._values["wait_for_plan"] and self._plan is None:
                     self._publish(sim)
                     self._sleep_until(executor, time.monotonic() + PAUSED_REPUBLISH_S)

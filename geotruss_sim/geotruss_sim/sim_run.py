@@ -171,6 +171,7 @@ def build_graph(
                     "/controller_status:geotruss_msgs/msg/ControllerStatus",
                     "/step_plan:geotruss_msgs/msg/StepPlan",
                     "/clock:rosgraph_msgs/msg/Clock",
+                    "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
                 ],
                 "publish_markers": False,
                 "step_height": float(scenario.height),
@@ -389,6 +390,26 @@ def _where(live: LiveRun) -> str:
     return out + (f", controller: {live.last_fault}" if live.last_fault else "")
 
 
+def _stalls(rec: Any) -> dict[str, Any]:
+    """Sim-side limits from the last /sim/diagnostics: members that stalled at their thrust
+    limit (force limit saturated while moving) or slipped at the holding limit, for how long."""
+    from geotruss_planner.truss.geometry import MEMBER_NAMES
+
+    msgs = rec.decoded("/sim/diagnostics")
+    if not msgs:
+        return {}
+    d = list(msgs[-1][1].data)
+    if len(d) != 45:
+        return {"error": f"unexpected /sim/diagnostics layout ({len(d)} values)"}
+    stall, hold = d[1:22], d[22:43]
+    return {
+        "stalled_s": {MEMBER_NAMES[e]: round(v, 2) for e, v in enumerate(stall) if v > 0.0},
+        "holding_limit_s": {MEMBER_NAMES[e]: round(v, 2) for e, v in enumerate(hold) if v > 0.0},
+        "max_member_step_penetration_m": d[43],
+        "bad_command_entries": int(d[44]),
+    }
+
+
 def _saturation_by_phase(status: Any) -> dict[str, Any]:
     """Fraction of control cycles with a member rate / wheel speed at its bound, per plan phase."""
     from geotruss_planner.types import PHASE_ORDER
@@ -446,7 +467,7 @@ def evaluate(
         out["reason"] = f"no recording at {mcap} ({live.stop_reason})"
         return out
     truth = "/sim/truth" if scenario.noise.enabled else "/truss_state"
-    rec = read_recording(mcap, topics=[*analyze.ANALYZED_TOPICS, truth])
+    rec = read_recording(mcap, topics=[*analyze.ANALYZED_TOPICS, truth, "/sim/diagnostics"])
     data = analyze.extract(rec)
     summary, _ = analyze.summarize(data, force_limit=scenario.member_force_limit,
                                    top_dwell_s=scenario.top_dwell_s)  # fmt: skip
@@ -491,6 +512,7 @@ def evaluate(
         "contact_phases": analyze.phase_segments(t - t[0], np.array([int(m.phase) for m in msgs])),
         "controller_faults": summary.get("faults"),
         "saturation_by_plan_phase": _saturation_by_phase(data.status),
+        "member_stall": _stalls(rec),
         "last_plan_phase": live.last_plan_phase,
         "last_contact_phase": live.last_contact_phase,
     })  # fmt: skip
