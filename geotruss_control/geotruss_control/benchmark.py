@@ -79,8 +79,10 @@ def get_plan(args: argparse.Namespace) -> tuple[StepPlan, str]:
                     PlanCache(), default_source=args.source_height)  # fmt: skip
     if not res.success or res.plan is None:
         return synthetic_plan(), f"synthetic plan (planner failed: {res.message})"
-    return res.plan, (f"planner plan {args.source_height:.3f} -> {args.height:.3f} m "
-                      f"({res.message}, {time.perf_counter() - t0:.1f} s)")
+    return res.plan, (
+        f"planner plan {args.source_height:.3f} -> {args.height:.3f} m "
+        f"({res.message}, {time.perf_counter() - t0:.1f} s)"
+    )
 
 
 @dataclass
@@ -147,9 +149,13 @@ def recorded_traversal(path: Path, plan: StepPlan, cfg: ControllerConfig) -> Tra
     assert seq is not None
     tr = Traversal(source=f"recorded states {path} ({n} samples)", n_knots=seq.n_knots)
     for i in range(n):
-        st = TrussStateSample(stamp=i * cfg.dt, nodes=data["nodes"][i], lengths=data["lengths"][i],
-                              wheel_contact=np.asarray(contact[i], dtype=bool),
-                              wheel_surface=np.asarray(data["wheel_surface"][i], dtype=np.uint8))
+        st = TrussStateSample(
+            stamp=i * cfg.dt,
+            nodes=data["nodes"][i],
+            lengths=data["lengths"][i],
+            wheel_contact=np.asarray(contact[i], dtype=bool),
+            wheel_surface=np.asarray(data["wheel_surface"][i], dtype=np.uint8),
+        )
         ref = seq.update(st)
         tr.knots_reached = max(tr.knots_reached, ref.knot)
         if ref.finished:
@@ -189,8 +195,9 @@ def time_controllers(plan: StepPlan, cfg: ControllerConfig, tr: Traversal) -> di
             r["model"].append(prob.model_ms)
             r["iter"].append(res.iterations)
             r["slack"].append(res.slack_norm)
-            r["sat"].append(float(saturation_flags(res.u, ctrls[c].config, prob.lo, prob.hi)
-                                  [:21].any()))
+            r["sat"].append(
+                float(saturation_flags(res.u, ctrls[c].config, prob.lo, prob.hi)[:21].any())
+            )
             ld = res.member_rates
             r["ep"].append(float((ld - proj @ ld) @ (ld - proj @ ld)))
             r["e"].append(float(ld @ ld))
@@ -199,13 +206,18 @@ def time_controllers(plan: StepPlan, cfg: ControllerConfig, tr: Traversal) -> di
         r = rec[c]
         e = float(np.sum(r["e"]))
         out[c] = {
-            "cycles": len(r["solve"]), "failures": failures[c],
-            "solve_ms_median": _pct(r["solve"], 50), "solve_ms_p99": _pct(r["solve"], 99),
+            "cycles": len(r["solve"]),
+            "failures": failures[c],
+            "solve_ms_median": _pct(r["solve"], 50),
+            "solve_ms_p99": _pct(r["solve"], 99),
             "solve_ms_max": float(np.max(r["solve"])) if r["solve"] else float("nan"),
-            "solve_cpu_ms_median": _pct(r["cpu"], 50), "solve_cpu_ms_p99": _pct(r["cpu"], 99),
+            "solve_cpu_ms_median": _pct(r["cpu"], 50),
+            "solve_cpu_ms_p99": _pct(r["cpu"], 99),
             "solve_cpu_ms_max": float(np.max(r["cpu"])) if r["cpu"] else float("nan"),
-            "iterations_median": _pct(r["iter"], 50), "iterations_p99": _pct(r["iter"], 99),
-            "setup_ms_median": _pct(r["setup"], 50), "setup_ms_p99": _pct(r["setup"], 99),
+            "iterations_median": _pct(r["iter"], 50),
+            "iterations_p99": _pct(r["iter"], 99),
+            "setup_ms_median": _pct(r["setup"], 50),
+            "setup_ms_p99": _pct(r["setup"], 99),
             "model_ms_median": _pct(r["model"], 50),
             "slack_cycles": int(np.sum(np.asarray(r["slack"]) > 1e-6)),
             "member_saturated_cycles": int(np.sum(r["sat"])),
@@ -234,13 +246,16 @@ def print_solve_table(res: dict[str, Any], pg_key: str = "pg") -> None:
     pg = res[pg_key]
     ratios = "  ".join(
         f"{LABELS[c]}/PG-QP median {res[c]['solve_ms_median'] / pg['solve_ms_median']:.2f}x, "
-        f"p99 {res[c]['solve_ms_p99'] / pg['solve_ms_p99']:.2f}x" for c in ORDER if c != pg_key
+        f"p99 {res[c]['solve_ms_p99'] / pg['solve_ms_p99']:.2f}x"
+        for c in ORDER
+        if c != pg_key
     )
     print(f"solve-time ratios (wall): {ratios}")
     cpu = "  ".join(
         f"{LABELS[c]}/PG-QP median {res[c]['solve_cpu_ms_median'] / pg['solve_cpu_ms_median']:.2f}x"
         f", p99 {res[c]['solve_cpu_ms_p99'] / pg['solve_cpu_ms_p99']:.2f}x"
-        for c in ORDER if c != pg_key
+        for c in ORDER
+        if c != pg_key
     )
     print(f"solve-time ratios (CPU):  {cpu}")
 
@@ -399,25 +414,47 @@ def solve_benchmark(
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="geotruss-control-benchmark", description=__doc__.split(
-        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="geotruss-control-benchmark",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("--height", type=float, default=0.10, help="target step height [m]")
     ap.add_argument("--source-height", type=float, default=0.10, help="source height [m]")
     ap.add_argument("--synthetic", action="store_true", help="use the synthetic flat plan")
-    ap.add_argument("--states", type=Path, help="recorded states (.npz) instead of the "
-                    "closed-loop kinematic traversal")
-    ap.add_argument("--noise", type=float, default=0.0, help="measurement noise [m] in the "
-                    "closed-loop traversal")
-    ap.add_argument("--max-time", type=float, default=400.0,
-                    help="longest closed-loop traversal [s of robot time]")
+    ap.add_argument(
+        "--states",
+        type=Path,
+        help="recorded states (.npz) instead of the closed-loop kinematic traversal",
+    )
+    ap.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        help="measurement noise [m] in the closed-loop traversal",
+    )
+    ap.add_argument(
+        "--max-time",
+        type=float,
+        default=400.0,
+        help="longest closed-loop traversal [s of robot time]",
+    )
     ap.add_argument("--config", type=Path, default=None, help="controller.yaml")
-    ap.add_argument("--loop-duration", type=float, default=60.0,
-                    help="node loop-timing run [s]; 0 skips it")
-    ap.add_argument("--sched-priority", type=int, default=None,
-                    help="run the node with this SCHED_FIFO priority (default: the config's)")
+    ap.add_argument(
+        "--loop-duration", type=float, default=60.0, help="node loop-timing run [s]; 0 skips it"
+    )
+    ap.add_argument(
+        "--sched-priority",
+        type=int,
+        default=None,
+        help="run the node with this SCHED_FIFO priority (default: the config's)",
+    )
     ap.add_argument("--skip-solve", action="store_true", help="only the node loop timing")
-    ap.add_argument("--baselines-closed-loop", action="store_true",
-                    help="also run RF-QP and PS-QP in closed loop on the kinematic robot")
+    ap.add_argument(
+        "--baselines-closed-loop",
+        action="store_true",
+        help="also run RF-QP and PS-QP in closed loop on the kinematic robot",
+    )
     ap.add_argument("--json", type=Path, help="write every number to this file")
     args = ap.parse_args(argv)
     cfg_path = args.config or default_config_path()
@@ -436,11 +473,14 @@ def main(argv: list[str] | None = None) -> int:
             return status
     if args.loop_duration > 0:
         prio = args.sched_priority if args.sched_priority is not None else cfg.sched_priority
-        print(f"\nnode loop timing: {args.loop_duration:.0f} s of the controller node "
-              f"(separate process, sched_priority {prio}) against a 50 Hz kinematic rig ...")
+        print(
+            f"\nnode loop timing: {args.loop_duration:.0f} s of the controller node "
+            f"(separate process, sched_priority {prio}) against a 50 Hz kinematic rig ..."
+        )
         lt = loop_timing(plan, args.loop_duration, cfg_path, args.sched_priority)
-        lt["sched_priority"] = (args.sched_priority if args.sched_priority is not None
-                                else cfg.sched_priority)
+        lt["sched_priority"] = (
+            args.sched_priority if args.sched_priority is not None else cfg.sched_priority
+        )
         report["loop"] = lt
         if "skipped" in lt:
             print(f"  skipped: {lt['skipped']}")
@@ -449,12 +489,16 @@ def main(argv: list[str] | None = None) -> int:
                   f"ms, min {lt['min_ms']:.2f}, max {lt['max_ms']:.2f} ms; p99 |period - 20 ms| "
                   f"= {lt['p99_abs_dev_ms']:.3f} ms, p99.9 {lt['p999_abs_dev_ms']:.3f} ms, "
                   f"{lt['over_5ms']} periods off by > 5 ms")  # fmt: skip
-            print(f"  in-node PG solve: median {lt['node_solve_ms_median']:.3f} ms, p99 "
-                  f"{lt['node_solve_ms_p99']:.3f} ms; status fault counts {lt['fault_counts']}; "
-                  f"reached plan phase {lt['final_plan_phase']} s={lt['final_progress']:.2f}")
+            print(
+                f"  in-node PG solve: median {lt['node_solve_ms_median']:.3f} ms, p99 "
+                f"{lt['node_solve_ms_p99']:.3f} ms; status fault counts {lt['fault_counts']}; "
+                f"reached plan phase {lt['final_plan_phase']} s={lt['final_progress']:.2f}"
+            )
     report["machine"]["load_avg_end"] = os.getloadavg()
-    print(f"\nload average start {report['machine']['load_avg_start']}, "
-          f"end {report['machine']['load_avg_end']}")
+    print(
+        f"\nload average start {report['machine']['load_avg_start']}, "
+        f"end {report['machine']['load_avg_end']}"
+    )
     if args.json:
         args.json.write_text(json.dumps(report, indent=2, default=float))
         print(f"wrote {args.json}")
@@ -463,4 +507,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
-

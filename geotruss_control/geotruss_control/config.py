@@ -42,103 +42,261 @@ _P = DEFAULT_PARAMS
 SCHEMA = Schema(
     "controller",
     {
-        "controller": Param(str, "pg", choices=CONTROLLERS,
-                            description="QP formulation: pg (primitive-guided full space), "
-                            "ps (hard primitive subspace), rf (reference-free full space)"),
-        "rate_hz": Param(float, 50.0, min=5.0, max=500.0, unit="Hz", read_only=True,
-                         description="control loop rate (also the QP step dt = 1/rate_hz)"),
-        "sched_priority": Param(int, 0, min=0, max=99, read_only=True,
-                                description="SCHED_FIFO priority of the control thread "
-                                "(0 = normal scheduling); keeps the 50 Hz period under CPU "
-                                "contention"),
-        "watchdog_periods": Param(float, 3.0, min=1.0, max=100.0,
-                                  description="truss state older than this many periods stops "
-                                  "every actuator (FAULT_STALE_STATE)"),
+        "controller": Param(
+            str,
+            "pg",
+            choices=CONTROLLERS,
+            description="QP formulation: pg (primitive-guided full space), "
+            "ps (hard primitive subspace), rf (reference-free full space)",
+        ),
+        "rate_hz": Param(
+            float,
+            50.0,
+            min=5.0,
+            max=500.0,
+            unit="Hz",
+            read_only=True,
+            description="control loop rate (also the QP step dt = 1/rate_hz)",
+        ),
+        "sched_priority": Param(
+            int,
+            0,
+            min=0,
+            max=99,
+            read_only=True,
+            description="SCHED_FIFO priority of the control thread "
+            "(0 = normal scheduling); keeps the 50 Hz period under CPU "
+            "contention",
+        ),
+        "watchdog_periods": Param(
+            float,
+            3.0,
+            min=1.0,
+            max=100.0,
+            description="truss state older than this many periods stops "
+            "every actuator (FAULT_STALE_STATE)",
+        ),
         # --- eq. (qp) weights ---
-        "task_weights": Param("float[]", list(DEFAULT_TASK_WEIGHTS), length=N_TASK, min=0.0,
-                              description="Q: diagonal task-velocity weights, TASK_NAMES order"),
-        "primitive_weight": Param(float, 1.0, min=0.0, max=1e6,
-                                  description="w_P: primitive-tracking weight, P = w_P/dt^2 I "
-                                  "(ignored by rf)"),
-        "smoothing_weight_members": Param(float, 0.05, min=0.0, max=1e6,
-                                          description="S on member rates"),
-        "smoothing_weight_wheels": Param(float, 0.05, min=0.0, max=1e6,
-                                         description="S on wheel rim speeds r*omega"),
-        "slack_weight": Param(float, 1e6, min=1.0, max=1e12,
-                              description="rho: weight of the support slack ||xi||^2"),
-        "regularization": Param(float, 1e-6, min=0.0, max=1.0,
-                                description="tiny Tikhonov term on u (keeps H positive "
-                                "definite when S = 0)"),
+        "task_weights": Param(
+            "float[]",
+            list(DEFAULT_TASK_WEIGHTS),
+            length=N_TASK,
+            min=0.0,
+            description="Q: diagonal task-velocity weights, TASK_NAMES order",
+        ),
+        "primitive_weight": Param(
+            float,
+            1.0,
+            min=0.0,
+            max=1e6,
+            description="w_P: primitive-tracking weight, P = w_P/dt^2 I (ignored by rf)",
+        ),
+        "smoothing_weight_members": Param(
+            float, 0.05, min=0.0, max=1e6, description="S on member rates"
+        ),
+        "smoothing_weight_wheels": Param(
+            float, 0.05, min=0.0, max=1e6, description="S on wheel rim speeds r*omega"
+        ),
+        "slack_weight": Param(
+            float, 1e6, min=1.0, max=1e12, description="rho: weight of the support slack ||xi||^2"
+        ),
+        "regularization": Param(
+            float,
+            1e-6,
+            min=0.0,
+            max=1.0,
+            description="tiny Tikhonov term on u (keeps H positive definite when S = 0)",
+        ),
         # --- task reference ydot* ---
-        "task_gain": Param(float, 1.0, min=0.0, max=50.0, unit="1/s",
-                           description="proportional gain of ydot* toward the reference outputs"),
-        "task_correction_max": Param(float, 0.01, min=0.0, max=1.0, unit="m/s",
-                                     description="saturation of the proportional correction "
-                                     "(position and span rows)"),
-        "angular_correction_max": Param(float, 0.05, min=0.0, max=5.0, unit="rad/s",
-                                        description="saturation of the proportional correction "
-                                        "(body angular-velocity rows)"),
+        "task_gain": Param(
+            float,
+            1.0,
+            min=0.0,
+            max=50.0,
+            unit="1/s",
+            description="proportional gain of ydot* toward the reference outputs",
+        ),
+        "task_correction_max": Param(
+            float,
+            0.01,
+            min=0.0,
+            max=1.0,
+            unit="m/s",
+            description="saturation of the proportional correction (position and span rows)",
+        ),
+        "angular_correction_max": Param(
+            float,
+            0.05,
+            min=0.0,
+            max=5.0,
+            unit="rad/s",
+            description="saturation of the proportional correction (body angular-velocity rows)",
+        ),
         # --- support inequalities A_sigma u <= b_sigma + xi ---
-        "support_tolerance": Param(float, 2e-4, min=0.0, max=0.01, unit="m/s",
-                                   description="allowed |contact-velocity residual| per support "
-                                   "wheel and direction (normal, rolling, lateral)"),
-        "approach_speed": Param(float, 0.002, min=0.0, max=1.0, unit="m/s",
-                                description="required approach speed of a wheel whose planned "
-                                "contact is missing"),
+        "support_tolerance": Param(
+            float,
+            2e-4,
+            min=0.0,
+            max=0.01,
+            unit="m/s",
+            description="allowed |contact-velocity residual| per support "
+            "wheel and direction (normal, rolling, lateral)",
+        ),
+        "approach_speed": Param(
+            float,
+            0.002,
+            min=0.0,
+            max=1.0,
+            unit="m/s",
+            description="required approach speed of a wheel whose planned contact is missing",
+        ),
         # --- limits ---
-        "member_rate_limit": Param(float, _P.member_rate_max, min=0.0,
-                                   max=_P.member_rate_max, min_open=True, unit="m/s",
-                                   description="|member rate| bound (at most the rated speed)"),
-        "wheel_speed_limit": Param(float, _P.wheel_speed_max, min=0.0,
-                                   max=_P.wheel_speed_max, min_open=True, unit="rad/s",
-                                   description="|wheel speed| bound"),
-        "stroke_margin": Param(float, 0.0005, min=0.0, max=0.01, unit="m",
-                               description="keep-out distance from each stroke end"),
+        "member_rate_limit": Param(
+            float,
+            _P.member_rate_max,
+            min=0.0,
+            max=_P.member_rate_max,
+            min_open=True,
+            unit="m/s",
+            description="|member rate| bound (at most the rated speed)",
+        ),
+        "wheel_speed_limit": Param(
+            float,
+            _P.wheel_speed_max,
+            min=0.0,
+            max=_P.wheel_speed_max,
+            min_open=True,
+            unit="rad/s",
+            description="|wheel speed| bound",
+        ),
+        "stroke_margin": Param(
+            float,
+            0.0005,
+            min=0.0,
+            max=0.01,
+            unit="m",
+            description="keep-out distance from each stroke end",
+        ),
         # --- sequencer ---
-        "reference_rate_fraction": Param(float, 0.8, min=0.05, max=1.0,
-                                         description="reference moves members at this fraction "
-                                         "of member_rate_limit"),
-        "reference_task_speed": Param(float, 0.015, min=1e-4, max=0.5, unit="m/s",
-                                      description="max speed of the reference task outputs "
-                                      "(wheel-driven translation)"),
-        "reference_angular_speed": Param(float, 0.05, min=1e-4, max=2.0, unit="rad/s",
-                                         description="max rotation rate of the reference body"),
-        "knot_length_tolerance": Param(float, 0.001, min=1e-5, max=0.05, unit="m",
-                                       description="advance when ||l - l_knot||_inf is below"),
-        "knot_task_tolerance": Param(float, 0.01, min=1e-4, max=0.5, unit="m",
-                                     description="advance when the task position error "
-                                     "(CoM x/z, axles, spans) is below"),
-        "knot_angle_tolerance": Param(float, 0.03, min=1e-4, max=1.0, unit="rad",
-                                      description="advance when the body roll/pitch error "
-                                      "is below"),
-        "knot_yaw_tolerance": Param(float, 0.1, min=1e-4, max=1.0, unit="rad",
-                                    description="advance when the body yaw error is below"),
-        "knot_lateral_tolerance": Param(float, 0.03, min=1e-4, max=1.0, unit="m",
-                                        description="advance when the lateral CoM error is "
-                                        "below"),
-        "lag_length_max": Param(float, 0.004, min=1e-4, max=0.1, unit="m",
-                                description="the reference waits while ||l - l_ref||_inf "
-                                "exceeds this"),
-        "lag_task_max": Param(float, 0.03, min=1e-3, max=1.0, unit="m",
-                              description="the reference waits while the task position error "
-                              "exceeds this"),
-        "contact_debounce_cycles": Param(int, 2, min=1, max=100,
-                                         description="a measured contact change counts after "
-                                         "this many consecutive cycles"),
-        "contact_gap_threshold": Param(float, 0.003, min=1e-5, max=0.05, unit="m",
-                                       description="rim gap below which a plan knot's wheel "
-                                       "counts as touching (plans without knot_surfaces)"),
+        "reference_rate_fraction": Param(
+            float,
+            0.8,
+            min=0.05,
+            max=1.0,
+            description="reference moves members at this fraction of member_rate_limit",
+        ),
+        "reference_task_speed": Param(
+            float,
+            0.015,
+            min=1e-4,
+            max=0.5,
+            unit="m/s",
+            description="max speed of the reference task outputs (wheel-driven translation)",
+        ),
+        "reference_angular_speed": Param(
+            float,
+            0.05,
+            min=1e-4,
+            max=2.0,
+            unit="rad/s",
+            description="max rotation rate of the reference body",
+        ),
+        "knot_length_tolerance": Param(
+            float,
+            0.001,
+            min=1e-5,
+            max=0.05,
+            unit="m",
+            description="advance when ||l - l_knot||_inf is below",
+        ),
+        "knot_task_tolerance": Param(
+            float,
+            0.01,
+            min=1e-4,
+            max=0.5,
+            unit="m",
+            description="advance when the task position error (CoM x/z, axles, spans) is below",
+        ),
+        "knot_angle_tolerance": Param(
+            float,
+            0.03,
+            min=1e-4,
+            max=1.0,
+            unit="rad",
+            description="advance when the body roll/pitch error is below",
+        ),
+        "knot_yaw_tolerance": Param(
+            float,
+            0.1,
+            min=1e-4,
+            max=1.0,
+            unit="rad",
+            description="advance when the body yaw error is below",
+        ),
+        "knot_lateral_tolerance": Param(
+            float,
+            0.03,
+            min=1e-4,
+            max=1.0,
+            unit="m",
+            description="advance when the lateral CoM error is below",
+        ),
+        "lag_length_max": Param(
+            float,
+            0.004,
+            min=1e-4,
+            max=0.1,
+            unit="m",
+            description="the reference waits while ||l - l_ref||_inf exceeds this",
+        ),
+        "lag_task_max": Param(
+            float,
+            0.03,
+            min=1e-3,
+            max=1.0,
+            unit="m",
+            description="the reference waits while the task position error exceeds this",
+        ),
+        "contact_debounce_cycles": Param(
+            int,
+            2,
+            min=1,
+            max=100,
+            description="a measured contact change counts after this many consecutive cycles",
+        ),
+        "contact_gap_threshold": Param(
+            float,
+            0.003,
+            min=1e-5,
+            max=0.05,
+            unit="m",
+            description="rim gap below which a plan knot's wheel "
+            "counts as touching (plans without knot_surfaces)",
+        ),
         # --- solver and metrics ---
-        "solver_eps_abs": Param(float, 1e-7, min=1e-12, max=1e-2,
-                                description="proxsuite eps_abs (on the scaled problem)"),
-        "solver_max_iter": Param(int, 200, min=5, max=100000,
-                                 description="proxsuite max_iter"),
-        "solver_max_iter_in": Param(int, 100, min=5, max=100000,
-                                    description="proxsuite max_iter_in (inner iterations per "
-                                    "outer one; bounds the worst-case solve time)"),
-        "saturation_tolerance": Param(float, 1e-3, min=0.0, max=0.5,
-                                      description="input counts as saturated within this "
-                                      "fraction of its limit from a bound"),
+        "solver_eps_abs": Param(
+            float,
+            1e-7,
+            min=1e-12,
+            max=1e-2,
+            description="proxsuite eps_abs (on the scaled problem)",
+        ),
+        "solver_max_iter": Param(int, 200, min=5, max=100000, description="proxsuite max_iter"),
+        "solver_max_iter_in": Param(
+            int,
+            100,
+            min=5,
+            max=100000,
+            description="proxsuite max_iter_in (inner iterations per "
+            "outer one; bounds the worst-case solve time)",
+        ),
+        "saturation_tolerance": Param(
+            float,
+            1e-3,
+            min=0.0,
+            max=0.5,
+            description="input counts as saturated within this fraction of its limit from a bound",
+        ),
     },
 )
 

@@ -106,8 +106,10 @@ class ControllerNode(Node):
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
         except (PermissionError, OSError) as err:
-            self.get_logger().warning(f"sched_priority {prio}: cannot use SCHED_FIFO ({err}); "
-                                      "running with normal scheduling")
+            self.get_logger().warning(
+                f"sched_priority {prio}: cannot use SCHED_FIFO ({err}); "
+                "running with normal scheduling"
+            )
             return
         self.get_logger().info(f"control thread runs SCHED_FIFO priority {prio}")
 
@@ -202,8 +204,13 @@ class ControllerNode(Node):
             return {"n": float(t.size)}
         p = np.diff(t) * 1e3
         dev = np.abs(p - self.config.dt * 1e3)
-        return {"n": float(p.size), "mean_ms": float(p.mean()), "sd_ms": float(p.std()),
-                "max_ms": float(p.max()), "p99_abs_dev_ms": float(np.percentile(dev, 99))}
+        return {
+            "n": float(p.size),
+            "mean_ms": float(p.mean()),
+            "sd_ms": float(p.std()),
+            "max_ms": float(p.max()),
+            "p99_abs_dev_ms": float(np.percentile(dev, 99)),
+        }
 
 
 def main(args: list[str] | None = None) -> int:

@@ -95,9 +95,14 @@ class Watchdog:
 
 def check_state(state: TrussStateSample) -> None:
     """Raise :class:`StateError` if a state sample is malformed or non-finite."""
-    shapes = {"nodes": (N_NODES, 3), "lengths": (N_MEMBERS,), "rates": (N_MEMBERS,),
-              "wheel_speeds": (N_WHEELS,), "wheel_surface": (N_WHEELS,),
-              "wheel_contact": (N_WHEELS,)}
+    shapes = {
+        "nodes": (N_NODES, 3),
+        "lengths": (N_MEMBERS,),
+        "rates": (N_MEMBERS,),
+        "wheel_speeds": (N_WHEELS,),
+        "wheel_surface": (N_WHEELS,),
+        "wheel_contact": (N_WHEELS,),
+    }
     for name, shape in shapes.items():
         a = np.asarray(getattr(state, name))
         if a.shape != shape:
@@ -202,8 +207,9 @@ class ControllerCore:
         A rejected plan leaves the current one in place; the reason is kept in plan_error.
         """
         try:
-            seq = Sequencer(plan, self.config, self.params,
-                            gate_lengths=self.config.controller == "pg")
+            seq = Sequencer(
+                plan, self.config, self.params, gate_lengths=self.config.controller == "pg"
+            )
             proj = primitive_projector(plan.primitives)
         except PlanError as err:
             self._plan_error = str(err)
@@ -242,8 +248,14 @@ class ControllerCore:
 
     # -- the cycle ------------------------------------------------------------------------------
 
-    def _status(self, now: float, fault: Fault, text: str, ref: Reference | None = None,
-                m: CycleMetrics | None = None) -> StatusSample:
+    def _status(
+        self,
+        now: float,
+        fault: Fault,
+        text: str,
+        ref: Reference | None = None,
+        m: CycleMetrics | None = None,
+    ) -> StatusSample:
         return StatusSample(
             stamp=now,
             controller=self.config.controller,
@@ -265,16 +277,20 @@ class ControllerCore:
         self, now: float, fault: Fault, text: str, ref: Reference | None = None
     ) -> CycleOutput:
         self._u_prev = np.zeros(N_INPUTS)
-        return CycleOutput(ActuatorCommandSample.zero(now), self._status(now, fault, text, ref),
-                           reference=ref)
+        return CycleOutput(
+            ActuatorCommandSample.zero(now), self._status(now, fault, text, ref), reference=ref
+        )
 
     def tick(self, now: float) -> CycleOutput:
         """One control cycle at time ``now`` (node clock) [s]."""
         if self.watchdog.stale(now):
             age = self.watchdog.age(now)
-            text = ("no truss state received" if math.isinf(age) else
-                    f"truss state is {age * 1e3:.0f} ms old "
-                    f"(> {self.watchdog.timeout_s * 1e3:.0f} ms): actuators stopped")
+            text = (
+                "no truss state received"
+                if math.isinf(age)
+                else f"truss state is {age * 1e3:.0f} ms old "
+                f"(> {self.watchdog.timeout_s * 1e3:.0f} ms): actuators stopped"
+            )
             return self._stop(now, Fault.STALE_STATE, text)
         if self._state is None:
             return self._stop(now, Fault.BAD_STATE, f"bad truss state: {self._state_error}")
@@ -288,17 +304,18 @@ class ControllerCore:
             ref = pl.sequencer.update(state)
         except ControlError as err:
             return self._stop(now, Fault.BAD_STATE, f"sequencer: {err}")
-        info_fault, info_text = (Fault.BAD_PLAN, self._plan_error) if self._plan_error else (
-            Fault.NONE, "")
+        info_fault, info_text = (
+            (Fault.BAD_PLAN, self._plan_error) if self._plan_error else (Fault.NONE, "")
+        )
         if ref.mode == SequencerMode.FINISHED:
             self._u_prev = np.zeros(N_INPUTS)
             cmd = ActuatorCommandSample(now, np.zeros(N_MEMBERS), np.zeros(N_WHEELS), False)
-            return CycleOutput(cmd, self._status(now, info_fault, info_text or "", ref),
-                               reference=ref)
+            return CycleOutput(cmd, self._status(now, info_fault, info_text, ref), reference=ref)
         ctrl = self.controller()
         try:
-            prob, _ = build_problem(state.nodes, state.lengths, ref, self._u_prev, self.config,
-                                    self.params)
+            prob, _ = build_problem(
+                state.nodes, state.lengths, ref, self._u_prev, self.config, self.params
+            )
             res = ctrl.solve(prob)
         except ControlError as err:
             return self._stop(now, Fault.QP, str(err), ref)
@@ -320,5 +337,6 @@ class ControllerCore:
         self.run.add(m)
         self._u_prev = res.u.copy()
         cmd = ActuatorCommandSample(now, res.member_rates.copy(), res.wheel_speeds.copy(), False)
-        text = info_text or ref.note
-        return CycleOutput(cmd, self._status(now, info_fault, text, ref, m), m, ref, res)
+        # fault_text stays empty under FAULT_NONE (message contract); hold/wait reasons are in
+        # CycleOutput.reference.note (the node logs them)
+        return CycleOutput(cmd, self._status(now, info_fault, info_text, ref, m), m, ref, res)

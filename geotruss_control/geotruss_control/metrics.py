@@ -45,7 +45,9 @@ def e_perp_ratio(ldot: FloatArray, projector: FloatArray) -> float:
 
 
 def saturation_flags(
-    u: FloatArray, config: ControllerConfig, lo: FloatArray | None = None,
+    u: FloatArray,
+    config: ControllerConfig,
+    lo: FloatArray | None = None,
     hi: FloatArray | None = None,
 ) -> np.ndarray:
     """(25,) bool: input at its limit, within saturation_tolerance of the limit.

@@ -240,10 +240,12 @@ def task_velocity_reference(
     of the reference along the current knot segment (zero while the sequencer holds).
     """
     corr = config.task_gain * err
-    corr[POSITION_ROWS] = np.clip(corr[POSITION_ROWS], -config.task_correction_max,
-                                  config.task_correction_max)
-    corr[ROTATION_ROWS] = np.clip(corr[ROTATION_ROWS], -config.angular_correction_max,
-                                  config.angular_correction_max)
+    corr[POSITION_ROWS] = np.clip(
+        corr[POSITION_ROWS], -config.task_correction_max, config.task_correction_max
+    )
+    corr[ROTATION_ROWS] = np.clip(
+        corr[ROTATION_ROWS], -config.angular_correction_max, config.angular_correction_max
+    )
     return ydot_ff + corr
 
 
@@ -323,8 +325,13 @@ class QPData:
     def max_violation(self, x: FloatArray) -> float:
         """Largest violation of any constraint or box bound at x (0 if feasible)."""
         cx = self.C @ x
-        v = [0.0, float(np.max(self.l - cx, initial=0.0)), float(np.max(cx - self.u, initial=0.0)),
-             float(np.max(self.l_box - x, initial=0.0)), float(np.max(x - self.u_box, initial=0.0))]
+        v = [
+            0.0,
+            float(np.max(self.l - cx, initial=0.0)),
+            float(np.max(cx - self.u, initial=0.0)),
+            float(np.max(self.l_box - x, initial=0.0)),
+            float(np.max(x - self.u_box, initial=0.0)),
+        ]
         if self.A.shape[0]:
             v.append(float(np.max(np.abs(self.A @ x - self.b))))
         return max(v)
@@ -496,8 +503,10 @@ class QPController:
         for name in ("H", "g", "C", "u", "l_box", "u_box"):
             a = getattr(d, name)
             if np.any(np.isnan(a)) or (name in ("H", "g", "C") and not np.all(np.isfinite(a))):
-                raise SolverError(f"{self.name}-QP: QP data {name} is not finite "
-                                  "(model or reference produced NaN/inf); not solved")
+                raise SolverError(
+                    f"{self.name}-QP: QP data {name} is not finite "
+                    "(model or reference produced NaN/inf); not solved"
+                )
         sc = d.scale
         hs = d.H * sc[:, None] * sc[None, :]
         gs = d.g * sc

@@ -189,8 +189,9 @@ def plan_knot_surfaces(
             except TrussModelError as err:
                 raise PlanError(f"plan step is invalid: {err}") from err
         for k in ph.knots:
-            out.append(tuple(classify_wheel(k.nodes, w, step, threshold, params)
-                             for w in range(N_WHEELS)))
+            out.append(
+                tuple(classify_wheel(k.nodes, w, step, threshold, params) for w in range(N_WHEELS))
+            )
     return out
 
 
@@ -209,27 +210,33 @@ def validate_plan(plan: StepPlan, params: TrussParams = DEFAULT_PARAMS) -> None:
     if b.shape != (N_MEMBERS, 4) or not np.all(np.isfinite(b)):
         raise PlanError(f"primitives must be a finite (21, 4) array, got shape {b.shape}")
     if len(plan.phases) != N_PHASES:
-        raise PlanError(f"plan must have {N_PHASES} phases ({', '.join(PHASE_ORDER)}), "
-                        f"got {len(plan.phases)}")
+        raise PlanError(
+            f"plan must have {N_PHASES} phases ({', '.join(PHASE_ORDER)}), got {len(plan.phases)}"
+        )
     lo, hi = params.length_min - PLAN_STROKE_TOL, params.length_max + PLAN_STROKE_TOL
 
     def check_config(where: str, nodes: FloatArray, lengths: FloatArray) -> None:
         n = np.asarray(nodes, dtype=float)
         ln = np.asarray(lengths, dtype=float)
         if n.shape != (N_NODES, 3) or ln.shape != (N_MEMBERS,):
-            raise PlanError(f"{where}: nodes/lengths must have shapes (9, 3)/(21,), "
-                            f"got {n.shape}/{ln.shape}")
+            raise PlanError(
+                f"{where}: nodes/lengths must have shapes (9, 3)/(21,), got {n.shape}/{ln.shape}"
+            )
         if not (np.all(np.isfinite(n)) and np.all(np.isfinite(ln))):
             raise PlanError(f"{where}: non-finite node positions or lengths")
         bad = np.flatnonzero((ln < lo) | (ln > hi))
         if bad.size:
             i = int(bad[0])
-            raise PlanError(f"{where}: member {i} length {ln[i]:.4f} m outside the stroke "
-                            f"[{params.length_min:.4f}, {params.length_max:.4f}] m")
+            raise PlanError(
+                f"{where}: member {i} length {ln[i]:.4f} m outside the stroke "
+                f"[{params.length_min:.4f}, {params.length_max:.4f}] m"
+            )
         gap = float(np.max(np.abs(member_lengths(n) - ln)))
         if gap > PLAN_CLOSURE_TOL:
-            raise PlanError(f"{where}: lengths do not match the node positions "
-                            f"(max mismatch {gap * 1e3:.1f} mm > {PLAN_CLOSURE_TOL * 1e3:.0f} mm)")
+            raise PlanError(
+                f"{where}: lengths do not match the node positions "
+                f"(max mismatch {gap * 1e3:.1f} mm > {PLAN_CLOSURE_TOL * 1e3:.0f} mm)"
+            )
 
     check_config("nominal", plan.nominal.nodes, plan.nominal.lengths)
     for p, ph in enumerate(plan.phases):
@@ -242,11 +249,16 @@ def validate_plan(plan: StepPlan, params: TrussParams = DEFAULT_PARAMS) -> None:
         s = np.asarray(ph.knot_progress, dtype=float)
         if s.shape != (nk,):
             raise PlanError(f"{where}: {nk} knots but knot_progress has shape {s.shape}")
-        if not np.all(np.isfinite(s)) or s[0] <= 0.0 or s[-1] > 1.0 + 1e-9 or np.any(
-            np.diff(s) <= 0.0
+        if (
+            not np.all(np.isfinite(s))
+            or s[0] <= 0.0
+            or s[-1] > 1.0 + 1e-9
+            or np.any(np.diff(s) <= 0.0)
         ):
-            raise PlanError(f"{where}: knot_progress must be finite, strictly increasing, "
-                            f"in (0, 1]; got {np.round(s, 4).tolist()}")
+            raise PlanError(
+                f"{where}: knot_progress must be finite, strictly increasing, "
+                f"in (0, 1]; got {np.round(s, 4).tolist()}"
+            )
         if ph.knot_surfaces:
             if len(ph.knot_surfaces) != nk:
                 raise PlanError(f"{where}: {nk} knots but {len(ph.knot_surfaces)} knot_surfaces")
@@ -332,10 +344,18 @@ class Sequencer:
             for k, s in zip(ph.knots, np.asarray(ph.knot_progress, dtype=float), strict=True):
                 surf = surfaces[i]
                 cp = classify_phase(surf)
-                knots.append(_Knot(p, float(s), prev, np.asarray(k.lengths, dtype=float),
-                                   np.asarray(k.nodes, dtype=float),
-                                   task_outputs(k.nodes, params), surf,
-                                   int(cp) if cp is not None else int(ph.contact_phase)))
+                knots.append(
+                    _Knot(
+                        p,
+                        float(s),
+                        prev,
+                        np.asarray(k.lengths, dtype=float),
+                        np.asarray(k.nodes, dtype=float),
+                        task_outputs(k.nodes, params),
+                        surf,
+                        int(cp) if cp is not None else int(ph.contact_phase),
+                    )
+                )
                 prev = float(s)
                 i += 1
         self.knots: tuple[_Knot, ...] = tuple(knots)
@@ -376,8 +396,9 @@ class Sequencer:
         nodes = np.asarray(state.nodes, dtype=float)
         lengths = np.asarray(state.lengths, dtype=float)
         if nodes.shape != (N_NODES, 3) or lengths.shape != (N_MEMBERS,):
-            raise StateError(f"state nodes/lengths must be (9, 3)/(21,), "
-                             f"got {nodes.shape}/{lengths.shape}")
+            raise StateError(
+                f"state nodes/lengths must be (9, 3)/(21,), got {nodes.shape}/{lengths.shape}"
+            )
         raw = self._raw_contacts(state)
         if not self._started:
             self._contact = list(raw)
@@ -387,15 +408,27 @@ class Sequencer:
         else:
             self._debounce(raw)
         if self._finished:
-            return self._reference(nodes, lengths, advancing=False, mode=SequencerMode.FINISHED,
-                                   note="plan finished", approach=NONE4)
+            return self._reference(
+                nodes,
+                lengths,
+                advancing=False,
+                mode=SequencerMode.FINISHED,
+                note="plan finished",
+                approach=NONE4,
+            )
         cfg = self.config
         kn = self.knots[self._k]
         meas = tuple(self._contact)
-        lost = [w for w in range(N_WHEELS)
-                if self._surf_s[w] == kn.surfaces[w] != Surface.NONE and meas[w] != kn.surfaces[w]]
-        missing = [w for w in range(N_WHEELS)
-                   if kn.surfaces[w] != Surface.NONE and meas[w] != kn.surfaces[w]]
+        lost = [
+            w
+            for w in range(N_WHEELS)
+            if self._surf_s[w] == kn.surfaces[w] != Surface.NONE and meas[w] != kn.surfaces[w]
+        ]
+        missing = [
+            w
+            for w in range(N_WHEELS)
+            if kn.surfaces[w] != Surface.NONE and meas[w] != kn.surfaces[w]
+        ]
         advancing = False
         mode = SequencerMode.TRACKING
         note = ""
@@ -403,16 +436,25 @@ class Sequencer:
         if self._tau < 1.0:
             l_ref, p_ref = self._interp(self._tau)
             lag_l = float(np.max(np.abs(lengths - l_ref)))
-            lag_y = float(np.max(np.abs(task_error(nodes, task_outputs(p_ref, self.params),
-                                                   p_ref, self.params)[ARRIVAL_ROWS])))
+            lag_y = float(
+                np.max(
+                    np.abs(
+                        task_error(nodes, task_outputs(p_ref, self.params), p_ref, self.params)[
+                            ARRIVAL_ROWS
+                        ]
+                    )
+                )
+            )
             if lost:
                 mode = SequencerMode.HOLDING
                 note = "holding: support lost: " + self._describe(lost, kn.surfaces, meas)
                 for w in lost:
                     approach[w] = kn.surfaces[w]
             elif (self.gate_lengths and lag_l > cfg.lag_length_max) or lag_y > cfg.lag_task_max:
-                note = (f"reference waiting for the robot (length lag {lag_l * 1e3:.1f} mm, "
-                        f"task lag {lag_y * 1e3:.1f} mm)")
+                note = (
+                    f"reference waiting for the robot (length lag {lag_l * 1e3:.1f} mm, "
+                    f"task lag {lag_y * 1e3:.1f} mm)"
+                )
             else:
                 self._tau = min(1.0, self._tau + cfg.dt / self._T)
                 advancing = True
@@ -423,31 +465,44 @@ class Sequencer:
             err_r = float(np.linalg.norm(e[ROTATION_ROWS][:2]))  # roll and pitch
             err_yaw = abs(float(e[ROTATION_ROWS][2]))
             err_lat = abs(float(e[_COM_Y]))
-            converged = ((err_l < cfg.knot_length_tolerance or not self.gate_lengths)
-                         and err_y < cfg.knot_task_tolerance and err_r < cfg.knot_angle_tolerance
-                         and err_yaw < cfg.knot_yaw_tolerance
-                         and err_lat < cfg.knot_lateral_tolerance)
+            converged = (
+                (err_l < cfg.knot_length_tolerance or not self.gate_lengths)
+                and err_y < cfg.knot_task_tolerance
+                and err_r < cfg.knot_angle_tolerance
+                and err_yaw < cfg.knot_yaw_tolerance
+                and err_lat < cfg.knot_lateral_tolerance
+            )
             if missing:
                 mode = SequencerMode.HOLDING
-                note = (f"holding at knot {self._k}: required contact not established: "
-                        + self._describe(missing, kn.surfaces, meas))
+                note = (
+                    f"holding at knot {self._k}: required contact not established: "
+                    + self._describe(missing, kn.surfaces, meas)
+                )
                 for w in missing:
                     approach[w] = kn.surfaces[w]
             elif converged:
                 if self._k == self.n_knots - 1:
                     self._finished = True
-                    return self._reference(nodes, lengths, advancing=False,
-                                           mode=SequencerMode.FINISHED, note="plan finished",
-                                           approach=NONE4)
+                    return self._reference(
+                        nodes,
+                        lengths,
+                        advancing=False,
+                        mode=SequencerMode.FINISHED,
+                        note="plan finished",
+                        approach=NONE4,
+                    )
                 self._start_segment(self._k + 1, kn.lengths, kn.nodes, kn.surfaces)
                 self._tau = min(1.0, cfg.dt / self._T)
                 advancing = True
             else:
-                note = (f"settling at knot {self._k} (length error {err_l * 1e3:.2f} mm, task "
-                        f"error {err_y * 1e3:.1f} mm, roll/pitch {err_r:.3f} rad, yaw "
-                        f"{err_yaw:.3f} rad, lateral {err_lat * 1e3:.1f} mm)")
-        return self._reference(nodes, lengths, advancing=advancing, mode=mode, note=note,
-                               approach=tuple(approach))
+                note = (
+                    f"settling at knot {self._k} (length error {err_l * 1e3:.2f} mm, task "
+                    f"error {err_y * 1e3:.1f} mm, roll/pitch {err_r:.3f} rad, yaw "
+                    f"{err_yaw:.3f} rad, lateral {err_lat * 1e3:.1f} mm)"
+                )
+        return self._reference(
+            nodes, lengths, advancing=advancing, mode=mode, note=note, approach=tuple(approach)
+        )
 
     def reference_at(self, knot: int, tau: float, state: TrussStateSample) -> Reference:
         """Reference on segment ``knot`` at phase ``tau``, from knot-1 (benchmarks, tests).
@@ -470,12 +525,20 @@ class Sequencer:
         self._finished = False
         self._tau = float(np.clip(tau, 0.0, 1.0))
         kn = self.knots[knot]
-        approach = tuple(kn.surfaces[w] if (kn.surfaces[w] != Surface.NONE and self._tau >= 1.0
-                                            and raw[w] != kn.surfaces[w]) else Surface.NONE
-                         for w in range(N_WHEELS))
-        return self._reference(np.asarray(state.nodes, dtype=float),
-                               np.asarray(state.lengths, dtype=float), advancing=self._tau < 1.0,
-                               mode=SequencerMode.TRACKING, note="", approach=approach)
+        approach = tuple(
+            kn.surfaces[w]
+            if (kn.surfaces[w] != Surface.NONE and self._tau >= 1.0 and raw[w] != kn.surfaces[w])
+            else Surface.NONE
+            for w in range(N_WHEELS)
+        )
+        return self._reference(
+            np.asarray(state.nodes, dtype=float),
+            np.asarray(state.lengths, dtype=float),
+            advancing=self._tau < 1.0,
+            mode=SequencerMode.TRACKING,
+            note="",
+            approach=approach,
+        )
 
     # -- internals ------------------------------------------------------------------------------
 
@@ -522,28 +585,38 @@ class Sequencer:
         dl = float(np.max(np.abs(kn.lengths - self._l_s)))
         dy = float(np.max(np.abs((kn.y - self._y_s)[POSITION_ROWS])))
         dth = float(np.linalg.norm(self._rot_sk))
-        self._T = max(dl / (cfg.reference_rate_fraction * cfg.member_rate_limit),
-                      dy / cfg.reference_task_speed, dth / cfg.reference_angular_speed, cfg.dt)
+        self._T = max(
+            dl / (cfg.reference_rate_fraction * cfg.member_rate_limit),
+            dy / cfg.reference_task_speed,
+            dth / cfg.reference_angular_speed,
+            cfg.dt,
+        )
 
     def _interp(self, tau: float) -> tuple[FloatArray, FloatArray]:
         kn = self.knots[self._k]
-        return (self._l_s + tau * (kn.lengths - self._l_s),
-                self._p_s + tau * (kn.nodes - self._p_s))
+        return (
+            self._l_s + tau * (kn.lengths - self._l_s),
+            self._p_s + tau * (kn.nodes - self._p_s),
+        )
 
     def _sigma(self, meas: tuple[Surface, ...]) -> tuple[Surface, ...]:
         kn = self.knots[self._k]
         out = []
         for w in range(N_WHEELS):
             m = meas[w]
-            ok = (m != Surface.NONE and kn.surfaces[w] != Surface.NONE
-                  and m in (self._surf_s[w], kn.surfaces[w]))
+            ok = (
+                m != Surface.NONE
+                and kn.surfaces[w] != Surface.NONE
+                and m in (self._surf_s[w], kn.surfaces[w])
+            )
             out.append(m if ok else Surface.NONE)
         return tuple(out)
 
     @staticmethod
     def _describe(wheels: list[int], want: tuple[Surface, ...], meas: tuple[Surface, ...]) -> str:
-        return ", ".join(f"{WHEEL_NAMES[w]} expected on {want[w].name}, measured {meas[w].name}"
-                         for w in wheels)
+        return ", ".join(
+            f"{WHEEL_NAMES[w]} expected on {want[w].name}, measured {meas[w].name}" for w in wheels
+        )
 
     def _reference(
         self,

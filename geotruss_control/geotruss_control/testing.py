@@ -42,7 +42,9 @@ GROUND4 = PHASE_SURFACES[ContactPhase.GROUND]
 
 
 def compatible_input(
-    nodes: FloatArray, u_des: FloatArray, surfaces: tuple[Surface, ...] = GROUND4,
+    nodes: FloatArray,
+    u_des: FloatArray,
+    surfaces: tuple[Surface, ...] = GROUND4,
     params: TrussParams = DEFAULT_PARAMS,
 ) -> FloatArray:
     """Orthogonal projection of u_des (25,) onto {u : C_sigma(q) u = 0}."""
@@ -56,8 +58,13 @@ def compatible_input(
 
 
 def integrate_compatible(
-    nodes: FloatArray, lengths: FloatArray, u: FloatArray, duration: float, steps: int,
-    surfaces: tuple[Surface, ...] = GROUND4, params: TrussParams = DEFAULT_PARAMS,
+    nodes: FloatArray,
+    lengths: FloatArray,
+    u: FloatArray,
+    duration: float,
+    steps: int,
+    surfaces: tuple[Surface, ...] = GROUND4,
+    params: TrussParams = DEFAULT_PARAMS,
 ) -> tuple[FloatArray, FloatArray]:
     """Move for ``duration`` s with the compatible part of ``u`` (re-projected each step)."""
     q = np.asarray(nodes, dtype=float).copy()
@@ -81,8 +88,11 @@ def planner_knot_counts() -> tuple[int, ...]:
 
 
 def synthetic_plan(
-    seed: int = 0, scale: float = 0.012, drive: float = 0.03,
-    params: TrussParams = DEFAULT_PARAMS, knots_per_phase: tuple[int, ...] = (2, 2, 2, 2, 2),
+    seed: int = 0,
+    scale: float = 0.012,
+    drive: float = 0.03,
+    params: TrussParams = DEFAULT_PARAMS,
+    knots_per_phase: tuple[int, ...] = (2, 2, 2, 2, 2),
     planner_surfaces: bool = False,
 ) -> StepPlan:
     """A feasible five-phase flat-ground plan, primitives from the phase endpoints.
@@ -154,8 +164,9 @@ class KinematicTruss:
     def step(self, u: FloatArray, dt: float) -> None:
         u = np.asarray(u, dtype=float)
         k = input_map(self.nodes, self.surfaces, self.params).K
-        ln = np.clip(self.lengths + dt * u[:N_MEMBERS], self.params.length_min,
-                     self.params.length_max)
+        ln = np.clip(
+            self.lengths + dt * u[:N_MEMBERS], self.params.length_min, self.params.length_max
+        )
         guess = self.nodes + dt * (k @ u).reshape(9, 3)
         self.nodes = forward_kinematics(ln, guess, params=self.params, check_stroke=False).nodes
         self.lengths = member_lengths(self.nodes)
@@ -207,8 +218,9 @@ class KinematicStepTruss:
     def _gap(self, w: int, s: Surface, nodes: FloatArray | None = None) -> float:
         from geotruss_planner.truss.contact import wheel_surface_gap
 
-        return wheel_surface_gap(self.nodes if nodes is None else nodes, w, s, self.step,
-                                 self.params)
+        return wheel_surface_gap(
+            self.nodes if nodes is None else nodes, w, s, self.step, self.params
+        )
 
     def _touching(self, w: int, nodes: FloatArray | None = None) -> Surface:
         p = (self.nodes if nodes is None else nodes)[WHEEL_NODES[w]]
@@ -227,7 +239,7 @@ class KinematicStepTruss:
             trial = list(sup)
             trial[w] = Surface.NONE
             k = input_map(self.nodes, tuple(trial), self.params).K
-            v = (k @ u)[3 * WHEEL_NODES[w]: 3 * WHEEL_NODES[w] + 3]
+            v = (k @ u)[3 * WHEEL_NODES[w] : 3 * WHEEL_NODES[w] + 3]
             if float(surface_normal(sup[w]) @ v) > self.release_speed:
                 sup[w] = Surface.NONE
         return tuple(sup)
@@ -241,8 +253,9 @@ class KinematicStepTruss:
         u = np.asarray(u, dtype=float)
         sup = self._supports(u, release)
         k = input_map(self.nodes, sup, self.params).K
-        ln = np.clip(self.lengths + dt * u[:N_MEMBERS], self.params.length_min,
-                     self.params.length_max)
+        ln = np.clip(
+            self.lengths + dt * u[:N_MEMBERS], self.params.length_min, self.params.length_max
+        )
         q = (self.nodes + dt * (k @ u).reshape(9, 3)).reshape(-1)
         active = [w for w in range(N_WHEELS) if sup[w] != Surface.NONE]
         for _ in range(8):
@@ -252,7 +265,7 @@ class KinematicStepTruss:
             for w in active:
                 n = surface_normal(sup[w])
                 jr = np.zeros((1, 27))
-                jr[0, 3 * WHEEL_NODES[w]: 3 * WHEEL_NODES[w] + 3] = n
+                jr[0, 3 * WHEEL_NODES[w] : 3 * WHEEL_NODES[w] + 3] = n
                 rows_r.append(np.array([self._gap(w, sup[w], q.reshape(9, 3))]))
                 rows_j.append(0.3 * jr)
                 rows_r[-1] = 0.3 * rows_r[-1]
@@ -263,8 +276,9 @@ class KinematicStepTruss:
             q = q + step
         self.nodes = q.reshape(9, 3)
         self.lengths = member_lengths(self.nodes)
-        self.surfaces = [sup[w] if sup[w] != Surface.NONE else self._touching(w)
-                         for w in range(N_WHEELS)]
+        self.surfaces = [
+            sup[w] if sup[w] != Surface.NONE else self._touching(w) for w in range(N_WHEELS)
+        ]
         self.t += dt
 
     def state(self) -> TrussStateSample:

@@ -10,8 +10,9 @@ from geotruss_control.benchmark import main
 
 def test_benchmark_synthetic(tmp_path: Path, capsys) -> None:
     out = tmp_path / "bench.json"
-    assert main(["--synthetic", "--loop-duration", "0", "--max-time", "30",
-                 "--json", str(out)]) == 0
+    assert (
+        main(["--synthetic", "--loop-duration", "0", "--max-time", "30", "--json", str(out)]) == 0
+    )
     text = capsys.readouterr().out
     assert "PG-QP" in text and "RF-QP" in text and "PS-QP" in text
     rep = json.loads(out.read_text())

@@ -51,10 +51,13 @@ class Rig:
         self.state_pub = self.node.create_publisher(TrussState, "truss_state", 10)
         self.cmds: list[tuple[float, ActuatorCommand]] = []
         self.status: list[ControllerStatus] = []
-        self.node.create_subscription(ActuatorCommand, "actuator_command",
-                                      lambda m: self.cmds.append((time.monotonic(), m)), 10)
-        self.node.create_subscription(ControllerStatus, "controller_status",
-                                      self.status.append, 10)
+        self.node.create_subscription(
+            ActuatorCommand,
+            "actuator_command",
+            lambda m: self.cmds.append((time.monotonic(), m)),
+            10,
+        )
+        self.node.create_subscription(ControllerStatus, "controller_status", self.status.append, 10)
         self.robot = KinematicTruss(plan.nominal.nodes, plan.nominal.lengths)
         self.publishing = True
         self.last_state_stamp = 0.0
@@ -88,8 +91,9 @@ class Rig:
 
     def set_param(self, name: str, value: ParameterValue):
         assert self.param_cli.wait_for_service(timeout_sec=10.0)
-        fut = self.param_cli.call_async(SetParameters.Request(
-            parameters=[Parameter(name=name, value=value)]))
+        fut = self.param_cli.call_async(
+            SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+        )
         assert self.wait_for(fut.done, 10.0)
         return fut.result().results[0]
 
@@ -116,8 +120,9 @@ def test_controller_node(tmp_path: Path) -> None:
             assert rig.wait_for(lambda: len(rig.status) > 3, 30.0), "controller never spoke"
             assert rig.cmds[-1][1].stop and rig.status[-1].fault_code in (1, 2)
             rig.plan_pub.publish(plan_to_msg(plan))
-            assert rig.wait_for(lambda: rig.status and rig.status[-1].fault_code == 0, 10.0), \
+            assert rig.wait_for(lambda: rig.status and rig.status[-1].fault_code == 0, 10.0), (
                 rig.status[-1].fault_text
+            )
             rig.spin(1.5)
             running = [m for _, m in rig.cmds[-40:]]
             assert not any(m.stop for m in running)
@@ -139,8 +144,9 @@ def test_controller_node(tmp_path: Path) -> None:
             assert "old" in rig.status[-1].fault_text
             # resume on fresh state
             rig.publishing = True
-            assert rig.wait_for(lambda: rig.status[-1].fault_code == 0
-                                and not rig.cmds[-1][1].stop, 2.0)
+            assert rig.wait_for(
+                lambda: rig.status[-1].fault_code == 0 and not rig.cmds[-1][1].stop, 2.0
+            )
 
             # a plan of the wrong shape is rejected, the previous one kept
             bad = plan_to_msg(plan)
@@ -152,14 +158,19 @@ def test_controller_node(tmp_path: Path) -> None:
             assert not rig.cmds[-1][1].stop  # still tracking the previous plan
 
             # parameters: wrong type and out of range rejected with a reason, valid ones applied
-            r = rig.set_param("primitive_weight", ParameterValue(
-                type=ParameterType.PARAMETER_INTEGER, integer_value=1))
+            r = rig.set_param(
+                "primitive_weight",
+                ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=1),
+            )
             assert not r.successful and r.reason
-            r = rig.set_param("member_rate_limit", ParameterValue(
-                type=ParameterType.PARAMETER_DOUBLE, double_value=0.02))
+            r = rig.set_param(
+                "member_rate_limit",
+                ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.02),
+            )
             assert not r.successful and "range" in r.reason
-            r = rig.set_param("controller", ParameterValue(
-                type=ParameterType.PARAMETER_STRING, string_value="rf"))
+            r = rig.set_param(
+                "controller", ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="rf")
+            )
             assert r.successful, r.reason
             assert rig.wait_for(lambda: rig.status[-1].controller == "rf", 2.0)
             assert proc.poll() is None, "controller node died"

@@ -37,7 +37,7 @@ def _solve_displaced(q0: np.ndarray, u: np.ndarray, h: float, surfaces) -> np.nd
             target = (0.0, h * P.wheel_radius * u[21 + f.wheel], 0.0)
             for axis, tgt in zip((f.normal, f.rolling, f.lateral), target, strict=True):
                 row = np.zeros(27)
-                row[3 * f.node: 3 * f.node + 3] = axis
+                row[3 * f.node : 3 * f.node + 3] = axis
                 res.append(np.array([axis @ d - tgt]))
                 jac.append(row[None, :])
         r = np.concatenate(res)

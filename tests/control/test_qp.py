@@ -83,15 +83,20 @@ def test_every_solution_respects_every_bound(plan: StepPlan, name: str) -> None:
     for i in range(60):
         nodes, lengths = _random_state(plan, rng, near_stroke=i % 3 == 0)
         sigma = G4 if i % 2 else LIFT_FR
-        approach = (Surface.NONE, Surface.GROUND, Surface.NONE, Surface.NONE) if i % 4 == 1 \
-            else None
-        ref = _reference(plan, rng, nodes, lengths, sigma,
-                         approach if sigma == LIFT_FR else None)
+        approach = (
+            (Surface.NONE, Surface.GROUND, Surface.NONE, Surface.NONE) if i % 4 == 1 else None
+        )
+        ref = _reference(plan, rng, nodes, lengths, sigma, approach if sigma == LIFT_FR else None)
         # random previous command and feed-forward push the QP toward its limits
-        u_prev = rng.uniform(-1.5, 1.5, 25) * np.r_[np.full(21, cfg.member_rate_limit),
-                                                    np.full(4, cfg.wheel_speed_limit)]
-        ref = dataclasses.replace(ref, ydot_ff=rng.normal(scale=0.05, size=12),
-                                  l_ref=ref.l_ref + rng.normal(scale=0.01, size=21))
+        u_prev = (
+            rng.uniform(-1.5, 1.5, 25)
+            * np.r_[np.full(21, cfg.member_rate_limit), np.full(4, cfg.wheel_speed_limit)]
+        )
+        ref = dataclasses.replace(
+            ref,
+            ydot_ff=rng.normal(scale=0.05, size=12),
+            l_ref=ref.l_ref + rng.normal(scale=0.01, size=21),
+        )
         prob, _ = build_problem(nodes, lengths, ref, u_prev, cfg)
         res = ctrl.solve(prob)
         _check_solution(res, prob, cfg)
@@ -114,8 +119,9 @@ def test_fixed_dimensions_across_supports(plan: StepPlan, config: ControllerConf
         assert sup.A.shape == (N_SUPPORT_ROWS, 25) and len(sup.labels) == N_SUPPORT_ROWS
         n_support = sum(s != Surface.NONE for s in sigma)
         assert int(sup.active.sum()) == 7 * n_support  # 6 residual rows + 1 no-separation row
-        assert all(lab == "inactive" for lab, a in zip(sup.labels, sup.active, strict=True)
-                   if not a)
+        assert all(
+            lab == "inactive" for lab, a in zip(sup.labels, sup.active, strict=True) if not a
+        )
     assert sizes == {("pg", 41, 28, N_SLACK), ("rf", 41, 28, N_SLACK), ("ps", 24, 49, N_SLACK)}
 
 

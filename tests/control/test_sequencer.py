@@ -28,8 +28,9 @@ def _bad_plans(plan: StepPlan) -> dict[str, StepPlan]:
     short = Configuration(plan.phases[0].knots[0].nodes, plan.phases[0].knots[0].lengths)
     object.__setattr__(short, "lengths", np.zeros(20))
     far = Configuration(plan.phases[1].knots[0].nodes, plan.phases[1].knots[0].lengths + 0.2)
-    moved = Configuration(plan.phases[1].knots[0].nodes + 0.0,
-                          plan.phases[1].knots[0].lengths + 0.005)
+    moved = Configuration(
+        plan.phases[1].knots[0].nodes + 0.0, plan.phases[1].knots[0].lengths + 0.005
+    )
     return {
         "four phases": dataclasses.replace(plan, phases=plan.phases[:4]),
         "progress length": _with_phase(plan, 0, knot_progress=np.array([1.0])),
