@@ -3,6 +3,8 @@ name the dead node; bad input exits non-zero with a message naming the problem."
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
 import signal
 import sys
@@ -105,10 +107,17 @@ def test_sigkill_of_the_launcher_takes_the_nodes_down(spawn, ros_env) -> None:
     la.wait_output("listener: ready", timeout=30)
     la.wait_output("talker: ready", timeout=30)
     pids = _pids(la.text())
-    pids.pop("child", None)     # the talker's own child is the talker's business here
+    child = pids.pop("child", None)  # the talker's own child is the talker's business here
     la.p.send_signal(signal.SIGKILL)
     la.wait(timeout=10)
-    wait_for(lambda: not any(alive(p) for p in pids.values()), 15, "nodes to exit", la.log)
+    try:
+        wait_for(lambda: not any(alive(p) for p in pids.values()), 15, "nodes to exit", la.log)
+    finally:  # nobody is left to empty the talker's process group: do it here
+        for pgid in pids.values():
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pgid, signal.SIGKILL)
+        if child is not None:
+            wait_for(lambda: not alive(child), 10, "the talker's child to exit")
 
 
 # --- bad input ------------------------------------------------------------------------------------
