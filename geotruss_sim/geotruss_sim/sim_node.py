@@ -179,8 +179,11 @@ class SimNode(LifecycleNode):
         self._truth_pub = self.create_publisher(TrussState, "/sim/truth", 10)
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         self._diag_pub = self.create_publisher(Float64MultiArray, "/sim/diagnostics", 10)
+        # use_global_arguments=False: a command-line "-r __node:=NAME" renames every node of a
+        # process; the helper node keeps its own name (and ignores command-line remaps)
         self._io: Any = rclpy.create_node(f"{self.get_name()}_io", context=self.context,
-                                     start_parameter_services=False, enable_rosout=False)
+                                          start_parameter_services=False, enable_rosout=False,
+                                          use_global_arguments=False)  # fmt: skip
         self._cmd_taker = _Taker(self._io, ActuatorCommand, "/actuator_command")
         self._entities = [
             self._state_pub, self._truth_pub, self._clock_pub, self._diag_pub,

@@ -28,7 +28,7 @@ def _result(proc: Proc) -> dict:
 def test_commands_and_states_cross_processes(
     sim_ros_env: dict[str, str], sim_spawn: Callable[..., Proc]
 ) -> None:
-    sim = sim_spawn("sim", [SIM, "--ros-args", "-p", "wait_for_plan:=false",
+    sim = sim_spawn("sim", [SIM, "--ros-args", "-r", "__node:=sim", "-p", "wait_for_plan:=false",
                             "-p", "lockstep_timeout_s:=0.05", "-p", "status_period_s:=0.0"],
                     sim_ros_env)  # fmt: skip
     client = sim_spawn("client", [sys.executable, str(NODES / "sim_client.py"), "commands"],
