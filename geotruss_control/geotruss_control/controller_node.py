@@ -20,6 +20,7 @@ Message <-> core conversions are :mod:`geotruss_planner.conversions`.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections import deque
 from typing import Any
@@ -213,8 +214,42 @@ class ControllerNode(Node):
         }
 
 
+def requested_priority(argv: list[str]) -> int:
+    """sched_priority as the node will read it from ``--ros-args`` (params files, then ``-p``).
+
+    Read before ``rclpy.init`` so that SCHED_FIFO is set before the middleware starts its
+    threads: they inherit it, and incoming /truss_state is not delayed by a starved DDS thread.
+    Returns 0 when absent or unreadable (the node itself reports bad parameters).
+    """
+    from geotruss_planner.params import params_for_node
+
+    name, files, prio = "controller", [], None
+    for i, a in enumerate(argv):
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a == "--params-file" and nxt:
+            files.append(nxt)
+        elif a in ("-r", "--remap") and nxt.startswith("__node:="):
+            name = nxt.split(":=", 1)[1]
+        elif a in ("-p", "--param") and nxt.startswith("sched_priority:="):
+            prio = nxt.split(":=", 1)[1]
+    try:
+        if prio is None and files:
+            values, _ = params_for_node(files, name, require_match=False)
+            prio = values.get("sched_priority", 0)
+        p = int(prio or 0)
+    except (ParamError, ValueError, TypeError):
+        return 0
+    return p if 0 < p <= 99 else 0
+
+
 def main(args: list[str] | None = None) -> int:
     rosenv.apply_for_node()
+    prio = requested_priority(list(sys.argv if args is None else args))
+    if prio > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        except (PermissionError, OSError) as err:
+            print(f"geotruss-controller-node: SCHED_FIFO {prio} not permitted ({err})", flush=True)
     rclpy.init(args=args)
     node = None
     try:
