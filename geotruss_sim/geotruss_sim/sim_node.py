@@ -36,6 +36,11 @@ So a controller on sim time (a 50 Hz timer on /clock) is never outrun, however f
 machine is; ``real_time_factor`` > 0 additionally caps the speed (0 = as fast as possible).
 With ``wait_for_plan`` the clock stands still until the first plan arrives.
 
+``pipelined`` (lockstep only) overlaps the controller's computation with the physics step: the
+state at t_k goes out, the sim steps [t_k, t_k+1] with the command that answered the state at
+t_k-1, then waits for the answer to t_k.  The controller then acts with one period (20 ms) of
+actuation delay, as on the CAN bus, and the loop runs up to a third faster on two cores.
+
 A MuJoCo instability (bad acceleration, NaN) is fatal: the node logs it and exits with code 3.
 """
 
@@ -399,6 +404,7 @@ class SimNode(LifecycleNode):
         last_status = time.monotonic()
         k = 0
         waited, periods = 0.0, 0
+        published = False  # a state went out that a pipelined command answers
         while rclpy.ok():
             sim = self._sim
             if not self._active or sim is None:
@@ -418,16 +424,29 @@ class SimNode(LifecycleNode):
                     self._publish(sim)
                     self._sleep_until(executor, time.monotonic() + PAUSED_REPUBLISH_S)
                     sim0 = -1.0
+                    published = False
                     continue
-                self._cmd_new = False
-                self._publish(sim)
-                if self._values["lockstep"]:
+                lockstep = bool(self._values["lockstep"])
+                pipelined = bool(self._values["pipelined"])
+                if lockstep and pipelined and published:
+                    # the answer to the state published last period (computed while we stepped)
                     w0 = time.monotonic()
                     self._wait_command(w0 + float(self._values["lockstep_timeout_s"]))
                     waited += time.monotonic() - w0
-                else:
+                self._cmd_new = False
+                if pipelined:
+                    cmd = self._command_now(sim)
+                self._publish(sim)
+                published = True
+                if lockstep and not pipelined:
+                    w0 = time.monotonic()
+                    self._wait_command(w0 + float(self._values["lockstep_timeout_s"]))
+                    waited += time.monotonic() - w0
+                elif not lockstep:
                     self._poll_commands()
-                sim.step(self._command_now(sim), 1.0 / float(self._values["publish_rate_hz"]))
+                if not pipelined:
+                    cmd = self._command_now(sim)
+                sim.step(cmd, 1.0 / float(self._values["publish_rate_hz"]))
                 periods += 1
             except SimError as err:
                 what = "unstable" if isinstance(err, SimInstabilityError) else "error"

@@ -27,6 +27,8 @@ SCHEMA = Schema(
                                  description="/truss_state and /clock rate in sim time"),
         "lockstep": Param(bool, True, description="after publishing a state, wait for the "
                           "next /actuator_command before stepping on"),
+        "pipelined": Param(bool, False, description="lockstep with one period of actuation "
+                           "delay: step while the controller computes (faster on 2 cores)"),
         "lockstep_timeout_s": Param(float, 0.5, min=0.001, max=30.0, unit="s",
                                     description="wall time to wait for a command (lockstep)"),
         "command_timeout_s": Param(float, 0.1, min=0.001, max=10.0, unit="s",

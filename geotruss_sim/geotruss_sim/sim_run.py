@@ -134,7 +134,8 @@ class _Supervisor(launcher.Supervisor):
 
 
 def build_graph(
-    scenario: Scenario, controller: str, mcap: Path, rtf: float, graph_file: Path | None = None
+    scenario: Scenario, controller: str, mcap: Path, rtf: float, graph_file: Path | None = None,
+    pipelined: bool = False,
 ) -> launcher.Graph:
     """The ``sim`` graph with this run's parameters on each node."""
     gf = graph_file or launcher.default_graph_file()
@@ -152,7 +153,7 @@ def build_graph(
         if spec.name == "sim":
             p.update({"scenario": scenario.name if in_file else "source",
                       "height": 0.0 if in_file else float(scenario.height),
-                      "wait_for_plan": True, "lockstep": True,
+                      "wait_for_plan": True, "lockstep": True, "pipelined": bool(pipelined),
                       "real_time_factor": float(rtf)})  # fmt: skip
         elif spec.name == "controller":
             p["controller"] = controller
@@ -564,6 +565,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--real-time-factor", type=float, default=0.0,
                     help="cap on sim speed (0 = as fast as the controller keeps up)")
     ap.add_argument("--render-fps", type=float, default=5.0, help="animation frame rate")
+    ap.add_argument("--pipelined", action="store_true",
+                    help="the sim steps while the controller computes (one period of actuation "
+                    "delay, as on the CAN bus; faster on two cores)")
     return ap
 
 
@@ -589,7 +593,8 @@ def main(argv: list[str] | None = None) -> int:
     log(f"scenario '{scenario.name}' (H={scenario.height:.3f} m), controller {args.controller}; "
         f"run directory {out_dir}")  # fmt: skip
     try:
-        graph = build_graph(scenario, args.controller, mcap, args.real_time_factor)
+        graph = build_graph(scenario, args.controller, mcap, args.real_time_factor,
+                            pipelined=args.pipelined)
     except launcher.GraphError as err:
         log(f"error: {err}")
         return EXIT_BAD_INPUT

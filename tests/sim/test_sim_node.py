@@ -25,10 +25,12 @@ def _result(proc: Proc) -> dict:
     return json.loads(line[-1][len("RESULT "):])
 
 
+@pytest.mark.parametrize("pipelined", [False, True])
 def test_commands_and_states_cross_processes(
-    sim_ros_env: dict[str, str], sim_spawn: Callable[..., Proc]
+    sim_ros_env: dict[str, str], sim_spawn: Callable[..., Proc], pipelined: bool
 ) -> None:
     sim = sim_spawn("sim", [SIM, "--ros-args", "-r", "__node:=sim", "-p", "wait_for_plan:=false",
+                            "-p", f"pipelined:={str(pipelined).lower()}",
                             "-p", "lockstep_timeout_s:=0.05", "-p", "status_period_s:=0.0"],
                     sim_ros_env)  # fmt: skip
     client = sim_spawn("client", [sys.executable, str(NODES / "sim_client.py"), "commands"],
