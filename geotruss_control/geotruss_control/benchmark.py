@@ -30,6 +30,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import gc  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import signal  # noqa: E402
@@ -169,7 +170,33 @@ def recorded_traversal(path: Path, plan: StepPlan, cfg: ControllerConfig) -> Tra
 # --- solve-time comparison ---------------------------------------------------------------------
 
 
-def time_controllers(plan: StepPlan, cfg: ControllerConfig, tr: Traversal) -> dict[str, Any]:
+def time_controllers(
+    plan: StepPlan, cfg: ControllerConfig, tr: Traversal, pace: bool = False, rt_priority: int = 0
+) -> dict[str, Any]:
+    """Solve every kept cycle with the three controllers (interleaved).
+
+    ``pace``: start each cycle on a ``cfg.dt`` grid, as the node does (otherwise back to back);
+    ``rt_priority`` > 0: run this thread SCHED_FIFO meanwhile (as the node with sched_priority).
+    """
+    if rt_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+        except (PermissionError, OSError) as err:
+            print(f"  (SCHED_FIFO {rt_priority} not permitted: {err})")
+            rt_priority = 0
+    gc.collect()
+    gc.freeze()  # the kept traversal is large: keep its objects out of the collector's scans
+    try:
+        return _time_controllers(plan, cfg, tr, pace)
+    finally:
+        gc.unfreeze()
+        if rt_priority > 0:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def _time_controllers(
+    plan: StepPlan, cfg: ControllerConfig, tr: Traversal, pace: bool
+) -> dict[str, Any]:
     proj = primitive_projector(plan.primitives)
     ctrls = {c: make_controller(c, cfg.replace(controller=c), plan.primitives) for c in ORDER}
     u_prev = {c: np.zeros(25) for c in ORDER}
@@ -178,7 +205,11 @@ def time_controllers(plan: StepPlan, cfg: ControllerConfig, tr: Traversal) -> di
             "sat": [], "ep": [], "e": []} for c in ORDER
     }  # fmt: skip
     failures = {c: 0 for c in ORDER}
+    t_next = time.perf_counter()
     for st, ref in zip(tr.states, tr.refs, strict=True):
+        if pace:
+            t_next += cfg.dt
+            time.sleep(max(0.0, t_next - time.perf_counter()))
         for c in ORDER:
             try:
                 prob, _ = build_problem(st.nodes, st.lengths, ref, u_prev[c], ctrls[c].config)
@@ -392,8 +423,22 @@ def solve_benchmark(
     if not tr.states:
         print("no states to time")
         return 1
-    print("\nQP solve times over the traversal (same states and references, interleaved):")
-    res = time_controllers(plan, cfg, tr)
+    if args.save_states is not None:
+        np.savez_compressed(
+            args.save_states,
+            nodes=np.array([st.nodes for st in tr.states]),
+            lengths=np.array([st.lengths for st in tr.states]),
+            wheel_surface=np.array([st.wheel_surface for st in tr.states]),
+            wheel_contact=np.array([st.wheel_contact for st in tr.states]),
+        )
+        print(f"saved the traversal's states to {args.save_states}")
+    print(
+        "\nQP solve times over the traversal (same states and references, interleaved"
+        + (", paced at the control rate" if args.pace else "")
+        + (f", SCHED_FIFO {args.rt_priority}" if args.rt_priority else "")
+        + "):"
+    )
+    res = time_controllers(plan, cfg, tr, args.pace, args.rt_priority)
     print_solve_table(res)
     report["solve"] = res
     if args.baselines_closed_loop:
@@ -428,6 +473,9 @@ def main(argv: list[str] | None = None) -> int:
         help="recorded states (.npz) instead of the closed-loop kinematic traversal",
     )
     ap.add_argument(
+        "--save-states", type=Path, help="write the traversal's states (.npz, --states format)"
+    )
+    ap.add_argument(
         "--noise",
         type=float,
         default=0.0,
@@ -448,6 +496,17 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=None,
         help="run the node with this SCHED_FIFO priority (default: the config's)",
+    )
+    ap.add_argument(
+        "--pace",
+        action="store_true",
+        help="replay the solve-time cycles on the control-rate grid (as the node)",
+    )
+    ap.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority of the solve-time replay (0 = normal)",
     )
     ap.add_argument("--skip-solve", action="store_true", help="only the node loop timing")
     ap.add_argument(

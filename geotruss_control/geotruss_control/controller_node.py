@@ -19,6 +19,7 @@ Message <-> core conversions are :mod:`geotruss_planner.conversions`.
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import time
@@ -254,6 +255,8 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = ControllerNode()
+        gc.collect()
+        gc.freeze()  # start-up objects (rclpy, numpy, proxsuite) never rescanned by the GC
         rclpy.spin(node)
     except ParamError as err:
         print(f"geotruss-controller-node: {err}", flush=True)
