@@ -29,7 +29,13 @@ from ..truss.geometry import (
 )
 from ..truss.morphology import MembershipResult, check_membership
 from ..truss.outcomes import PHASE_SEGMENTS, PHASES, KnotSpec, phase_knots, start_nodes
-from ..truss.phase_solve import ConfigProblem, ConfigSolution, SolveStats, solve_configuration
+from ..truss.phase_solve import (
+    BETA_REQUIRED,
+    ConfigProblem,
+    ConfigSolution,
+    SolveStats,
+    solve_configuration,
+)
 from ..types import Configuration, PhasePlan, PlanStats, StepPlan
 
 RECOMPUTE_POLICIES = ("auto", "never", "always")
@@ -158,9 +164,28 @@ def _check(sol: ConfigSolution, spec: KnotSpec, step: Step, opt: PlannerOptions,
                             force_limit=opt.force_limit, friction=opt.friction)  # fmt: skip
 
 
+#: Support margin: every supporting wheel carries at least this fraction of the weight in the
+#: planned equilibrium (the sim tipped over the diagonal of a three-wheel support without it).
+SUPPORT_MARGIN = 0.08
+
+
+def _min_normal(params: TrussParams) -> float:
+    return SUPPORT_MARGIN * params.total_mass * params.gravity
+
+
+def _load_cap(spec: KnotSpec, params: TrussParams) -> FloatArray | None:
+    """Normal-force caps [N] of a weight-shift knot (None when no wheel is being unloaded)."""
+    if spec.unload is None:
+        return None
+    caps = np.full(N_WHEELS, np.inf)
+    wheel, frac = spec.unload
+    caps[wheel] = frac * BETA_REQUIRED * params.total_mass * params.gravity
+    return caps
+
+
 def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: FloatArray,
                     l_start: FloatArray, l_nom: FloatArray, height: float,
-                    opt: PlannerOptions) -> ConfigProblem:  # fmt: skip
+                    opt: PlannerOptions, params: TrussParams) -> ConfigProblem:  # fmt: skip
     """eq. source_solve for one knot: targets y*(H), l_ref = l_nom (or the restoration blend)."""
     if spec.length_blend is None:
         l_ref, lam = l_nom, opt.lam
@@ -171,7 +196,8 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         surfaces=spec.surfaces, targets=spec.targets, height=height, wall_x=opt.wall_x,
         q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
         eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
-        force_limit=opt.force_limit, friction=opt.friction,
+        force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
+        min_normal=_min_normal(params),
     )  # fmt: skip
 
 
@@ -185,7 +211,7 @@ def _solve_continued(
     """Solve a knot from the current configuration; if IPOPT fails, bisect the step: solve the
     half-way targets first and continue from there (adaptive continuation).  The intermediate
     solves are not knots, but their cost is counted."""
-    prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt)
+    prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
     init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
     sol = solve_configuration(prob, init, warm=False, params=params)
     if sol.success or depth >= MAX_BISECTIONS or not spec.targets:
@@ -330,6 +356,7 @@ def _project_phase(
                 fixed_y=_fixed_y(cur_nodes, spec.surfaces), eps_y=opt.eps_y,
                 w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
                 force_limit=opt.force_limit, friction=opt.friction,
+                load_cap=_load_cap(spec, params), min_normal=_min_normal(params),
             )  # fmt: skip
             sol = solve_configuration(prob, ref, warm=True, params=params)
             stats = stats + sol.stats

@@ -65,6 +65,20 @@ def support_inequalities(
     return out
 
 
+FOLD_MARGIN = 0.15  # m: each triangle's centroid stays this far ahead of the next one (in x)
+
+
+def shape_inequalities(pos: Any) -> list[tuple[str, Any]]:
+    """No folding: the front, middle and rear triangles keep their order along the direction of
+    travel.  Closure alone admits mirror-folded branches (a cell flipped through its shared
+    triangle) that a continuation can jump to; they are not the robot's morphology."""
+    cx = [(pos[3 * k, 0] + pos[3 * k + 1, 0] + pos[3 * k + 2, 0]) / 3.0 for k in range(3)]
+    return [
+        ("front cell ahead of middle", cx[0] - cx[1] - FOLD_MARGIN),
+        ("middle cell ahead of rear", cx[1] - cx[2] - FOLD_MARGIN),
+    ]
+
+
 def clearance_inequalities(
     pos: Any, surfaces: tuple[Surface, ...], height: Any, wall_x: Any, r: float,
     fmax: Callable[[Any, Any], Any],

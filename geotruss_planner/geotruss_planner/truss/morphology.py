@@ -11,7 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .constraints import clearance_inequalities, contact_equalities, support_inequalities
+from .constraints import (
+    clearance_inequalities,
+    contact_equalities,
+    shape_inequalities,
+    support_inequalities,
+)
 from .contact import Step, Surface
 from .geometry import DEFAULT_PARAMS, N_MEMBERS, FloatArray, TrussModelError, TrussParams
 from .kinematics import as_nodes, closure_residual, rigidity_rank
@@ -89,7 +94,7 @@ def check_membership(
     for label, v in ceq:
         if abs(float(v)) > CONTACT_TOL:
             viol.append(Violation("contact", CONTACT_TOL - abs(float(v)), "m", label))
-    ineq = support_inequalities(p, surfaces, step.height, step.wall_x, r)
+    ineq = support_inequalities(p, surfaces, step.height, step.wall_x, r) + shape_inequalities(p)
     ineq += clearance_inequalities(p, surfaces, step.height, step.wall_x, r, np.maximum)
     dmin = min(float(v) for _, v in ineq)
     worst = min(ineq, key=lambda lv: float(lv[1]))

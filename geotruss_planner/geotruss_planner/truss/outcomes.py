@@ -27,10 +27,15 @@ from .contact import ContactPhase, Surface
 from .geometry import DEFAULT_PARAMS, FL, FR, MB, RL, RR, WHEEL_NODES, FloatArray, TrussParams
 from .phase_solve import PointTarget
 
+#: Seat distance of the rear wheels, in wheel radii past the edge.  Seating them further
+#: (1.0-2.5 r) was tried: it did not extend the feasible range (the lift over the edge fails).
+REAR_SEAT = 0.6
+UNLOAD_FRACTIONS = (0.15, 0.08, 0.03)  # load caps (fraction of the weight) before a lift
 START_GAP = 0.005  # m between a front wheel rim and the wall at the start
 LIFT_CLEARANCE = 0.03  # m between a lifted wheel rim and the top surface while it passes over
 LIFT_BACKOFF = 0.01  # m a lifted wheel moves away from the wall before rising
 SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the edge
+REAR_APPROACH_GAP = 0.005  # m between a rear wheel rim and the wall at the end of P3
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 MB_BEYOND_EDGE = 0.05  # m past the edge the middle bottom node reaches at the end of P3
 
@@ -55,6 +60,8 @@ class KnotSpec:
     surfaces: tuple[Surface, Surface, Surface, Surface]
     targets: tuple[PointTarget, ...]
     length_blend: float | None = None
+    #: (wheel, fraction): that supporting wheel carries at most this fraction of the weight
+    unload: tuple[int, float] | None = None
 
 
 def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
@@ -68,7 +75,7 @@ def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArr
 
 def _lift(
     wheel: int, start: FloatArray, base: tuple[Surface, ...], height: float, wall_x: float,
-    params: TrussParams, s0: float, s1: float,
+    params: TrussParams, s0: float, s1: float, seat: float = 0.0,
 ) -> list[KnotSpec]:  # fmt: skip
     """Knots that lift one wheel from ``start`` (3,) over the edge onto the top."""
     r = params.wheel_radius
@@ -76,19 +83,26 @@ def _lift(
     x0 = min(float(start[0]), wall_x - r) - LIFT_BACKOFF
     z0 = float(start[2])
     zc = height + r + LIFT_CLEARANCE
-    x1 = wall_x + SEAT_BEYOND_EDGE * r
+    x1 = wall_x + (seat or SEAT_BEYOND_EDGE) * r
     way = [
-        (float(start[0]), z0),  # weight shift: wheel unloaded in place
+        (float(start[0]), z0),  # wheel unloaded in place (the weight has moved off it)
         (x0, 0.5 * (z0 + zc)),
         (x0, zc),
         (0.5 * (x0 + x1), zc),
         (x1, zc),
         (x1, height + r),  # seated
     ]
-    s = np.linspace(s0, s1, len(way) + 1)[1:]
+    n_shift = len(UNLOAD_FRACTIONS)
+    s = np.linspace(s0, s1, n_shift + len(way) + 1)[1:]
     lifted = tuple(N if w == wheel else base[w] for w in range(4))
     seated = tuple(T if w == wheel else base[w] for w in range(4))
     out = []
+    # weight shift: the wheel keeps its contact while its load is capped ever lower, so the
+    # continuation moves the centre of mass over the other three wheels gradually
+    hold = (PointTarget(node, 0, float(start[0])), PointTarget(node, 2, z0))
+    for k, frac in enumerate(UNLOAD_FRACTIONS):
+        out.append(KnotSpec(float(s[k]), base, hold, unload=(wheel, frac)))  # type: ignore[arg-type]
+    s = s[n_shift:]
     for k, (x, z) in enumerate(way):
         surf = seated if k == len(way) - 1 else lifted
         out.append(KnotSpec(float(s[k]), surf, (PointTarget(node, 0, x), PointTarget(node, 2, z))))  # type: ignore[arg-type]
@@ -107,6 +121,7 @@ def phase_knots(
     """Knot specifications of ``segment`` of phase ``phase`` (0..4), starting from the
     configuration ``prev_nodes`` (9, 3) reached before it."""
     p = np.asarray(prev_nodes, dtype=float).reshape(9, 3)
+    r = params.wheel_radius
     if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < PHASE_SEGMENTS[phase]:
         raise ValueError(f"no segment {segment} in phase {phase}")
     if phase == 0:
@@ -115,17 +130,26 @@ def phase_knots(
         return _lift(0, p[FL], (G, T, G, G), height, wall_x, params, 0.0, 1.0)
     if phase == 2:
         x0, z0 = float(p[MB, 0]), float(p[MB, 2])
-        zc = height + MB_ELEVATION
+        zc = max(z0, height + MB_ELEVATION)  # raise MB, never push it down
         x1 = wall_x + MB_BEYOND_EDGE
         way = ((x0, 0.5 * (z0 + zc)), (x0, zc), (0.5 * (x0 + x1), zc), (x1, zc))
-        return [
+        out = [
             KnotSpec(s, (T, T, G, G), (PointTarget(MB, 0, x), PointTarget(MB, 2, z)))
-            for s, (x, z) in zip((0.25, 0.5, 0.75, 1.0), way, strict=True)
+            for s, (x, z) in zip((0.15, 0.3, 0.45, 0.6), way, strict=True)
         ]
+        # then roll on until the rear wheels are at the wall: the centre of mass is now over
+        # the top, where the three-wheel supports of P4 can hold it
+        xr0 = 0.5 * (p[RL, 0] + p[RR, 0])
+        xr1 = wall_x - r - REAR_APPROACH_GAP
+        for s in (0.7, 0.8, 0.9, 1.0):
+            b = (s - 0.6) / 0.4
+            x = (1 - b) * xr0 + b * xr1
+            out.append(KnotSpec(s, (T, T, G, G), (PointTarget(RL, 0, x), PointTarget(RR, 0, x))))
+        return out
     if phase == 3:
         if segment == 0:
-            return _lift(3, p[RR], (T, T, G, G), height, wall_x, params, 0.0, 0.5)
-        return _lift(2, p[RL], (T, T, G, T), height, wall_x, params, 0.5, 1.0)
+            return _lift(3, p[RR], (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT)
+        return _lift(2, p[RL], (T, T, G, T), height, wall_x, params, 0.5, 1.0, REAR_SEAT)
     return [KnotSpec(s, (T, T, T, T), (), s) for s in (0.25, 0.5, 0.75, 1.0)]
 
 

@@ -31,6 +31,7 @@ import numpy as np
 from .constraints import (
     clearance_inequalities,
     contact_equalities,
+    shape_inequalities,
     smooth_max_conservative,
     support_inequalities,
 )
@@ -71,6 +72,10 @@ class ConfigProblem:
     [m].  q_ref (27,), l_ref (21,): regularisation references.  fixed_y: (4,) lateral position
     each supporting wheel keeps [m] (NaN = free).  eps_y: inf-norm bound on target error [m]
     (inf = none).  Weights w_y, lam, mu_q.  beta_req, force_limit [N], friction [-].
+    load_cap: (4,) largest normal force each supporting wheel may carry at beta_req [N]
+    (inf = no cap); used to unload a wheel gradually before it is lifted.  min_normal: smallest
+    normal force every uncapped supporting wheel must carry [N]: a support margin, so that a
+    three-wheel support does not balance on the diagonal of its other two wheels.
     """
 
     surfaces: tuple[Surface, Surface, Surface, Surface]
@@ -87,6 +92,14 @@ class ConfigProblem:
     beta_req: float = BETA_REQUIRED
     force_limit: float = DEFAULT_PARAMS.member_force_max
     friction: float = DEFAULT_PARAMS.friction
+    load_cap: FloatArray | None = None
+    min_normal: float = 0.0
+
+    def caps(self) -> FloatArray:
+        """load_cap as a (4,) array (inf where uncapped)."""
+        if self.load_cap is None:
+            return np.full(N_WHEELS, np.inf)
+        return np.asarray(self.load_cap, dtype=float)
 
     def structure(self) -> tuple[Any, ...]:
         """Key of the symbolic structure (what a compiled solver depends on)."""
@@ -95,6 +108,7 @@ class ConfigProblem:
             tuple((t.node, t.axis) for t in self.targets),
             tuple(bool(np.isfinite(v)) for v in self.fixed_y),
             bool(np.isfinite(self.eps_y)),
+            tuple(bool(np.isfinite(v)) for v in self.caps()),
         )
 
 
@@ -179,7 +193,9 @@ class _CompiledProblem:
         yfix = ca.SX.sym("yfix", N_WHEELS)
         wy, lam, muq = ca.SX.sym("wy"), ca.SX.sym("lam"), ca.SX.sym("muq")
         beta, fmax, mu, eps = ca.SX.sym("beta"), ca.SX.sym("fmax"), ca.SX.sym("mu"), ca.SX.sym("e")
-        p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps)
+        caps, fmin = ca.SX.sym("caps", N_WHEELS), ca.SX.sym("fmin")
+        p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps, caps,
+                       fmin)  # fmt: skip
         self.n_targets = nt
         self.active = active
         r = params.wheel_radius
@@ -210,6 +226,8 @@ class _CompiledProblem:
                 eq(pos[WHEEL_NODES[w], 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
+        for _, expr in shape_inequalities(pos):
+            ge(expr)
         smax = lambda a, b: smooth_max_conservative(a, b, ca.sqrt)  # noqa: E731
         for _, expr in clearance_inequalities(pos, prob.surfaces, h, wall, r, smax):
             ge(expr)
@@ -235,6 +253,16 @@ class _CompiledProblem:
                 )
         for n in range(N_NODES):
             eq(force[n].T + beta * ca.DM(wg[3 * n : 3 * n + 3]))
+        # load caps: each generator has a unit normal component, so the sum is the normal force
+        capped = prob.caps()
+        for k, w in enumerate(active):
+            normal = ca.sum1(cw[k * N_FACETS : (k + 1) * N_FACETS])
+            if np.isfinite(capped[w]):
+                g.append(caps[w] - normal)
+            else:
+                g.append(normal - fmin)
+            lbg.append(0.0)
+            ubg.append(ca.inf)
         # target error and optional eps bound
         yerr = ca.vertcat(*[pos[t.node, t.axis] for t in prob.targets]) - ystar if nt else ca.SX()
         if np.isfinite(prob.eps_y) and nt:
@@ -291,6 +319,8 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
             np.asarray(prob.l_ref, float),
             yfix,
             [prob.w_y, prob.lam, prob.mu_q, prob.beta_req, prob.force_limit, prob.friction, eps],
+            np.where(np.isfinite(prob.caps()), prob.caps(), 0.0),
+            [prob.min_normal],
         ]
     )
 
