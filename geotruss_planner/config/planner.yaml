@@ -14,4 +14,3 @@ planner:
     member_force_limit: 54.0   # N
     friction: 0.8
     compare_full: false        # also run Full for every request (for accounting)
-    publish_period_s: 1.0      # s

@@ -7,7 +7,6 @@ field, so a malformed message is rejected with a reason instead of reaching a so
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -45,8 +44,10 @@ def stamp_to_seconds(stamp: Time) -> float:
 
 def seconds_to_stamp(t: float) -> Time:
     """Seconds to builtin_interfaces/Time (t >= 0)."""
-    sec = int(math.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    ns = int(round(t * 1e9))
+    if ns < 0:
+        raise ConversionError(f"stamp must be >= 0 s, got {t}")
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def _array(name: str, values: Any, n: int) -> np.ndarray:

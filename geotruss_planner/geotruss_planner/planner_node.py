@@ -1,4 +1,5 @@
-"""Planner node: serves /plan_step and publishes the latest plan on /step_plan (latched).
+"""Planner node: serves /plan_step and publishes each new plan once on /step_plan (latched:
+transient-local durability hands the latest plan to late subscribers, so it is never re-sent).
 
 The node declares its parameters (config/planner.yaml), computes the source plan on start in
 a worker thread, and answers requests from a reentrant callback group on a multi-threaded
@@ -10,7 +11,7 @@ from __future__ import annotations
 import threading
 
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -34,12 +35,9 @@ class PlannerNode(Node):
         self._values = SCHEMA.declare(self)
         self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
         self._cache = PlanCache()
-        self._latest: StepPlanMsg | None = None
         self._pub = self.create_publisher(StepPlanMsg, "step_plan", LATCHED)
         self.create_service(PlanStep, "plan_step", self._on_request,
                             callback_group=ReentrantCallbackGroup())  # fmt: skip
-        self.create_timer(float(self._values["publish_period_s"]), self._republish,
-                          callback_group=MutuallyExclusiveCallbackGroup())  # fmt: skip
         self._ready = threading.Event()
         threading.Thread(target=self._solve_source, daemon=True).start()
 
@@ -81,7 +79,6 @@ class PlannerNode(Node):
             msg.header.frame_id = "world"
             resp.plan = msg
             if res.success:
-                self._latest = msg
                 self._pub.publish(msg)
         text = f"plan_step(target={req.target_height!r}): {res.message} ({res.time_s:.2f} s)"
         if res.success:  # rclpy forbids one call site logging at two severities
@@ -89,10 +86,6 @@ class PlannerNode(Node):
         else:
             self.get_logger().warning(text)
         return resp
-
-    def _republish(self) -> None:
-        if self._latest is not None:
-            self._pub.publish(self._latest)
 
 
 def main(args: list[str] | None = None) -> int:

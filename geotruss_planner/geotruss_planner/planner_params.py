@@ -28,9 +28,7 @@ SCHEMA = Schema(
                                     description="member axial force limit in beta*"),
         "friction": Param(float, 0.8, min=0.05, max=3.0, description="friction coefficient"),
         "compare_full": Param(bool, False, description="also run Full for every request"),
-        "publish_period_s": Param(float, 1.0, min=0.05, max=60.0, unit="s",
-                                  description="re-publish the latest plan at this period"),
-    },
+},
 )  # fmt: skip
 
 

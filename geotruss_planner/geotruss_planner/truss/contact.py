@@ -205,7 +205,9 @@ def classify_phase(surfaces: tuple[Surface, ...]) -> ContactPhase | None:
     """Support phase matching a wheel-surface assignment, or None if it is none of the five.
 
     A wheel touching nothing (lifted) takes the surface of its axle partner, so a phase is
-    recognised while one wheel of an axle is in the air.
+    recognised while one wheel of an axle is in the air.  An axle in transition (one wheel on
+    the top, the other on the ground or the wall) counts as that axle's wall phase: the front
+    axle engaging the step is FRONT_WALL, the rear axle recovering is REAR_WALL.
     """
     s = list(surfaces)
     for a, b in ((0, 1), (2, 3)):
@@ -213,6 +215,11 @@ def classify_phase(surfaces: tuple[Surface, ...]) -> ContactPhase | None:
             s[a] = s[b]
         if s[b] == Surface.NONE:
             s[b] = s[a]
+    front, rear = {s[0], s[1]}, {s[2], s[3]}
+    if len(front) == 2 and Surface.TOP in front and rear <= {Surface.GROUND, Surface.WALL}:
+        return ContactPhase.FRONT_WALL
+    if front == {Surface.TOP} and len(rear) == 2 and Surface.TOP in rear:
+        return ContactPhase.REAR_WALL
     for phase, ref in PHASE_SURFACES.items():
         if tuple(s) == ref:
             return phase
