@@ -1,1 +1,15 @@
-"""GeoTrussRover controller: contact-phase sequencer and QP tracking controller."""
+"""GeoTrussRover controller: contact-phase sequencer and QP tracking controller (Sec. 3.6).
+
+ROS-free core (tested with pytest alone):
+
+- :mod:`.qp` -- eq. (qp) as inspectable data (:class:`~.qp.QPData`) and its three formulations
+  PG-QP / PS-QP / RF-QP, each with one warm-started proxsuite dense QP object;
+- :mod:`.sequencer` -- plan validation, contact-phase state machine, progress s, l_ref(s, H);
+- :mod:`.metrics` -- E_perp/E, saturation, per-run accumulators;
+- :mod:`.loop` -- :class:`~.loop.ControllerCore`: watchdog, plan handling, one cycle;
+- :mod:`.config` -- parameter schema (``config/controller.yaml``) and ControllerConfig;
+- :mod:`.testing` -- synthetic plans and kinematic robots for tests and the benchmark.
+
+ROS side: :mod:`.controller_node` (``geotruss-controller-node``) and :mod:`.benchmark`
+(``geotruss-control-benchmark``).  Importing this package imports nothing heavy.
+"""

@@ -68,7 +68,41 @@ def _pct(a: list[float] | np.ndarray, q: float) -> float:
 # --- plan and traversal ------------------------------------------------------------------------
 
 
+def plan_from_json(doc: dict[str, Any]) -> StepPlan:
+    """A StepPlan from the JSON document of ``geotruss-plan`` (plan_cli.plan_to_json)."""
+    from geotruss_planner.types import Configuration, PhasePlan
+
+    def conf(c: dict[str, Any]) -> Configuration:
+        return Configuration(np.asarray(c["nodes"], dtype=float),
+                             np.asarray(c["lengths"], dtype=float))  # fmt: skip
+
+    phases = tuple(
+        PhasePlan(
+            name=ph["name"],
+            contact_phase=int(ph["contact_phase"]),
+            method=ph["method"],
+            reason=ph["reason"],
+            endpoint=conf(ph["endpoint"]),
+            knots=tuple(conf(k) for k in ph["knots"]),
+            knot_progress=np.array([float(k["s"]) for k in ph["knots"]]),
+            knot_surfaces=tuple(tuple(int(v) for v in k["surfaces"]) for k in ph["knots"]),
+            min_load_multiplier=float(ph["min_load_multiplier"]),
+            min_stroke_reserve=float(ph["min_stroke_reserve"]),
+        )  # fmt: skip
+        for ph in doc["phases"]
+    )
+    return StepPlan(
+        source_height=float(doc["source_height"]), target_height=float(doc["target_height"]),
+        step_distance=float(doc["step_distance"]),
+        member_force_limit=float(doc["member_force_limit"]), friction=float(doc["friction"]),
+        nominal=conf(doc["nominal"]), phases=phases,
+        primitives=np.asarray(doc["primitives"], dtype=float),
+    )  # fmt: skip
+
+
 def get_plan(args: argparse.Namespace) -> tuple[StepPlan, str]:
+    if args.plan_json is not None:
+        return plan_from_json(json.loads(args.plan_json.read_text())), f"plan {args.plan_json}"
     if args.synthetic:
         return synthetic_plan(), "synthetic flat-ground plan (geotruss_control.testing)"
     try:
@@ -467,6 +501,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--height", type=float, default=0.10, help="target step height [m]")
     ap.add_argument("--source-height", type=float, default=0.10, help="source height [m]")
     ap.add_argument("--synthetic", action="store_true", help="use the synthetic flat plan")
+    ap.add_argument("--plan-json", type=Path, help="plan from a geotruss-plan JSON file")
+    ap.add_argument("--save-plan-json", type=Path, help="write the plan used (geotruss-plan JSON)")
     ap.add_argument(
         "--states",
         type=Path,
@@ -525,6 +561,11 @@ def main(argv: list[str] | None = None) -> int:
     }  # fmt: skip
     plan, plan_text = get_plan(args)
     print(f"plan: {plan_text}")
+    if args.save_plan_json is not None:
+        from geotruss_planner.plan_cli import plan_to_json
+
+        args.save_plan_json.write_text(json.dumps(plan_to_json(plan, None, None)))
+        print(f"saved the plan to {args.save_plan_json}")
     report["plan"] = plan_text
     if not args.skip_solve:
         status = solve_benchmark(args, plan, cfg, report)

@@ -533,6 +533,9 @@ class QPController:
             self._qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS
             try:
                 self._qp.solve()
+            except Exception as err:  # noqa: BLE001
+                self._initialized = False
+                raise SolverError(f"{self.name}-QP: proxsuite failed (cold retry): {err}") from err
             finally:
                 self._qp.settings.initial_guess = (
                     proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
