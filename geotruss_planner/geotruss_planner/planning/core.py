@@ -35,6 +35,7 @@ from ..truss.phase_solve import (
     ConfigSolution,
     SolveStats,
     solve_configuration,
+    target_value,
 )
 from ..types import Configuration, PhasePlan, PlanStats, StepPlan
 
@@ -52,7 +53,9 @@ class PlannerOptions:
     eps_y: target tolerance of the projection [m]; w_y, lam, mu_q: source-solve weights;
     proj_wq, proj_lam: projection weights on (q - q^0) and (l - l^0); recompute_policy: "auto"
     (recompute failing phases), "never", "always" (recompute every phase: the full method);
-    force_limit [N]; friction [-]; wall_x [m].
+    force_limit [N]; friction [-]; wall_x [m]; trust_radius [m]: no node moves further than
+    this between two consecutive knots (a trust region about the previous knot; the real truss
+    moves members at 6.5 mm/s, so a long jump between knots would be a long unplanned motion).
     """
 
     eps_y: float = 1e-3
@@ -65,9 +68,19 @@ class PlannerOptions:
     force_limit: float = DEFAULT_PARAMS.member_force_max
     friction: float = DEFAULT_PARAMS.friction
     wall_x: float = 0.0
+    trust_radius: float = 0.24
 
     def __post_init__(self) -> None:
-        for name in ("eps_y", "w_y", "lam", "mu_q", "proj_wq", "proj_lam", "force_limit"):
+        for name in (
+            "eps_y",
+            "w_y",
+            "lam",
+            "mu_q",
+            "proj_wq",
+            "proj_lam",
+            "force_limit",
+            "trust_radius",
+        ):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise PlannerError(f"planner option {name} must be finite and > 0, got {v!r}")
@@ -185,7 +198,8 @@ def _load_cap(spec: KnotSpec, params: TrussParams) -> FloatArray | None:
 
 def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: FloatArray,
                     l_start: FloatArray, l_nom: FloatArray, height: float,
-                    opt: PlannerOptions, params: TrussParams) -> ConfigProblem:  # fmt: skip
+                    opt: PlannerOptions, params: TrussParams,
+                    anchor: FloatArray | None = None) -> ConfigProblem:  # fmt: skip
     """eq. source_solve for one knot: targets y*(H), l_ref = l_nom (or the restoration blend)."""
     if spec.length_blend is None:
         l_ref, lam = l_nom, opt.lam
@@ -198,6 +212,8 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
         force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
         min_normal=_min_normal(params),
+        q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
+        trust_radius=opt.trust_radius,
     )  # fmt: skip
 
 
@@ -207,24 +223,34 @@ MAX_BISECTIONS = 3  # adaptive continuation depth: up to 2**3 sub-steps between 
 def _solve_continued(
     spec: KnotSpec, cur: ConfigSolution | None, cur_nodes: FloatArray, l_start: FloatArray,
     l_nom: FloatArray, height: float, opt: PlannerOptions, params: TrussParams, depth: int = 0,
+    anchor: FloatArray | None = None,
 ) -> tuple[ConfigSolution, SolveStats]:  # fmt: skip
     """Solve a knot from the current configuration; if IPOPT fails, bisect the step: solve the
     half-way targets first and continue from there (adaptive continuation).  The intermediate
-    solves are not knots, but their cost is counted."""
-    prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
+    solves are not knots, but their cost is counted.  The trust region stays anchored at the
+    previous knot (``anchor``), so the returned knot is within it whatever the sub-steps."""
+    anchor = cur_nodes if anchor is None else anchor
+    prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt, params, anchor)
     init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
     sol = solve_configuration(prob, init, warm=False, params=params)
+    if not sol.success:  # retry with a start that stays near the current configuration
+        loc = solve_configuration(prob, init, warm=False, params=params, local=True)
+        loc = replace(loc, stats=sol.stats + loc.stats)
+        if loc.success:
+            return loc, loc.stats
+        sol = loc
     if sol.success or depth >= MAX_BISECTIONS or not spec.targets:
         return sol, sol.stats
     half = replace(spec, targets=tuple(
-        replace(t, value=0.5 * (t.value + float(cur_nodes[t.node, t.axis]))) for t in spec.targets
+        replace(t, value=0.5 * (t.value + target_value(cur_nodes, t, params)))
+        for t in spec.targets
     ))  # fmt: skip
     mid, st_mid = _solve_continued(half, cur, cur_nodes, l_start, l_nom, height, opt, params,
-                                   depth + 1)  # fmt: skip
+                                   depth + 1, anchor)  # fmt: skip
     if not mid.success:
         return sol, sol.stats + st_mid
     fin, st_fin = _solve_continued(spec, mid, mid.nodes, l_start, l_nom, height, opt, params,
-                                   depth + 1)  # fmt: skip
+                                   depth + 1, anchor)  # fmt: skip
     return fin, sol.stats + st_mid + st_fin
 
 
@@ -357,6 +383,7 @@ def _project_phase(
                 w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
                 force_limit=opt.force_limit, friction=opt.friction,
                 load_cap=_load_cap(spec, params), min_normal=_min_normal(params),
+                q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
             )  # fmt: skip
             sol = solve_configuration(prob, ref, warm=True, params=params)
             stats = stats + sol.stats

@@ -47,6 +47,7 @@ from .geometry import (
     FloatArray,
     TrussModelError,
     TrussParams,
+    node_masses,
 )
 from .statics import gravity_wrench
 
@@ -55,13 +56,30 @@ STROKE_MARGIN = 0.002  # m kept from each end stop in every planned configuratio
 BETA_REQUIRED = 1.05  # gravity scale the NLP's equilibrium must carry (checked >= 1 afterwards)
 
 
+#: ``PointTarget.node`` value that names the centre of mass instead of a node
+COM = -1
+
+
 @dataclass(frozen=True)
 class PointTarget:
-    """Target y*_k: coordinate ``axis`` (0 x, 1 y, 2 z) of node ``node`` should be ``value`` [m]."""
+    """Target y*_k: coordinate ``axis`` (0 x, 1 y, 2 z) of node ``node`` (or of the centre of
+    mass, node = COM) should be ``value`` [m].  A ``soft`` target is only a weighted term of the
+    objective (w_y), never held to eps_y: it says where to go as far as the constraints allow
+    (used to lean the centre of mass towards the middle of a three-wheel support)."""
 
     node: int
     axis: int
     value: float
+    soft: bool = False
+
+
+def target_value(nodes: FloatArray, t: PointTarget, params: TrussParams = DEFAULT_PARAMS) -> float:
+    """Value of a target's coordinate in configuration ``nodes`` (9, 3) [m]."""
+    p = np.asarray(nodes, dtype=float).reshape(N_NODES, 3)
+    if t.node == COM:
+        m = node_masses(params)
+        return float(m @ p[:, t.axis] / m.sum())
+    return float(p[t.node, t.axis])
 
 
 @dataclass(frozen=True)
@@ -94,6 +112,11 @@ class ConfigProblem:
     friction: float = DEFAULT_PARAMS.friction
     load_cap: FloatArray | None = None
     min_normal: float = 0.0
+    #: trust region: every node stays within ``trust_radius`` [m] (Euclidean) of its position in
+    #: ``q_anchor`` (27,), the previous knot, so consecutive knots are a short, planned motion
+    #: apart and the continuation cannot jump to a distant branch (inf / None = no trust region)
+    q_anchor: FloatArray | None = None
+    trust_radius: float = float("inf")
 
     def caps(self) -> FloatArray:
         """load_cap as a (4,) array (inf where uncapped)."""
@@ -105,11 +128,16 @@ class ConfigProblem:
         """Key of the symbolic structure (what a compiled solver depends on)."""
         return (
             self.surfaces,
-            tuple((t.node, t.axis) for t in self.targets),
+            tuple((t.node, t.axis, t.soft) for t in self.targets),
             tuple(bool(np.isfinite(v)) for v in self.fixed_y),
             bool(np.isfinite(self.eps_y)),
             tuple(bool(np.isfinite(v)) for v in self.caps()),
+            self.has_trust(),
         )
+
+    def has_trust(self) -> bool:
+        """Whether the trust-region constraint is active."""
+        return self.q_anchor is not None and bool(np.isfinite(self.trust_radius))
 
 
 @dataclass(frozen=True)
@@ -194,8 +222,9 @@ class _CompiledProblem:
         wy, lam, muq = ca.SX.sym("wy"), ca.SX.sym("lam"), ca.SX.sym("muq")
         beta, fmax, mu, eps = ca.SX.sym("beta"), ca.SX.sym("fmax"), ca.SX.sym("mu"), ca.SX.sym("e")
         caps, fmin = ca.SX.sym("caps", N_WHEELS), ca.SX.sym("fmin")
+        qanc, trust = ca.SX.sym("qanc", N_COORDS), ca.SX.sym("trust")
         p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps, caps,
-                       fmin)  # fmt: skip
+                       fmin, qanc, trust)  # fmt: skip
         self.n_targets = nt
         self.active = active
         r = params.wheel_radius
@@ -228,6 +257,10 @@ class _CompiledProblem:
             ge(expr)
         for _, expr in shape_inequalities(pos):
             ge(expr)
+        if prob.has_trust():  # trust region about the previous knot, per node
+            anc = ca.reshape(qanc, 3, N_NODES).T
+            dq = pos - anc
+            ge(trust * trust - ca.sum2(dq * dq))
         smax = lambda a, b: smooth_max_conservative(a, b, ca.sqrt)  # noqa: E731
         for _, expr in clearance_inequalities(pos, prob.surfaces, h, wall, r, smax):
             ge(expr)
@@ -264,14 +297,20 @@ class _CompiledProblem:
             lbg.append(0.0)
             ubg.append(ca.inf)
         # target error and optional eps bound
-        yerr = ca.vertcat(*[pos[t.node, t.axis] for t in prob.targets]) - ystar if nt else ca.SX()
-        if np.isfinite(prob.eps_y) and nt:
-            g.append(yerr - eps)
-            lbg.extend([-ca.inf] * nt)
-            ubg.extend([0.0] * nt)
-            g.append(yerr + eps)
-            lbg.extend([0.0] * nt)
-            ubg.extend([ca.inf] * nt)
+        mass = node_masses(params)
+        com = [sum(float(mass[n]) * pos[n, a] for n in range(N_NODES)) / float(mass.sum())
+               for a in range(3)]  # fmt: skip
+        yexpr = [com[t.axis] if t.node == COM else pos[t.node, t.axis] for t in prob.targets]
+        yerr = ca.vertcat(*yexpr) - ystar if nt else ca.SX()
+        hard = [i for i, t in enumerate(prob.targets) if not t.soft]
+        if np.isfinite(prob.eps_y) and hard:
+            yh = ca.vertcat(*[yerr[i] for i in hard])
+            g.append(yh - eps)
+            lbg.extend([-ca.inf] * len(hard))
+            ubg.extend([0.0] * len(hard))
+            g.append(yh + eps)
+            lbg.extend([0.0] * len(hard))
+            ubg.extend([ca.inf] * len(hard))
         obj = lam * ca.sumsqr(ell - lref) + muq * ca.sumsqr(q - qref)
         if nt:
             obj = obj + wy * ca.sumsqr(yerr)
@@ -282,7 +321,9 @@ class _CompiledProblem:
         self.nc = nc
         self.cold = ca.nlpsol("cold", "ipopt", nlp, dict(_IPOPT_COMMON))
         self.warm = ca.nlpsol("warm", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_WARM})
-        self.yerr_fn = ca.Function("yerr", [x, p], [yerr if nt else ca.SX.zeros(1)])
+        self.local = ca.nlpsol("local", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_LOCAL})
+        yh_out = ca.vertcat(*[yerr[i] for i in hard]) if hard else ca.SX.zeros(1)
+        self.yerr_fn = ca.Function("yerr", [x, p], [yh_out])  # hard targets only
 
     def bounds(self, prob: ConfigProblem, params: TrussParams) -> tuple[FloatArray, FloatArray]:
         lo = np.full(self.nx, -np.inf)
@@ -296,6 +337,18 @@ class _CompiledProblem:
         o += N_MEMBERS
         lo[o:] = 0.0
         return lo, hi
+
+
+#: a cold start that stays near its initial point (small barrier parameter, small bound push):
+#: the retry of a continuation step whose default cold start wandered off (the default
+#: mu_init = 0.1 pushes every iterate far into the interior, away from a good initial point)
+_IPOPT_LOCAL = {
+    "ipopt.mu_init": 1e-5,
+    "ipopt.bound_push": 1e-6,
+    "ipopt.bound_frac": 1e-6,
+    "ipopt.slack_bound_push": 1e-6,
+    "ipopt.slack_bound_frac": 1e-6,
+}
 
 
 _CACHE: dict[tuple[Any, ...], _CompiledProblem] = {}
@@ -321,6 +374,10 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
             [prob.w_y, prob.lam, prob.mu_q, prob.beta_req, prob.force_limit, prob.friction, eps],
             np.where(np.isfinite(prob.caps()), prob.caps(), 0.0),
             [prob.min_normal],
+            np.asarray(prob.q_anchor, float).reshape(-1)
+            if prob.q_anchor is not None
+            else np.zeros(N_COORDS),
+            [prob.trust_radius if prob.has_trust() else 0.0],
         ]
     )
 
@@ -331,12 +388,14 @@ def solve_configuration(
     *,
     warm: bool = False,
     params: TrussParams = DEFAULT_PARAMS,
+    local: bool = False,
 ) -> ConfigSolution:
     """Solve one configuration problem.
 
     init: a previous solution (its primal and, with ``warm``, dual values start IPOPT), or a
     (nodes, lengths) pair, or None (start from q_ref / l_ref).  ``warm`` selects the warm-start
     IPOPT instance (warm_start_init_point, small mu_init); the cold instance otherwise.
+    ``local`` (without duals) selects a cold start that stays near the initial point.
     """
     if prob.height <= 0 or not np.isfinite(prob.height):
         raise TrussModelError(f"step height must be finite and > 0 m, got {prob.height}")
@@ -361,7 +420,7 @@ def solve_configuration(
         x0[N_COORDS : N_COORDS + N_MEMBERS] = np.clip(l0, lo[N_COORDS], hi[N_COORDS])
         x0[2 * N_MEMBERS + N_COORDS :] = 1.0
     args["x0"] = np.clip(x0, lo, hi)
-    solver = comp.warm if warm and "lam_g0" in args else comp.cold
+    solver = comp.warm if warm and "lam_g0" in args else (comp.local if local else comp.cold)
     t0 = time.perf_counter()
     try:
         sol = solver(**args)
