@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The main job: set up, then run the simulated step traversal.
-# PLACEHOLDER BODY (the design owner replaces it when the sim graph exists): for now it does the
-# set-up and reports, for real, what of the graph is installed.
+# The main job: set up, then plan the 0.10 m source step, climb it in MuJoCo through the ROS graph
+# (planner, controller, sim bridge, recorder as separate processes), record it to MCAP, judge it,
+# analyse the recording and render an animation.  Extra arguments go to geotruss-sim-run
+# (e.g. --height 0.075 --scenario perturbed --controller rf).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -11,17 +12,19 @@ cd "$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MUJOCO_GL=egl
 unset ROS_LOCALHOST_ONLY
 
-echo "[demo] interfaces installed in .venv:"
-"$ROOT/.venv/bin/python" - <<'PY'
-import geotruss_msgs.msg as m
-import geotruss_msgs.srv as s
-print("  msg:", ", ".join(sorted(n for n in dir(m) if n[0].isupper())))
-print("  srv:", ", ".join(sorted(n for n in dir(s) if n[0].isupper() and "_" not in n)))
-PY
-echo "[demo] checking the 'sim' graph (executables, parameter files, parameter values):"
-if "$ROOT/.venv/bin/geotruss-launch" sim --dry-run; then
-  echo "[demo] the 'sim' graph is complete: start it with .venv/bin/geotruss-launch sim"
-else
-  echo "[demo] the 'sim' graph is not complete yet (see the problems above)."
+OUT="${GEOTRUSS_DEMO_OUT:-$ROOT/runs/demo_$(date +%Y%m%d_%H%M%S)}"
+mkdir -p "$OUT"
+echo "[demo] step traversal in MuJoCo through the ROS graph; run directory $OUT"
+rc=0
+"$ROOT/.venv/bin/geotruss-sim-run" --height 0.10 --out "$OUT" --json "$OUT/result.json" \
+  --render "$OUT/climb.gif" "$@" || rc=$?
+mcap="$(ls "$OUT"/*.mcap 2>/dev/null | head -n 1 || true)"
+if [[ -n "$mcap" ]]; then
+  "$ROOT/.venv/bin/geotruss-analyze" "$mcap" --out "$OUT/analysis" || true
 fi
-echo "[demo] The simulated step traversal is not implemented yet (coming): this script will run it."
+echo "[demo] verdict:    $(python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); print(("PASS" if d["passed"] else "FAIL") + ": " + d["reason"])' "$OUT/result.json" 2>/dev/null || echo "no result (exit $rc)")"
+echo "[demo] result:     $OUT/result.json"
+echo "[demo] recording:  ${mcap:-none}"
+echo "[demo] analysis:   $OUT/analysis"
+echo "[demo] animation:  $OUT/climb.gif"
+exit "$rc"
