@@ -1,0 +1,72 @@
+#!/usr/bin/env python3
+"""Regenerate the paper's Table primitive_execution: PS-QP, RF-QP and PG-QP on the 0.10 m source,
+the projected 0.075 m and the perturbed 0.075 m step, each a full sim-in-the-loop run through
+the ROS graph (geotruss-sim-run), plus E_perp/E.  Writes docs/data/primitive_execution.json and
+prints a Markdown table.  Usage: scripts/run_execution_table.py [--jobs 2] [--out runs/table]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = [("0.10", "source"), ("0.075", "projected"), ("0.075", "perturbed")]
+CONTROLLERS = ["ps", "rf", "pg"]
+
+
+def run(height: str, scenario: str, ctrl: str, out: Path) -> dict:
+    d = out / f"{scenario}_{ctrl}"
+    d.mkdir(parents=True, exist_ok=True)
+    cmd = [str(ROOT / ".venv/bin/geotruss-sim-run"), "--height", height, "--scenario", scenario,
+           "--controller", ctrl, "--out", str(d), "--json", str(d / "result.json"),
+           "--timeout", "900"]  # fmt: skip
+    print("[table] " + " ".join(cmd[1:]), file=sys.stderr, flush=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    try:
+        res = json.loads((d / "result.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        res = {"passed": False, "reason": f"no result (exit {proc.returncode}): "
+               + proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else ""}  # fmt: skip
+    res.update(height=float(height), scenario=scenario, controller=ctrl)
+    print(f"[table] {scenario} {ctrl}: {'PASS' if res.get('passed') else 'FAIL'}: "
+          f"{res.get('reason', '')[:160]}", file=sys.stderr, flush=True)  # fmt: skip
+    return res
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--jobs", type=int, default=2, help="runs in parallel (each is 4 processes)")
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "table")
+    ap.add_argument("--json", type=Path,
+                    default=ROOT / "docs" / "data" / "primitive_execution.json")  # fmt: skip
+    a = ap.parse_args()
+    jobs = [(h, s, c) for c in CONTROLLERS for h, s in CASES]
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        results = list(pool.map(lambda j: run(*j, a.out), jobs))
+    a.json.parent.mkdir(parents=True, exist_ok=True)
+    keep = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
+            "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",
+            "qp_solve_ms", "axle_loads_N", "saturation_by_plan_phase", "last_plan_phase",
+            "stop_reason", "controller_faults", "mcap")  # fmt: skip
+    a.json.write_text(json.dumps([{k: r.get(k) for k in keep} for r in results], indent=1))
+    names = {"ps": "PS-QP, hard subspace", "rf": "RF-QP, no primitive",
+             "pg": "PG-QP, soft guidance"}  # fmt: skip
+    print("| Controller | 0.10 m | 0.075 m | Perturbed | E_perp/E (per case) |")
+    print("|---|---|---|---|---|")
+    for c in CONTROLLERS:
+        row = [r for r in results if r["controller"] == c]
+        cells = ["Pass" if r.get("passed") else "Fail" for r in row]
+        ep = ", ".join(f"{r['E_perp_over_E']:.2f}" if isinstance(r.get("E_perp_over_E"), float)
+                       else "n/a" for r in row)  # fmt: skip
+        print(f"| {names[c]} | " + " | ".join(cells) + f" | {ep} |")
+    print(f"wrote {a.json}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
