@@ -1,10 +1,10 @@
 """Sim-in-the-loop traversal of the 0.10 m source step through the whole ROS graph (planner,
 controller, sim bridge, recorder: four processes), as ``geotruss-sim-run`` runs it.
 
-The machinery is asserted hard: the run starts, messages cross between the processes into the
-recording, the JSON holds every field, the verdict comes from the recording.  Whether the climb
-passes is the planner's and controller's result, reported as measured: when it does not, the test
-is marked xfail with the run's reason (phase, saturated limit), so CI shows it without blocking.
+The machinery is asserted (the run starts, messages cross between the processes into the
+recording, the JSON holds every field, the verdict comes from the recording) and so is the
+outcome: PG-QP passes the source step under the pass rule.  The real-time factor is printed, not
+asserted (speed targets are shown by benchmark scripts, not by timed tests).
 """
 
 from __future__ import annotations
@@ -54,7 +54,5 @@ def test_source_step_traversal_through_the_ros_graph(
     assert r["sim_time_s"] is not None and r["sim_time_s"] > 5.0
     rtf = r["real_time_factor"]
     print(f"sim-in-the-loop: passed={r['passed']} RTF={rtf} reason={r['reason']}")
-    if not r["passed"]:
-        pytest.xfail(f"traversal did not pass (RTF {rtf}): {r['reason']}")
-    assert rtf >= 5.0, f"real-time factor {rtf} < 5"
+    assert r["passed"], f"traversal did not pass (RTF {rtf}): {r['reason']}"
     assert proc.returncode == 0
