@@ -10,7 +10,8 @@ controller:
 
     # eq. (qp) weights; every cost term is in (m/s)^2 (see config.py)
     # Q, TASK_NAMES order: com x y z, omega x y z, front axle x z, rear axle x z, front/rear span
-    task_weights: [1.0, 1.0, 1.0, 0.05, 0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 0.5, 0.5]
+    # x rows (locomotion) 1; rows fixed by shape + contacts small; lateral 0 (straight wall)
+    task_weights: [1.0, 0.0, 0.2, 0.05, 0.05, 0.01, 1.0, 0.2, 1.0, 0.2, 0.1, 0.1]
     primitive_weight: 1.0          # w_P, P = w_P/dt^2 I (unused by rf)
     smoothing_weight_members: 0.05 # S on member rates
     smoothing_weight_wheels: 0.05  # S on wheel rim speeds r*omega
@@ -39,7 +40,7 @@ controller:
     knot_task_tolerance: 0.01      # [m]
     knot_angle_tolerance: 0.03     # [rad] roll/pitch
     knot_yaw_tolerance: 0.1        # [rad]
-    knot_lateral_tolerance: 0.03   # [m]
+    knot_lateral_tolerance: 0.5    # [m] (lateral position is not tracked: sanity bound only)
     lag_length_max: 0.004          # [m]
     lag_task_max: 0.03             # [m]
     contact_debounce_cycles: 2

@@ -32,9 +32,15 @@ from .errors import ConfigError
 
 CONTROLLERS: tuple[str, ...] = ("pg", "ps", "rf")
 
-#: Default Q: positions (CoM, axles) 1, body rates 0.05 (rad/s rows, ~0.3 m lever arm), spans 0.5.
+#: Default Q (TASK_NAMES order).  Rows only the wheels can move (CoM x, axle x: locomotion) 1.0;
+#: rows the shape and the contacts already fix (CoM z, axle z 0.2, spans 0.1, roll/pitch 0.05),
+#: where the primitive term carries the reference and the task term only corrects, so that a
+#: plan/contact mismatch bends the shape by little; lateral CoM 0 and yaw 0.01: the step is a
+#: straight wall, and with no lateral slip the robot can move sideways or turn only by reshaping
+#: against the primitive reference (on the 0.10 m planner plan, weight 1 there held PG-QP at a
+#: knot with a 4 mm length error while the lateral drift grew to 35 mm).
 DEFAULT_TASK_WEIGHTS: tuple[float, ...] = (
-    1.0, 1.0, 1.0, 0.05, 0.05, 0.05, 1.0, 1.0, 1.0, 1.0, 0.5, 0.5,
+    1.0, 0.0, 0.2, 0.05, 0.05, 0.01, 1.0, 0.2, 1.0, 0.2, 0.1, 0.1,
 )  # fmt: skip
 
 _P = DEFAULT_PARAMS
@@ -235,7 +241,7 @@ SCHEMA = Schema(
         ),
         "knot_lateral_tolerance": Param(
             float,
-            0.03,
+            0.5,
             min=1e-4,
             max=1.0,
             unit="m",
@@ -330,7 +336,7 @@ class ControllerConfig:
     knot_task_tolerance: float = 0.01
     knot_angle_tolerance: float = 0.03
     knot_yaw_tolerance: float = 0.1
-    knot_lateral_tolerance: float = 0.03
+    knot_lateral_tolerance: float = 0.5
     lag_length_max: float = 0.004
     lag_task_max: float = 0.03
     contact_debounce_cycles: int = 2
