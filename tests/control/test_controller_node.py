@@ -213,3 +213,91 @@ def test_node_rejects_bad_parameter_file(tmp_path: Path) -> None:
                              capture_output=True, text=True, timeout=50)  # fmt: skip
     assert res.returncode == 2, res.stdout + res.stderr
     assert "'mpc' is not valid" in res.stdout and "controller.yaml" in res.stdout
+
+
+@pytest.mark.timeout(90)
+def test_node_follows_sim_time(tmp_path: Path) -> None:
+    """With use_sim_time the 50 Hz timer runs on /clock: commands carry sim-time stamps 20 ms
+    apart, none come while /clock is paused (and no stale fault fires meanwhile)."""
+    from rosgraph_msgs.msg import Clock
+
+    plan = synthetic_plan(seed=0, knots_per_phase=planner_knot_counts(), planner_surfaces=True)
+    with rosenv.reserve_domain_id() as dom:
+        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "OMP_NUM_THREADS": "1",
+               "ROS_LOG_DIR": str(tmp_path / "log")}  # fmt: skip
+        exe = Path(sys.executable).with_name("geotruss-controller-node")
+        proc = subprocess.Popen(
+            [str(exe), "--ros-args", "--params-file", str(default_config_path()),
+             "-p", "use_sim_time:=true"],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=dom)
+        node = rclpy.create_node("sim_time_rig", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        clock_pub = node.create_publisher(Clock, "/clock", 10)
+        state_pub = node.create_publisher(TrussState, "truss_state", 10)
+        plan_pub = node.create_publisher(StepPlanMsg, "step_plan", LATCHED)
+        cmds: list[ActuatorCommand] = []
+        stats: list[ControllerStatus] = []
+        node.create_subscription(ActuatorCommand, "actuator_command", cmds.append, 10)
+        node.create_subscription(ControllerStatus, "controller_status", stats.append, 10)
+        robot = KinematicTruss(plan.nominal.nodes, plan.nominal.lengths)
+        sim = {"t": 1000.0, "run": True}
+
+        def step() -> None:  # 5 ms of sim time per 5 ms of wall time, state every 20 ms
+            if not sim["run"]:
+                return
+            sim["t"] += 0.005
+            sec = int(sim["t"])
+            clock_pub.publish(
+                Clock(
+                    clock=rclpy.time.Time(
+                        seconds=sec, nanoseconds=int(round((sim["t"] - sec) * 1e9))
+                    ).to_msg()
+                )
+            )
+            if int(round(sim["t"] * 1000)) % 20 == 0:
+                msg = state_to_msg(robot.state())
+                msg.header.stamp = rclpy.time.Time(
+                    seconds=sec, nanoseconds=int(round((sim["t"] - sec) * 1e9))
+                ).to_msg()
+                state_pub.publish(msg)
+
+        node.create_timer(0.005, step)
+
+        def spin(seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.002)
+
+        try:
+            plan_pub.publish(plan_to_msg(plan))
+            end = time.monotonic() + 30.0
+            while time.monotonic() < end and not any(s.fault_code == 0 for s in stats):
+                ex.spin_once(timeout_sec=0.01)
+            assert any(s.fault_code == 0 for s in stats), [s.fault_text for s in stats[-3:]]
+            spin(1.0)
+            stamps = np.array([stamp_to_seconds(c.header.stamp) for c in cmds[-30:]])
+            assert np.all(stamps > 999.0)  # sim time, not wall time
+            assert abs(float(np.median(np.diff(stamps))) - PERIOD) < 1e-6
+            sim["run"] = False  # pause /clock for 0.5 s of wall time
+            spin(0.1)
+            n = len(cmds)
+            spin(0.5)
+            assert len(cmds) == n, "commands while /clock was paused"
+            sim["run"] = True
+            spin(0.5)
+            assert len(cmds) > n
+            assert all(s.fault_code == 0 for s in stats[-5:]), [s.fault_text for s in stats[-5:]]
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
