@@ -30,6 +30,8 @@ setup(
             "geotruss-replay = geotruss_hw.recording.replay:main",
             "geotruss-hw-bridge-node = geotruss_hw.bridge_node:main",
             "geotruss-hw-protocol = geotruss_hw.protocol:main",
+            "geotruss-hil-bridge-node = geotruss_hw.hil_node:main",
+            "geotruss-hil-run = geotruss_hw.hil_run:main",
         ],
     },
 )

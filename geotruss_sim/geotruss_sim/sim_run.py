@@ -198,14 +198,15 @@ def _body_tipped(nodes: np.ndarray) -> tuple[bool, str]:
 
 def drive(
     scenario: Scenario, sup: _Supervisor, live: LiveRun, *, wall_timeout: float,
-    plan_timeout: float,
+    plan_timeout: float, graph_nodes: tuple[str, ...] = GRAPH_NODES, truth_topic: str = "",
 ) -> LiveRun:
     """Request the plan, watch the run, decide when it is over (the graph is running).
 
     The monitor samples the latest state and status at ~10 Hz (keep-last-1 subscriptions, so
     DDS drops the rest without costing this process any Python work); the verdict is computed
     afterwards from the complete recording.  ``live`` is filled in as the run goes, so an
-    interrupted run still reports what happened.
+    interrupted run still reports what happened.  ``graph_nodes``: the node names to wait for;
+    ``truth_topic``: the state to watch ("" = :func:`truth_topic_of` the scenario).
     """
     import rclpy
 
@@ -216,7 +217,7 @@ def drive(
     rclpy.init(args=None)
     node = rclpy.create_node("sim_run", enable_rosout=False)
     st: dict[str, Any] = {"status": None, "n": 0, "top_since": None, "last": None}
-    truth_topic = "/sim/truth" if scenario.noise.enabled else "/truss_state"
+    truth_topic = truth_topic or truth_topic_of(scenario)
 
     def on_state(msg: Any) -> None:
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
@@ -250,12 +251,12 @@ def drive(
 
     try:
         # 1. every node up, the plan service available
-        log("waiting for the graph (planner, controller, sim, recorder) ...")
+        log(f"waiting for the graph ({', '.join(graph_nodes)}) ...")
         while True:
             if died() or over_time():
                 live.stop_reason = live.died or "wall-time limit before the graph came up"
                 return live
-            if client.service_is_ready() and set(GRAPH_NODES) <= set(node.get_node_names()):
+            if client.service_is_ready() and set(graph_nodes) <= set(node.get_node_names()):
                 break
             spin(0.2)
         # 2. the plan
@@ -433,10 +434,16 @@ def _saturation_by_phase(status: Any) -> dict[str, Any]:
     return out
 
 
+def truth_topic_of(scenario: Scenario) -> str:
+    """The noise-free state topic of a sim run: /sim/truth when the scenario adds noise."""
+    return "/sim/truth" if scenario.noise.enabled else "/truss_state"
+
+
 def evaluate(
-    scenario: Scenario, controller: str, live: LiveRun, mcap: Path
+    scenario: Scenario, controller: str, live: LiveRun, mcap: Path, truth_topic: str = ""
 ) -> dict[str, Any]:
-    """The run's JSON (verdict, metrics) from the recording."""
+    """The run's JSON (verdict, metrics) from the recording (of ``truth_topic``, "" =
+    :func:`truth_topic_of` the scenario)."""
     from geotruss_hw.recording import analyze
     from geotruss_hw.recording.mcap_reader import read_recording
     from geotruss_hw.recording.verdict import VerdictLimits, evaluate_run
@@ -467,7 +474,7 @@ def evaluate(
     if not mcap.is_file():
         out["reason"] = f"no recording at {mcap} ({live.stop_reason})"
         return out
-    truth = "/sim/truth" if scenario.noise.enabled else "/truss_state"
+    truth = truth_topic or truth_topic_of(scenario)
     rec = read_recording(mcap, topics=[*analyze.ANALYZED_TOPICS, truth, "/sim/diagnostics"])
     data = analyze.extract(rec)
     summary, _ = analyze.summarize(data, force_limit=scenario.member_force_limit,
