@@ -371,6 +371,12 @@ class HilBridgeNode(HwBridgeNode):
             "bits_worst_case_stuffing": self.bits_worst,
             "bus_load": self.bits_nominal / wall / bitrate if wall > 0 else None,
             "bus_load_worst_case_stuffing": self.bits_worst / wall / bitrate if wall > 0 else None,
+            # per second of robot time: the load the bus carries when the loop runs in real time
+            # (the per-wall-second figures are diluted when the real-time factor is below 1)
+            "bus_load_robot_time": self.bits_nominal / sim_dt / bitrate if sim_dt > 0 else None,
+            "bus_load_robot_time_worst_case_stuffing": (
+                self.bits_worst / sim_dt / bitrate if sim_dt > 0 else None
+            ),
             "bridge_counters": dict(bridge.counters) if bridge is not None else {},
             "bridge_cycles": self.cycles,
             "emulator": {}

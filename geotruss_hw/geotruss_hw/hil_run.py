@@ -254,10 +254,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{fmt(result['peak_member_force_N'], 'N')}, E_perp/E {fmt(result['E_perp_over_E'])}"
     )
     if "error" not in can:
-        print(f"  CAN: {can.get('frames_total')} frames ({fmt(can.get('frames_per_s'))}/s), bus "
-              f"load {fmt(100 * (can.get('bus_load') or math.nan))} % (worst-case stuffing "
-              f"{fmt(100 * (can.get('bus_load_worst_case_stuffing') or math.nan))} %), faults "
-              f"{can['faults']}")  # fmt: skip
+        print(f"  CAN: {can.get('frames_total')} frames ({fmt(can.get('frames_per_s'))}/s of "
+              f"wall time), bus load per robot second "
+              f"{fmt(100 * (can.get('bus_load_robot_time') or math.nan))} % (worst-case stuffing "
+              f"{fmt(100 * (can.get('bus_load_robot_time_worst_case_stuffing') or math.nan))} "
+              f"%), faults {can['faults']}")  # fmt: skip
     else:
         print(f"  CAN: {can['error']}")
     print(f"  recording: {mcap}")
