@@ -467,6 +467,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ParamError, ConfigError) as err:
         print(f"{NODE_NAME}: bad parameter: {err}", file=sys.stderr)
         code = 2
+    except Exception:
+        # SIGINT invalidates the context while a timer callback publishes ("publisher's context
+        # is invalid"): that is the ordinary shutdown, not a failure
+        if node is None or node.context.ok():
+            raise
     finally:
         if node is not None:
             node.shutdown_hardware()
