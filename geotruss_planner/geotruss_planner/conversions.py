@@ -154,9 +154,7 @@ def _stats_from_msg(m: PlanStatsMsg) -> PlanStats:
 
 
 def plan_to_msg(p: StepPlan) -> StepPlanMsg:
-    """StepPlan -> geotruss_msgs/StepPlan.  Per-knot support surfaces travel as
-    ``knot_progress``-aligned data inside each PhasePlan's knots order; the surfaces are
-    re-derived on the receiving side from the phase name (see :func:`plan_from_msg`)."""
+    """StepPlan -> geotruss_msgs/StepPlan (per-knot support surfaces in ``knot_surfaces``)."""
     msg = StepPlanMsg()
     msg.source_height = float(p.source_height)
     msg.target_height = float(p.target_height)
@@ -173,6 +171,7 @@ def plan_to_msg(p: StepPlan) -> StepPlanMsg:
         m.endpoint = _config_to_msg(ph.endpoint)
         m.knots = [_config_to_msg(k) for k in ph.knots]
         m.knot_progress = [float(s) for s in ph.knot_progress]
+        m.knot_surfaces = [int(v) for sf in ph.knot_surfaces for v in sf]
         m.min_load_multiplier = float(ph.min_load_multiplier)
         m.min_stroke_reserve = float(ph.min_stroke_reserve)
         msg.phases.append(m)
@@ -185,7 +184,8 @@ def plan_to_msg(p: StepPlan) -> StepPlanMsg:
 
 def plan_from_msg(msg: StepPlanMsg) -> StepPlan:
     """geotruss_msgs/StepPlan -> StepPlan, validated: five phases in order, finite values,
-    matching knot counts; knot support surfaces restored from the semantic sequence."""
+    matching knot counts.  Knot support surfaces come from ``knot_surfaces``; a message without
+    them gets the planner's standard sequence (and must then match its knot counts)."""
     from .truss.outcomes import PHASES, knot_surfaces_of_phase
 
     names = [ph.name for ph in msg.phases]
@@ -200,7 +200,16 @@ def plan_from_msg(msg: StepPlanMsg) -> StepPlan:
             raise ConversionError(
                 f"phase {m.name}: {len(knots)} knots but {prog.size} knot_progress values"
             )
-        surfaces = knot_surfaces_of_phase(k)
+        flat = [int(v) for v in m.knot_surfaces]
+        if flat:
+            if len(flat) != 4 * len(knots) or any(v > 3 for v in flat):
+                raise ConversionError(
+                    f"phase {m.name}: knot_surfaces must hold 4 values in 0..3 per knot "
+                    f"({4 * len(knots)}), got {len(flat)}"
+                )
+            surfaces = tuple(tuple(flat[4 * i : 4 * i + 4]) for i in range(len(knots)))
+        else:
+            surfaces = knot_surfaces_of_phase(k)
         if len(surfaces) != len(knots):
             raise ConversionError(
                 f"phase {m.name}: expected {len(surfaces)} knots, got {len(knots)}"
