@@ -21,7 +21,7 @@ hw_bridge:
     # Command limits (clamped and reported).
     member_rate_max: 0.0065          # m/s
     wheel_speed_max: 4.034           # rad/s
-    length_margin: 0.002             # m, no outward motion this close to a stroke end
+    length_margin: 0.001             # m, no outward motion this close to a stroke end (< the planner's 2 mm)
     # Watchdogs and fault detection.
     heartbeat_timeout_periods: 15    # > 15 periods (300 ms, 3 heartbeats) silent: latched stop
     feedback_timeout_periods: 10     # > 10 periods without valid feedback: latched stop

@@ -160,7 +160,7 @@ SCHEMA = Schema(
         ),
         "length_margin": Param(
             float,
-            0.002,
+            0.001,  # below the planner's 2 mm stroke margin, so planned motion is never clamped
             min=0.0,
             max=0.25 * _P.stroke,
             unit="m",
@@ -262,7 +262,7 @@ class BridgeConfig:
     heartbeat_hz: float = 10.0  # bridge heartbeat rate
     member_rate_max: float = DEFAULT_PARAMS.member_rate_max  # m/s, command clamp
     wheel_speed_max: float = DEFAULT_PARAMS.wheel_speed_max  # rad/s, command clamp
-    length_margin: float = 0.002  # m, no outward motion closer than this to a stroke end
+    length_margin: float = 0.001  # m, no outward motion closer than this to a stroke end
     heartbeat_timeout_periods: int = 15  # > this many periods without a heartbeat: silent
     feedback_timeout_periods: int = 10  # > this many periods without valid feedback: lost
     command_timeout_periods: int = 3  # > this many periods without a command: HOLD
