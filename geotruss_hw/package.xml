@@ -12,6 +12,15 @@
   <exec_depend>geotruss_planner</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geotruss_sim</exec_depend>
+  <!-- pip-only (installed by docker/Dockerfile and scripts/setup.sh): python-can, cantools,
+       mcap, mcap-ros2-support; matplotlib for geotruss-analyze -->
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
