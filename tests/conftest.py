@@ -1,14 +1,22 @@
-"""Fixtures for the infrastructure tests: isolated ROS environments and process helpers."""
+"""Shared test set-up: the helpers in tests/proc_helpers.py importable from every test folder,
+and the fixtures of the folders that start ROS processes (isolated DDS environment, process
+spawner)."""
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from infra_helpers import Proc
 
-from geotruss_planner import rosenv
+_TESTS = str(Path(__file__).resolve().parent)
+if _TESTS not in sys.path:
+    sys.path.insert(0, _TESTS)
+
+from proc_helpers import Proc, spawner  # noqa: E402
+
+from geotruss_planner import rosenv  # noqa: E402
 
 
 @pytest.fixture
@@ -24,14 +32,5 @@ def ros_env(tmp_path: Path) -> Iterator[dict[str, str]]:
 
 @pytest.fixture
 def spawn(tmp_path: Path) -> Iterator[Callable[..., Proc]]:
-    """spawn(name, argv, env) -> Proc; every process is killed (group) at teardown."""
-    procs: list[Proc] = []
-
-    def _spawn(name: str, argv: list[str], env: dict[str, str]) -> Proc:
-        proc = Proc(argv, env, tmp_path / f"{name}.log")
-        procs.append(proc)
-        return proc
-
-    yield _spawn
-    for proc in procs:
-        proc.stop()
+    """spawn(name, argv, env) -> Proc with the default 20 s waits."""
+    yield from spawner(tmp_path)
