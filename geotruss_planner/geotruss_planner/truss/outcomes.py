@@ -34,9 +34,8 @@ from .geometry import (
     WHEEL_NODES,
     FloatArray,
     TrussParams,
-    node_masses,
 )
-from .phase_solve import COM, PointTarget
+from .phase_solve import PointTarget
 
 #: Seat distance of the rear wheels, in wheel radii past the edge.  Seating them further
 #: (1.0-2.5 r) was tried: it did not extend the feasible range (the lift over the edge fails).
@@ -49,8 +48,6 @@ SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the e
 REAR_APPROACH_GAP = 0.005  # m between a rear wheel rim and the wall at the end of P3
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 MB_BEYOND_EDGE = 0.05  # m past the edge the middle bottom node reaches at the end of P3
-COM_LEAN = True  # soft centre-of-mass targets towards the three-wheel support before a lift
-REAR_LEAN = False  # lean before the rear lifts (tried: made 0.10-0.15 m worse, see RESULTS)
 
 G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
 
@@ -86,28 +83,14 @@ def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArr
     return p
 
 
-def _lean_targets(
-    p: FloatArray, wheel: int, b: float, params: TrussParams
-) -> tuple[PointTarget, ...]:
-    """Soft targets that lean the centre of mass a fraction ``b`` of the way from where it is in
-    ``p`` (9, 3) to the centroid of the three other wheels (the middle of the three-wheel
-    support that will hold the truss while ``wheel`` is lifted)."""
-    if not COM_LEAN:
-        return ()
-    m = node_masses(params)
-    com = m @ p / m.sum()
-    others = [WHEEL_NODES[w] for w in range(4) if w != wheel]
-    cen = p[others].mean(axis=0)
-    return tuple(PointTarget(COM, a, float((1 - b) * com[a] + b * cen[a]), soft=True)
-                 for a in (0, 1))  # fmt: skip
-
-
 def _lift(
     wheel: int, p: FloatArray, base: tuple[Surface, ...], height: float, wall_x: float,
-    params: TrussParams, s0: float, s1: float, seat: float = 0.0, lean: bool = False,
+    params: TrussParams, s0: float, s1: float, seat: float = 0.0,
 ) -> list[KnotSpec]:  # fmt: skip
-    """Knots that lift one wheel from where it stands in ``p`` (9, 3) over the edge onto the top;
-    ``lean``: with soft centre-of-mass targets towards the three-wheel support."""
+    """Knots that lift one wheel from where it stands in ``p`` (9, 3) over the edge onto the top.
+
+    (Soft centre-of-mass lean targets towards the three-wheel support were tried here and
+    removed: they broke P2 seating and made the rear lifts worse, see docs/RESULTS.md.)"""
     r = params.wheel_radius
     node = WHEEL_NODES[wheel]
     start = p[node]
@@ -130,21 +113,16 @@ def _lift(
     out = []
     # weight shift: the wheel keeps its contact while its load is capped ever lower, so the
     # continuation moves the centre of mass over the other three wheels gradually
-    # (and the soft lean targets move it towards the middle of that support)
     hold = (PointTarget(node, 0, float(start[0])), PointTarget(node, 2, z0))
     for k, frac in enumerate(UNLOAD_FRACTIONS):
-        shift = _lean_targets(p, wheel, (k + 1) / n_shift, params) if lean else ()
-        out.append(KnotSpec(float(s[k]), base, hold + shift, unload=(wheel, frac)))  # type: ignore[arg-type]
+        out.append(KnotSpec(float(s[k]), base, hold, unload=(wheel, frac)))  # type: ignore[arg-type]
     s = s[n_shift:]
-    shift = _lean_targets(p, wheel, 1.0, params) if lean else ()
     for k, (x, z) in enumerate(way):
         last = k == len(way) - 1
         surf = seated if last else lifted
         tg: tuple[PointTarget, ...] = (PointTarget(node, 0, x), PointTarget(node, 2, z))
         if k == 0:  # lift-off: the wheel leaves its contact where it stands (y too)
             tg = (*tg, PointTarget(node, 1, float(start[1])))
-        if not last:  # while it is in the air, keep leaning over the three-wheel support
-            tg = tg + shift
         out.append(KnotSpec(float(s[k]), surf, tg))  # type: ignore[arg-type]
     return out
 
@@ -188,10 +166,8 @@ def phase_knots(
         return out
     if phase == 3:
         if segment == 0:
-            return _lift(3, p, (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT,
-                         lean=REAR_LEAN)  # fmt: skip
-        return _lift(2, p, (T, T, G, T), height, wall_x, params, 0.5, 1.0, REAR_SEAT,
-                     lean=REAR_LEAN)  # fmt: skip
+            return _lift(3, p, (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT)
+        return _lift(2, p, (T, T, G, T), height, wall_x, params, 0.5, 1.0, REAR_SEAT)
     return [KnotSpec(s, (T, T, T, T), (), s) for s in (0.25, 0.5, 0.75, 1.0)]
 
 
