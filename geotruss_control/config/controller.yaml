@@ -32,6 +32,16 @@ controller:
     wheel_speed_limit: 4.034       # [rad/s]
     stroke_margin: 0.0005          # [m]
 
+    # load guard (shared by pg, ps, rf): above start * F_max a member's rate in the direction
+    # that raises |force| ramps down, zero from full * F_max (F_max: the plan's, else this)
+    member_force_limit: 54.0       # [N]
+    force_guard_start: 0.85
+    force_guard_full: 0.95
+
+    # measurement filter (shared): member lengths predicted with the last command and
+    # corrected with the measurement, forces low-passed; 0 = raw measurement
+    state_filter_time_constant: 0.2  # [s]
+
     # sequencer
     reference_rate_fraction: 0.8
     reference_task_speed: 0.015    # [m/s]

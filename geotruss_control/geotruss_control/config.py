@@ -15,6 +15,16 @@ Weights of eq. (qp), in the normalised form used here (all cost terms in (m/s)^2
 - ``smoothing_weight_members`` / ``smoothing_weight_wheels``: S = diag(w_Sl I21, w_Sw r^2 I4), so
   the wheel term is on the rim speed r*omega [m/s];
 - ``slack_weight`` rho on ||xi||^2 (xi in m/s, the support-row violation).
+
+Shared by the three formulations (same state, same limits; see :mod:`geotruss_control.qp`):
+
+- ``state_filter_time_constant``: the member lengths and forces the controller uses are filtered
+  (:class:`geotruss_control.qp.MeasurementFilter`), so that length noise does not reach the
+  one-step (deadbeat) primitive correction at 1/dt;
+- ``force_guard_start`` / ``force_guard_full`` (fractions of F_max, the plan's
+  ``member_force_limit`` or else ``member_force_limit``): load guard of the input box, the rate
+  of a member in the direction that raises its |force| ramps from the rate limit to zero
+  between the two (:func:`geotruss_control.qp.input_box`).
 """
 
 from __future__ import annotations
@@ -183,6 +193,42 @@ SCHEMA = Schema(
             unit="m",
             description="keep-out distance from each stroke end",
         ),
+        # --- load-aware member-rate limit (shared by pg, ps, rf; see qp.input_box) ---
+        "member_force_limit": Param(
+            float,
+            54.0,
+            min=1.0,
+            max=1000.0,
+            unit="N",
+            description="F_max of the load guard when the plan carries no "
+            "member_force_limit (0); the plan's value wins",
+        ),
+        "force_guard_start": Param(
+            float,
+            0.85,
+            min=0.1,
+            max=1.0,
+            description="fraction of F_max where the load guard starts to "
+            "reduce a member's rate in the direction that raises |force|",
+        ),
+        "force_guard_full": Param(
+            float,
+            0.95,
+            min=0.1,
+            max=1.0,
+            description="fraction of F_max from which that rate is zero "
+            "(must exceed force_guard_start)",
+        ),
+        # --- measurement filter (shared; see qp.MeasurementFilter) ---
+        "state_filter_time_constant": Param(
+            float,
+            0.2,
+            min=0.0,
+            max=5.0,
+            unit="s",
+            description="time constant of the command-predicted member-length "
+            "and member-force filter (0 = use the raw measurement)",
+        ),
         # --- sequencer ---
         "reference_rate_fraction": Param(
             float,
@@ -329,6 +375,10 @@ class ControllerConfig:
     member_rate_limit: float = _P.member_rate_max
     wheel_speed_limit: float = _P.wheel_speed_max
     stroke_margin: float = 0.0005
+    member_force_limit: float = 54.0
+    force_guard_start: float = 0.85
+    force_guard_full: float = 0.95
+    state_filter_time_constant: float = 0.2
     reference_rate_fraction: float = 0.8
     reference_task_speed: float = 0.015
     reference_angular_speed: float = 0.05
@@ -355,6 +405,11 @@ class ControllerConfig:
                 SCHEMA.check_value(f.name, v)
             except ParamError as err:
                 raise ConfigError(str(err)) from err
+        if not self.force_guard_start < self.force_guard_full:
+            raise ConfigError(
+                f"force_guard_start ({self.force_guard_start!r}) must be below "
+                f"force_guard_full ({self.force_guard_full!r}) (fractions of F_max)"
+            )
         object.__setattr__(self, "task_weights", tuple(float(w) for w in self.task_weights))
 
     @property

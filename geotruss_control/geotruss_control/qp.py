@@ -7,7 +7,11 @@ u = [ldot (21) m/s, omega (4) rad/s] (eq. control).  Every controller keeps, in 
 - the **input box** lo <= u <= hi: |ldot_i| <= member_rate_limit, |omega_j| <= wheel_speed_limit,
   intersected with the stroke over one step l_min + m <= l + dt ldot <= l_max - m (m the stroke
   margin).  A member already measured beyond a stroke end (sensor noise) is not driven further
-  out: that side of its bound becomes zero instead of an infeasible positive rate;
+  out: that side of its bound becomes zero instead of an infeasible positive rate.  The **load
+  guard** narrows the same box: a member whose (filtered) |force| is above
+  force_guard_start * F_max may move in the direction that raises its load only at a rate that
+  ramps down to zero at force_guard_full * F_max (see :func:`input_box` for the physics); the
+  other direction keeps its bound, so lo <= 0 <= hi and the box stays non-empty;
 - the **support inequalities** A_sigma u <= b_sigma + xi, xi >= 0 (:class:`SupportConstraints`).
 
 Cost (the weights are explained in :mod:`geotruss_control.config`)::
@@ -46,12 +50,33 @@ rows                  constraint                      when
 v_w(u) = K[w] u is the wheel centre velocity.  The slack count (16) and the row count (28) never
 change, so one proxsuite QP object per controller is initialised once and updated in place.
 
+Measurement filter (:class:`MeasurementFilter`)
+-----------------------------------------------
+The primitive term is a one-step (deadbeat) correction: its member-rate demand is
+(l_ref - l)/dt, so length noise of sd sigma becomes a rate demand of sd sigma/dt (0.2 mm at
+50 Hz: 10 mm/s, above the 6.5 mm/s rate limit).  Fed the raw measurement, every member then
+saturates and flips sign from cycle to cycle, and the bang-bang rates shake the statically
+indeterminate four-wheel support (measured in the perturbed 0.075 m run: member-force swings of
++-10 N around a 43 N quasi-static load, the peak 54.2 N).  The controller therefore works on an
+estimate l_hat predicted with the command it sent and corrected with the measurement::
+
+    l_pred = l_hat + dt ldot_prev,   l_hat <- l_pred + alpha (l_meas - l_pred),
+    alpha = 1 - exp(-dt / tau)
+
+(a steady-state Kalman filter for a rate-commanded actuator): the commanded motion passes
+without lag, measurement noise is reduced to sqrt(alpha / (2 - alpha)) of its sd, and a
+mismatch between command and motion (servo lag, stall, compliance) is absorbed within tau.
+Member forces, which have no such model, are low-passed with the same alpha.  The same filter
+serves all three formulations; tau = 0 hands the raw measurement through.
+
 Timing: ``setup_ms`` covers the model (input map, rolling rows), building the QP data and the
 proxsuite ``update``; ``solve_ms`` is the proxsuite ``solve`` call alone.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from dataclasses import dataclass
 
@@ -76,6 +101,7 @@ from geotruss_planner.truss.geometry import (
     TrussParams,
 )
 from geotruss_planner.truss.tasks import N_TASK, InputMap, input_map
+from geotruss_planner.types import TrussStateSample
 
 from .config import ControllerConfig
 from .errors import ControlError, SolverError
@@ -211,10 +237,41 @@ class QPProblem:
     model_ms: float = 0.0
 
 
+def load_guard_scale(
+    forces: FloatArray, force_limit: float, config: ControllerConfig
+) -> FloatArray:
+    """Fraction (21,) in [0, 1] of the member-rate limit left in each member's loading direction.
+
+    1 while |F_i| <= force_guard_start * F_max, 0 from force_guard_full * F_max on, linear in
+    between.  ``force_limit`` F_max [N]; <= 0 takes ``config.member_force_limit``.
+    """
+    fmax = force_limit if force_limit > 0.0 else config.member_force_limit
+    f0, f1 = config.force_guard_start * fmax, config.force_guard_full * fmax
+    return np.clip((f1 - np.abs(np.asarray(forces, dtype=float))) / (f1 - f0), 0.0, 1.0)
+
+
 def input_box(
-    lengths: FloatArray, config: ControllerConfig, params: TrussParams = DEFAULT_PARAMS
+    lengths: FloatArray,
+    config: ControllerConfig,
+    params: TrussParams = DEFAULT_PARAMS,
+    forces: FloatArray | None = None,
+    force_limit: float = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
-    """(lo, hi) (25,) of u: rate limits intersected with the stroke over one control step."""
+    """(lo, hi) (25,) of u: rate limits intersected with the stroke over one control step and,
+    given the member ``forces`` (21,) [N, tension +], the load guard.
+
+    Load guard.  A member's actuator does work P_i = -F_i ldot_i on the structure: extending a
+    member in compression (F_i < 0, ldot_i > 0) or shortening one in tension pushes against its
+    load.  In the statically indeterminate support (four wheels, redundant members) that is also
+    the direction that raises the load: for a linear elastic truss the force a member's own
+    length change induces in itself is dF_i = -k_ii dl_i with k_ii >= 0, the diagonal of the
+    positive semidefinite stiffness seen by that actuator (zero where the truss can follow as a
+    mechanism, so the rule never costs more than the motion).  So near F_max that direction is
+    bounded by :func:`load_guard_scale` * member_rate_limit (hi_i for compression, -lo_i for
+    tension); the unloading direction is untouched.  Applied in the box, it is the same limit
+    for pg, rf and ps (which maps the box into its 21 member-rate rows).  ``force_limit`` F_max
+    [N] (<= 0: ``config.member_force_limit``).
+    """
     dt = config.dt
     vmax, wmax = config.member_rate_limit, config.wheel_speed_limit
     lmin = params.length_min + config.stroke_margin
@@ -223,9 +280,73 @@ def input_box(
     hi = np.empty(N_INPUTS)
     lo[:N_MEMBERS] = np.clip((lmin - lengths) / dt, -vmax, 0.0)
     hi[:N_MEMBERS] = np.clip((lmax - lengths) / dt, 0.0, vmax)
+    if forces is not None:
+        f = np.asarray(forces, dtype=float)
+        if f.shape != (N_MEMBERS,) or not np.all(np.isfinite(f)):
+            raise ControlError(f"member forces must be a finite (21,) array, got {f.shape}")
+        cap = vmax * load_guard_scale(f, force_limit, config)
+        comp, tens = f < 0.0, f > 0.0
+        hi[:N_MEMBERS][comp] = np.minimum(hi[:N_MEMBERS][comp], cap[comp])
+        lo[:N_MEMBERS][tens] = np.maximum(lo[:N_MEMBERS][tens], -cap[tens])
     lo[N_MEMBERS:] = -wmax
     hi[N_MEMBERS:] = wmax
     return lo, hi
+
+
+class MeasurementFilter:
+    """Command-predicted filter of the member lengths and low-pass of the member forces
+    (module docstring, "Measurement filter").
+
+    :meth:`update` is called once per control cycle with the latest state and the member rates
+    commanded in the previous cycle; it returns the state with ``lengths`` and ``forces``
+    replaced by their estimates (nodes, contacts and the rest unchanged).  The first sample,
+    a sample whose stamp goes back or jumps by more than ``max_gap_s``, and every cycle after
+    :meth:`reset` start from the raw measurement.  A cycle without a new sample (same stamp)
+    only predicts.
+    """
+
+    def __init__(self, config: ControllerConfig, max_gap_s: float | None = None) -> None:
+        self.config = config
+        self.max_gap_s = max_gap_s
+        self.reset()
+
+    def reset(self) -> None:
+        self._lengths: FloatArray | None = None
+        self._forces: FloatArray | None = None
+        self._stamp: float | None = None
+
+    def set_config(self, config: ControllerConfig) -> None:
+        self.config = config
+
+    @property
+    def alpha(self) -> float:
+        """Measurement gain per cycle (1 = raw measurement)."""
+        tau = self.config.state_filter_time_constant
+        return 1.0 if tau <= 0.0 else -math.expm1(-self.config.dt / tau)
+
+    def update(self, state: TrussStateSample, member_rates: FloatArray) -> TrussStateSample:
+        a = self.alpha
+        if a >= 1.0:
+            self.reset()
+            return state
+        lm = np.asarray(state.lengths, dtype=float)
+        fm = np.asarray(state.forces, dtype=float)
+        if fm.shape != (N_MEMBERS,) or not np.all(np.isfinite(fm)):
+            fm = np.zeros(N_MEMBERS) if self._forces is None else self._forces
+        stamp = float(state.stamp)
+        gap = self.max_gap_s if self.max_gap_s is not None else 5.0 * self.config.dt
+        l_hat, f_hat, last = self._lengths, self._forces, self._stamp
+        if l_hat is None or f_hat is None or last is None or not 0.0 <= stamp - last <= gap:
+            l_hat, f_hat = lm.copy(), fm.copy()
+        else:
+            pred = l_hat + self.config.dt * np.asarray(member_rates, dtype=float)
+            if stamp == last:  # no new measurement this cycle: predict only
+                l_hat = pred
+            else:
+                l_hat = pred + a * (lm - pred)
+                f_hat = f_hat + a * (fm - f_hat)
+        self._lengths, self._forces, self._stamp = l_hat, f_hat, stamp
+        return dataclasses.replace(state, lengths=l_hat.copy(), forces=f_hat.copy())
 
 
 def task_velocity_reference(
@@ -256,8 +377,14 @@ def build_problem(
     u_prev: FloatArray,
     config: ControllerConfig,
     params: TrussParams = DEFAULT_PARAMS,
+    forces: FloatArray | None = None,
+    force_limit: float = 0.0,
 ) -> tuple[QPProblem, InputMap]:
-    """Evaluate the model at the measured state and assemble the physical QP of one cycle."""
+    """Evaluate the model at the measured state and assemble the physical QP of one cycle.
+
+    ``forces`` (21,) [N] enable the load guard of the input box (F_max = ``force_limit``, or
+    ``config.member_force_limit`` when <= 0); None leaves it out.
+    """
     t0 = time.perf_counter()
     try:
         imap = input_map(nodes, reference.sigma, params)
@@ -266,7 +393,7 @@ def build_problem(
     except TrussModelError as exc:
         raise ControlError(f"truss model evaluation failed: {exc}") from exc
     ydot_star = task_velocity_reference(err, reference.ydot_ff, config)
-    lo, hi = input_box(lengths, config, params)
+    lo, hi = input_box(lengths, config, params, forces, force_limit)
     prob = QPProblem(
         dt=config.dt,
         G=imap.G,
@@ -659,6 +786,7 @@ def make_controller(
 
 __all__ = [
     "CONTROLLERS",
+    "MeasurementFilter",
     "N_SLACK",
     "N_SUPPORT_ROWS",
     "N_TASK",
@@ -673,6 +801,7 @@ __all__ = [
     "build_problem",
     "build_support",
     "input_box",
+    "load_guard_scale",
     "make_controller",
     "task_velocity_reference",
 ]
