@@ -45,7 +45,7 @@ from .metrics import (
     primitive_projector,
     saturation_flags,
 )
-from .qp import QPController, QPResult, build_problem, make_controller
+from .qp import MeasurementFilter, QPController, QPResult, build_problem, make_controller
 from .sequencer import (
     POSITION_ROWS,
     ROTATION_ROWS,
@@ -164,6 +164,7 @@ class ControllerCore:
         self._state: TrussStateSample | None = None
         self._state_error = ""
         self._u_prev = np.zeros(N_INPUTS)
+        self._filter = MeasurementFilter(config)
         self.run = RunMetrics()
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -197,6 +198,7 @@ class ControllerCore:
         self.watchdog.timeout_s = config.watchdog_periods / config.rate_hz
         for c in self._controllers.values():
             c.set_config(config)
+        self._filter.set_config(config)
         if self._plan is not None:
             self._plan.sequencer.set_config(config)
             self._plan.sequencer.gate_lengths = config.controller == "pg"
@@ -277,6 +279,7 @@ class ControllerCore:
         self, now: float, fault: Fault, text: str, ref: Reference | None = None
     ) -> CycleOutput:
         self._u_prev = np.zeros(N_INPUTS)
+        self._filter.reset()
         return CycleOutput(
             ActuatorCommandSample.zero(now), self._status(now, fault, text, ref), reference=ref
         )
@@ -298,7 +301,8 @@ class ControllerCore:
             if self._plan_error:
                 return self._stop(now, Fault.BAD_PLAN, self._plan_error)
             return self._stop(now, Fault.NO_PLAN, "no plan received yet")
-        state = self._state
+        # filtered lengths and forces (qp.MeasurementFilter), predicted with the last command
+        state = self._filter.update(self._state, self._u_prev[:N_MEMBERS])
         pl = self._plan
         try:
             ref = pl.sequencer.update(state)
@@ -314,8 +318,9 @@ class ControllerCore:
         ctrl = self.controller()
         try:
             prob, _ = build_problem(
-                state.nodes, state.lengths, ref, self._u_prev, self.config, self.params
-            )
+                state.nodes, state.lengths, ref, self._u_prev, self.config, self.params,
+                state.forces, pl.plan.member_force_limit,
+            )  # fmt: skip
             res = ctrl.solve(prob)
         except ControlError as err:
             return self._stop(now, Fault.QP, str(err), ref)
