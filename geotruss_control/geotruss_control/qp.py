@@ -265,8 +265,8 @@ def input_box(
     load.  In the statically indeterminate support (four wheels, redundant members) that is also
     the direction that raises the load: for a linear elastic truss the force a member's own
     length change induces in itself is dF_i = -k_ii dl_i with k_ii >= 0, the diagonal of the
-    positive semidefinite stiffness seen by that actuator (zero where the truss can follow as a
-    mechanism, so the rule never costs more than the motion).  So near F_max that direction is
+    positive semidefinite stiffness seen by that actuator (k_ii = 0 where the truss follows the
+    change as a mechanism: there the guard only withholds motion).  So near F_max that direction is
     bounded by :func:`load_guard_scale` * member_rate_limit (hi_i for compression, -lo_i for
     tension); the unloading direction is untouched.  Applied in the box, it is the same limit
     for pg, rf and ps (which maps the box into its 21 member-rate rows).  ``force_limit`` F_max
