@@ -55,6 +55,7 @@ SURFACE_TOP = 3
 PLAN_FINISHED = 5  # ControllerStatus.plan_phase when the plan is done
 FAULT_NO_PLAN = 2
 DWELL_MARGIN_S = 0.5  # s of sim time beyond the dwell before stopping a passing run
+STATE_QUEUE_DEPTH = 100  # truth states kept between two polls of the driver
 AFTER_FINISH_S = 20.0  # s of sim time to wait after the controller finished the plan
 STALL_WALL_S = 60.0  # s of wall time without sim-time progress: the run is stuck
 GRAPH_NODES = ("recorder", "sim", "planner", "controller")
@@ -216,18 +217,27 @@ def drive(
     t_wall0 = time.monotonic()
     rclpy.init(args=None)
     node = rclpy.create_node("sim_run", enable_rosout=False)
-    st: dict[str, Any] = {"status": None, "n": 0, "top_since": None, "last": None}
+    st: dict[str, Any] = {"status": None, "n": 0, "top_since": None, "last": None, "cb": 0}
     truth_topic = truth_topic or truth_topic_of(scenario)
 
     def on_state(msg: Any) -> None:
+        # every sample counts for the dwell, as in the verdict (a 1-sample lift-off interrupts it)
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         st["n"] += 1
+        st["cb"] += 1
         st["last"] = (t, msg)
+        if all(int(x) == SURFACE_TOP for x in msg.wheel_surface):
+            if st["top_since"] is None:
+                st["top_since"] = t
+        else:
+            st["top_since"] = None
 
     def on_status(msg: Any) -> None:
+        st["cb"] += 1
         st["status"] = msg
 
-    node.create_subscription(TrussState, truth_topic, on_state, 1)
+    # deep enough to hold every state between two polls (0.1 s wall at RTF up to ~20)
+    node.create_subscription(TrussState, truth_topic, on_state, STATE_QUEUE_DEPTH)
     node.create_subscription(ControllerStatus, "/controller_status", on_status, 1)
     client = node.create_client(PlanStep, "/plan_step")
 
@@ -236,8 +246,13 @@ def drive(
 
     def spin(dt: float) -> None:
         time.sleep(dt)
-        for _ in range(3):  # state, status, service response: each at most once per sample
+        for _ in range(3):  # service response, then the queued messages (see below)
             rclpy.spin_once(node, timeout_sec=0.0)
+        for _ in range(4 * STATE_QUEUE_DEPTH):  # drain: every queued state and status
+            n = st["cb"]
+            rclpy.spin_once(node, timeout_sec=0.0)
+            if st["cb"] == n:
+                break
 
     def died() -> bool:
         d = sup.dead()
@@ -326,16 +341,11 @@ def drive(
             if st["last"] is None:
                 continue
             t, msg = st["last"]
-            surf = list(msg.wheel_surface)
-            if all(int(x) == SURFACE_TOP for x in surf):
-                if st["top_since"] is None:
-                    st["top_since"] = t
-                if t - st["top_since"] >= scenario.top_dwell_s + DWELL_MARGIN_S:
-                    live.stop_reason = (f"all four wheels on the top for "
-                                        f"{t - st['top_since']:.1f} s")  # fmt: skip
-                    break
-            else:
-                st["top_since"] = None
+            since = st["top_since"]
+            if since is not None and t - since >= scenario.top_dwell_s + DWELL_MARGIN_S:
+                live.stop_reason = (f"all four wheels on the top for "
+                                    f"{t - st['top_since']:.1f} s")  # fmt: skip
+                break
             nodes = np.array([[p.x, p.y, p.z] for p in msg.nodes])
             tipped, why = _body_tipped(nodes)
             if tipped:
