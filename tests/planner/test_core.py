@@ -158,17 +158,10 @@ def test_transfer_0075_projects_every_phase(transfer: tuple[SolvedPlan, SolvedPl
     assert [ph.method for ph in full.phases] == ["recomputed"] * len(full.phases)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: Primitive 823 vs Full 1585 objective evaluations, ratio 0.519 (48.1 % "
-    "fewer) against the issue's 0.363 (63.7 %), every phase projected; since the trust region "
-    "between knots and the lift-off that holds the wheel's lateral position, the projected RL "
-    "lift-off knots of P4 cost about 100 evaluations each (earlier 413 vs 1126, 0.367, on a "
-    "sequence whose lifted wheels jumped sideways at lift-off)",
-)
 def test_transfer_0075_objective_evaluations_fall_by_637_percent(
     transfer: tuple[SolvedPlan, SolvedPlan],
 ) -> None:
+    """The paper's 63.7 %: deterministic counts, so a plain assertion (no timing involved)."""
     prim, full = transfer
     ratio = evaluations(prim) / evaluations(full)
     assert evaluations(prim) <= EVALUATION_TARGET * evaluations(full), (

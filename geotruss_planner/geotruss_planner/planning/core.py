@@ -232,13 +232,15 @@ def _solve_continued(
     anchor = cur_nodes if anchor is None else anchor
     prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt, params, anchor)
     init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
-    sol = solve_configuration(prob, init, warm=False, params=params)
-    if not sol.success:  # retry with a start that stays near the current configuration
-        loc = solve_configuration(prob, init, warm=False, params=params, local=True)
-        loc = replace(loc, stats=sol.stats + loc.stats)
-        if loc.success:
-            return loc, loc.stats
-        sol = loc
+    # a start that stays near the current configuration first (continuation), then IPOPT's
+    # default cold start, which explores further from it
+    sol = solve_configuration(prob, init, warm=False, params=params, local=True)
+    if not sol.success:
+        far = solve_configuration(prob, init, warm=False, params=params)
+        far = replace(far, stats=sol.stats + far.stats)
+        if far.success:
+            return far, far.stats
+        sol = far
     if sol.success or depth >= MAX_BISECTIONS or not spec.targets:
         return sol, sol.stats
     half = replace(spec, targets=tuple(
@@ -364,6 +366,7 @@ def _project_phase(
     knots: list[SolvedKnot] = []
     stats = SolveStats()
     cur_nodes = prev_nodes
+    delta: FloatArray | None = None
     i = 0
     for seg in range(PHASE_SEGMENTS[k]):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
@@ -385,8 +388,15 @@ def _project_phase(
                 load_cap=_load_cap(spec, params), min_normal=_min_normal(params),
                 q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
             )  # fmt: skip
-            sol = solve_configuration(prob, ref, warm=True, params=params)
+            start = ref
+            if delta is not None and delta.size == ref.x.size:
+                # secant predictor: the source knot plus the correction that the previous
+                # knot needed to go from H0 to H (consecutive knots are a short motion apart)
+                start = replace(ref, x=ref.x + delta)
+            sol = solve_configuration(prob, start, warm=True, params=params)
             stats = stats + sol.stats
+            if sol.success:
+                delta = sol.x - ref.x
             knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
             cur_nodes = sol.nodes
             i += 1

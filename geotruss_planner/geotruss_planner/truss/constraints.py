@@ -66,17 +66,30 @@ def support_inequalities(
 
 
 FOLD_MARGIN = 0.15  # m: each triangle's centroid stays this far ahead of the next one (in x)
+WHEEL_GAP = 0.02  # m between the rims of a front and a rear wheel (wheels as spheres of radius r)
 
 
-def shape_inequalities(pos: Any) -> list[tuple[str, Any]]:
-    """No folding: the front, middle and rear triangles keep their order along the direction of
-    travel.  Closure alone admits mirror-folded branches (a cell flipped through its shared
-    triangle) that a continuation can jump to; they are not the robot's morphology."""
+def shape_inequalities(pos: Any, r: float) -> list[tuple[str, Any]]:
+    """No folding and no wheel collision.
+
+    The front, middle and rear triangles keep their order along the direction of travel:
+    closure alone admits mirror-folded branches (a cell flipped through its shared triangle)
+    that a continuation can jump to; they are not the robot's morphology.  A front and a rear
+    wheel (radius ``r`` [m]) stay WHEEL_GAP apart: a compact rear recovery brings a front wheel
+    back to the edge beside the rear ones (the wheels of one axle are a member length apart).
+    Squared distances, so the expressions stay smooth for the NLP.
+    """
     cx = [(pos[3 * k, 0] + pos[3 * k + 1, 0] + pos[3 * k + 2, 0]) / 3.0 for k in range(3)]
-    return [
+    out = [
         ("front cell ahead of middle", cx[0] - cx[1] - FOLD_MARGIN),
         ("middle cell ahead of rear", cx[1] - cx[2] - FOLD_MARGIN),
     ]
+    front, rear = WHEEL_NODES[:2], WHEEL_NODES[2:]
+    for i in front:
+        for j in rear:
+            d2 = sum((pos[i, a] - pos[j, a]) ** 2 for a in range(3))
+            out.append((f"wheels {i} and {j} apart (m^2)", d2 - (2 * r + WHEEL_GAP) ** 2))
+    return out
 
 
 def clearance_inequalities(

@@ -94,7 +94,7 @@ def check_membership(
     for label, v in ceq:
         if abs(float(v)) > CONTACT_TOL:
             viol.append(Violation("contact", CONTACT_TOL - abs(float(v)), "m", label))
-    ineq = support_inequalities(p, surfaces, step.height, step.wall_x, r) + shape_inequalities(p)
+    ineq = support_inequalities(p, surfaces, step.height, step.wall_x, r) + shape_inequalities(p, r)
     ineq += clearance_inequalities(p, surfaces, step.height, step.wall_x, r, np.maximum)
     dmin = min(float(v) for _, v in ineq)
     worst = min(ineq, key=lambda lv: float(lv[1]))

@@ -11,8 +11,9 @@ Sequence:
   start  nominal morphology, front wheel rims ``START_GAP`` from the wall, all on the ground.
   P1     front-right seating: FR lifted over the edge and set on the top.
   P2     front-left seating: FL likewise; now both front wheels are on the top.
-  P3     edge-clearance elevation: raise the middle bottom node MB above the step top, then
-         roll forward until it is past the edge (the rear wheels stop where the shape puts them).
+  P3     edge-clearance elevation: raise the middle bottom node MB above the step top and
+         roll forward until it is past the edge (segment 1); then, from there, roll on towards
+         the wall with the rear wheels (segment 2; a soft target: as close as the shape allows).
   P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top.
   restoration  back to the nominal morphology with all wheels on the top.
 """
@@ -128,8 +129,9 @@ def _lift(
 
 
 #: Number of knot segments of each phase; a segment's targets are built from the configuration
-#: reached at the end of the previous segment (P4 lifts RR, then RL from wherever it rolled to).
-PHASE_SEGMENTS: tuple[int, ...] = (1, 1, 1, 2, 1)
+#: reached at the end of the previous segment (P3 rolls the rear on from where MB's passage left
+#: it; P4 lifts RR, then RL from wherever it rolled to).
+PHASE_SEGMENTS: tuple[int, ...] = (1, 1, 2, 2, 1)
 
 
 def phase_knots(
@@ -147,22 +149,25 @@ def phase_knots(
     if phase == 1:
         return _lift(0, p, (G, T, G, G), height, wall_x, params, 0.0, 1.0)
     if phase == 2:
-        x0, z0 = float(p[MB, 0]), float(p[MB, 2])
-        zc = max(z0, height + MB_ELEVATION)  # raise MB, never push it down
-        x1 = wall_x + MB_BEYOND_EDGE
-        way = ((x0, 0.5 * (z0 + zc)), (x0, zc), (0.5 * (x0 + x1), zc), (x1, zc))
-        out = [
-            KnotSpec(s, (T, T, G, G), (PointTarget(MB, 0, x), PointTarget(MB, 2, z)))
-            for s, (x, z) in zip((0.15, 0.3, 0.45, 0.6), way, strict=True)
-        ]
-        # then roll on until the rear wheels are at the wall: the centre of mass is now over
-        # the top, where the three-wheel supports of P4 can hold it
+        if segment == 0:  # raise MB over the edge, then carry it past the edge
+            x0, z0 = float(p[MB, 0]), float(p[MB, 2])
+            zc = max(z0, height + MB_ELEVATION)  # raise MB, never push it down
+            x1 = wall_x + MB_BEYOND_EDGE
+            way = ((x0, 0.5 * (z0 + zc)), (x0, zc), (0.5 * (x0 + x1), zc), (x1, zc))
+            return [
+                KnotSpec(s, (T, T, G, G), (PointTarget(MB, 0, x), PointTarget(MB, 2, z)))
+                for s, (x, z) in zip((0.15, 0.3, 0.45, 0.6), way, strict=True)
+            ]
+        # then roll on from where the rear wheels are until they reach the wall: the centre of
+        # mass is now over the top, where the three-wheel supports of P4 can hold it
         xr0 = 0.5 * (p[RL, 0] + p[RR, 0])
         xr1 = wall_x - r - REAR_APPROACH_GAP
+        out = []
         for s in (0.7, 0.8, 0.9, 1.0):
             b = (s - 0.6) / 0.4
             x = (1 - b) * xr0 + b * xr1
-            out.append(KnotSpec(s, (T, T, G, G), (PointTarget(RL, 0, x), PointTarget(RR, 0, x))))
+            tg = (PointTarget(RL, 0, x, soft=True), PointTarget(RR, 0, x, soft=True))
+            out.append(KnotSpec(s, (T, T, G, G), tg))
         return out
     if phase == 3:
         if segment == 0:

@@ -255,7 +255,7 @@ class _CompiledProblem:
                 eq(pos[WHEEL_NODES[w], 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
-        for _, expr in shape_inequalities(pos):
+        for _, expr in shape_inequalities(pos, r):
             ge(expr)
         if prob.has_trust():  # trust region about the previous knot, per node
             anc = ca.reshape(qanc, 3, N_NODES).T
