@@ -261,6 +261,35 @@ def test_supported_wheels_do_not_slip_sideways(source: SolvedPlan, method: str) 
     assert slips == []
 
 
+@pytest.mark.parametrize("method", ["primitive", "full"])
+def test_front_and_rear_wheels_never_overlap(source: SolvedPlan, method: str) -> None:
+    """Every knot keeps each front wheel a wheel diameter (plus the 2 cm gap) from each rear
+    wheel, measured here from the node positions (wheels as spheres of radius r)."""
+    from geotruss_planner.truss.constraints import WHEEL_GAP
+
+    plan = untuned_plan(source, method, 0.085)
+    r = DEFAULT_PARAMS.wheel_radius
+    worst = min(
+        float(np.linalg.norm(k.solution.nodes[i] - k.solution.nodes[j]))
+        for ph in plan.phases
+        for k in ph.knots
+        for i in WHEEL_NODES[:2]
+        for j in WHEEL_NODES[2:]
+    )
+    assert worst >= 2 * r + WHEEL_GAP - 1e-6, f"front-rear wheel centres {worst:.4f} m apart"
+
+
+def test_edge_clearance_never_rolls_backwards(source: SolvedPlan) -> None:
+    """P3 moves forward only: the rear wheels (on the ground throughout P3) never roll back
+    between knots by more than the solver's tolerance (a former bug rolled them 0.18 m back)."""
+    p3 = source.phases[2]
+    prev = source.phases[1].endpoint.solution.nodes
+    for k in p3.knots:
+        for n in WHEEL_NODES[2:]:
+            assert k.solution.nodes[n, 0] >= prev[n, 0] - 2e-3, (k.spec.s, n)
+        prev = k.solution.nodes
+
+
 # --------------------------------------------------------------------------- primitives
 
 
