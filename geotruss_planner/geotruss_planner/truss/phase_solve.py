@@ -182,7 +182,7 @@ class ConfigSolution:
     lam_g: FloatArray = field(repr=False)
 
 
-_IPOPT_COMMON = {
+_IPOPT_COMMON: dict[str, Any] = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
@@ -191,7 +191,7 @@ _IPOPT_COMMON = {
     "ipopt.max_iter": 400,
     "ipopt.linear_solver": "mumps",
 }
-_IPOPT_WARM = {
+_IPOPT_WARM: dict[str, Any] = {
     "ipopt.warm_start_init_point": "yes",
     "ipopt.mu_init": 1e-8,
     "ipopt.warm_start_bound_push": 1e-9,
@@ -342,7 +342,7 @@ class _CompiledProblem:
 #: a cold start that stays near its initial point (small barrier parameter, small bound push):
 #: the retry of a continuation step whose default cold start wandered off (the default
 #: mu_init = 0.1 pushes every iterate far into the interior, away from a good initial point)
-_IPOPT_LOCAL = {
+_IPOPT_LOCAL: dict[str, Any] = {
     "ipopt.mu_init": 1e-5,
     "ipopt.bound_push": 1e-6,
     "ipopt.bound_frac": 1e-6,

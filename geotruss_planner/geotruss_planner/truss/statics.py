@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import linprog
@@ -61,8 +62,12 @@ class LoadResult:
     time_s: float
 
 
+_Bounds = list[tuple[float | None, float | None]]
+
+
 def _lp_data(nodes: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams,
-             force_limit: float, mu: float, n_facets: int):  # type: ignore[no-untyped-def]  # fmt: skip
+             force_limit: float, mu: float, n_facets: int,
+             ) -> tuple[list[Any], list[FloatArray], Any, _Bounds, Any]:  # fmt: skip
     if n_facets < 3:
         raise TrussModelError(f"friction cone needs at least 3 facets, got {n_facets}")
     if not (np.isfinite(mu) and mu >= 0):
@@ -81,7 +86,8 @@ def _lp_data(nodes: FloatArray, surfaces: tuple[Surface, ...], params: TrussPara
     wg = gravity_wrench(params)
     a_eq = np.hstack([-rmat.T, cone, wg[:, None]])
     nvar = a_eq.shape[1]
-    bounds = [(-force_limit, force_limit)] * N_MEMBERS + [(0.0, None)] * (nc * n_facets)
+    bounds: _Bounds = [(-force_limit, force_limit)] * N_MEMBERS
+    bounds += [(0.0, None)] * (nc * n_facets)
     bounds.append((0.0, BETA_CAP))
     cost = np.zeros(nvar)
     cost[-1] = -1.0
