@@ -70,6 +70,7 @@ def status_to_msg(s: StatusSample) -> ControllerStatus:
     msg.saturated = [bool(b) for b in s.saturated]
     msg.fault_code = int(s.fault_code)
     msg.fault_text = s.fault_text
+    msg.note = s.note
     return msg
 
 

@@ -130,6 +130,7 @@ class StatusSample:
     saturated: np.ndarray
     fault_code: int
     fault_text: str
+    note: str = ""  # the sequencer's hold/wait/settle reason (Reference.note), never a fault
 
 
 @dataclass(frozen=True)
@@ -273,6 +274,7 @@ class ControllerCore:
             saturated=np.zeros(N_INPUTS, dtype=bool) if m is None else m.saturated,
             fault_code=int(fault),
             fault_text=text,
+            note="" if ref is None else ref.note,
         )
 
     def _stop(
@@ -342,6 +344,6 @@ class ControllerCore:
         self.run.add(m)
         self._u_prev = res.u.copy()
         cmd = ActuatorCommandSample(now, res.member_rates.copy(), res.wheel_speeds.copy(), False)
-        # fault_text stays empty under FAULT_NONE (message contract); hold/wait reasons are in
-        # CycleOutput.reference.note (the node logs them)
+        # fault_text stays empty under FAULT_NONE (message contract); hold/wait reasons go in
+        # status.note (from CycleOutput.reference.note)
         return CycleOutput(cmd, self._status(now, info_fault, info_text, ref, m), m, ref, res)

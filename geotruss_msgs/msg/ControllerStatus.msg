@@ -20,3 +20,7 @@ float64 tracking_error           # ||l - l_ref(s, H)||_inf [m]
 bool[25] saturated               # input at its bound: 21 member rates then 4 wheel speeds
 uint8 fault_code                 # FAULT_*
 string fault_text                # human-readable fault description, empty when FAULT_NONE
+string note                      # why the sequencer holds, waits or settles ("holding at knot 12:
+                                 # required contact not established: ..."), "plan finished" when
+                                 # done, empty while it tracks normally; never a fault (fault_text
+                                 # stays empty under FAULT_NONE)

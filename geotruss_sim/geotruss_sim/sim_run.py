@@ -82,6 +82,7 @@ class LiveRun:
     last_progress: float = float("nan")
     last_contact_phase: int = 255
     last_fault: str = ""
+    last_note: str = ""  # the controller's last hold/wait reason (ControllerStatus.note)
     states: int = 0
     plan_phases: list[dict[str, Any]] = field(default_factory=list)
 
@@ -357,6 +358,7 @@ def drive(
                 live.last_progress = float(s.progress)
                 if s.fault_text:
                     live.last_fault = str(s.fault_text)
+                live.last_note = str(getattr(s, "note", ""))
                 if int(s.plan_phase) >= PLAN_FINISHED and finished_at is None:
                     finished_at = t
             live.last_contact_phase = int(msg.phase)
@@ -399,7 +401,8 @@ def _where(live: LiveRun) -> str:
     c = live.last_contact_phase
     contact = PHASE_NAMES[ContactPhase(c)] if 0 <= c < len(ContactPhase) else "unclassified"
     out = f"plan phase {name} at s={live.last_progress:.2f}, contacts: {contact}"
-    return out + (f", controller: {live.last_fault}" if live.last_fault else "")
+    out += f", controller: {live.last_fault}" if live.last_fault else ""
+    return out + (f", sequencer: {live.last_note}" if live.last_note else "")
 
 
 def _stalls(rec: Any) -> dict[str, Any]:

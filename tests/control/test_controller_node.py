@@ -128,6 +128,9 @@ def test_controller_node(tmp_path: Path) -> None:
             faults = {(st.fault_code, st.fault_text) for st in rig.status[-40:]}
             # a stop here can only be the watchdog (the rig starved of CPU on a loaded machine)
             assert all(code in (0, 1) for code, _ in faults), faults
+            # hold/wait reasons travel in note; fault_text stays empty without a fault
+            assert all(st.fault_text == "" for st in rig.status[-40:] if st.fault_code == 0)
+            assert all(isinstance(st.note, str) for st in rig.status[-40:])
             assert sum(m.stop for m in running) <= 10, faults
             assert any(np.any(np.asarray(m.member_rates) != 0.0) for m in running)
             assert all(np.max(np.abs(m.member_rates)) <= 0.0065 + 1e-12 for m in running)
@@ -149,6 +152,7 @@ def test_controller_node(tmp_path: Path) -> None:
             assert rig.wait_for(lambda: bool(same_cycle()), 2.0)
             st = same_cycle()[0]
             assert st.fault_code == 1, st.fault_text
+            assert st.note == ""  # no reference while stopped by the watchdog
             # in the node's own clock: the stopping cycle sees the state just over 3 periods old,
             # i.e. it stopped within one period of the input becoming stale (the delay from the
             # rig's publish time adds DDS latency, large only on a loaded machine)

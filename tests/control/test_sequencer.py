@@ -124,6 +124,9 @@ def test_holds_until_required_contact(plan: StepPlan) -> None:
     ref = out.reference
     assert ref.knot == 1 and ref.plan_phase == 0 and ref.tau == 1.0
     assert "FR expected on TOP, measured GROUND" in ref.note
+    # the status says why it holds, in note: not a fault, fault_text stays empty
+    assert out.status.note == ref.note and out.status.note.startswith("holding at knot 1")
+    assert out.status.fault_code == Fault.NONE and out.status.fault_text == ""
     assert ref.approach == (Surface.NONE, Surface.TOP, Surface.NONE, Surface.NONE)
     assert ref.sigma[1] == Surface.NONE  # not a support while the contact is missing
     assert "FR approach TOP" in out.result.data.row_names[24 + 1]

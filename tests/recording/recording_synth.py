@@ -111,6 +111,7 @@ def status_dict(t: float) -> dict[str, Any]:
         "saturated": [False] * 25,
         "fault_code": 0,
         "fault_text": "",
+        "note": "settling at knot 3" if int(t) % 7 == 0 else "",
     }
 
 
