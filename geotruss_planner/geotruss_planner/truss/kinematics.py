@@ -75,14 +75,20 @@ def closure_residual(q: FloatArray, lengths: FloatArray) -> FloatArray:
     return 0.5 * (np.einsum("ij,ij->i", d, d) - np.asarray(lengths, dtype=float) ** 2)
 
 
+_ROWS = np.arange(N_MEMBERS)
+
+
+def _incidence(d: FloatArray) -> FloatArray:
+    """(21, 27) with row e = d_e^T at node i and -d_e^T at node j of member e = (i, j)."""
+    jac = np.zeros((N_MEMBERS, N_NODES, 3))
+    jac[_ROWS, _I] = d
+    jac[_ROWS, _J] = -d
+    return jac.reshape(N_MEMBERS, N_COORDS)
+
+
 def closure_jacobian(q: FloatArray) -> FloatArray:
     """dg/dq, shape (21, 27): row e has d_e^T at node i and -d_e^T at node j [m]."""
-    d = member_vectors(q)
-    jac = np.zeros((N_MEMBERS, N_NODES, 3))
-    rows = np.arange(N_MEMBERS)
-    jac[rows, _I] = d
-    jac[rows, _J] = -d
-    return jac.reshape(N_MEMBERS, N_COORDS)
+    return _incidence(member_vectors(q))
 
 
 def rigidity_matrix(q: FloatArray) -> FloatArray:
@@ -91,7 +97,7 @@ def rigidity_matrix(q: FloatArray) -> FloatArray:
     n = np.linalg.norm(d, axis=1)
     if np.any(n < 1e-9):
         raise TrussModelError("two connected nodes coincide: rigidity matrix undefined")
-    return closure_jacobian(q) / n[:, None]
+    return _incidence(d / n[:, None])  # row e: the unit member direction at i, minus it at j
 
 
 def rigidity_rank(q: FloatArray, rtol: float = 1e-8) -> int:

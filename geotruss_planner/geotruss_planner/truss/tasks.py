@@ -12,26 +12,33 @@ the Jacobian of a local chart; everything else is the Jacobian of a position fun
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg.lapack import dgeqrf, dorgqr, dtrcon, dtrtrs
 from scipy.optimize import linprog
 
-from .contact import PHASE_SURFACES, ContactPhase, Surface, rolling_constraints
+from .contact import PHASE_SURFACES, ContactPhase, Surface, surface_normal
 from .geometry import (
     DEFAULT_PARAMS,
     FL,
     FR,
     MB,
+    MEMBERS,
     ML,
     MR,
     N_COORDS,
     N_INPUTS,
     N_MEMBERS,
+    N_NODES,
     N_WHEELS,
     RL,
     RR,
+    WHEEL_AXLE_MEMBER,
+    WHEEL_NODES,
     FloatArray,
     TrussModelError,
     TrussParams,
@@ -78,54 +85,158 @@ DESIRED_TASK_VELOCITY: dict[ContactPhase, dict[str, float]] = {
 HOLD_BAND = 0.05 * TASK_SPEED
 
 
-def desired_task_velocity(phase: ContactPhase) -> tuple[FloatArray, FloatArray]:
+def desired_task_velocity(phase: ContactPhase) -> tuple[NDArray[np.int64], FloatArray]:
     """(indices into y, desired ydot values) of a phase's task."""
     spec = DESIRED_TASK_VELOCITY[phase]
     idx = np.array([_T[k] for k in spec], dtype=np.int64)
     return idx, np.array(list(spec.values()))
 
 
+# --- the controller's per-cycle model -----------------------------------------------------------
+# task_outputs, task_jacobian, contact_rows and input_map run in the controller's 50 Hz cycle.
+# What does not depend on q is computed once per parameter set (node masses, the constant rows of
+# J_y; TrussParams is frozen, hence hashable), the rest is vectorised; the numbers are those of
+# the straightforward formulation (tests/truss/test_truss_fast_paths.py checks them against it
+# to 1e-12).
+
+_TRI = np.array([ML, MR, MB], dtype=np.int64)  # the middle triangle (body frame)
+#: coefficient of node a's fit block in node b's angular-velocity block: delta_ab - 1/3
+_TRI_COEF = np.eye(3) - 1.0 / 3.0
+_SPAN_I = np.array([FL, RL], dtype=np.int64)
+_SPAN_J = np.array([FR, RR], dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=16)
+def _mass_data(params: TrussParams) -> tuple[FloatArray, float]:
+    """(node masses (9,), total) of a parameter set; the array is read-only (shared)."""
+    m = node_masses(params)
+    m.setflags(write=False)
+    return m, float(m.sum())
+
+
+@functools.lru_cache(maxsize=16)
+def _task_jacobian_template(params: TrussParams) -> FloatArray:
+    """The q-independent rows of J_y as (12, 9, 3): CoM rows and axle-midpoint rows (read-only)."""
+    m, total = _mass_data(params)
+    jac = np.zeros((N_TASK, N_NODES, 3))
+    for k in range(3):
+        jac[k, :, k] = m / total
+    for row, (i, j) in ((6, (FL, FR)), (8, (RL, RR))):
+        jac[row, i, 0] = jac[row, j, 0] = 0.5
+        jac[row + 1, i, 2] = jac[row + 1, j, 2] = 0.5
+    jac.setflags(write=False)
+    return jac
+
+
 def task_outputs(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
     """Position part of y (12,): orientation entries are 0 (they exist as rates only)."""
     p = as_nodes(q)
-    m = node_masses(params)
+    m, total = _mass_data(params)
     y = np.zeros(N_TASK)
-    y[0:3] = m @ p / m.sum()
+    y[0:3] = m @ p / total
     y[6], y[7] = 0.5 * (p[FL, 0] + p[FR, 0]), 0.5 * (p[FL, 2] + p[FR, 2])
     y[8], y[9] = 0.5 * (p[RL, 0] + p[RR, 0]), 0.5 * (p[RL, 2] + p[RR, 2])
-    y[10] = float(np.linalg.norm(p[FL] - p[FR]))
-    y[11] = float(np.linalg.norm(p[RL] - p[RR]))
+    d = p[_SPAN_I] - p[_SPAN_J]
+    y[10:12] = np.sqrt(np.einsum("ij,ij->i", d, d))
     return y
-
-
-def _skew(v: FloatArray) -> FloatArray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def task_jacobian(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
     """J_y(q), shape (12, 27): ydot = J_y qdot."""
     p = as_nodes(q)
-    m = node_masses(params)
-    jac = np.zeros((N_TASK, 9, 3))
-    for k in range(3):
-        jac[k, :, k] = m / m.sum()
-    # angular velocity of the middle triangle: least-squares rigid fit of its node velocities
-    tri = [ML, MR, MB]
-    c = p[tri].mean(axis=0)
-    s = np.vstack([-_skew(p[n] - c) for n in tri])  # (9, 3): v_n - v_c = -[r_n]x w
-    sp = np.linalg.pinv(s)  # (3, 9)
-    for a in range(len(tri)):
-        for b, nb in enumerate(tri):
-            coef = (1.0 if a == b else 0.0) - 1.0 / 3.0
-            jac[3:6, nb, :] += coef * sp[:, 3 * a : 3 * a + 3]
-    for row, (i, j) in ((6, (FL, FR)), (8, (RL, RR))):
-        jac[row, i, 0] = jac[row, j, 0] = 0.5
-        jac[row + 1, i, 2] = jac[row + 1, j, 2] = 0.5
-    for row, (i, j) in ((10, (FL, FR)), (11, (RL, RR))):
-        u = (p[i] - p[j]) / np.linalg.norm(p[i] - p[j])
-        jac[row, i, :] = u
-        jac[row, j, :] = -u
+    jac = _task_jacobian_template(params).copy()
+    # angular velocity of the middle triangle: least-squares rigid fit of its node velocities,
+    # v_n - v_c = -[r_n]x w for the three nodes n, stacked into s (9, 3)
+    r = p[_TRI] - p[_TRI].mean(axis=0)  # (3, 3): r_n
+    s = np.zeros((3, 3, 3))
+    s[:, 0, 1], s[:, 0, 2] = r[:, 2], -r[:, 1]
+    s[:, 1, 0], s[:, 1, 2] = -r[:, 2], r[:, 0]
+    s[:, 2, 0], s[:, 2, 1] = r[:, 1], -r[:, 0]
+    sp = np.linalg.pinv(s.reshape(9, 3)).reshape(3, 3, 3)  # (3, a, 3): block of node a
+    c = _TRI_COEF
+    # node b's block: sum over a of (delta_ab - 1/3) * block_a, summed in the order a = 0, 1, 2
+    jac[3:6, _TRI, :] = (
+        c[0][None, :, None] * sp[:, 0:1, :]
+        + c[1][None, :, None] * sp[:, 1:2, :]
+        + c[2][None, :, None] * sp[:, 2:3, :]
+    )
+    d = p[_SPAN_I] - p[_SPAN_J]  # (2, 3): FL - FR, RL - RR
+    u = d / np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
+    jac[[10, 11], _SPAN_I, :] = u
+    jac[[10, 11], _SPAN_J, :] = -u
     return jac.reshape(N_TASK, N_COORDS)
+
+
+@dataclass(frozen=True)
+class ContactRows:
+    """Contact frames and rolling rows of the wheels in contact, in one array pass.
+
+    The same quantities as :func:`geotruss_planner.truss.contact.contact_frames` (frames) and
+    :func:`~geotruss_planner.truss.contact.rolling_constraints` (A, B).  wheels: (nc,) wheel
+    index of each contact, in wheel order; surfaces: (nc,) its Surface; frames: (nc, 3, 3) rows
+    normal n, rolling direction t, lateral direction l (unit); A: (3 nc, 27) rows (n, t, l) of
+    each contact at its node [-]; B: (3 nc, 4) r on the rolling row of each contact [m].
+    """
+
+    wheels: tuple[int, ...]
+    surfaces: tuple[Surface, ...]
+    frames: FloatArray
+    A: FloatArray
+    B: FloatArray
+
+    @property
+    def nodes(self) -> tuple[int, ...]:
+        return tuple(WHEEL_NODES[w] for w in self.wheels)
+
+
+_NORMALS = {s: surface_normal(s) for s in (Surface.GROUND, Surface.WALL, Surface.TOP)}
+_AXLE_I = np.array([MEMBERS[WHEEL_AXLE_MEMBER[w]][0] for w in range(N_WHEELS)], dtype=np.int64)
+_AXLE_J = np.array([MEMBERS[WHEEL_AXLE_MEMBER[w]][1] for w in range(N_WHEELS)], dtype=np.int64)
+_WHEEL_NODE = np.array(WHEEL_NODES, dtype=np.int64)
+
+
+def contact_rows(
+    q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams = DEFAULT_PARAMS
+) -> ContactRows:
+    """:class:`ContactRows` of the wheels whose surface is not NONE (same rules and errors as
+    :func:`~geotruss_planner.truss.contact.contact_frames`): t = axle x n / |axle x n|,
+    l = n x t, the axle along the wheel's bottom member pointing left."""
+    if len(surfaces) != N_WHEELS:
+        raise TrussModelError(f"need one surface per wheel (4), got {len(surfaces)}")
+    p = as_nodes(q)
+    wheels = tuple(w for w, s in enumerate(surfaces) if s != Surface.NONE)
+    surf = tuple(Surface(surfaces[w]) if surfaces[w] in _NORMALS else surfaces[w] for w in wheels)
+    nc = len(wheels)
+    frames = np.empty((nc, 3, 3))
+    if nc:
+        idx = np.array(wheels, dtype=np.int64)
+        n = np.array([_NORMALS[s] if s in _NORMALS else surface_normal(s) for s in surf])
+        a = p[_AXLE_I[idx]] - p[_AXLE_J[idx]]  # FL - FR or RL - RR: points left
+        a = a / np.sqrt(np.einsum("ij,ij->i", a, a))[:, None]
+        t = np.empty((nc, 3))  # t = a x n
+        t[:, 0] = a[:, 1] * n[:, 2] - a[:, 2] * n[:, 1]
+        t[:, 1] = a[:, 2] * n[:, 0] - a[:, 0] * n[:, 2]
+        t[:, 2] = a[:, 0] * n[:, 1] - a[:, 1] * n[:, 0]
+        nt = np.sqrt(np.einsum("ij,ij->i", t, t))
+        bad = np.flatnonzero(nt < 1e-6)
+        if bad.size:
+            raise TrussModelError(
+                f"wheel {wheels[int(bad[0])]} axle is normal to its contact surface: cannot roll"
+            )
+        t /= nt[:, None]
+        frames[:, 0] = n
+        frames[:, 1] = t
+        frames[:, 2, 0] = n[:, 1] * t[:, 2] - n[:, 2] * t[:, 1]  # l = n x t
+        frames[:, 2, 1] = n[:, 2] * t[:, 0] - n[:, 0] * t[:, 2]
+        frames[:, 2, 2] = n[:, 0] * t[:, 1] - n[:, 1] * t[:, 0]
+    amat = np.zeros((nc, 3, N_NODES, 3))
+    bmat = np.zeros((nc, 3, N_WHEELS))
+    if nc:
+        k = np.arange(nc)
+        amat[k, :, _WHEEL_NODE[idx], :] = frames
+        bmat[k, 1, idx] = params.wheel_radius
+    return ContactRows(wheels, surf, frames, amat.reshape(3 * nc, N_COORDS),
+                       bmat.reshape(3 * nc, N_WHEELS))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -135,38 +246,97 @@ class InputMap:
     K: (27, 25) qdot = K u (least squares through truss + rolling constraints);
     G: (12, 25) = J_y K (eq. global_map);  C: (m, 25) compatibility, C u = 0 for inputs that the
     closed truss and its rolling contacts can realise exactly (the support equalities).
+    contacts: the contact frames and rolling rows the map was built with (None when built
+    without them).
     """
 
     K: FloatArray
     G: FloatArray
     C: FloatArray
     rank: int
+    contacts: ContactRows | None = None
+
+
+def _system(
+    q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams
+) -> tuple[FloatArray, ContactRows]:
+    """M = [R; A] (21 + 3 nc, 27) and the contact rows."""
+    rmat = rigidity_matrix(q)
+    rows = contact_rows(q, surfaces, params)
+    return np.vstack([rmat, rows.A]), rows
 
 
 def constraint_system(
     q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams = DEFAULT_PARAMS
 ) -> tuple[FloatArray, FloatArray]:
     """M qdot = E u: truss rows R qdot = ldot and rolling rows A qdot = B omega.  (M, E)."""
-    rmat = rigidity_matrix(q)
-    a, b = rolling_constraints(q, surfaces, params)
-    m = np.vstack([rmat, a])
+    m, rows = _system(q, surfaces, params)
     e = np.zeros((m.shape[0], N_INPUTS))
     e[:N_MEMBERS, :N_MEMBERS] = np.eye(N_MEMBERS)
-    e[N_MEMBERS:, N_MEMBERS:] = b
+    e[N_MEMBERS:, N_MEMBERS:] = rows.B
     return m, e
+
+
+#: Smallest LAPACK reciprocal condition estimate of R (1-norm, dtrcon) for which the QR
+#: factorisation is used.  kappa_2(M) <= 27 kappa_1(R), and the estimate is within a small
+#: factor of kappa_1, so above 1e-4 M has full column rank by orders of magnitude under the
+#: SVD rule's 1e-9 (the regular supports measure rcond ~ 0.03); below, the SVD decides.
+_QR_RCOND_MIN = 1e-4
+_RANK_RTOL = 1e-9
+
+
+def _pinv_and_left_null(m: FloatArray) -> tuple[FloatArray, FloatArray, int]:
+    """(M^+ (n, rows), an orthonormal basis of the left null space of M (rows, rows - rank),
+    rank) of M (rows, n).
+
+    Full column rank (the common case: a support with at least two contacts off one axle line)
+    by a complete QR factorisation, M = [Q1 Q2] [R; 0]: M^+ = R^-1 Q1^T, null space Q2.  Else
+    (rank-deficient, or fewer rows than columns) by the SVD, with the rank counting singular
+    values above 1e-9 of the largest.  Both give the same M^+ (the minimum-norm least-squares
+    inverse, unique); the null-space basis is any orthonormal one.
+    """
+    rows, n = m.shape
+    if rows >= n:
+        qr, tau, _, info = dgeqrf(m)
+        if info == 0:
+            rc, info = dtrcon(qr[:n])  # upper triangle of qr[:n] is R
+            if info == 0 and rc > _QR_RCOND_MIN:
+                a = np.zeros((rows, rows), order="F")
+                a[:, :n] = qr
+                q, _, info = dorgqr(a, tau)
+                if info == 0:
+                    x, info = dtrtrs(qr[:n], q[:, :n].T)  # R X = Q1^T
+                    if info == 0:
+                        return x, q[:, n:], n
+    u_, s, vt = np.linalg.svd(m, full_matrices=True)
+    rank = int(np.sum(s > _RANK_RTOL * s[0])) if s.size else 0
+    mp = (vt[:rank].T * (1.0 / s[:rank])) @ u_[:, :rank].T
+    return mp, u_[:, rank:], rank
 
 
 def input_map(
     q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams = DEFAULT_PARAMS
 ) -> InputMap:
-    """G_sigma(q) = J_y(q) K_sigma(q) for the active support (eq. global_map)."""
-    m, e = constraint_system(q, surfaces, params)
-    u_, s, vt = np.linalg.svd(m, full_matrices=True)
-    rank = int(np.sum(s > 1e-9 * s[0]))
-    mp = vt[:rank].T @ np.diag(1.0 / s[:rank]) @ u_[:, :rank].T
-    k = mp @ e
-    comp = u_[:, rank:].T @ e  # left null space of M: compatibility conditions
-    return InputMap(K=k, G=task_jacobian(q, params) @ k, C=comp, rank=rank)
+    """G_sigma(q) = J_y(q) K_sigma(q) for the active support (eq. global_map).
+
+    K = M^+ E with M^+ the least-squares (minimum-norm) inverse of M; C = U_0^T E with U_0 an
+    orthonormal basis of the left null space of M (see :func:`_pinv_and_left_null`; which basis
+    is not specified, only its span).  E = blockdiag(I, B), and B has one entry r per contact (on
+    its rolling row), so M^+ E and U_0^T E are read off column by column instead of multiplied
+    out.
+    """
+    m, rows = _system(q, surfaces, params)
+    mp, null, rank = _pinv_and_left_null(m)  # (27, 21 + 3 nc), (21 + 3 nc, 21 + 3 nc - rank)
+    roll = N_MEMBERS + 3 * np.arange(len(rows.wheels)) + 1  # rolling row of each contact
+    widx = N_MEMBERS + np.array(rows.wheels, dtype=np.int64)
+    r = params.wheel_radius
+    k = np.zeros((N_COORDS, N_INPUTS))
+    k[:, :N_MEMBERS] = mp[:, :N_MEMBERS]
+    k[:, widx] = mp[:, roll] * r
+    comp = np.zeros((null.shape[1], N_INPUTS))  # compatibility conditions
+    comp[:, :N_MEMBERS] = null[:N_MEMBERS].T
+    comp[:, widx] = null[roll].T * r
+    return InputMap(K=k, G=task_jacobian(q, params) @ k, C=comp, rank=rank, contacts=rows)
 
 
 class InputMode(Enum):
