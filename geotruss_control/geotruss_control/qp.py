@@ -76,6 +76,7 @@ proxsuite ``update``; ``solve_ms`` is the proxsuite ``solve`` call alone.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -83,12 +84,7 @@ from dataclasses import dataclass
 import numpy as np
 import proxsuite
 
-from geotruss_planner.truss.contact import (
-    Surface,
-    contact_frames,
-    rolling_constraints,
-    surface_normal,
-)
+from geotruss_planner.truss.contact import Surface, surface_normal
 from geotruss_planner.truss.geometry import (
     DEFAULT_PARAMS,
     N_INPUTS,
@@ -100,7 +96,7 @@ from geotruss_planner.truss.geometry import (
     TrussModelError,
     TrussParams,
 )
-from geotruss_planner.truss.tasks import N_TASK, InputMap, input_map
+from geotruss_planner.truss.tasks import N_TASK, ContactRows, InputMap, contact_rows, input_map
 from geotruss_planner.types import TrussStateSample
 
 from .config import ControllerConfig
@@ -158,6 +154,47 @@ class SupportConstraints:
         return xi
 
 
+_ROW_SLACK = np.concatenate(
+    [np.repeat(np.arange(N_COMPAT_SLACK), 2), N_COMPAT_SLACK + np.arange(N_WHEELS)]
+).astype(np.int64)
+_ROW_SLACK.setflags(write=False)
+_DIRS = np.arange(N_DIRS)
+
+
+@functools.lru_cache(maxsize=256)
+def _support_labels(
+    sigma: tuple[Surface, ...], approach: tuple[Surface, ...], approach_speed: float
+) -> tuple[str, ...]:
+    """Row labels of :func:`build_support` (they depend only on the supports and approaches)."""
+    labels = ["inactive"] * N_SUPPORT_ROWS
+    for w, s in enumerate(sigma):
+        if s == Surface.NONE:
+            continue
+        for d in range(N_DIRS):
+            i = 2 * (N_DIRS * w + d)
+            name = f"{WHEEL_NAMES[w]} {DIR_NAMES[d]} residual on {Surface(s).name}"
+            labels[i], labels[i + 1] = f"+{name}", f"-{name}"
+        labels[2 * N_COMPAT_SLACK + w] = f"{WHEEL_NAMES[w]} no separation from {Surface(s).name}"
+    for w, s in enumerate(approach):
+        if s == Surface.NONE or sigma[w] != Surface.NONE:
+            continue
+        labels[2 * N_COMPAT_SLACK + w] = (
+            f"{WHEEL_NAMES[w]} approach {Surface(s).name} at {approach_speed:g} m/s"
+        )
+    return tuple(labels)
+
+
+def _rows_for(
+    nodes: FloatArray, imap: InputMap, sigma: tuple[Surface, ...], params: TrussParams
+) -> ContactRows:
+    """The contact rows of ``sigma``: those ``imap`` was built with when they match, else new."""
+    rows = imap.contacts
+    wheels = tuple(w for w, s in enumerate(sigma) if s != Surface.NONE)
+    if rows is None or rows.wheels != wheels or rows.surfaces != tuple(sigma[w] for w in wheels):
+        rows = contact_rows(nodes, sigma, params)
+    return rows
+
+
 def build_support(
     nodes: FloatArray,
     imap: InputMap,
@@ -168,47 +205,37 @@ def build_support(
 ) -> SupportConstraints:
     """The support rows of one cycle (see the module docstring for their layout).
 
-    ``imap`` must be ``input_map(nodes, sigma)``.  ``approach[w]`` != NONE asks wheel w (not in
-    sigma) to move toward that surface at ``config.approach_speed``.
+    ``imap`` must be ``input_map(nodes, sigma)`` (its contact rows are reused).  ``approach[w]``
+    != NONE asks wheel w (not in sigma) to move toward that surface at ``config.approach_speed``.
     """
+    sigma, approach = tuple(sigma), tuple(approach)
     a = np.zeros((N_SUPPORT_ROWS, N_INPUTS))
     b = np.full(N_SUPPORT_ROWS, _INACTIVE_B)
     active = np.zeros(N_SUPPORT_ROWS, dtype=bool)
-    slack = np.empty(N_SUPPORT_ROWS, dtype=np.int64)
-    labels = ["inactive"] * N_SUPPORT_ROWS
-    slack[: 2 * N_COMPAT_SLACK] = np.repeat(np.arange(N_COMPAT_SLACK), 2)
-    slack[2 * N_COMPAT_SLACK :] = N_COMPAT_SLACK + np.arange(N_WHEELS)
-    tol = config.support_tolerance
+    kmat = imap.K.reshape(-1, 3, N_INPUTS)  # (9, 3, 25): velocity of each node
     if any(s != Surface.NONE for s in sigma):
-        jc, bw = rolling_constraints(nodes, sigma, params)  # (3 nc, 27), (3 nc, 4)
-        res = jc @ imap.K  # contact-point velocity of the least-squares motion
-        res[:, N_MEMBERS:] -= bw  # minus the rolling velocity r*omega
-        frames = contact_frames(nodes, sigma)
-        for k, f in enumerate(frames):
-            w = f.wheel
-            for d in range(N_DIRS):
-                row = res[3 * k + d]
-                i = 2 * (N_DIRS * w + d)
-                a[i], a[i + 1] = row, -row
-                b[i] = b[i + 1] = tol
-                active[i] = active[i + 1] = True
-                name = f"{WHEEL_NAMES[w]} {DIR_NAMES[d]} residual on {f.surface.name}"
-                labels[i], labels[i + 1] = f"+{name}", f"-{name}"
-            i = 2 * N_COMPAT_SLACK + w
-            a[i] = f.normal @ imap.K[3 * f.node : 3 * f.node + 3]
-            b[i] = 0.0
-            active[i] = True
-            labels[i] = f"{WHEEL_NAMES[w]} no separation from {f.surface.name}"
+        rows = _rows_for(nodes, imap, sigma, params)  # (3 nc, 27), (3 nc, 4)
+        res = rows.A @ imap.K  # contact-point velocity of the least-squares motion
+        res[:, N_MEMBERS:] -= rows.B  # minus the rolling velocity r*omega
+        wheels = np.array(rows.wheels, dtype=np.int64)
+        pos = (2 * (N_DIRS * wheels[:, None] + _DIRS)).reshape(-1)  # + rows of (wheel, dir)
+        a[pos] = res
+        a[pos + 1] = -res
+        b[pos] = b[pos + 1] = config.support_tolerance
+        active[pos] = active[pos + 1] = True
+        sep = 2 * N_COMPAT_SLACK + wheels  # no separation: n_w^T v_w(u) <= 0
+        a[sep] = np.einsum("kc,kcu->ku", rows.frames[:, 0], kmat[list(rows.nodes)])
+        b[sep] = 0.0
+        active[sep] = True
     for w, s in enumerate(approach):
         if s == Surface.NONE or sigma[w] != Surface.NONE:
             continue
-        node = WHEEL_NODES[w]
         i = 2 * N_COMPAT_SLACK + w
-        a[i] = surface_normal(s) @ imap.K[3 * node : 3 * node + 3]
+        a[i] = surface_normal(s) @ kmat[WHEEL_NODES[w]]
         b[i] = -config.approach_speed
         active[i] = True
-        labels[i] = f"{WHEEL_NAMES[w]} approach {s.name} at {config.approach_speed:g} m/s"
-    return SupportConstraints(a, b, slack, tuple(labels), active, tuple(sigma), tuple(approach))
+    labels = _support_labels(sigma, approach, float(config.approach_speed))
+    return SupportConstraints(a, b, _ROW_SLACK.copy(), labels, active, sigma, approach)
 
 
 @dataclass(frozen=True)
@@ -628,8 +655,8 @@ class QPController:
         t0 = time.perf_counter()
         d = self.formulate(p)
         for name in ("H", "g", "C", "u", "l_box", "u_box"):
-            a = getattr(d, name)
-            if np.any(np.isnan(a)) or (name in ("H", "g", "C") and not np.all(np.isfinite(a))):
+            a = getattr(d, name)  # H, g, C must be finite; bounds may be infinite, not NaN
+            if not np.isfinite(a).all() if name in ("H", "g", "C") else np.isnan(a).any():
                 raise SolverError(
                     f"{self.name}-QP: QP data {name} is not finite "
                     "(model or reference produced NaN/inf); not solved"

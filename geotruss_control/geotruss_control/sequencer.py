@@ -56,6 +56,7 @@ criterion it structurally cannot meet.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -117,22 +118,35 @@ class SequencerMode(IntEnum):
 # --- task-space helpers ------------------------------------------------------------------------
 
 
+_BODY_IDX = np.array(_BODY, dtype=np.int64)
+_FLIP = np.array([1.0, 1.0, -1.0])
+
+
 def rotation_between(nodes_from: FloatArray, nodes_to: FloatArray) -> FloatArray:
     """Rotation vector (3,) [rad, world frame] of the rotation taking the middle triangle of
     ``nodes_from`` onto that of ``nodes_to`` (Kabsch fit)."""
-    a = np.asarray(nodes_from, dtype=float).reshape(N_NODES, 3)[list(_BODY)]
-    b = np.asarray(nodes_to, dtype=float).reshape(N_NODES, 3)[list(_BODY)]
-    a = a - a.mean(axis=0)
-    b = b - b.mean(axis=0)
+    a = np.asarray(nodes_from, dtype=float).reshape(N_NODES, 3)[_BODY_IDX]
+    b = np.asarray(nodes_to, dtype=float).reshape(N_NODES, 3)[_BODY_IDX]
+    a = a - a.sum(axis=0) / 3.0  # centroid (the same sums as mean(axis=0))
+    b = b - b.sum(axis=0) / 3.0
     u, _, vt = np.linalg.svd(a.T @ b)
-    d = 1.0 if np.linalg.det(vt.T @ u.T) >= 0 else -1.0
-    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    v = 0.5 * np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
-    s = float(np.linalg.norm(v))
-    c = 0.5 * (float(np.trace(rot)) - 1.0)
+    # det(V U^T) = det(V) det(U) = +-1: a reflection is flipped out of the fit
+    rot = (vt.T * _FLIP if _det3(vt) * _det3(u) < 0.0 else vt.T) @ u.T
+    v0 = 0.5 * float(rot[2, 1] - rot[1, 2])
+    v1 = 0.5 * float(rot[0, 2] - rot[2, 0])
+    v2 = 0.5 * float(rot[1, 0] - rot[0, 1])
+    s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    v = np.array([v0, v1, v2])
     if s < 1e-12:
         return v
-    return v * (np.arctan2(s, c) / s)
+    c = 0.5 * (float(rot[0, 0] + rot[1, 1] + rot[2, 2]) - 1.0)
+    return v * (math.atan2(s, c) / s)
+
+
+def _det3(m: FloatArray) -> float:
+    """Determinant of a 3x3 matrix (cofactor expansion)."""
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 def task_error(
