@@ -7,6 +7,7 @@ field, so a malformed message is rejected with a reason instead of reaching a so
 
 from __future__ import annotations
 
+import struct
 from typing import Any
 
 import numpy as np
@@ -107,6 +108,110 @@ def state_to_msg(s: TrussStateSample, frame_id: str = "world") -> TrussState:
     msg.axle_loads = np.asarray(s.axle_loads, dtype=float)
     msg.phase = int(s.phase)
     return msg
+
+
+# --- TrussState as CDR bytes (the 50 Hz path) --------------------------------------------------
+#
+# TrussState has fixed-size fields only, so its CDR (XCDR1 little endian, what rmw_fastrtps
+# sends; a 4-byte encapsulation header, alignment counted from the end of it) is: int32 sec,
+# uint32 nanosec, string frame_id (uint32 length with the NUL, the bytes), padding to 8, 94
+# float64 (nodes 27, lengths 21, rates 21, forces 21, wheel_speeds 4), bool[4] wheel_contact,
+# uint8[4] wheel_surface, 6 float64 (wheel_normal_forces 4, axle_loads 2), uint8 phase, and up
+# to 3 bytes of padding from the middleware.  state_from_cdr / state_to_cdr read and write this
+# with numpy: the same sample and the same bytes as deserialize_message + state_from_msg and
+# serialize_message(state_to_msg(...)) (tests/planner/test_conversions.py) without building a
+# Python message (a header, a Time and nine Point objects each way).  Any other encoding goes
+# the generic way.
+
+_CDR_LE = b"\x00\x01"
+_HEAD_F8 = 3 * N_NODES + 3 * N_MEMBERS + N_WHEELS  # 94 float64 before the contacts
+_TAIL_F8 = N_WHEELS + 2  # 6 float64 after them
+
+
+def _cdr_layout(frame_len: int) -> tuple[int, int]:
+    """(byte offset of the first float64, exact message size) for a frame_id of ``frame_len``
+    bytes (with the NUL)."""
+    start = 4 + ((12 + frame_len + 7) & ~7)
+    return start, start + 8 * _HEAD_F8 + 8 + 8 * _TAIL_F8 + 1
+
+
+def _check_finite(name: str, a: np.ndarray) -> None:
+    if not np.all(np.isfinite(a)):
+        raise ConversionError(f"{name} contains NaN or infinite values")
+
+
+def state_from_cdr(data: bytes) -> TrussStateSample:
+    """Serialized TrussState (a raw subscription's bytes) -> TrussStateSample (validated as
+    :func:`state_from_msg`)."""
+    n = len(data)
+    if n >= 16 and data[:2] == _CDR_LE:
+        sec, nsec, frame_len = struct.unpack_from("<iII", data, 4)
+        start, size = _cdr_layout(frame_len)
+        if size <= n <= size + 3:
+            head = np.frombuffer(data, "<f8", _HEAD_F8, start).astype(float)
+            k = start + 8 * _HEAD_F8
+            flags = np.frombuffer(data, np.uint8, 8, k)
+            tail = np.frombuffer(data, "<f8", _TAIL_F8, k + 8).astype(float)
+            nodes = head[: 3 * N_NODES].reshape(N_NODES, 3)
+            i = 3 * N_NODES
+            lengths, rates, forces = (head[i + j * N_MEMBERS : i + (j + 1) * N_MEMBERS]
+                                      for j in range(3))  # fmt: skip
+            wheel_speeds = head[i + 3 * N_MEMBERS :]
+            if not (np.isfinite(head).all() and np.isfinite(tail).all()):
+                for name, a in (("nodes", nodes), ("lengths", lengths), ("rates", rates),
+                                ("forces", forces), ("wheel_speeds", wheel_speeds),
+                                ("wheel_normal_forces", tail[:N_WHEELS]),
+                                ("axle_loads", tail[N_WHEELS:])):  # fmt: skip
+                    _check_finite(name, a)
+            return TrussStateSample(
+                stamp=float(sec) + 1e-9 * float(nsec),
+                nodes=nodes,
+                lengths=lengths,
+                rates=rates,
+                forces=forces,
+                wheel_speeds=wheel_speeds,
+                wheel_contact=flags[:N_WHEELS] != 0,
+                wheel_surface=flags[N_WHEELS:].copy(),
+                wheel_normal_forces=tail[:N_WHEELS],
+                axle_loads=tail[N_WHEELS:],
+                phase=int(data[size - 1]),
+            )
+    from rclpy.serialization import deserialize_message
+
+    try:
+        msg = deserialize_message(bytes(data), TrussState)
+    except Exception as err:  # noqa: BLE001 - the middleware's error types vary
+        raise ConversionError(f"cannot deserialize a TrussState ({n} bytes): {err}") from err
+    return state_from_msg(msg)
+
+
+def state_to_cdr(s: TrussStateSample, frame_id: str = "world") -> bytes:
+    """TrussStateSample -> serialized TrussState (what ``serialize_message(state_to_msg(s))``
+    gives), to publish as bytes."""
+    ns = int(round(s.stamp * 1e9))
+    if ns < 0:
+        raise ConversionError(f"stamp must be >= 0 s, got {s.stamp}")
+    frame = frame_id.encode() + b"\x00"
+    start, size = _cdr_layout(len(frame))
+    out = bytearray(size)
+    out[:4] = b"\x00\x01\x00\x00"
+    struct.pack_into("<iII", out, 4, ns // 1_000_000_000, ns % 1_000_000_000, len(frame))
+    out[16 : 16 + len(frame)] = frame
+    head = np.frombuffer(out, "<f8", _HEAD_F8, start)
+    head[: 3 * N_NODES] = np.asarray(s.nodes, dtype=float).reshape(-1)
+    i = 3 * N_NODES
+    for j, a in enumerate((s.lengths, s.rates, s.forces)):
+        head[i + j * N_MEMBERS : i + (j + 1) * N_MEMBERS] = np.asarray(a, dtype=float)
+    head[i + 3 * N_MEMBERS :] = np.asarray(s.wheel_speeds, dtype=float)
+    k = start + 8 * _HEAD_F8
+    flags = np.frombuffer(out, np.uint8, 8, k)
+    flags[:N_WHEELS] = [bool(c) for c in s.wheel_contact]
+    flags[N_WHEELS:] = np.asarray(s.wheel_surface, dtype=np.uint8)
+    tail = np.frombuffer(out, "<f8", _TAIL_F8, k + 8)
+    tail[:N_WHEELS] = np.asarray(s.wheel_normal_forces, dtype=float)
+    tail[N_WHEELS:] = np.asarray(s.axle_loads, dtype=float)
+    out[size - 1] = int(s.phase) & 0xFF
+    return bytes(out)
 
 
 def command_from_msg(msg: ActuatorCommand) -> ActuatorCommandSample:

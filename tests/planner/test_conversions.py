@@ -1,6 +1,9 @@
-"""Plan messages carry their knot support surfaces and are validated on the way in."""
+"""Plan messages carry their knot support surfaces and are validated on the way in; TrussState
+as CDR bytes (the 50 Hz fast path) equals the generic message path."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -15,7 +18,7 @@ from geotruss_planner.conversions import (
 from geotruss_planner.truss.geometry import nominal_nodes
 from geotruss_planner.truss.kinematics import member_lengths
 from geotruss_planner.truss.outcomes import PHASES
-from geotruss_planner.types import Configuration, PhasePlan, StepPlan
+from geotruss_planner.types import Configuration, PhasePlan, StepPlan, TrussStateSample
 
 
 def _plan(knots_per_phase: int) -> StepPlan:
@@ -59,3 +62,74 @@ def test_stamp_round_trip(t: float) -> None:
     st = seconds_to_stamp(t)
     assert 0 <= st.nanosec < 1_000_000_000
     assert stamp_to_seconds(st) == pytest.approx(t, abs=1e-9)
+
+
+# --- TrussState as CDR bytes ----------------------------------------------------------------------
+
+
+def _state(rng: np.random.Generator, t: float = 12.34) -> TrussStateSample:
+    return TrussStateSample(
+        stamp=t, nodes=nominal_nodes() + rng.normal(0, 0.01, (9, 3)),
+        lengths=rng.uniform(0.47, 0.62, 21), rates=rng.normal(0, 0.005, 21),
+        forces=rng.normal(0, 20.0, 21), wheel_speeds=rng.normal(0, 2.0, 4),
+        wheel_contact=rng.integers(0, 2, 4).astype(bool),
+        wheel_surface=rng.integers(0, 4, 4).astype(np.uint8),
+        wheel_normal_forces=rng.uniform(0, 40, 4), axle_loads=rng.uniform(0, 80, 2),
+        phase=int(rng.choice([0, 1, 2, 3, 4, 255])),
+    )  # fmt: skip
+
+
+def _same_sample(a: TrussStateSample, b: TrussStateSample) -> None:
+    assert a.stamp == b.stamp and a.phase == b.phase
+    for name in ("nodes", "lengths", "rates", "forces", "wheel_speeds", "wheel_contact",
+                 "wheel_surface", "wheel_normal_forces", "axle_loads"):  # fmt: skip
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        assert np.array_equal(x, y), name
+
+
+@pytest.mark.parametrize("frame_id", ["world", "", "map", "a_longer_frame_name"])
+def test_truss_state_cdr_matches_the_generic_path(frame_id: str) -> None:
+    """state_to_cdr gives serialize_message's bytes; state_from_cdr gives what deserialize +
+    state_from_msg give, also with the middleware's padding after the last byte."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from geotruss_msgs.msg import TrussState
+    from geotruss_planner.conversions import (
+        state_from_cdr,
+        state_from_msg,
+        state_to_cdr,
+        state_to_msg,
+    )
+
+    rng = np.random.default_rng(7)
+    for t in (0.0, 1.5, 4.9999999999, 123.000000001, 3600.25):
+        s = _state(rng, t)
+        raw = serialize_message(state_to_msg(s, frame_id))
+        fast = state_to_cdr(s, frame_id)
+        # the same bytes except the alignment padding after frame_id (left unset by the
+        # generic serializer)
+        pad = slice(16 + len(frame_id) + 1, 4 + ((12 + len(frame_id) + 1 + 7) & ~7))
+        assert len(fast) == len(raw) and fast[: pad.start] == raw[: pad.start]
+        assert fast[pad.stop :] == raw[pad.stop :]
+        ref = state_from_msg(deserialize_message(raw, TrussState))
+        _same_sample(state_from_msg(deserialize_message(fast, TrussState)), ref)
+        for pad in (b"", b"\x00", b"\x00\x00\x00"):
+            _same_sample(state_from_cdr(raw + pad), ref)
+
+
+def test_truss_state_cdr_rejects_like_the_generic_path() -> None:
+    from rclpy.serialization import serialize_message
+
+    from geotruss_planner.conversions import state_from_cdr, state_to_msg
+
+    rng = np.random.default_rng(8)
+    for field, idx in (("nodes", (3, 1)), ("forces", 5), ("axle_loads", 1)):
+        s = _state(rng)
+        a = np.array(getattr(s, field), dtype=float)
+        a[idx] = np.nan
+        msg = state_to_msg(dataclasses.replace(s, **{field: a}))
+        with pytest.raises(ConversionError, match=f"{field} contains NaN"):
+            state_from_cdr(serialize_message(msg))
+    with pytest.raises(ConversionError, match="cannot deserialize"):
+        state_from_cdr(b"\x00\x01\x00\x00" + b"\x01" * 20)
