@@ -14,7 +14,10 @@ A thin rclpy wrapper around :class:`geotruss_control.loop.ControllerCore`:
   start-up and on every set (wrong type or range rejected with the reason); ``controller``
   (pg | ps | rf) switches the formulation at run time.
 
-Message <-> core conversions are :mod:`geotruss_planner.conversions`.
+Message <-> core conversions are :mod:`geotruss_planner.conversions`.  The node is spun by
+:func:`geotruss_planner.direct_wait.spin`: state, /clock and the control timer from a direct
+wait (:meth:`ControllerNode.busy_entities`), parameters, services and plans through the executor
+every 50 ms of wall time.
 """
 
 from __future__ import annotations
@@ -28,18 +31,20 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
-from geotruss_planner import rosenv
+from geotruss_planner import direct_wait, rosenv
 from geotruss_planner.conversions import (
     ConversionError,
     command_to_msg,
     plan_from_msg,
     seconds_to_stamp,
+    state_from_cdr,
     state_from_msg,
 )
 from geotruss_planner.params import ParamError
@@ -51,6 +56,12 @@ from .loop import ControllerCore, CycleOutput, Fault, StatusSample
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
 STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: The 50 Hz streams (state in, command and status out) have no QoS-event handlers: rclpy's
+#: default ones (incompatible QoS / type warnings) are two waitables per publisher and
+#: subscription that the executor adds to and checks after every wait, three waits per cycle.
+#: The latched /step_plan subscription, where a QoS mismatch is the likely mistake, keeps them.
+NO_EVENTS_PUB = PublisherEventCallbacks(use_default_callbacks=False)
+NO_EVENTS_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 def status_to_msg(s: StatusSample) -> ControllerStatus:
@@ -86,9 +97,17 @@ class ControllerNode(Node):
             raise ParamError(str(err)) from err
         self.core = ControllerCore(self.config)
         self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
-        self._cmd_pub = self.create_publisher(ActuatorCommand, "actuator_command", STREAM)
-        self._status_pub = self.create_publisher(ControllerStatus, "controller_status", STREAM)
-        self.create_subscription(TrussState, "truss_state", self._on_state, STREAM)
+        self._cmd_pub = self.create_publisher(
+            ActuatorCommand, "actuator_command", STREAM, event_callbacks=NO_EVENTS_PUB
+        )
+        self._status_pub = self.create_publisher(
+            ControllerStatus, "controller_status", STREAM, event_callbacks=NO_EVENTS_PUB
+        )
+        # raw: the CDR bytes are read straight into a TrussStateSample (conversions.state_from_cdr)
+        self._state_sub = self.create_subscription(
+            TrussState, "truss_state", self._on_state, STREAM, event_callbacks=NO_EVENTS_SUB,
+            raw=True,
+        )  # fmt: skip
         self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
         self._timer = self.create_timer(self.config.dt, self._on_timer)  # node clock
         self._set_priority(self.config.sched_priority)
@@ -133,10 +152,10 @@ class ControllerNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_state(self, msg: TrussState) -> None:
+    def _on_state(self, msg: TrussState | bytes) -> None:
         now = self._now()
         try:
-            state = state_from_msg(msg)
+            state = state_from_cdr(msg) if isinstance(msg, bytes) else state_from_msg(msg)
         except ConversionError as err:
             self.core.feed_bad_state(str(err), now)
             return
@@ -200,6 +219,18 @@ class ControllerNode(Node):
                 self.get_logger().info(note)
             self._last_note = note
 
+    def busy_entities(self) -> tuple[list[Any], list[Any]]:
+        """The control path for :func:`geotruss_planner.direct_wait.spin`: /clock (under
+        use_sim_time) and the state subscription, in the node's order, and the control timer.
+
+        With rclpy's executor a cycle costs three wake-ups (state, /clock, then the timer the
+        clock made ready), each rebuilding the wait set from the node's 20-odd entities: about
+        half a millisecond of Python per cycle.  Waited on directly, the timer is checked right
+        after the clock callback, and a cycle normally costs one wait.
+        """
+        hot = ("/clock", self._state_sub.topic_name)
+        return [s for s in self.subscriptions if s.topic_name in hot], [self._timer]
+
     def period_stats(self) -> dict[str, float]:
         """Timer period statistics over the recorded callbacks (steady clock) [ms]."""
         t = np.asarray(self.tick_times)
@@ -258,7 +289,9 @@ def main(args: list[str] | None = None) -> int:
         node = ControllerNode()
         gc.collect()
         gc.freeze()  # start-up objects (rclpy, numpy, proxsuite) never rescanned by the GC
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        direct_wait.spin(node, executor, node.busy_entities)
     except ParamError as err:
         print(f"geotruss-controller-node: {err}", flush=True)
         return 2
