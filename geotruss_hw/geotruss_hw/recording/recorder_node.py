@@ -15,6 +15,10 @@
 - Flushing and logging run on steady-clock timers, so they work under ``use_sim_time`` whether
   or not ``/clock`` is running.
 - Metadata records: see :mod:`.run_metadata`.  A ``geotruss.plan`` record per received plan.
+- Spun by :func:`geotruss_planner.direct_wait.spin`: the subscriptions are waited on directly
+  (the executor's per-message cost, 0.1-0.2 ms, at five messages per 20 ms sim period of a
+  faster-than-real-time run, competed with the simulation for the CPU); timers, services and
+  parameters go through the executor every 50 ms of wall time.
 - SIGINT / SIGTERM: rclpy's handlers shut the context down; the spin ends and the file is
   finished (summary, counts metadata, footer).  After SIGKILL the file is readable up to its
   last complete chunk (``flush_period_s``).
@@ -34,11 +38,12 @@ from typing import Any, cast
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
+from geotruss_planner import direct_wait
 from geotruss_planner.params import ParamError
 
 from . import run_metadata as rmd
@@ -215,6 +220,11 @@ class RecorderNode(Node):
         now = time.time_ns()
         self.writer.write(self.cfg.marker_topic, serialize_message(markers), now, now)
 
+    def busy_entities(self) -> tuple[list[Any], list[Any]]:
+        """For :func:`geotruss_planner.direct_wait.spin`: every subscription (the recorded ones
+        and, under use_sim_time, /clock), no timer (flush and log run on the executor's pass)."""
+        return list(self.subscriptions), []
+
     def _flush_tick(self) -> None:
         if not self.writer.closed:
             self.writer.maybe_flush()
@@ -249,7 +259,9 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = RecorderNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        direct_wait.spin(node, executor, node.busy_entities)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RecordingError as err:
