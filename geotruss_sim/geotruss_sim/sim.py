@@ -171,6 +171,16 @@ class TrussSim:
         self._stall_time = np.zeros(N_MEMBERS)
         self._hold_time = np.zeros(N_MEMBERS)
         self._stalled = np.zeros(N_MEMBERS, dtype=bool)
+        # per-step work: the member actuators as a slice when their ids are contiguous (views
+        # into MjData instead of fancy-index copies) and a geom -> wheel lookup for the
+        # contact-force loop
+        ids = self._member_act
+        self._ma: slice | np.ndarray = ids
+        if np.array_equal(ids, np.arange(ids[0], ids[0] + N_MEMBERS)):
+            self._ma = slice(int(ids[0]), int(ids[0]) + N_MEMBERS)
+        self._geom_wheel = np.full(m.ngeom, -1, dtype=np.int64)
+        for g, w in self._wheel_geom.items():
+            self._geom_wheel[g] = w
         self._bad_commands = 0
         self._max_pen = 0.0
         self._warn0 = 0
@@ -283,18 +293,27 @@ class TrussSim:
         sub = self.options.substep
         dt_sub = sub * self._dt
         lead = self._kp * np.abs(rates) * dt_sub  # force the target adds over one substep
+        fmax, hold = self._fmax, self._hold - 1e-9
+        ma = self._ma
+        moving = rates != 0.0
         done = 0
         while done < n:
             k = min(sub, n - done)
-            f = d.actuator_force[self._member_act]  # compression +
-            stalled = (rates * f > 0.0) & (np.abs(f) + lead >= self._fmax)
+            f = d.actuator_force[ma]  # compression +
+            if moving.any():
+                stalled = (rates * f > 0.0) & (np.abs(f) + lead >= fmax)
+                d.ctrl[ma] = np.where(stalled, 0.0, rates)
+            else:  # nothing moves: nothing can stall (rates * f > 0 is false everywhere)
+                stalled = np.zeros(N_MEMBERS, dtype=bool)
+                d.ctrl[ma] = rates
             self._stalled = stalled
-            d.ctrl[self._member_act] = np.where(stalled, 0.0, rates)
             mujoco.mj_step(m, d, nstep=k)
-            self._stall_time += stalled * (k * self._dt)
-            self._hold_time += (np.abs(d.actuator_force[self._member_act]) >= self._hold - 1e-9) * (
-                k * self._dt
-            )
+            kdt = k * self._dt
+            if stalled.any():
+                self._stall_time += stalled * kdt
+            held = np.abs(d.actuator_force[ma]) >= hold
+            if held.any():
+                self._hold_time += held * kdt
             done += k
         self._check()
 
@@ -330,16 +349,17 @@ class TrussSim:
         dv = p[_I] - p[_J]
         lengths = np.linalg.norm(dv, axis=1)
         rates = np.einsum("ij,ij->i", dv, v[_I] - v[_J]) / lengths
-        forces = -np.array(d.actuator_force[self._member_act])  # tension +
+        forces = -np.array(d.actuator_force[self._ma])  # tension +
         normal = np.zeros(N_WHEELS)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            w = self._wheel_geom.get(g1, self._wheel_geom.get(g2))
-            if w is None:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._f6)
-            normal[w] += self._f6[0]
+        ncon = d.ncon
+        if ncon:
+            con = d.contact
+            g1 = self._geom_wheel[con.geom1[:ncon]]
+            g2 = self._geom_wheel[con.geom2[:ncon]]
+            wheel = np.where(g1 >= 0, g1, g2)  # the wheel of each contact, -1 for none
+            for i in np.flatnonzero(wheel >= 0).tolist():
+                mujoco.mj_contactForce(m, d, i, self._f6)
+                normal[wheel[i]] += self._f6[0]
         contact, surface = self._wheel_surfaces(p)
         phase = classify_phase(tuple(Surface(int(s)) for s in surface))
         return TrussStateSample(

@@ -31,7 +31,9 @@ command arrives or ``lockstep_timeout_s`` of wall time passed, then steps one pe
 command subscription lives on a bare helper node (``sim_io``, no parameter services) that is
 waited on directly (:class:`_Taker`): an executor ``spin_once`` costs 0.3-1 ms here, a direct
 wait about a tenth of that.  The lifecycle node (services, parameters, plans) is spun every
-``SERVICE_EVERY`` periods.
+``SERVICE_EVERY`` periods and ``/sim/diagnostics`` goes out every ``DIAG_EVERY``; in lockstep
+both happen right after the state went out, while the controller computes (a reset or a plan
+received then skips that period's step, so the step after it answers the new pose).
 So a controller on sim time (a 50 Hz timer on /clock) is never outrun, however fast the
 machine is; ``real_time_factor`` > 0 additionally caps the speed (0 = as fast as possible).
 With ``wait_for_plan`` the clock stands still until the first plan arrives.
@@ -66,7 +68,7 @@ from geotruss_planner.conversions import (
     ConversionError,
     command_from_msg,
     plan_from_msg,
-    state_to_msg,
+    state_to_cdr,
 )
 from geotruss_planner.params import ParamError
 from geotruss_planner.rosenv import apply_for_node
@@ -89,11 +91,6 @@ def _stamp(t: float) -> Time:
     """Seconds -> builtin_interfaces/Time, carrying a nanosecond part that rounds up to 1 s."""
     sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
     return Time(sec=sec, nanosec=nsec)
-
-
-def _stamped(msg: TrussState, stamp: Time) -> TrussState:
-    msg.header.stamp = stamp
-    return msg
 
 
 class _Taker:
@@ -150,6 +147,7 @@ class SimNode(LifecycleNode):
         self._cmd_new = False
         self._bad_commands = 0
         self._active = False
+        self._placed = 0  # robot placements (reset, plan, rebuild) so far
         self.exit_code = 0
         self._entities: list[Any] = []
         if self._values["autostart"]:
@@ -269,6 +267,7 @@ class SimNode(LifecycleNode):
             self._sim.reset(None, settle)
         self._cmd = None
         self._cmd_rx_time = -np.inf
+        self._placed += 1
 
     # --- callbacks ----------------------------------------------------------------------
 
@@ -355,16 +354,19 @@ class SimNode(LifecycleNode):
         )
 
     def _publish(self, sim: TrussSim) -> None:
+        """The state at the current time, then /clock: serialized straight from the sample
+        (conversions.state_to_cdr, the bytes serialize_message(state_to_msg(...)) would give;
+        the stamp is the same as :func:`_stamp`'s)."""
         truth = sim.state()
         sc = self._scenario
         assert sc is not None
         stamp = _stamp(truth.stamp)
         if sc.noise.enabled:
-            self._truth_pub.publish(_stamped(state_to_msg(truth), stamp))
+            self._truth_pub.publish(state_to_cdr(truth))
             noisy = add_noise(truth, sc.noise, self._rng)
-            self._state_pub.publish(_stamped(state_to_msg(noisy), stamp))
+            self._state_pub.publish(state_to_cdr(noisy))
         else:
-            self._state_pub.publish(_stamped(state_to_msg(truth), stamp))
+            self._state_pub.publish(state_to_cdr(truth))
         self._clock_pub.publish(Clock(clock=stamp))
 
     def _publish_diagnostics(self, sim: TrussSim) -> None:
@@ -397,8 +399,26 @@ class SimNode(LifecycleNode):
             executor.spin_once(timeout_sec=min(left, 0.05))
             self._poll_commands()
 
+    def _housekeeping(self, executor: Executor, k: int, sim: TrussSim) -> bool:
+        """Diagnostics every DIAG_EVERY periods, the lifecycle node's callbacks (services,
+        parameters, plans) every SERVICE_EVERY.  True when the robot was placed (a reset) or a
+        plan arrived meanwhile: the published state is then out of date."""
+        if k % DIAG_EVERY == 0:
+            self._publish_diagnostics(sim)
+        if k % SERVICE_EVERY != 0:
+            return False
+        placed = self._placed
+        executor.spin_once(timeout_sec=0.0)
+        return (self._placed != placed or self._pending_plan is not None or self._sim is not sim
+                or not self._active)  # fmt: skip
+
     def spin(self, executor: Executor) -> None:
-        """The node's main loop: step, publish, wait for commands, all in this thread."""
+        """The node's main loop: step, publish, wait for commands, all in this thread.
+
+        In lockstep (not pipelined) the housekeeping runs after the state went out, while the
+        controller computes its answer, so it costs the loop nothing; a reset or plan that it
+        brings skips the step (the next state is published from the new pose and answered).
+        """
         log = self.get_logger()
         wall0, sim0 = time.monotonic(), -1.0
         last_status = time.monotonic()
@@ -412,13 +432,18 @@ class SimNode(LifecycleNode):
                 continue
             try:
                 k += 1
-                if k % SERVICE_EVERY == 0 or self._pending_plan is not None:
-                    executor.spin_once(timeout_sec=0.0)
+                lockstep = bool(self._values["lockstep"])
+                pipelined = bool(self._values["pipelined"])
+                waiting = bool(self._values["wait_for_plan"]) and self._plan is None
+                overlap = lockstep and not pipelined and not waiting
+                if not overlap:
+                    if k % SERVICE_EVERY == 0 or self._pending_plan is not None:
+                        executor.spin_once(timeout_sec=0.0)
                 self._take_plan()
                 sim = self._sim
                 if sim is None or not self._active:
                     continue
-                if k % DIAG_EVERY == 0:
+                if not overlap and k % DIAG_EVERY == 0:
                     self._publish_diagnostics(sim)
                 if self._values["wait_for_plan"] and self._plan is None:
                     self._publish(sim)
@@ -426,8 +451,6 @@ class SimNode(LifecycleNode):
                     sim0 = -1.0
                     published = False
                     continue
-                lockstep = bool(self._values["lockstep"])
-                pipelined = bool(self._values["pipelined"])
                 if lockstep and pipelined and published:
                     # the answer to the state published last period (computed while we stepped)
                     w0 = time.monotonic()
@@ -439,6 +462,8 @@ class SimNode(LifecycleNode):
                 self._publish(sim)
                 published = True
                 if lockstep and not pipelined:
+                    if overlap and self._housekeeping(executor, k, sim):
+                        continue  # placed or new plan: publish the new state, do not step
                     w0 = time.monotonic()
                     self._wait_command(w0 + float(self._values["lockstep_timeout_s"]))
                     waited += time.monotonic() - w0
