@@ -18,28 +18,37 @@ Message <-> core conversions are :mod:`geotruss_planner.conversions`.  The node 
 :func:`geotruss_planner.direct_wait.spin`: state, /clock and the control timer from a direct
 wait (:meth:`ControllerNode.busy_entities`), parameters, services and plans through the executor
 every 50 ms of wall time.
+
+BLAS runs single-threaded in this process unless ``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS``
+say otherwise (set before numpy loads): the cycle's matrices are at most 41 x 41, and an
+OpenBLAS worker thread only spins, measured at 2 ms of CPU per cycle on the 2-core machine,
+taken from the simulation it runs in lockstep with.
 """
 
 from __future__ import annotations
 
-import gc
 import os
-import sys
-import time
-from collections import deque
-from typing import Any
 
-import numpy as np
-import rclpy
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
-from geotruss_msgs.msg import StepPlan as StepPlanMsg
-from geotruss_planner import direct_wait, rosenv
-from geotruss_planner.conversions import (
+import gc  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections import deque  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState  # noqa: E402
+from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
+from geotruss_planner import direct_wait, rosenv  # noqa: E402
+from geotruss_planner.conversions import (  # noqa: E402
     ConversionError,
     command_to_msg,
     plan_from_msg,
@@ -47,11 +56,11 @@ from geotruss_planner.conversions import (
     state_from_cdr,
     state_from_msg,
 )
-from geotruss_planner.params import ParamError
+from geotruss_planner.params import ParamError  # noqa: E402
 
-from .config import SCHEMA, ControllerConfig
-from .errors import ConfigError, ControlError, PlanError
-from .loop import ControllerCore, CycleOutput, Fault, StatusSample
+from .config import SCHEMA, ControllerConfig  # noqa: E402
+from .errors import ConfigError, ControlError, PlanError  # noqa: E402
+from .loop import ControllerCore, CycleOutput, Fault, StatusSample  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
