@@ -121,6 +121,22 @@ def serve_executor(executor: Executor, max_callbacks: int = MAX_EXECUTOR_CALLBAC
             raise exc
 
 
+def shutting_down(context: Any, grace_s: float = 0.5) -> bool:
+    """True when ``context`` is shut down or goes down within ``grace_s``.
+
+    For an exception caught in a spin loop: rclpy's SIGINT handling wakes the waits (guard
+    condition) a moment before it shuts the context down, and an entity used in between can
+    raise (e.g. ``take_message``: "Unable to convert call argument").  Such an exception is
+    the shutdown, not an error, when the context goes down right after it.
+    """
+    deadline = time.monotonic() + grace_s
+    while context.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def spin(
     node: Any,
     executor: Executor,
@@ -146,7 +162,7 @@ def spin(
     except ShutdownException:
         pass
     except Exception:
-        if rclpy.ok(context=node.context):
+        if not shutting_down(node.context):
             raise
     finally:
         direct.destroy()

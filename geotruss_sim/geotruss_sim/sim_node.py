@@ -70,6 +70,7 @@ from geotruss_planner.conversions import (
     plan_from_msg,
     state_to_cdr,
 )
+from geotruss_planner.direct_wait import shutting_down
 from geotruss_planner.params import ParamError
 from geotruss_planner.rosenv import apply_for_node
 from geotruss_planner.types import ActuatorCommandSample, StepPlan
@@ -479,7 +480,7 @@ class SimNode(LifecycleNode):
                 self.exit_code = EXIT_UNSTABLE
                 return
             except Exception:
-                if not self.context.ok():
+                if shutting_down(self.context):
                     return  # shut down (SIGINT) while publishing or waiting
                 raise
             t = sim.time
