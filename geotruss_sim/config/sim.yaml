@@ -16,3 +16,6 @@ sim:
     settle_s: 1.0               # s of sim time: gravity ramp + settling after every reset
     autostart: true             # configure + activate without a lifecycle manager
     status_period_s: 10.0       # s of wall time between real-time-factor log lines
+    sched_priority: 20          # SCHED_FIFO priority in lockstep, as the controller's (0 = off):
+                                # the lockstep pair alternates on the critical path, and a sim
+                                # preempted by the recorder or anything else stalls both

@@ -43,11 +43,18 @@ state at t_k goes out, the sim steps [t_k, t_k+1] with the command that answered
 t_k-1, then waits for the answer to t_k.  The controller then acts with one period (20 ms) of
 actuation delay, as on the CAN bus, and the loop runs up to a third faster on two cores.
 
+``sched_priority`` > 0 (``config/sim.yaml``: 20, as the controller's) runs the node SCHED_FIFO,
+set before ``rclpy.init`` so that the middleware threads inherit it: in lockstep the sim and the
+controller alternate on the critical path, and a sim preempted by the recorder (or anything else
+on the machine) stalls both.  Out of lockstep the stepping thread returns to normal scheduling.
+
 A MuJoCo instability (bad acceleration, NaN) is fatal: the node logs it and exits with code 3.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 from typing import Any
 
@@ -151,6 +158,9 @@ class SimNode(LifecycleNode):
         self._placed = 0  # robot placements (reset, plan, rebuild) so far
         self.exit_code = 0
         self._entities: list[Any] = []
+        if os.sched_getscheduler(0) == os.SCHED_FIFO:
+            prio = os.sched_getparam(0).sched_priority
+            self.get_logger().info(f"stepping thread runs SCHED_FIFO priority {prio} (lockstep)")
         if self._values["autostart"]:
             if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
                 raise SimError("sim node: configure failed (see the log above)")
@@ -400,6 +410,18 @@ class SimNode(LifecycleNode):
             executor.spin_once(timeout_sec=min(left, 0.05))
             self._poll_commands()
 
+    def _normal_scheduling(self) -> None:
+        """Leave SCHED_FIFO (``sched_priority``) for normal scheduling: a free-running sim would
+        hold a core at real-time priority."""
+        if os.sched_getscheduler(0) == os.SCHED_OTHER:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except OSError as err:
+            self.get_logger().warning(f"cannot leave SCHED_FIFO: {err}")
+            return
+        self.get_logger().info("not in lockstep: normal scheduling")
+
     def _housekeeping(self, executor: Executor, k: int, sim: TrussSim) -> bool:
         """Diagnostics every DIAG_EVERY periods, the lifecycle node's callbacks (services,
         parameters, plans) every SERVICE_EVERY.  True when the robot was placed (a reset) or a
@@ -435,6 +457,8 @@ class SimNode(LifecycleNode):
                 k += 1
                 lockstep = bool(self._values["lockstep"])
                 pipelined = bool(self._values["pipelined"])
+                if not lockstep:
+                    self._normal_scheduling()
                 waiting = bool(self._values["wait_for_plan"]) and self._plan is None
                 overlap = lockstep and not pipelined and not waiting
                 if not overlap:
@@ -499,8 +523,40 @@ class SimNode(LifecycleNode):
                 last_status, waited, periods = now, 0.0, 0
 
 
+def requested_priority(argv: list[str]) -> int:
+    """``sched_priority`` as the node will read it from ``--ros-args`` (params files, then
+    ``-p``), read before ``rclpy.init`` so that the middleware's threads inherit SCHED_FIFO.
+    0 when absent or unreadable (the node itself reports bad parameters)."""
+    from geotruss_planner.params import params_for_node
+
+    name, files, prio = "sim", [], None
+    for i, a in enumerate(argv):
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a == "--params-file" and nxt:
+            files.append(nxt)
+        elif a in ("-r", "--remap") and nxt.startswith("__node:="):
+            name = nxt.split(":=", 1)[1]
+        elif a in ("-p", "--param") and nxt.startswith("sched_priority:="):
+            prio = nxt.split(":=", 1)[1]
+    try:
+        if prio is None and files:
+            values, _ = params_for_node(files, name, require_match=False)
+            prio = values.get("sched_priority", 0)
+        p = int(prio or 0)
+    except (ParamError, ValueError, TypeError):
+        return 0
+    return p if 0 < p <= 99 else 0
+
+
 def main(args: list[str] | None = None) -> int:
     apply_for_node()
+    prio = requested_priority(list(sys.argv if args is None else args))
+    if prio > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        except (PermissionError, OSError) as err:
+            print(f"geotruss-sim-node: SCHED_FIFO {prio} not permitted ({err}); normal "
+                  "scheduling", flush=True)  # fmt: skip
     rclpy.init(args=args)
     node = None
     code = 0

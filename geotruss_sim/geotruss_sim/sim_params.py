@@ -42,6 +42,9 @@ SCHEMA = Schema(
                            "(there is no lifecycle manager)"),
         "status_period_s": Param(float, 10.0, min=0.0, max=3600.0, unit="s",
                                  description="wall period of the RTF log line (0 = never)"),
+        "sched_priority": Param(int, 0, min=0, max=99, read_only=True,
+                                description="SCHED_FIFO priority of the node while it steps in "
+                                "lockstep (0 = normal scheduling), as the controller's"),
     },
 )  # fmt: skip
 
