@@ -67,6 +67,7 @@ from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend 
 from geotruss_hw.protocol import module_name  # noqa: E402
 from geotruss_msgs.msg import ActuatorCommand as ActuatorCommandMsg  # noqa: E402
 from geotruss_msgs.msg import TrussState  # noqa: E402
+from geotruss_planner.direct_wait import shutting_down  # noqa: E402
 from geotruss_planner.params import ParamError  # noqa: E402
 
 NODE_NAME = SCHEMA.node_name  # "hw_bridge"
@@ -500,7 +501,15 @@ def main(args: Sequence[str] | None = None) -> int:
             print(f"{NODE_NAME}: {node.start_error}", file=sys.stderr)
             code = 1
         else:
-            rclpy.spin(node)
+            try:
+                rclpy.spin(node)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception:
+                # a timer that publishes while SIGINT takes the context down raises
+                # ("publisher's context is invalid"): that is the shutdown, not an error
+                if not shutting_down(node.context):
+                    raise
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ParamError, ConfigError) as err:
