@@ -257,31 +257,10 @@ class ControllerNode(Node):
 
 
 def requested_priority(argv: list[str]) -> int:
-    """sched_priority as the node will read it from ``--ros-args`` (params files, then ``-p``).
+    """``sched_priority`` of this node from its ``--ros-args``, before ``rclpy.init``."""
+    from geotruss_planner.params import requested_sched_priority
 
-    Read before ``rclpy.init`` so that SCHED_FIFO is set before the middleware starts its
-    threads: they inherit it, and incoming /truss_state is not delayed by a starved DDS thread.
-    Returns 0 when absent or unreadable (the node itself reports bad parameters).
-    """
-    from geotruss_planner.params import params_for_node
-
-    name, files, prio = "controller", [], None
-    for i, a in enumerate(argv):
-        nxt = argv[i + 1] if i + 1 < len(argv) else ""
-        if a == "--params-file" and nxt:
-            files.append(nxt)
-        elif a in ("-r", "--remap") and nxt.startswith("__node:="):
-            name = nxt.split(":=", 1)[1]
-        elif a in ("-p", "--param") and nxt.startswith("sched_priority:="):
-            prio = nxt.split(":=", 1)[1]
-    try:
-        if prio is None and files:
-            values, _ = params_for_node(files, name, require_match=False)
-            prio = values.get("sched_priority", 0)
-        p = int(prio or 0)
-    except (ParamError, ValueError, TypeError):
-        return 0
-    return p if 0 < p <= 99 else 0
+    return requested_sched_priority(argv, "controller")
 
 
 def main(args: list[str] | None = None) -> int:

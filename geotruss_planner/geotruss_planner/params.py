@@ -452,3 +452,27 @@ def _params_files_from_argv(argv: Sequence[str]) -> list[str]:
         if a == "--params-file" and i + 1 < len(argv):
             files.append(argv[i + 1])
     return files
+
+
+def requested_sched_priority(argv: list[str], node_name: str) -> int:
+    """``sched_priority`` as node ``node_name`` will read it from ``--ros-args`` (params files,
+    then ``-p``; a ``__node:=`` remap renames the node), read before ``rclpy.init`` so that
+    SCHED_FIFO is set before the middleware starts its threads, which inherit it.  0 when
+    absent, unreadable or outside 1..99 (the node itself reports bad parameters)."""
+    name, files, prio = node_name, [], None
+    for i, a in enumerate(argv):
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a == "--params-file" and nxt:
+            files.append(nxt)
+        elif a in ("-r", "--remap") and nxt.startswith("__node:="):
+            name = nxt.split(":=", 1)[1]
+        elif a in ("-p", "--param") and nxt.startswith("sched_priority:="):
+            prio = nxt.split(":=", 1)[1]
+    try:
+        if prio is None and files:
+            values, _ = params_for_node(files, name, require_match=False)
+            prio = values.get("sched_priority", 0)
+        p = int(prio or 0)
+    except (ParamError, ValueError, TypeError):
+        return 0
+    return p if 0 < p <= 99 else 0
