@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
 """Benchmark of the feasibility sweep: time per configuration and total (target < 60 s, 2 cores).
 
-    .venv/bin/python scripts/bench_feasibility.py [--heights H ...] [--target-s 60] [--strict]
+    .venv/bin/python scripts/bench_feasibility.py [--heights H ...] [--jobs N] [--target-s 60]
+                                                  [--strict]
 
 Runs exactly what ``geotruss-feasibility --no-bisect`` runs for the heights (default: the
-paper's five) in this process, cold (the CasADi solvers are built on first use and that cost is
-included, as a user of the CLI pays it).  A configuration's time is its share of the height's
+paper's five), with the heights spread over ``--jobs`` worker processes (default: the available
+cores, as the CLI does), cold (each worker builds its CasADi solvers on first use and that cost
+is included, as a user of the CLI pays it).  A configuration's time is its share of the height's
 plan_source solve (1/5) plus its own wall-support solve (FRONT_WALL, REAR_WALL) plus its
 evaluation (three alpha* LPs, beta* LP, membership test), in wall-clock seconds; the total CPU
 time of the process is printed too.  ``--strict`` exits 1 when the wall total exceeds the target.
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import time
 
@@ -25,24 +28,23 @@ from geotruss_planner import feasibility as fz  # noqa: E402
 from geotruss_planner.planning.core import PlannerOptions  # noqa: E402
 
 
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--heights", type=fz._height_arg, nargs="+", default=list(fz.DEFAULT_HEIGHTS),
                     metavar="H", help="step heights [m] (default: the paper's five)")  # fmt: skip
     ap.add_argument("--target-s", type=float, default=60.0, help="total time target [s]")
     ap.add_argument("--strict", action="store_true", help="exit 1 when over the target")
+    ap.add_argument("--jobs", type=fz._jobs_arg, default=None, metavar="N",
+                    help="worker processes, as geotruss-feasibility --jobs (default: the cores)")
     a = ap.parse_args(argv)
+    jobs = a.jobs or fz.available_cores()
     t0, c0 = time.perf_counter(), time.process_time()
-    rep = fz.run(a.heights, PlannerOptions(), bisect=False)
-    total, cpu = time.perf_counter() - t0, time.process_time() - c0
-    print(f"feasibility sweep benchmark: {len(rep.results)} heights, {_cores()} core(s) available, "
+    rep = fz.run(a.heights, PlannerOptions(), bisect=False, jobs=jobs)
+    total = time.perf_counter() - t0
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = time.process_time() - c0 + kids.ru_utime + kids.ru_stime
+    print(f"feasibility sweep benchmark: {len(rep.results)} heights, "
+          f"{fz.available_cores()} core(s) available, {jobs} job(s), "
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}")  # fmt: skip
     print(f"{'height':>7s} {'phase':11s} {'plan/5':>7s} {'solve':>7s} {'eval':>7s} {'total':>7s}"
           f"  in M")  # fmt: skip
@@ -61,8 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"configurations: {n}, mean {sum(per_conf) / n:.3f} s, max {max(per_conf):.3f} s")
     ok = total < a.target_s
     print(f"total: {total:.2f} s wall for the sweep (target < {a.target_s:.0f} s): "
-          f"{'OK' if ok else 'OVER TARGET'}; {cpu:.2f} s CPU in this process (the solvers are "
-          f"single-threaded, so wall > CPU means the machine was shared)")  # fmt: skip
+          f"{'OK' if ok else 'OVER TARGET'}; {cpu:.2f} s CPU in this process and its workers "
+          f"(single-threaded solvers: wall > CPU / jobs means the machine was shared)")  # fmt: skip
     return 1 if a.strict and not ok else 0
 
 

@@ -38,9 +38,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -731,6 +733,35 @@ class Report:
         }  # fmt: skip
 
 
+def available_cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _sweep(
+    hs: Sequence[float], options: PlannerOptions, params: TrussParams, progress: Progress,
+    jobs: int,
+) -> list[HeightResult]:  # fmt: skip
+    """evaluate_height for every height, in ``jobs`` worker processes when jobs > 1 (each height
+    is independent: its own plan_source from the nominal morphology).  Results keep the order of
+    ``hs``; the slowest heights (the highest) are handed out first."""
+    if jobs <= 1 or len(hs) <= 1:
+        out = []
+        for i, h in enumerate(hs):
+            progress(f"[feasibility] height {i + 1}/{len(hs)}: H = {h:.3f} m")
+            out.append(evaluate_height(h, options, params, progress))
+        return out
+    progress(f"[feasibility] {len(hs)} heights in {jobs} worker processes")
+    order = sorted(range(len(hs)), key=lambda i: -hs[i])
+    with ProcessPoolExecutor(max_workers=min(jobs, len(hs))) as pool:
+        futures = {i: pool.submit(evaluate_height, hs[i], options, params, progress)
+                   for i in order}  # fmt: skip
+        return [futures[i].result() for i in range(len(hs))]
+
+
 def run(
     heights: Sequence[float],
     options: PlannerOptions,
@@ -740,9 +771,15 @@ def run(
     tol: float = DEFAULT_TOL,
     params: TrussParams = DEFAULT_PARAMS,
     progress: Progress = _quiet,
+    jobs: int = 1,
 ) -> Report:
-    """The sweep over ``heights`` and, with ``bisect``, the bisection (sharing plan checks)."""
+    """The sweep over ``heights`` and, with ``bisect``, the bisection (sharing plan checks).
+
+    ``jobs`` > 1 runs the sweep's heights in that many worker processes (the solvers are
+    single-threaded); the bisection is sequential by nature and runs in this process."""
     hs = tuple(check_height(h) for h in heights)
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise TrussModelError(f"jobs must be an integer >= 1, got {jobs!r}")
     if bisect:  # validate before the (long) sweep starts
         lo, hi = (check_height(v) for v in bisect_range)
         if not lo < hi:
@@ -751,10 +788,8 @@ def run(
             raise TrussModelError(f"bisection tolerance must be finite and > 0 m, got {tol!r}")
     t0 = time.perf_counter()
     rep = Report(options, hs)
-    plans: dict[float, PlanCheck] = {}
-    for i, h in enumerate(hs):
-        progress(f"[feasibility] height {i + 1}/{len(hs)}: H = {h:.3f} m")
-        rep.results.append(evaluate_height(h, options, params, progress, plans))
+    rep.results.extend(_sweep(hs, options, params, progress, jobs))
+    plans: dict[float, PlanCheck] = {round(x.height, 9): x.plan for x in rep.results}
     rep.sweep_time_s = time.perf_counter() - t0
     if bisect:
         progress(f"[bisect] highest feasible step in [{bisect_range[0]:.3f}, "
@@ -934,8 +969,21 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--tol", type=_positive_arg("tol", "m"), default=DEFAULT_TOL, metavar="M",
                     help="bisection stops when the bracket is narrower than this [m] "
                     "(default: %(default)s)")
+    ap.add_argument("--jobs", type=_jobs_arg, default=None, metavar="N",
+                    help="worker processes for the height sweep (default: the available cores, "
+                    f"here {available_cores()}; 1 = in this process)")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return ap  # fmt: skip
+
+
+def _jobs_arg(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be an integer >= 1, got {text!r}")
+    return n
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -948,7 +996,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opt = PlannerOptions(force_limit=a.force_limit, friction=a.friction)
         rep = run(a.heights, opt, bisect=a.bisect, bisect_range=tuple(a.bisect_range), tol=a.tol,
-                  progress=progress)  # fmt: skip
+                  progress=progress, jobs=a.jobs or available_cores())  # fmt: skip
     except (PlannerError, TrussModelError) as err:
         print(f"geotruss-feasibility: error: {err}", file=sys.stderr)
         return 2

@@ -214,6 +214,7 @@ class TransferMeasurement:
                 "phase_objective_evaluations": {
                     ph.name: ph.stats.objective_evaluations for ph in plan.phases
                 },
+                "phase_feasible": {ph.name: ph.feasible for ph in plan.phases},
             }
 
         return {

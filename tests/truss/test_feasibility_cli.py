@@ -122,6 +122,36 @@ def test_bad_input_exits_2_naming_the_range(
         assert "in (0, " in err, err
 
 
+def _untimed(doc: Any) -> Any:
+    """A JSON document without its wall-time fields (the only ones that may differ)."""
+    if isinstance(doc, dict):
+        return {k: _untimed(v) for k, v in doc.items() if "time" not in k}
+    if isinstance(doc, list):
+        return [_untimed(v) for v in doc]
+    return doc
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "two"])
+def test_bad_jobs_exits_2(value: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as ex:
+        fz.main(["--heights", "0.10", "--jobs", value, "--quiet"])
+    assert ex.value.code == 2
+    assert ">= 1" in capsys.readouterr().err
+
+
+def test_parallel_sweep_equals_the_sequential_one() -> None:
+    """The heights of a sweep are independent: two worker processes give the very same plans,
+    configurations and numbers as one process (IPOPT is deterministic), in the input order."""
+    hs = (0.075, 0.05)
+    seq = fz.run(hs, PlannerOptions(), bisect=False, jobs=1).to_json()
+    par = fz.run(hs, PlannerOptions(), bisect=False, jobs=2).to_json()
+    assert [h["height"] for h in par["heights"]] == list(hs)
+    for key in ("table", "summary", "configurations"):
+        assert _untimed(par[key]) == _untimed(seq[key]), key
+    with pytest.raises(fz.TrussModelError, match=">= 1"):
+        fz.run(hs, PlannerOptions(), bisect=False, jobs=0)
+
+
 def test_bad_height_exits_nonzero_as_a_process() -> None:
     proc = subprocess.run([*_cmd(), "--heights", "0.10", "1.5"], capture_output=True, text=True,
                           env=_env(), timeout=120)  # fmt: skip
