@@ -34,8 +34,13 @@ def main(argv: list[str] | None = None) -> int:
                     metavar="H", help="step heights [m] (default: the paper's five)")  # fmt: skip
     ap.add_argument("--target-s", type=float, default=60.0, help="total time target [s]")
     ap.add_argument("--strict", action="store_true", help="exit 1 when over the target")
-    ap.add_argument("--jobs", type=fz._jobs_arg, default=None, metavar="N",
-                    help="worker processes, as geotruss-feasibility --jobs (default: the cores)")
+    ap.add_argument(
+        "--jobs",
+        type=fz._jobs_arg,
+        default=None,
+        metavar="N",
+        help="worker processes, as geotruss-feasibility --jobs (default: the cores)",
+    )
     a = ap.parse_args(argv)
     jobs = a.jobs or fz.available_cores()
     t0, c0 = time.perf_counter(), time.process_time()
@@ -55,8 +60,10 @@ def main(argv: list[str] | None = None) -> int:
             solve = c.solve.time_s if c.solve is not None else 0.0
             t = share + solve + c.eval_time_s
             per_conf.append(t)
-            print(f"{r.height:7.3f} {c.phase.name:11s} {share:7.3f} {solve:7.3f} "
-                  f"{c.eval_time_s:7.3f} {t:7.3f}  {'yes' if c.in_morphology_set else 'no'}")
+            print(
+                f"{r.height:7.3f} {c.phase.name:11s} {share:7.3f} {solve:7.3f} "
+                f"{c.eval_time_s:7.3f} {t:7.3f}  {'yes' if c.in_morphology_set else 'no'}"
+            )
         print(f"{r.height:7.3f} {'(height)':11s} plan {r.plan.time_s:.2f} s "
               f"({r.plan.n_knots} knots), height total {r.time_s:.2f} s")  # fmt: skip
     n = len(per_conf)

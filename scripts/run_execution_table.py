@@ -2,7 +2,7 @@
 """Regenerate the paper's Table primitive_execution: PS-QP, RF-QP and PG-QP on the 0.10 m source,
 the projected 0.075 m and the perturbed 0.075 m step, each a full sim-in-the-loop run through
 the ROS graph (geotruss-sim-run), plus E_perp/E.  Writes docs/data/primitive_execution.json and
-prints a Markdown table.  Usage: scripts/run_execution_table.py [--jobs 2] [--out runs/table]
+prints a Markdown table.  Usage: scripts/run_execution_table.py [--jobs 1] [--out runs/table]
 """
 
 from __future__ import annotations
@@ -40,7 +40,13 @@ def run(height: str, scenario: str, ctrl: str, out: Path) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--jobs", type=int, default=2, help="runs in parallel (each is 4 processes)")
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="runs in parallel (each is 4 processes; default 1: on a 2-core machine "
+        "two graphs share the cores and the real-time factor falls below 5)",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "table")
     ap.add_argument("--json", type=Path,
                     default=ROOT / "docs" / "data" / "primitive_execution.json")  # fmt: skip
@@ -56,14 +62,26 @@ def main() -> int:
     a.json.write_text(json.dumps([{k: r.get(k) for k in keep} for r in results], indent=1))
     names = {"ps": "PS-QP, hard subspace", "rf": "RF-QP, no primitive",
              "pg": "PG-QP, soft guidance"}  # fmt: skip
-    print("| Controller | 0.10 m | 0.075 m | Perturbed | E_perp/E (per case) |")
-    print("|---|---|---|---|---|")
+    print("| Controller | 0.10 m | 0.075 m | Perturbed | E_perp/E (per case) | RTF (per case) |")
+    print("|---|---|---|---|---|---|")
     for c in CONTROLLERS:
         row = [r for r in results if r["controller"] == c]
         cells = ["Pass" if r.get("passed") else "Fail" for r in row]
         ep = ", ".join(f"{r['E_perp_over_E']:.2f}" if isinstance(r.get("E_perp_over_E"), float)
                        else "n/a" for r in row)  # fmt: skip
-        print(f"| {names[c]} | " + " | ".join(cells) + f" | {ep} |")
+        rtf = ", ".join(
+            f"{r['real_time_factor']:.2f}"
+            if isinstance(r.get("real_time_factor"), float)
+            else "n/a"
+            for r in row
+        )
+        print(f"| {names[c]} | " + " | ".join(cells) + f" | {ep} | {rtf} |")
+    rtfs = [r["real_time_factor"] for r in results if isinstance(r.get("real_time_factor"), float)]
+    if rtfs:
+        print(
+            f"real-time factor: min {min(rtfs):.2f}, max {max(rtfs):.2f} over {len(rtfs)} runs "
+            f"({a.jobs} in parallel)"
+        )
     print(f"wrote {a.json}", file=sys.stderr)
     return 0
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The test command: set-up (idempotent), then `ruff check` and the whole pytest suite.
-#   scripts/test.sh [PYTEST_ARGS...]      e.g. scripts/test.sh tests/infra -x
-# Fails if either ruff or pytest fails, and also when pytest collected no test (its exit 5).
+# The test command: set-up (idempotent), then `ruff check`, `ruff format --check`, mypy and the
+# whole pytest suite.   scripts/test.sh [PYTEST_ARGS...]      e.g. scripts/test.sh tests/infra -x
+# Fails if any of them fails, and also when pytest collected no test (its exit 5).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -15,9 +15,12 @@ unset ROS_LOCALHOST_ONLY
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MUJOCO_GL=egl
 
-echo "[test] ruff check"
+echo "[test] ruff check, ruff format --check, mypy"
 ruff_rc=0
 "$ROOT/.venv/bin/ruff" check "$ROOT" || ruff_rc=$?
+"$ROOT/.venv/bin/ruff" format --check "$ROOT" || ruff_rc=$?
+mypy_rc=0
+"$ROOT/.venv/bin/mypy" || mypy_rc=$?
 
 echo "[test] pytest $*"
 pytest_rc=0
@@ -29,9 +32,12 @@ elif (( pytest_rc != 0 )); then
   echo "[test] FAILED: pytest exit code $pytest_rc" >&2
 fi
 if (( ruff_rc != 0 )); then
-  echo "[test] FAILED: ruff check exit code $ruff_rc" >&2
+  echo "[test] FAILED: ruff (check or format) exit code $ruff_rc" >&2
 fi
-if (( pytest_rc != 0 || ruff_rc != 0 )); then
+if (( mypy_rc != 0 )); then
+  echo "[test] FAILED: mypy exit code $mypy_rc" >&2
+fi
+if (( pytest_rc != 0 || ruff_rc != 0 || mypy_rc != 0 )); then
   exit 1
 fi
 echo "[test] all checks passed"

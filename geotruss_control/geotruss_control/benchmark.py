@@ -70,7 +70,7 @@ def _pct(a: list[float] | np.ndarray, q: float) -> float:
 
 def plan_from_json(doc: dict[str, Any]) -> StepPlan:
     """A StepPlan from the JSON document of ``geotruss-plan`` (plan_cli.plan_to_json)."""
-    from geotruss_planner.types import Configuration, PhasePlan
+    from geotruss_planner.types import Configuration, PhasePlan, wheel_surfaces
 
     def conf(c: dict[str, Any]) -> Configuration:
         return Configuration(np.asarray(c["nodes"], dtype=float),
@@ -85,7 +85,7 @@ def plan_from_json(doc: dict[str, Any]) -> StepPlan:
             endpoint=conf(ph["endpoint"]),
             knots=tuple(conf(k) for k in ph["knots"]),
             knot_progress=np.array([float(k["s"]) for k in ph["knots"]]),
-            knot_surfaces=tuple(tuple(int(v) for v in k["surfaces"]) for k in ph["knots"]),
+            knot_surfaces=tuple(wheel_surfaces(k["surfaces"]) for k in ph["knots"]),
             min_load_multiplier=float(ph["min_load_multiplier"]),
             min_stroke_reserve=float(ph["min_stroke_reserve"]),
         )  # fmt: skip

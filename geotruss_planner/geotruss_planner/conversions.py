@@ -31,6 +31,7 @@ from .types import (
     PlanStats,
     StepPlan,
     TrussStateSample,
+    wheel_surfaces,
 )
 
 
@@ -312,7 +313,7 @@ def plan_from_msg(msg: StepPlanMsg) -> StepPlan:
                     f"phase {m.name}: knot_surfaces must hold 4 values in 0..3 per knot "
                     f"({4 * len(knots)}), got {len(flat)}"
                 )
-            surfaces = tuple(tuple(flat[4 * i : 4 * i + 4]) for i in range(len(knots)))
+            surfaces = tuple(wheel_surfaces(flat[4 * i : 4 * i + 4]) for i in range(len(knots)))
         else:
             surfaces = knot_surfaces_of_phase(k)
         if len(surfaces) != len(knots):

@@ -411,11 +411,13 @@ def support_configurations(
     p3 = by_name["P3_edge_clearance"].endpoint.solution
     rest = by_name["restoration"].endpoint.solution
     out += [
-        _guarded(FT, h, lambda: evaluate_configuration(p2.nodes, p2.lengths, FT, h, options,
-                                                       params)),  # fmt: skip
+        _guarded(
+            FT, h, lambda: evaluate_configuration(p2.nodes, p2.lengths, FT, h, options, params)
+        ),  # fmt: skip
         _guarded(RW, h, lambda: wall(RW, p3.nodes, p3.lengths)),
-        _guarded(T, h, lambda: evaluate_configuration(rest.nodes, rest.lengths, T, h, options,
-                                                      params)),  # fmt: skip
+        _guarded(
+            T, h, lambda: evaluate_configuration(rest.nodes, rest.lengths, T, h, options, params)
+        ),  # fmt: skip
     ]
     prefix: dict[str, bool] = {}
     ok = True
@@ -873,8 +875,11 @@ def format_report(rep: Report) -> str:
         above = [x.height for x in rep.results if x.plan.feasible and hi_b is not None
                  and x.height > hi_b]  # fmt: skip
         if above:
-            lines.append("  non-monotone: the sweep found feasible plans above the bracket at "
-                         + ", ".join(f"{h:.3f}" for h in above) + " m")
+            lines.append(
+                "  non-monotone: the sweep found feasible plans above the bracket at "
+                + ", ".join(f"{h:.3f}" for h in above)
+                + " m"
+            )
         lines.append(f"  bisection time {b.time_s:.1f} s, {len(b.steps)} heights probed")
     t = doc["timing"]
     n = summ["n_configurations"]
@@ -905,7 +910,8 @@ def _positive_arg(name: str, unit: str) -> Callable[[str], float]:
             v = float("nan")
         if not (math.isfinite(v) and v > 0):
             raise argparse.ArgumentTypeError(
-                f"{name} must be finite and in (0, inf) {unit}, got {text!r}")
+                f"{name} must be finite and in (0, inf) {unit}, got {text!r}"
+            )
         return v
 
     return conv
@@ -952,26 +958,58 @@ def build_parser() -> argparse.ArgumentParser:
             "  geotruss-feasibility --friction 0.5 --bisect-range 0.05 0.30 --tol 0.002"
         ),
     )
-    ap.add_argument("--heights", type=_height_arg, nargs="+", default=list(DEFAULT_HEIGHTS),
-                    metavar="H", help="step heights to sweep [m] (default: %(default)s)")
-    ap.add_argument("--force-limit", type=_positive_arg("force limit", "N"),
-                    default=DEFAULT_PARAMS.member_force_max, metavar="N",
-                    help="member force limit F_max [N] (default: %(default)s)")
-    ap.add_argument("--friction", type=_friction_arg, default=DEFAULT_PARAMS.friction,
-                    metavar="MU", help="wheel-terrain friction coefficient, in (0, 3] "
-                    "(default: %(default)s)")
+    ap.add_argument(
+        "--heights",
+        type=_height_arg,
+        nargs="+",
+        default=list(DEFAULT_HEIGHTS),
+        metavar="H",
+        help="step heights to sweep [m] (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--force-limit",
+        type=_positive_arg("force limit", "N"),
+        default=DEFAULT_PARAMS.member_force_max,
+        metavar="N",
+        help="member force limit F_max [N] (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--friction",
+        type=_friction_arg,
+        default=DEFAULT_PARAMS.friction,
+        metavar="MU",
+        help="wheel-terrain friction coefficient, in (0, 3] (default: %(default)s)",
+    )
     ap.add_argument("--json", type=Path, metavar="FILE", help="write the full results here")
-    ap.add_argument("--bisect", action=argparse.BooleanOptionalAction, default=True,
-                    help="find the highest feasible step by bisection (default: on)")
-    ap.add_argument("--bisect-range", type=_height_arg, nargs=2, metavar=("LO", "HI"),
-                    default=list(DEFAULT_BISECT_RANGE),
-                    help="bisection bracket [m] (default: %(default)s)")
-    ap.add_argument("--tol", type=_positive_arg("tol", "m"), default=DEFAULT_TOL, metavar="M",
-                    help="bisection stops when the bracket is narrower than this [m] "
-                    "(default: %(default)s)")
-    ap.add_argument("--jobs", type=_jobs_arg, default=None, metavar="N",
-                    help="worker processes for the height sweep (default: the available cores, "
-                    f"here {available_cores()}; 1 = in this process)")
+    ap.add_argument(
+        "--bisect",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="find the highest feasible step by bisection (default: on)",
+    )
+    ap.add_argument(
+        "--bisect-range",
+        type=_height_arg,
+        nargs=2,
+        metavar=("LO", "HI"),
+        default=list(DEFAULT_BISECT_RANGE),
+        help="bisection bracket [m] (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--tol",
+        type=_positive_arg("tol", "m"),
+        default=DEFAULT_TOL,
+        metavar="M",
+        help="bisection stops when the bracket is narrower than this [m] (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--jobs",
+        type=_jobs_arg,
+        default=None,
+        metavar="N",
+        help="worker processes for the height sweep (default: the available cores, "
+        f"here {available_cores()}; 1 = in this process)",
+    )
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return ap  # fmt: skip
 

@@ -66,8 +66,18 @@ PROG = "geotruss-launch"
 EXIT_OK, EXIT_NODE_DIED, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_STOP_TIMEOUT_S = 5.0
 KILL_GRACE_S = 2.0
-_NODE_KEYS = {"name", "package", "executable", "command", "args", "params", "parameters",
-              "schema", "env", "remap_name"}
+_NODE_KEYS = {
+    "name",
+    "package",
+    "executable",
+    "command",
+    "args",
+    "params",
+    "parameters",
+    "schema",
+    "env",
+    "remap_name",
+}
 _GRAPH_KEYS = {"description", "nodes", "stop_timeout_s"}
 
 
@@ -174,8 +184,11 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
         at = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise GraphError(f"{p}: malformed YAML{at}: {problem}") from None
-    if not isinstance(data, Mapping) or not isinstance(data.get("graphs"), Mapping) \
-            or not data["graphs"]:
+    if (
+        not isinstance(data, Mapping)
+        or not isinstance(data.get("graphs"), Mapping)
+        or not data["graphs"]
+    ):
         raise GraphError(f"{p}: expected a top-level 'graphs:' mapping of graph name -> graph")
     params_dir = (p.parent / str(data.get("params_dir", "."))).resolve()
     graphs: dict[str, Graph] = {}
@@ -185,8 +198,9 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
             raise GraphError(f"{where}: expected a mapping with 'nodes'")
         unknown = set(g) - _GRAPH_KEYS
         if unknown:
-            raise GraphError(f"{where}: unknown key(s) {sorted(unknown)} "
-                             f"(valid: {sorted(_GRAPH_KEYS)})")
+            raise GraphError(
+                f"{where}: unknown key(s) {sorted(unknown)} (valid: {sorted(_GRAPH_KEYS)})"
+            )
         nodes_raw = g.get("nodes")
         if not isinstance(nodes_raw, list) or not nodes_raw:
             raise GraphError(f"{where}.nodes: expected a non-empty list of nodes")
@@ -201,8 +215,9 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
             nw = f"{where}.nodes[{i}] ({n['name']})"
             unknown = set(n) - _NODE_KEYS
             if unknown:
-                raise GraphError(f"{nw}: unknown key(s) {sorted(unknown)} "
-                                 f"(valid: {sorted(_NODE_KEYS)})")
+                raise GraphError(
+                    f"{nw}: unknown key(s) {sorted(unknown)} (valid: {sorted(_NODE_KEYS)})"
+                )
             if ("executable" in n) == ("command" in n):
                 raise GraphError(f"{nw}: give exactly one of 'executable' or 'command'")
             if "executable" in n and not isinstance(n["executable"], str):
@@ -230,8 +245,9 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
             if any(s.name == spec.name for s in nodes):
                 raise GraphError(f"{nw}: duplicate node name '{spec.name}'")
             nodes.append(spec)
-        graphs[str(gname)] = Graph(str(gname), str(g.get("description", "")), nodes,
-                                   p.resolve(), params_dir, float(stop))
+        graphs[str(gname)] = Graph(
+            str(gname), str(g.get("description", "")), nodes, p.resolve(), params_dir, float(stop)
+        )
     return graphs
 
 
@@ -262,15 +278,19 @@ def _resolve_params_file(f: str, spec: NodeSpec, graph: Graph, params_dir: Path 
     for c in tried:
         if c.is_file():
             return c
-    raise GraphError(f"node '{spec.name}': parameter file '{f}' not found "
-                     f"(looked in: {', '.join(str(t.parent) for t in tried)})")
+    raise GraphError(
+        f"node '{spec.name}': parameter file '{f}' not found "
+        f"(looked in: {', '.join(str(t.parent) for t in tried)})"
+    )
 
 
 def _load_schema(ref: str, graph: Graph, spec: NodeSpec) -> Any:
     mod_name, _, attr = ref.partition(":")
     if not attr:
-        raise GraphError(f"{graph.file}: node '{spec.name}': schema {ref!r} must be "
-                         "'module:ATTRIBUTE' or 'file.py:ATTRIBUTE'")
+        raise GraphError(
+            f"{graph.file}: node '{spec.name}': schema {ref!r} must be "
+            "'module:ATTRIBUTE' or 'file.py:ATTRIBUTE'"
+        )
     try:
         if mod_name.endswith(".py"):
             path = (graph.file.parent / mod_name).resolve()
@@ -283,11 +303,14 @@ def _load_schema(ref: str, graph: Graph, spec: NodeSpec) -> Any:
             module = importlib.import_module(mod_name)
         schema = getattr(module, attr)
     except (ImportError, AttributeError, SyntaxError) as exc:
-        raise GraphError(f"{graph.file}: node '{spec.name}': cannot load schema {ref!r}: {exc}") \
-            from None
+        raise GraphError(
+            f"{graph.file}: node '{spec.name}': cannot load schema {ref!r}: {exc}"
+        ) from None
     if not hasattr(schema, "check_values"):
-        raise GraphError(f"{graph.file}: node '{spec.name}': schema {ref!r} is not a "
-                         "geotruss_planner.params.Schema")
+        raise GraphError(
+            f"{graph.file}: node '{spec.name}': schema {ref!r} is not a "
+            "geotruss_planner.params.Schema"
+        )
     return schema
 
 
@@ -299,12 +322,14 @@ def _ros_arg_value(v: Any) -> str:
     """A value for ``-p name:=value`` (rcl parses it as YAML)."""
     import yaml
 
-    return yaml.safe_dump(v, default_flow_style=True, width=10**6).strip().removesuffix("...") \
-        .strip()
+    return (
+        yaml.safe_dump(v, default_flow_style=True, width=10**6).strip().removesuffix("...").strip()
+    )
 
 
-def resolve_node(spec: NodeSpec, graph: Graph, params_dir: Path | None,
-                 base_env: Mapping[str, str]) -> ResolvedNode:
+def resolve_node(
+    spec: NodeSpec, graph: Graph, params_dir: Path | None, base_env: Mapping[str, str]
+) -> ResolvedNode:
     errors: list[str] = []
     argv: list[str] = []
     if spec.command is not None:
@@ -317,7 +342,8 @@ def resolve_node(spec: NodeSpec, graph: Graph, params_dir: Path | None,
             errors.append(
                 f"node '{spec.name}': executable '{spec.executable}' not found in "
                 f"{Path(sys.executable).parent} or on PATH (is its console_scripts entry point "
-                f"registered{owner}, and was scripts/setup.sh re-run?)")
+                f"registered{owner}, and was scripts/setup.sh re-run?)"
+            )
         else:
             argv = [exe]
     argv += spec.args
@@ -353,8 +379,9 @@ def resolve_node(spec: NodeSpec, graph: Graph, params_dir: Path | None,
     return ResolvedNode(spec, argv + ros_args, files, env)
 
 
-def resolve_graph(graph: Graph, params_dir: Path | None,
-                  base_env: Mapping[str, str]) -> list[ResolvedNode]:
+def resolve_graph(
+    graph: Graph, params_dir: Path | None, base_env: Mapping[str, str]
+) -> list[ResolvedNode]:
     """Resolve every node; all problems are collected and raised together."""
     out, errors = [], []
     for spec in graph.nodes:
@@ -363,8 +390,9 @@ def resolve_graph(graph: Graph, params_dir: Path | None,
         except GraphError as exc:
             errors.append(str(exc))
     if errors:
-        raise GraphError("\n  ".join([f"graph '{graph.name}' has {len(errors)} problem(s):"]
-                                     + errors))
+        raise GraphError(
+            "\n  ".join([f"graph '{graph.name}' has {len(errors)} problem(s):"] + errors)
+        )
     return out
 
 
@@ -406,7 +434,7 @@ class Supervisor:
         self.graph = graph
         self.nodes = list(nodes)
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
-        self.stop_signal: int | None = None     # signal that asked us to stop
+        self.stop_signal: int | None = None  # signal that asked us to stop
         self.signal_count = 0
         self.died: tuple[str, int] | None = None
 
@@ -428,7 +456,7 @@ class Supervisor:
         while time.monotonic() < end:
             if all(p.poll() is not None for p in self.procs.values()):
                 return True
-            if self.signal_count >= 2:   # a second Ctrl-C: do not wait any longer
+            if self.signal_count >= 2:  # a second Ctrl-C: do not wait any longer
                 return False
             time.sleep(0.05)
         return all(p.poll() is not None for p in self.procs.values())
@@ -436,8 +464,9 @@ class Supervisor:
     def start(self) -> bool:
         for rn in self.nodes:
             try:
-                proc = subprocess.Popen(rn.argv, env=rn.env, start_new_session=True,
-                                        preexec_fn=_set_parent_death_signal)
+                proc = subprocess.Popen(
+                    rn.argv, env=rn.env, start_new_session=True, preexec_fn=_set_parent_death_signal
+                )
             except OSError as exc:
                 log(f"node '{rn.spec.name}' could not start: {exc}")
                 self.died = (rn.spec.name, -1)
@@ -454,14 +483,19 @@ class Supervisor:
                 code = proc.poll()
                 if code is not None:
                     self.died = (name, code)
-                    log(f"node '{name}' (pid {proc.pid}) {_describe_exit(code)}: "
-                        f"stopping graph '{self.graph.name}'")
+                    log(
+                        f"node '{name}' (pid {proc.pid}) {_describe_exit(code)}: "
+                        f"stopping graph '{self.graph.name}'"
+                    )
                     return
             time.sleep(0.05)
 
     def stop(self) -> None:
-        sig = self.stop_signal if self.stop_signal in (signal.SIGINT, signal.SIGTERM) \
+        sig = (
+            self.stop_signal
+            if self.stop_signal in (signal.SIGINT, signal.SIGTERM)
             else signal.SIGINT
+        )
         running = [n for n, p in self.procs.items() if p.poll() is None]
         if running:
             log(f"stopping {', '.join(running)} ({signal.Signals(sig).name})")
@@ -469,8 +503,10 @@ class Supervisor:
             if not self._wait_all(self.graph.stop_timeout_s):
                 slow = [n for n, p in self.procs.items() if p.poll() is None]
                 if self.signal_count < 2:
-                    log(f"{', '.join(slow)} still running after {self.graph.stop_timeout_s:g} s: "
-                        "SIGTERM")
+                    log(
+                        f"{', '.join(slow)} still running after {self.graph.stop_timeout_s:g} s: "
+                        "SIGTERM"
+                    )
                     self._signal_all(signal.SIGTERM)
                     self._wait_all(KILL_GRACE_S)
                 slow = [n for n, p in self.procs.items() if p.poll() is None]
@@ -510,8 +546,7 @@ class Supervisor:
         previous = {s: signal.signal(s, self._on_signal) for s in handled}
         try:
             if self.start():
-                log(f"graph '{self.graph.name}' running ({len(self.procs)} nodes); "
-                    "Ctrl-C stops it")
+                log(f"graph '{self.graph.name}' running ({len(self.procs)} nodes); Ctrl-C stops it")
                 self.monitor()
             self.stop()
         finally:
@@ -519,8 +554,10 @@ class Supervisor:
                 signal.signal(s, h)
         if self.died is not None:
             name, code = self.died
-            log(f"graph '{self.graph.name}' stopped because node '{name}' "
-                f"{_describe_exit(code) if code != -1 else 'could not start'}")
+            log(
+                f"graph '{self.graph.name}' stopped because node '{name}' "
+                f"{_describe_exit(code) if code != -1 else 'could not start'}"
+            )
             return EXIT_NODE_DIED
         log(f"graph '{self.graph.name}' stopped")
         return EXIT_OK
@@ -562,29 +599,48 @@ def build_parser(graph_file: Path) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog=PROG,
         description="Start a GeoTrussRover node graph. Every node is a separate process, started\n"
-                    "from its console script with --ros-args --params-file <yaml>. Ctrl-C stops\n"
-                    "all of them; if one node dies, the others are stopped and the launcher\n"
-                    "names it and exits 1. Parameters are checked before anything starts.",
+        "from its console script with --ros-args --params-file <yaml>. Ctrl-C stops\n"
+        "all of them; if one node dies, the others are stopped and the launcher\n"
+        "names it and exits 1. Parameters are checked before anything starts.",
         epilog=_graph_listing(graph_file) + "\n\nexit codes: 0 stopped on request, 1 a node died "
-               "or could not start, 2 bad input.\nDDS discovery stays on this machine "
-               "(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless --discovery-range says otherwise.",
+        "or could not start, 2 bad input.\nDDS discovery stays on this machine "
+        "(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless --discovery-range says otherwise.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("graph", metavar="GRAPH", help="name of the graph to start (see below)")
-    ap.add_argument("--params-dir", metavar="DIR", type=Path,
-                    help="look for the nodes' parameter files in DIR first (then in each "
-                         "package's config/)")
-    ap.add_argument("--domain-id", metavar="N", type=_domain_id,
-                    help=f"ROS_DOMAIN_ID for every node, 0..{rosenv.MAX_DOMAIN_ID} "
-                         "(default: inherited)")
-    ap.add_argument("--discovery-range", metavar="RANGE", type=_discovery, default=None,
-                    help="DDS discovery range: LOCALHOST (default: nothing leaves this machine) "
-                         "or SUBNET (explicitly widen discovery to the local network, e.g. on "
-                         "the robot computer)")
-    ap.add_argument("--graph-file", metavar="FILE", type=Path, default=graph_file,
-                    help=f"graph definitions (default: {graph_file})")
-    ap.add_argument("--dry-run", action="store_true",
-                    help="check everything and print the node command lines, start nothing")
+    ap.add_argument(
+        "--params-dir",
+        metavar="DIR",
+        type=Path,
+        help="look for the nodes' parameter files in DIR first (then in each package's config/)",
+    )
+    ap.add_argument(
+        "--domain-id",
+        metavar="N",
+        type=_domain_id,
+        help=f"ROS_DOMAIN_ID for every node, 0..{rosenv.MAX_DOMAIN_ID} (default: inherited)",
+    )
+    ap.add_argument(
+        "--discovery-range",
+        metavar="RANGE",
+        type=_discovery,
+        default=None,
+        help="DDS discovery range: LOCALHOST (default: nothing leaves this machine) "
+        "or SUBNET (explicitly widen discovery to the local network, e.g. on "
+        "the robot computer)",
+    )
+    ap.add_argument(
+        "--graph-file",
+        metavar="FILE",
+        type=Path,
+        default=graph_file,
+        help=f"graph definitions (default: {graph_file})",
+    )
+    ap.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check everything and print the node command lines, start nothing",
+    )
     return ap
 
 
@@ -597,13 +653,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser(graph_file)
     try:
         args = ap.parse_args(args_list)
-    except SystemExit as exc:   # argparse: --help exits 0, bad usage exits 2
+    except SystemExit as exc:  # argparse: --help exits 0, bad usage exits 2
         return int(exc.code or 0)
     try:
         graphs = load_graphs(args.graph_file)
         if args.graph not in graphs:
-            raise GraphError(f"unknown graph '{args.graph}' (graphs in {args.graph_file}: "
-                             f"{', '.join(sorted(graphs))})")
+            raise GraphError(
+                f"unknown graph '{args.graph}' (graphs in {args.graph_file}: "
+                f"{', '.join(sorted(graphs))})"
+            )
         graph = graphs[args.graph]
         if args.params_dir is not None and not args.params_dir.is_dir():
             raise GraphError(f"--params-dir {args.params_dir}: no such directory")
@@ -613,12 +671,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         log(f"error: {exc}")
         return EXIT_BAD_INPUT
     if args.discovery_range not in (None, "LOCALHOST"):
-        log(f"DDS discovery widened explicitly: ROS_AUTOMATIC_DISCOVERY_RANGE="
-            f"{args.discovery_range}")
-    elif os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST").upper() != "LOCALHOST" \
-            and args.discovery_range is None:
-        log("note: ROS_AUTOMATIC_DISCOVERY_RANGE from the environment is ignored; nodes use "
-            "LOCALHOST (pass --discovery-range SUBNET to widen discovery)")
+        log(
+            f"DDS discovery widened explicitly: ROS_AUTOMATIC_DISCOVERY_RANGE="
+            f"{args.discovery_range}"
+        )
+    elif (
+        os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST").upper() != "LOCALHOST"
+        and args.discovery_range is None
+    ):
+        log(
+            "note: ROS_AUTOMATIC_DISCOVERY_RANGE from the environment is ignored; nodes use "
+            "LOCALHOST (pass --discovery-range SUBNET to widen discovery)"
+        )
     log(f"graph '{graph.name}': {rosenv.describe(env)}")
     for rn in nodes:
         files = ", ".join(str(f) for f in rn.params_files) or "(none)"
@@ -657,12 +721,14 @@ def generate_launch_description(graph_name: str, graph_file: str | Path | None =
         pdir_text = LaunchConfiguration("params_dir").perform(context)
         pdir = Path(pdir_text) if pdir_text else None
         rng = rosenv.check_discovery_range(
-            LaunchConfiguration("discovery_range").perform(context) or "LOCALHOST")
+            LaunchConfiguration("discovery_range").perform(context) or "LOCALHOST"
+        )
         dom = LaunchConfiguration("domain_id").perform(context)
         actions: list[Any] = [SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", rng)]
         if dom:
-            actions.append(SetEnvironmentVariable("ROS_DOMAIN_ID",
-                                                  str(rosenv.check_domain_id(dom))))
+            actions.append(
+                SetEnvironmentVariable("ROS_DOMAIN_ID", str(rosenv.check_domain_id(dom)))
+            )
         for spec in graph.nodes:
             files = [str(_resolve_params_file(f, spec, graph, pdir)) for f in spec.params]
             values, origin = params_for_node(files, spec.name)
@@ -675,31 +741,57 @@ def generate_launch_description(graph_name: str, graph_file: str | Path | None =
                 ros = ["--ros-args"] + (["-r", f"__node:={spec.name}"] if spec.remap_name else [])
                 for f in files:
                     ros += ["--params-file", f]
-                actions.append(ExecuteProcess(cmd=cmd + spec.args + ros, name=spec.name,
-                                              output="screen", additional_env=spec.env,
-                                              on_exit=on_exit))
+                actions.append(
+                    ExecuteProcess(
+                        cmd=cmd + spec.args + ros,
+                        name=spec.name,
+                        output="screen",
+                        additional_env=spec.env,
+                        on_exit=on_exit,
+                    )
+                )
                 continue
             parameters: list[Any] = list(files)
             if spec.parameters:
                 parameters.append(dict(spec.parameters))
-            extra = {"name": spec.name} if spec.remap_name else {}   # name= renames all nodes
-            actions.append(Node(
-                package=spec.package, executable=spec.executable,
-                parameters=parameters, arguments=spec.args, output="screen",
-                additional_env=spec.env or None, on_exit=on_exit, **extra))
+            extra = {"name": spec.name} if spec.remap_name else {}  # name= renames all nodes
+            actions.append(
+                Node(
+                    package=spec.package,
+                    executable=spec.executable,
+                    parameters=parameters,
+                    arguments=spec.args,
+                    output="screen",
+                    additional_env=spec.env or None,
+                    on_exit=on_exit,
+                    **extra,
+                )
+            )
         return actions
 
-    return LaunchDescription([
-        DeclareLaunchArgument("params_dir", default_value="",
-                              description="directory searched first for the params files"),
-        DeclareLaunchArgument("domain_id", default_value="",
-                              description="ROS_DOMAIN_ID for all nodes (default: inherited)"),
-        DeclareLaunchArgument("discovery_range", default_value="LOCALHOST",
-                              description="LOCALHOST (default) or SUBNET to widen discovery"),
-        SetEnvironmentVariable("RMW_IMPLEMENTATION",
-                               os.environ.get("RMW_IMPLEMENTATION", rosenv.DEFAULT_RMW)),
-        OpaqueFunction(function=setup),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "params_dir",
+                default_value="",
+                description="directory searched first for the params files",
+            ),
+            DeclareLaunchArgument(
+                "domain_id",
+                default_value="",
+                description="ROS_DOMAIN_ID for all nodes (default: inherited)",
+            ),
+            DeclareLaunchArgument(
+                "discovery_range",
+                default_value="LOCALHOST",
+                description="LOCALHOST (default) or SUBNET to widen discovery",
+            ),
+            SetEnvironmentVariable(
+                "RMW_IMPLEMENTATION", os.environ.get("RMW_IMPLEMENTATION", rosenv.DEFAULT_RMW)
+            ),
+            OpaqueFunction(function=setup),
+        ]
+    )
 
 
 if __name__ == "__main__":

@@ -106,8 +106,10 @@ class Param:
         name = self.kind.__name__ if isinstance(self.kind, type) else str(self.kind)
         base = name[:-2] if name.endswith("[]") else name
         if base not in _SCALARS:
-            raise TypeError(f"Param kind {self.kind!r} is not one of bool, int, float, str, "
-                            "or an array of them ('float[]' ...)")
+            raise TypeError(
+                f"Param kind {self.kind!r} is not one of bool, int, float, str, "
+                "or an array of them ('float[]' ...)"
+            )
         object.__setattr__(self, "kind", name)
         if self.choices is not None:
             object.__setattr__(self, "choices", tuple(self.choices))
@@ -144,24 +146,29 @@ class Param:
         got = _type_name(v)
         if base == "float":
             if got == "int":
-                raise ParamError(f"{where}: expected float, got int {v!r} "
-                                 f"(write {float(v)!r}; valid: {self.valid_range()})")
+                raise ParamError(
+                    f"{where}: expected float, got int {v!r} "
+                    f"(write {float(v)!r}; valid: {self.valid_range()})"
+                )
             if got != "float":
-                raise ParamError(f"{where}: expected float, got {got} {v!r} "
-                                 f"(valid: {self.valid_range()})")
+                raise ParamError(
+                    f"{where}: expected float, got {got} {v!r} (valid: {self.valid_range()})"
+                )
             if not self.allow_nonfinite and not math.isfinite(v):
                 raise ParamError(f"{where}: {v!r} is not finite (valid: {self.valid_range()})")
         elif got != base:
-            raise ParamError(f"{where}: expected {base}, got {got} {v!r} "
-                             f"(valid: {self.valid_range()})")
+            raise ParamError(
+                f"{where}: expected {base}, got {got} {v!r} (valid: {self.valid_range()})"
+            )
         if base == "int" and not _INT64[0] <= v <= _INT64[1]:
             raise ParamError(f"{where}: {v!r} does not fit in a 64-bit integer")
         if base in ("int", "float"):
             too_low = self.min is not None and (v <= self.min if self.min_open else v < self.min)
             too_high = self.max is not None and (v >= self.max if self.max_open else v > self.max)
             if too_low or too_high:
-                raise ParamError(f"{where}: {v!r} is outside the valid range "
-                                 f"({self.valid_range()})")
+                raise ParamError(
+                    f"{where}: {v!r} is outside the valid range ({self.valid_range()})"
+                )
         if self.choices is not None and v not in self.choices:
             raise ParamError(f"{where}: {v!r} is not valid ({self.valid_range()})")
         return v
@@ -172,11 +179,15 @@ class Param:
             if isinstance(value, tuple) or _is_array_like(value):
                 value = list(value)
             if not isinstance(value, list):
-                raise ParamError(f"{where}: expected {self.kind}, got {_type_name(value)} "
-                                 f"{value!r} (valid: {self.valid_range()})")
+                raise ParamError(
+                    f"{where}: expected {self.kind}, got {_type_name(value)} "
+                    f"{value!r} (valid: {self.valid_range()})"
+                )
             if self.length is not None and len(value) != self.length:
-                raise ParamError(f"{where}: expected {self.length} elements, got {len(value)} "
-                                 f"(valid: {self.valid_range()})")
+                raise ParamError(
+                    f"{where}: expected {self.length} elements, got {len(value)} "
+                    f"(valid: {self.valid_range()})"
+                )
             return [self._check_scalar(_py(v), f"{where}[{i}]") for i, v in enumerate(value)]
         return self._check_scalar(value, where)
 
@@ -223,11 +234,15 @@ def check_ros_value(v: Any, where: str) -> None:
             raise ParamError(f"{where}: empty list (ROS cannot infer its type; give elements)")
         kinds = {_type_name(x) for x in v}
         if len(kinds) != 1 or not kinds <= {"bool", "int", "float", "str"}:
-            raise ParamError(f"{where}: list elements must all be one of bool, int, float or str "
-                             f"(got {', '.join(sorted(kinds))})")
+            raise ParamError(
+                f"{where}: list elements must all be one of bool, int, float or str "
+                f"(got {', '.join(sorted(kinds))})"
+            )
         return
-    raise ParamError(f"{where}: {_type_name(v)} {v!r} is not a ROS parameter value "
-                     "(bool, int, float, str or a list of one of them)")
+    raise ParamError(
+        f"{where}: {_type_name(v)} {v!r} is not a ROS parameter value "
+        "(bool, int, float, str or a list of one of them)"
+    )
 
 
 def read_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
@@ -251,8 +266,10 @@ def read_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     except (OSError, UnicodeDecodeError) as exc:
         raise ParamError(f"{p}: cannot read: {exc}") from None
     if not isinstance(data, Mapping) or not data:
-        raise ParamError(f"{p}: expected a mapping '<node_name>: {{ros__parameters: {{...}}}}', "
-                         f"got {_type_name(data)}")
+        raise ParamError(
+            f"{p}: expected a mapping '<node_name>: {{ros__parameters: {{...}}}}', "
+            f"got {_type_name(data)}"
+        )
     out: dict[str, dict[str, Any]] = {}
     for node_key, body in data.items():
         where = f"{p}: {node_key}"
@@ -267,8 +284,9 @@ def read_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
         if params is None:
             params = {}
         if not isinstance(params, Mapping):
-            raise ParamError(f"{where}.ros__parameters: expected a mapping, "
-                             f"got {_type_name(params)}")
+            raise ParamError(
+                f"{where}.ros__parameters: expected a mapping, got {_type_name(params)}"
+            )
         flat: dict[str, Any] = {}
         _flatten("", params, flat, f"{where}.ros__parameters")
         out[node_key] = flat
@@ -279,7 +297,7 @@ def node_key_matches(key: str, node_name: str, namespace: str = "/") -> bool:
     """Whether a params-file node key applies to node ``namespace/node_name`` (ROS rules)."""
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     fq = f"{ns}/{node_name}"
-    k = key if key.startswith("/") else "/" + key   # rcl reads 'node' as '/node'
+    k = key if key.startswith("/") else "/" + key  # rcl reads 'node' as '/node'
     if "*" not in k:
         return k == fq
     return fnmatch.fnmatchcase(fq, k.replace("**", "*"))
@@ -307,8 +325,10 @@ def params_for_node(
                     values[name] = v
                     origin[name] = f"{f}: {key}.ros__parameters.{name}"
         if require_match and not matched:
-            raise ParamError(f"{f}: no entry for node '{node_name}' "
-                             f"(node keys in the file: {', '.join(map(str, data))})")
+            raise ParamError(
+                f"{f}: no entry for node '{node_name}' "
+                f"(node keys in the file: {', '.join(map(str, data))})"
+            )
     return values, origin
 
 
@@ -337,8 +357,10 @@ class Schema:
         if name not in self.params:
             if _is_standard(name) or name in self.allow:
                 return value
-            raise ParamError(f"{w}: unknown parameter '{name}' for node '{self.node_name}' "
-                             f"(known: {', '.join(sorted(self.params))})")
+            raise ParamError(
+                f"{w}: unknown parameter '{name}' for node '{self.node_name}' "
+                f"(known: {', '.join(sorted(self.params))})"
+            )
         return self.params[name].check(value, w)
 
     def check_values(
@@ -404,8 +426,9 @@ class Schema:
             except InvalidParameterTypeException as exc:
                 raise ParamError(f"{where}: wrong type ({exc}); valid: {p.valid_range()}") from None
             except InvalidParameterValueException as exc:
-                raise ParamError(f"{where}: invalid value ({exc}); valid: {p.valid_range()}") \
-                    from None
+                raise ParamError(
+                    f"{where}: invalid value ({exc}); valid: {p.valid_range()}"
+                ) from None
             out[name] = p.check(param.value, where)
         return out
 
@@ -438,8 +461,7 @@ class Schema:
 
     def table_markdown(self) -> str:
         """A Markdown table of the parameters, for the README's parameters section."""
-        rows = ["| parameter | type / valid values | default | description |",
-                "|---|---|---|---|"]
+        rows = ["| parameter | type / valid values | default | description |", "|---|---|---|---|"]
         for name, p in self.params.items():
             desc = f"{p.description} [{p.unit}]" if p.unit else p.description
             rows.append(f"| `{name}` | {p.valid_range()} | `{p.default!r}` | {desc} |")

@@ -55,9 +55,7 @@ class RosEnvError(ValueError):
 def check_discovery_range(value: str) -> str:
     v = value.strip().upper()
     if v not in DISCOVERY_RANGES:
-        raise RosEnvError(
-            f"discovery range {value!r} is not one of {', '.join(DISCOVERY_RANGES)}"
-        )
+        raise RosEnvError(f"discovery range {value!r} is not one of {', '.join(DISCOVERY_RANGES)}")
     return v
 
 
@@ -96,8 +94,10 @@ def ros_env(
     - ``ROS_DOMAIN_ID`` is set when ``domain_id`` is given (checked to lie in [0, 232]).
     """
     env = dict(os.environ if base is None else base)
-    rng = DEFAULT_DISCOVERY_RANGE if discovery_range is None else check_discovery_range(
-        discovery_range
+    rng = (
+        DEFAULT_DISCOVERY_RANGE
+        if discovery_range is None
+        else check_discovery_range(discovery_range)
     )
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = rng
     env.pop("ROS_LOCALHOST_ONLY", None)
@@ -143,9 +143,36 @@ def describe(env: Mapping[str, str] | None = None) -> str:
 _LOCK_DIR = Path(os.environ.get("GEOTRUSS_DOMAIN_LOCK_DIR", "/tmp"))
 
 
+#: Environment variable naming the range reserve_domain_id draws from, "LO-HI" (default 1-101),
+#: so that several users or CI jobs on one machine can partition the ids between them.
+DOMAIN_IDS_VAR = "GEOTRUSS_DOMAIN_IDS"
+DEFAULT_DOMAIN_IDS = (1, 101)
+
+
+def domain_id_range(env: Mapping[str, str] | None = None) -> tuple[int, int]:
+    """The (low, high) domain-id range from GEOTRUSS_DOMAIN_IDS ("LO-HI"), else 1-101."""
+    text = (os.environ if env is None else env).get(DOMAIN_IDS_VAR, "").strip()
+    if not text:
+        return DEFAULT_DOMAIN_IDS
+    lo_s, sep, hi_s = text.partition("-")
+    try:
+        if not sep:
+            raise ValueError(text)
+        lo, hi = check_domain_id(lo_s.strip()), check_domain_id(hi_s.strip())
+    except (ValueError, RosEnvError) as err:
+        raise RosEnvError(
+            f"{DOMAIN_IDS_VAR} must be LO-HI with 0 <= LO <= HI <= {MAX_DOMAIN_ID}, got {text!r}"
+        ) from err
+    if lo > hi:
+        raise RosEnvError(f"{DOMAIN_IDS_VAR} must be LO-HI with LO <= HI, got {text!r}")
+    return lo, hi
+
+
 @contextlib.contextmanager
-def reserve_domain_id(low: int = 1, high: int = 101) -> Iterator[int]:
+def reserve_domain_id(low: int | None = None, high: int | None = None) -> Iterator[int]:
     """Hold an unused ROS domain id in [low, high] for the duration of the ``with`` block.
+
+    Without ``low``/``high`` the range is GEOTRUSS_DOMAIN_IDS ("LO-HI"), else 1-101.
 
     Every process on the machine that reserves through this function (pytest sessions in other
     checkouts too) gets a different id while it holds it: an exclusive ``flock`` on
@@ -155,7 +182,12 @@ def reserve_domain_id(low: int = 1, high: int = 101) -> Iterator[int]:
         with rosenv.reserve_domain_id() as domain_id:
             env = rosenv.ros_env(domain_id=domain_id)
     """
+    dlo, dhi = domain_id_range()
+    low = dlo if low is None else low
+    high = dhi if high is None else high
     ids = list(range(low, high + 1))
+    if not ids:
+        raise RosEnvError(f"empty ROS domain id range [{low}, {high}]")
     start = random.randrange(len(ids))
     for n in ids[start:] + ids[:start]:
         path = _LOCK_DIR / f"geotruss-ros-domain-{n}.lock"
@@ -198,15 +230,19 @@ def write_pth(site_packages: str | None = None) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="GeoTrussRover ROS/DDS environment helper")
-    ap.add_argument("--write-pth", action="store_true",
-                    help=f"install the {PTH_NAME} start-up hook into this python's "
-                         "site-packages")
+    ap.add_argument(
+        "--write-pth",
+        action="store_true",
+        help=f"install the {PTH_NAME} start-up hook into this python's site-packages",
+    )
     ap.add_argument("--print", action="store_true", help="print the resulting settings")
     args = ap.parse_args(argv)
     if args.write_pth:
         if sys.prefix == sys.base_prefix:
-            print("rosenv: refusing to write a .pth hook outside a virtual environment",
-                  file=sys.stderr)
+            print(
+                "rosenv: refusing to write a .pth hook outside a virtual environment",
+                file=sys.stderr,
+            )
             return 1
         print(f"rosenv: wrote {write_pth()}")
     if args.print or not args.write_pth:

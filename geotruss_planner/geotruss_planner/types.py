@@ -31,6 +31,17 @@ def _check(name: str, a: FloatArray, shape: tuple[int, ...]) -> FloatArray:
     return arr
 
 
+def wheel_surfaces(values: object) -> tuple[int, int, int, int]:
+    """One knot's Surface values under wheels FL, FR, RL, RR as a 4-tuple of ints (0..3)."""
+    try:
+        v = tuple(int(x) for x in values)  # type: ignore[attr-defined]
+    except (TypeError, ValueError) as err:
+        raise TrussModelError(f"wheel surfaces must be 4 integers in 0..3, got {values!r}") from err
+    if len(v) != N_WHEELS or not all(0 <= x <= 3 for x in v):
+        raise TrussModelError(f"wheel surfaces must be 4 integers in 0..3, got {values!r}")
+    return v[0], v[1], v[2], v[3]
+
+
 @dataclass(frozen=True)
 class Configuration:
     """A closed truss configuration.  nodes: (9, 3) m; lengths: (21,) m."""

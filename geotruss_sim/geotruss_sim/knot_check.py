@@ -66,8 +66,11 @@ def check_plan(plan: dict[str, Any], scenario_name: str | None = None,
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m geotruss_sim.knot_check", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m geotruss_sim.knot_check",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("plan", type=Path, help="plan JSON written by geotruss-plan --json")
     ap.add_argument("--scenario", default=None)
     ap.add_argument("--settle", type=float, default=1.0, help="settling time per knot [s]")
@@ -79,14 +82,18 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError, KeyError, SimError) as err:
         print(f"knot_check: {err}", file=sys.stderr)
         return 2
-    print(f"{'phase':24s} knot drift_mm  surfaces({' '.join(WHEEL_NAMES)})  normal forces N"
-          "              |F|max N  phase")
+    print(
+        f"{'phase':24s} knot drift_mm  surfaces({' '.join(WHEEL_NAMES)})  normal forces N"
+        "              |F|max N  phase"
+    )
     for r in rows:
         if "error" in r:
             print(f"{r['phase']:24s} {r['knot']:4d} ERROR {r['error']}")
             continue
-        print(f"{r['phase']:24s} {r['knot']:4d} {r['drift_mm']:8.1f}  {r['surfaces']!s:14s}  "
-              f"{r['normal_N']!s:32s} {r['peak_force_N']:6.1f}  {r['phase_code']}")
+        print(
+            f"{r['phase']:24s} {r['knot']:4d} {r['drift_mm']:8.1f}  {r['surfaces']!s:14s}  "
+            f"{r['normal_N']!s:32s} {r['peak_force_N']:6.1f}  {r['phase_code']}"
+        )
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
     return 0

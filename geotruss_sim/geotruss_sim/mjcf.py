@@ -211,93 +211,127 @@ def build_mjcf(
     a = out.append
     a(f'<mujoco model="geotrussrover_{scenario.name}">')
     a('  <compiler angle="radian" autolimits="true"/>')
-    a(f'  <option timestep="{options.timestep:.9g}" integrator="implicitfast" solver="Newton" '
-      f'cone="pyramidal" impratio="1" gravity="0 0 {-p.gravity:.9g}" iterations="50" '
-      'ls_iterations="20"/>')
+    a(
+        f'  <option timestep="{options.timestep:.9g}" integrator="implicitfast" solver="Newton" '
+        f'cone="pyramidal" impratio="1" gravity="0 0 {-p.gravity:.9g}" iterations="50" '
+        'ls_iterations="20"/>'
+    )
     a('  <size memory="8M"/>')
-    a('  <visual>')
-    a(f'    <global offwidth="{max(options.render_width, 640)}" '
-      f'offheight="{max(options.render_height, 480)}"/>')
+    a("  <visual>")
+    a(
+        f'    <global offwidth="{max(options.render_width, 640)}" '
+        f'offheight="{max(options.render_height, 480)}"/>'
+    )
     a('    <quality shadowsize="0"/>')
     a('    <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0 0 0"/>')
-    a('  </visual>')
-    a('  <default>')
+    a("  </visual>")
+    a("  <default>")
     a(f'    <geom solref="{sr}" condim="3"/>')
     a(f'    <tendon solreflimit="{sr}"/>')
-    a(f'    <default class="robot"><geom contype="2" conaffinity="1" '
-      f'friction="{p.friction:.9g} 0.005 0.0001"/></default>')
+    a(
+        f'    <default class="robot"><geom contype="2" conaffinity="1" '
+        f'friction="{p.friction:.9g} 0.005 0.0001"/></default>'
+    )
     a('    <default class="world"><geom contype="1" conaffinity="2" priority="1"/></default>')
-    a('  </default>')
-    a('  <asset>')
-    a('    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.85" '
-      'rgb2="0.95 0.95 0.97" width="64" height="64"/>')
-    a('    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.78" '
-      'rgb2="0.72 0.72 0.68" width="256" height="256"/>')
+    a("  </default>")
+    a("  <asset>")
+    a(
+        '    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.68 0.85" '
+        'rgb2="0.95 0.95 0.97" width="64" height="64"/>'
+    )
+    a(
+        '    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.78" '
+        'rgb2="0.72 0.72 0.68" width="256" height="256"/>'
+    )
     a('    <material name="ground" texture="grid" texrepeat="8 8" reflectance="0"/>')
     a('    <material name="step" rgba="0.62 0.52 0.42 1"/>')
     a('    <material name="top" rgba="0.70 0.60 0.48 1"/>')
     a('    <material name="hub" rgba="0.25 0.25 0.28 1"/>')
     a('    <material name="wheel" rgba="0.08 0.08 0.08 1"/>')
     a('    <material name="member" rgba="0.15 0.45 0.85 1"/>')
-    a('  </asset>')
-    a('  <worldbody>')
-    a(f'    <geom name="{GROUND_GEOM}" class="world" type="plane" size="6 3 0.1" '
-      f'material="ground" friction="{fr.ground:.9g} 0.005 0.0001"/>')
-    a(f'    <geom name="{WALL_GEOM}" class="world" type="box" '
-      f'pos="{_v(wx + d / 2, 0, wall_h / 2)}" size="{_v(d / 2, hw, wall_h / 2)}" '
-      f'material="step" friction="{fr.wall:.9g} 0.005 0.0001"/>')
-    a(f'    <geom name="{TOP_GEOM}" class="world" type="box" '
-      f'pos="{_v(wx + d / 2, 0, h - slab / 2)}" size="{_v(d / 2, hw, slab / 2)}" '
-      f'material="top" friction="{fr.top:.9g} 0.005 0.0001"/>')
-    a(f'    <camera name="{SIDE_CAMERA}" mode="fixed" '
-      f'pos="{_v(cam_x, -options.camera_distance, cam_z)}" xyaxes="1 0 0 0 0.2 0.98" '
-      'fovy="45"/>')
+    a("  </asset>")
+    a("  <worldbody>")
+    a(
+        f'    <geom name="{GROUND_GEOM}" class="world" type="plane" size="6 3 0.1" '
+        f'material="ground" friction="{fr.ground:.9g} 0.005 0.0001"/>'
+    )
+    a(
+        f'    <geom name="{WALL_GEOM}" class="world" type="box" '
+        f'pos="{_v(wx + d / 2, 0, wall_h / 2)}" size="{_v(d / 2, hw, wall_h / 2)}" '
+        f'material="step" friction="{fr.wall:.9g} 0.005 0.0001"/>'
+    )
+    a(
+        f'    <geom name="{TOP_GEOM}" class="world" type="box" '
+        f'pos="{_v(wx + d / 2, 0, h - slab / 2)}" size="{_v(d / 2, hw, slab / 2)}" '
+        f'material="top" friction="{fr.top:.9g} 0.005 0.0001"/>'
+    )
+    a(
+        f'    <camera name="{SIDE_CAMERA}" mode="fixed" '
+        f'pos="{_v(cam_x, -options.camera_distance, cam_z)}" xyaxes="1 0 0 0 0.2 0.98" '
+        'fovy="45"/>'
+    )
     a('    <light name="sun" directional="true" pos="0 -2 4" dir="0.2 0.5 -1" castshadow="false"/>')
     for i in range(N_NODES):
         x, y, z = nodes[i]
         a(f'    <body name="{node_body(i)}" pos="{_v(x, y, z)}">')
         for ax, vec in (("x", "1 0 0"), ("y", "0 1 0"), ("z", "0 0 1")):
-            a(f'      <joint name="{NODE_NAMES[i]}_{ax}" type="slide" axis="{vec}" '
-              f'damping="{options.slide_damping:.9g}"/>')
+            a(
+                f'      <joint name="{NODE_NAMES[i]}_{ax}" type="slide" axis="{vec}" '
+                f'damping="{options.slide_damping:.9g}"/>'
+            )
         a(f'      <inertial pos="0 0 0" mass="{masses[i]:.9g}" diaginertia="1e-4 1e-4 1e-4"/>')
         a(f'      <site name="{node_site(i)}" size="0.01"/>')
         if i in WHEEL_NODES:
             w = WHEEL_NODES.index(i)
             a(f'      <body name="wheel_body_{WHEEL_NAMES[w]}">')
-            a(f'        <joint name="{wheel_joint(w)}" type="hinge" axis="0 1 0" '
-              f'armature="{options.wheel_armature:.9g}" damping="{options.wheel_damping:.9g}"/>')
-            a(f'        <geom name="{wheel_geom(w)}" class="robot" type="sphere" size="{r:.9g}" '
-              f'mass="{rotor:.9g}" material="wheel"/>')
+            a(
+                f'        <joint name="{wheel_joint(w)}" type="hinge" axis="0 1 0" '
+                f'armature="{options.wheel_armature:.9g}" damping="{options.wheel_damping:.9g}"/>'
+            )
+            a(
+                f'        <geom name="{wheel_geom(w)}" class="robot" type="sphere" size="{r:.9g}" '
+                f'mass="{rotor:.9g}" material="wheel"/>'
+            )
             # spokes: a visual cue of the wheel's rotation in renders (no collision, no mass)
-            a(f'        <geom type="box" size="{_v(0.9 * r, 0.004, 0.008)}" contype="0" '
-              f'conaffinity="0" mass="0" pos="0 {1.01 * r if i in (0, 6) else -1.01 * r} 0" '
-              'rgba="0.9 0.8 0.2 1"/>')
-            a('      </body>')
+            a(
+                f'        <geom type="box" size="{_v(0.9 * r, 0.004, 0.008)}" contype="0" '
+                f'conaffinity="0" mass="0" pos="0 {1.01 * r if i in (0, 6) else -1.01 * r} 0" '
+                'rgba="0.9 0.8 0.2 1"/>'
+            )
+            a("      </body>")
         else:
-            a(f'      <geom name="{hub_geom(i)}" class="robot" type="sphere" '
-              f'size="{options.hub_radius:.9g}" mass="0" material="hub"/>')
-        a('    </body>')
-    a('  </worldbody>')
-    a('  <tendon>')
+            a(
+                f'      <geom name="{hub_geom(i)}" class="robot" type="sphere" '
+                f'size="{options.hub_radius:.9g}" mass="0" material="hub"/>'
+            )
+        a("    </body>")
+    a("  </worldbody>")
+    a("  <tendon>")
     for e, (i, j) in enumerate(MEMBERS):
-        a(f'    <spatial name="{member_tendon(e)}" limited="true" '
-          f'range="{_v(p.length_min, p.length_max)}" width="{options.member_visual_width:.9g}" '
-          f'material="member">')
+        a(
+            f'    <spatial name="{member_tendon(e)}" limited="true" '
+            f'range="{_v(p.length_min, p.length_max)}" width="{options.member_visual_width:.9g}" '
+            f'material="member">'
+        )
         a(f'      <site site="{node_site(int(i))}"/><site site="{node_site(int(j))}"/>')
-        a('    </spatial>')
-    a('  </tendon>')
-    a('  <actuator>')
+        a("    </spatial>")
+    a("  </tendon>")
+    a("  <actuator>")
     for e in range(len(MEMBERS)):
-        a(f'    <intvelocity name="{member_actuator(e)}" tendon="{member_tendon(e)}" '
-          f'kp="{options.member_kp:.9g}" dampratio="{options.member_dampratio:.9g}" '
-          f'ctrlrange="{_v(-p.member_rate_max, p.member_rate_max)}" '
-          f'actrange="{_v(lo, hi)}" forcerange="{_v(-hold, hold)}"/>')
+        a(
+            f'    <intvelocity name="{member_actuator(e)}" tendon="{member_tendon(e)}" '
+            f'kp="{options.member_kp:.9g}" dampratio="{options.member_dampratio:.9g}" '
+            f'ctrlrange="{_v(-p.member_rate_max, p.member_rate_max)}" '
+            f'actrange="{_v(lo, hi)}" forcerange="{_v(-hold, hold)}"/>'
+        )
     for w in range(len(WHEEL_NODES)):
-        a(f'    <velocity name="{wheel_actuator(w)}" joint="{wheel_joint(w)}" '
-          f'kv="{options.wheel_kv:.9g}" '
-          f'ctrlrange="{_v(-p.wheel_speed_max, p.wheel_speed_max)}" '
-          f'forcerange="{_v(-p.wheel_torque_max, p.wheel_torque_max)}"/>')
-    a('  </actuator>')
+        a(
+            f'    <velocity name="{wheel_actuator(w)}" joint="{wheel_joint(w)}" '
+            f'kv="{options.wheel_kv:.9g}" '
+            f'ctrlrange="{_v(-p.wheel_speed_max, p.wheel_speed_max)}" '
+            f'forcerange="{_v(-p.wheel_torque_max, p.wheel_torque_max)}"/>'
+        )
+    a("  </actuator>")
     a(f'  <custom><text name="scenario" data={quoteattr(scenario.name)}/></custom>')
-    a('</mujoco>')
+    a("</mujoco>")
     return "\n".join(out) + "\n"

@@ -151,9 +151,7 @@ class Scenario:
             raise ScenarioError(f"{self.name}.wall_x: {self.wall_x!r} is outside [-10, 10] m")
         f = self.member_force_limit
         if not (isinstance(f, (int, float)) and math.isfinite(f) and 0.0 < f <= 10000.0):
-            raise ScenarioError(
-                f"{self.name}.member_force_limit: {f!r} is outside (0, 10000] N"
-            )
+            raise ScenarioError(f"{self.name}.member_force_limit: {f!r} is outside (0, 10000] N")
         for node, kg in self.payload:
             if not 0 <= node < len(NODE_NAMES):
                 raise ScenarioError(f"{self.name}.payload: node index {node} out of range")
@@ -368,6 +366,8 @@ def get_scenario(
         if abs(sc.height - float(height)) < 1e-9:
             return sc
     p, defaults, _ = _read(path)
-    raw = _merge(defaults, {"height": float(height),
-                            "description": "plain step of the requested height (defaults)"})
+    raw = _merge(
+        defaults,
+        {"height": float(height), "description": "plain step of the requested height (defaults)"},
+    )
     return scenario_from_dict(f"custom_{float(height):.3f}", raw, f"{p}: ")

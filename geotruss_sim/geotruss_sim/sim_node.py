@@ -382,8 +382,13 @@ class SimNode(LifecycleNode):
 
     def _publish_diagnostics(self, sim: TrussSim) -> None:
         d = sim.diagnostics()
-        data = [d.time, *d.stall_time_s.tolist(), *d.hold_saturated_time_s.tolist(),
-                d.max_member_step_penetration_m, float(d.bad_commands + self._bad_commands)]
+        data = [
+            d.time,
+            *d.stall_time_s.tolist(),
+            *d.hold_saturated_time_s.tolist(),
+            d.max_member_step_penetration_m,
+            float(d.bad_commands + self._bad_commands),
+        ]
         self._diag_pub.publish(Float64MultiArray(data=data))
 
     def _command_now(self, sim: TrussSim) -> ActuatorCommandSample:
@@ -517,9 +522,11 @@ class SimNode(LifecycleNode):
             sp = float(self._values["status_period_s"])
             if sp > 0.0 and now - last_status >= sp:
                 el = max(now - wall0, 1e-9)
-                log.info(f"t={t:.2f} s, real-time factor {(t - sim0) / el:.1f}; waiting for "
-                         f"commands {100.0 * waited / (now - last_status):.0f} % of the wall "
-                         f"time, {1e3 * waited / max(periods, 1):.2f} ms per period")
+                log.info(
+                    f"t={t:.2f} s, real-time factor {(t - sim0) / el:.1f}; waiting for "
+                    f"commands {100.0 * waited / (now - last_status):.0f} % of the wall "
+                    f"time, {1e3 * waited / max(periods, 1):.2f} ms per period"
+                )
                 last_status, waited, periods = now, 0.0, 0
 
 

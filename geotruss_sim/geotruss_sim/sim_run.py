@@ -136,7 +136,11 @@ class _Supervisor(launcher.Supervisor):
 
 
 def build_graph(
-    scenario: Scenario, controller: str, mcap: Path, rtf: float, graph_file: Path | None = None,
+    scenario: Scenario,
+    controller: str,
+    mcap: Path,
+    rtf: float,
+    graph_file: Path | None = None,
     pipelined: bool = False,
 ) -> launcher.Graph:
     """The ``sim`` graph with this run's parameters on each node."""
@@ -199,8 +203,14 @@ def _body_tipped(nodes: np.ndarray) -> tuple[bool, str]:
 
 
 def drive(
-    scenario: Scenario, sup: _Supervisor, live: LiveRun, *, wall_timeout: float,
-    plan_timeout: float, graph_nodes: tuple[str, ...] = GRAPH_NODES, truth_topic: str = "",
+    scenario: Scenario,
+    sup: _Supervisor,
+    live: LiveRun,
+    *,
+    wall_timeout: float,
+    plan_timeout: float,
+    graph_nodes: tuple[str, ...] = GRAPH_NODES,
+    truth_topic: str = "",
 ) -> LiveRun:
     """Request the plan, watch the run, decide when it is over (the graph is running).
 
@@ -372,10 +382,12 @@ def drive(
             live.t_end, live.wall_end, live.states = t, now, st["n"]
             if now >= next_log:
                 el = now - live.wall_start
-                log(f"sim t={t - live.t_start:6.1f} s  wall {el:6.1f} s  "
+                log(
+                    f"sim t={t - live.t_start:6.1f} s  wall {el:6.1f} s  "
                     f"RTF {(t - live.t_start) / max(el, 1e-9):4.1f}  phase "
                     f"{PHASE_NAMES.get(ContactPhase(int(msg.phase)), 'unknown') if int(msg.phase) < 5 else 'unknown'}"  # noqa: E501
-                    f"  plan phase {live.last_plan_phase}")
+                    f"  plan phase {live.last_plan_phase}"
+                )
                 next_log = now + 10.0
         live.t_end = st["last"][0] if st["last"] is not None else float("nan")
         live.wall_end = time.monotonic()
@@ -475,8 +487,12 @@ def evaluate(
         "qp_solve_ms": {"median": None, "p99": None},
         "mcap": str(mcap),
         "stop_reason": live.stop_reason,
-        "plan": {"ok": live.plan_ok, "message": live.plan_message,
-                 "wall_s": live.plan_wall_s, "phases": live.plan_phases},  # fmt: skip
+        "plan": {
+            "ok": live.plan_ok,
+            "message": live.plan_message,
+            "wall_s": live.plan_wall_s,
+            "phases": live.plan_phases,
+        },  # fmt: skip
         "scenario_definition": scenario.to_dict(),
         "sim_time_s": (live.t_end - live.t_start) if math.isfinite(live.t_end) else None,
         "wall_time_s": (live.wall_end - live.wall_start) if math.isfinite(live.wall_end) else None,
@@ -573,21 +589,40 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--scenario", default=None,
                     help="scenario in geotruss_sim/config/scenarios.yaml (default: the first one "
                     "of that height, else a plain step)")  # fmt: skip
-    ap.add_argument("--controller", choices=CONTROLLERS, default="pg",
-                    help="pg: primitive-guided QP, ps: primitive subspace, rf: reference-free")
+    ap.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default="pg",
+        help="pg: primitive-guided QP, ps: primitive subspace, rf: reference-free",
+    )
     ap.add_argument("--json", type=Path, default=None, help="write the result JSON here")
-    ap.add_argument("--render", type=Path, default=None,
-                    help="write an animation (.mp4 or .gif) from the fixed side camera")
+    ap.add_argument(
+        "--render",
+        type=Path,
+        default=None,
+        help="write an animation (.mp4 or .gif) from the fixed side camera",
+    )
     ap.add_argument("--timeout", type=float, default=1800.0, help="wall-time limit [s]")
     ap.add_argument("--plan-timeout", type=float, default=600.0, help="wall time for planning [s]")
-    ap.add_argument("--out", type=Path, default=None,
-                    help="run directory for the MCAP and logs (default runs/sim_<scenario>_...)")
-    ap.add_argument("--real-time-factor", type=float, default=0.0,
-                    help="cap on sim speed (0 = as fast as the controller keeps up)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="run directory for the MCAP and logs (default runs/sim_<scenario>_...)",
+    )
+    ap.add_argument(
+        "--real-time-factor",
+        type=float,
+        default=0.0,
+        help="cap on sim speed (0 = as fast as the controller keeps up)",
+    )
     ap.add_argument("--render-fps", type=float, default=5.0, help="animation frame rate")
-    ap.add_argument("--pipelined", action="store_true",
-                    help="the sim steps while the controller computes (one period of actuation "
-                    "delay, as on the CAN bus; faster on two cores)")
+    ap.add_argument(
+        "--pipelined",
+        action="store_true",
+        help="the sim steps while the controller computes (one period of actuation "
+        "delay, as on the CAN bus; faster on two cores)",
+    )
     return ap
 
 
@@ -613,8 +648,9 @@ def main(argv: list[str] | None = None) -> int:
     log(f"scenario '{scenario.name}' (H={scenario.height:.3f} m), controller {args.controller}; "
         f"run directory {out_dir}")  # fmt: skip
     try:
-        graph = build_graph(scenario, args.controller, mcap, args.real_time_factor,
-                            pipelined=args.pipelined)
+        graph = build_graph(
+            scenario, args.controller, mcap, args.real_time_factor, pipelined=args.pipelined
+        )
     except launcher.GraphError as err:
         log(f"error: {err}")
         return EXIT_BAD_INPUT

@@ -11,24 +11,38 @@ import uuid
 from infra_helpers import NODES, REPO
 
 
+def _run_with_empty_environment(code: str) -> subprocess.CompletedProcess[str]:
+    """``python -c code`` with the venv's interpreter, nothing but HOME and PATH set, from /."""
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        env={"HOME": "/tmp", "PATH": "/usr/bin:/bin"},
+        cwd="/",
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+
+
 def test_msgs_import_with_empty_environment() -> None:
-    code = ("from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep; "
-            "import geotruss_msgs.msg as m; "
-            "assert len(m.TrussState().lengths) == 21 and len(m.StepPlan().primitives) == 84; "
-            "assert m.TrussState.PHASE_TOP == 4; print(PlanStep.Request().target_height)")
-    r = subprocess.run([sys.executable, "-c", code], env={"HOME": "/tmp", "PATH": "/usr/bin:/bin"},
-                       cwd="/", capture_output=True, text=True, timeout=60)
+    code = (
+        "from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep; "
+        "import geotruss_msgs.msg as m; "
+        "assert len(m.TrussState().lengths) == 21 and len(m.StepPlan().primitives) == 84; "
+        "assert m.TrussState.PHASE_TOP == 4; print(PlanStep.Request().target_height)"
+    )
+    r = _run_with_empty_environment(code)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "0.0"
 
 
 def test_venv_defaults_without_environment() -> None:
     """The venv's .pth hook: rclpy imports and the DDS rule holds with an empty environment."""
-    code = ("import os, rclpy, ament_index_python.packages as a; "
-            "print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], os.environ['RMW_IMPLEMENTATION'],"
-            " a.get_package_share_directory('geotruss_msgs'))")
-    r = subprocess.run([sys.executable, "-c", code], env={"HOME": "/tmp", "PATH": "/usr/bin:/bin"},
-                       cwd="/", capture_output=True, text=True, timeout=60)
+    code = (
+        "import os, rclpy, ament_index_python.packages as a; "
+        "print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], os.environ['RMW_IMPLEMENTATION'],"
+        " a.get_package_share_directory('geotruss_msgs'))"
+    )
+    r = _run_with_empty_environment(code)
     assert r.returncode == 0, r.stderr
     rng, rmw, share = r.stdout.split()
     assert (rng, rmw) == ("LOCALHOST", "rmw_fastrtps_cpp")
@@ -36,8 +50,10 @@ def test_venv_defaults_without_environment() -> None:
 
 
 def test_planner_package_does_not_import_rclpy() -> None:
-    code = ("import sys, geotruss_planner, geotruss_planner.params, geotruss_planner.rosenv, "
-            "geotruss_planner.launcher; print('rclpy' in sys.modules)")
+    code = (
+        "import sys, geotruss_planner, geotruss_planner.params, geotruss_planner.rosenv, "
+        "geotruss_planner.launcher; print('rclpy' in sys.modules)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"
@@ -45,11 +61,34 @@ def test_planner_package_does_not_import_rclpy() -> None:
 
 def test_truss_state_across_processes(ros_env, spawn) -> None:
     nonce = uuid.uuid4().hex[:8]
-    talker = spawn("talker", [sys.executable, str(NODES / "truss_talker.py"), "--ros-args",
-                              "-p", f"nonce:={nonce}", "-p", "rate_hz:=50.0"], ros_env)
-    listener = spawn("listener", [sys.executable, str(NODES / "truss_listener.py"), "--ros-args",
-                                  "-p", f"nonce:={nonce}", "-p", "count:=5",
-                                  "-p", "timeout_s:=30.0"], ros_env)
+    talker = spawn(
+        "talker",
+        [
+            sys.executable,
+            str(NODES / "truss_talker.py"),
+            "--ros-args",
+            "-p",
+            f"nonce:={nonce}",
+            "-p",
+            "rate_hz:=50.0",
+        ],
+        ros_env,
+    )
+    listener = spawn(
+        "listener",
+        [
+            sys.executable,
+            str(NODES / "truss_listener.py"),
+            "--ros-args",
+            "-p",
+            f"nonce:={nonce}",
+            "-p",
+            "count:=5",
+            "-p",
+            "timeout_s:=30.0",
+        ],
+        ros_env,
+    )
     assert listener.wait(timeout=40) == 0, listener.text()
     assert f"received 5 TrussState from nonce '{nonce}' (bad 0" in listener.text()
     talker.p.send_signal(signal.SIGINT)
@@ -70,8 +109,11 @@ def test_plan_step_service_across_processes(ros_env, spawn) -> None:
 def test_node_rejects_wrong_parameter_type(ros_env, spawn) -> None:
     """A node using params.Schema.declare refuses a value of the wrong type with a clear message
     (here given with -p, as `ros2 run ... -p` would)."""
-    talker = spawn("talker", [sys.executable, str(NODES / "truss_talker.py"), "--ros-args",
-                              "-p", "rate_hz:=fast"], ros_env)
+    talker = spawn(
+        "talker",
+        [sys.executable, str(NODES / "truss_talker.py"), "--ros-args", "-p", "rate_hz:=fast"],
+        ros_env,
+    )
     assert talker.wait(timeout=30) == 2, talker.text()
     out = talker.text()
     assert "rate_hz" in out and "float" in out and "[1.0, 200.0]" in out, out

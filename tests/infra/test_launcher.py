@@ -36,8 +36,11 @@ def _assert_no_orphans(pids: dict[str, int]) -> None:
 
 def _start(spawn, ros_env, graph: str, *extra: str):
     domain = ros_env["ROS_DOMAIN_ID"]
-    return spawn(f"launch_{graph}", [LAUNCH, graph, "--graph-file", str(TEST_GRAPHS),
-                                     "--domain-id", domain, *extra], ros_env)
+    return spawn(
+        f"launch_{graph}",
+        [LAUNCH, graph, "--graph-file", str(TEST_GRAPHS), "--domain-id", domain, *extra],
+        ros_env,
+    )
 
 
 # --- help -----------------------------------------------------------------------------------------
@@ -47,8 +50,9 @@ def test_help_lists_the_graphs(capsys) -> None:
     assert launcher.main(["--help"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"^\s+sim\s+planner, controller, MuJoCo sim bridge and recorder", out, re.M)
-    assert re.search(r"^\s+robot\s+planner, controller, CAN hardware bridge and recorder", out,
-                     re.M)
+    assert re.search(
+        r"^\s+robot\s+planner, controller, CAN hardware bridge and recorder", out, re.M
+    )
     assert "--discovery-range" in out and "--params-dir" in out and "--domain-id" in out
 
 
@@ -85,10 +89,10 @@ def test_death_of_a_node_stops_the_graph_and_names_it(spawn, ros_env) -> None:
     out = la.text()
     assert "node 'talker'" in out and "exited with code 3" in out, out
     assert "stopped because node 'talker' exited with code 3" in out
-    assert "listener: clean shutdown" in out        # the survivor was stopped cleanly
+    assert "listener: clean shutdown" in out  # the survivor was stopped cleanly
     pids = _pids(out)
     assert set(pids) == {"talker", "listener", "child"}, out
-    _assert_no_orphans(pids)                        # including the crashed node's own child
+    _assert_no_orphans(pids)  # including the crashed node's own child
 
 
 def test_stubborn_node_is_killed(spawn, ros_env) -> None:
@@ -133,7 +137,9 @@ def _graph(tmp_path: Path, params: str = "[talker.yaml]") -> Path:
     cfg.mkdir(exist_ok=True)
     if not (cfg / "talker.yaml").exists():
         _write(cfg / "talker.yaml", "talker:\n  ros__parameters:\n    rate_hz: 20.0\n")
-    return _write(tmp_path / "graphs.yaml", f"""\
+    return _write(
+        tmp_path / "graphs.yaml",
+        f"""\
         params_dir: config
         graphs:
           g:
@@ -143,7 +149,8 @@ def _graph(tmp_path: Path, params: str = "[talker.yaml]") -> Path:
                 command: ["{{python}}", "{HERE}/nodes/truss_talker.py"]
                 params: {params}
                 schema: {HERE}/nodes/schemas.py:TALKER
-        """)
+        """,
+    )
 
 
 def _run(argv: list[str], capsys) -> tuple[int, str]:
@@ -152,26 +159,41 @@ def _run(argv: list[str], capsys) -> tuple[int, str]:
     return rc, cap.out + cap.err
 
 
-@pytest.mark.parametrize("case, expect", [
-    ("unknown_graph", r"unknown graph 'nope' \(graphs in .*: g\)"),
-    ("missing_graph_file", r"nowhere\.yaml: graph file not found"),
-    ("malformed_graph_yaml", r"graphs\.yaml: malformed YAML \(line \d+, column \d+\)"),
-    ("graph_without_nodes", r"graphs\.g\.nodes: expected a non-empty list"),
-    ("missing_params_file", r"parameter file 'absent\.yaml' not found"),
-    ("malformed_params_yaml", r"talker\.yaml: malformed YAML \(line \d+"),
-    ("params_not_ros_format", r"talker\.yaml: talker: expected a mapping with a 'ros__parameters'"),
-    ("no_entry_for_node", r"talker\.yaml: no entry for node 'talker' \(node keys in the file: "
-                          r"speaker\)"),
-    ("wrong_type", r"talker\.yaml: talker\.ros__parameters\.rate_hz: expected float, got str "
-                   r"'fast' \(valid: float in \[1\.0, 200\.0\] Hz\)"),
-    ("int_for_float", r"rate_hz: expected float, got int 50 \(write 50\.0"),
-    ("out_of_range", r"rate_hz: 500\.0 is outside the valid range "
-                     r"\(float in \[1\.0, 200\.0\] Hz\)"),
-    ("unknown_parameter", r"unknown parameter 'rate' for node 'talker'"),
-    ("inline_wrong_type", r"parameters\.spawn_child: expected bool, got str 'yes'"),
-    ("missing_executable", r"executable 'geotruss-no-such-node' not found"),
-    ("missing_params_dir", r"--params-dir .*absent: no such directory"),
-])
+@pytest.mark.parametrize(
+    "case, expect",
+    [
+        ("unknown_graph", r"unknown graph 'nope' \(graphs in .*: g\)"),
+        ("missing_graph_file", r"nowhere\.yaml: graph file not found"),
+        ("malformed_graph_yaml", r"graphs\.yaml: malformed YAML \(line \d+, column \d+\)"),
+        ("graph_without_nodes", r"graphs\.g\.nodes: expected a non-empty list"),
+        ("missing_params_file", r"parameter file 'absent\.yaml' not found"),
+        ("malformed_params_yaml", r"talker\.yaml: malformed YAML \(line \d+"),
+        (
+            "params_not_ros_format",
+            r"talker\.yaml: talker: expected a mapping with a 'ros__parameters'",
+        ),
+        (
+            "no_entry_for_node",
+            r"talker\.yaml: no entry for node 'talker' \(node keys in the file: "
+            r"speaker\)",
+        ),
+        (
+            "wrong_type",
+            r"talker\.yaml: talker\.ros__parameters\.rate_hz: expected float, got str "
+            r"'fast' \(valid: float in \[1\.0, 200\.0\] Hz\)",
+        ),
+        ("int_for_float", r"rate_hz: expected float, got int 50 \(write 50\.0"),
+        (
+            "out_of_range",
+            r"rate_hz: 500\.0 is outside the valid range "
+            r"\(float in \[1\.0, 200\.0\] Hz\)",
+        ),
+        ("unknown_parameter", r"unknown parameter 'rate' for node 'talker'"),
+        ("inline_wrong_type", r"parameters\.spawn_child: expected bool, got str 'yes'"),
+        ("missing_executable", r"executable 'geotruss-no-such-node' not found"),
+        ("missing_params_dir", r"--params-dir .*absent: no such directory"),
+    ],
+)
 def test_bad_input_exits_non_zero_naming_the_problem(tmp_path, capsys, case, expect) -> None:
     g = _graph(tmp_path)
     talker_yaml = tmp_path / "config" / "talker.yaml"
@@ -207,7 +229,8 @@ def test_bad_input_exits_non_zero_naming_the_problem(tmp_path, capsys, case, exp
     elif case == "missing_executable":
         text = g.read_text().replace(
             f'command: ["{{python}}", "{HERE}/nodes/truss_talker.py"]',
-            "executable: geotruss-no-such-node")
+            "executable: geotruss-no-such-node",
+        )
         g.write_text(text)
     elif case == "missing_params_dir":
         argv += ["--params-dir", str(tmp_path / "absent")]
@@ -228,12 +251,15 @@ def test_bad_input_from_the_console_script(tmp_path, spawn, ros_env) -> None:
     assert "unknown graph 'nope'" in proc.text() and "robot, sim" in proc.text()
 
 
-@pytest.mark.parametrize("argv, expect", [
-    (["g", "--domain-id", "999"], "ROS domain id 999 is outside [0, 232]"),
-    (["g", "--domain-id", "x"], "is not an integer"),
-    (["g", "--discovery-range", "WAN"], "discovery range 'WAN' is not one of"),
-    ([], "the following arguments are required: GRAPH"),
-])
+@pytest.mark.parametrize(
+    "argv, expect",
+    [
+        (["g", "--domain-id", "999"], "ROS domain id 999 is outside [0, 232]"),
+        (["g", "--domain-id", "x"], "is not an integer"),
+        (["g", "--discovery-range", "WAN"], "discovery range 'WAN' is not one of"),
+        ([], "the following arguments are required: GRAPH"),
+    ],
+)
 def test_bad_options(tmp_path, capsys, argv, expect) -> None:
     rc, out = _run(argv + ["--graph-file", str(_graph(tmp_path))], capsys)
     assert rc == 2
@@ -242,21 +268,35 @@ def test_bad_options(tmp_path, capsys, argv, expect) -> None:
 
 def test_dry_run_command_lines(tmp_path, capsys) -> None:
     g = _graph(tmp_path)
-    rc, out = _run(["g", "--graph-file", str(g), "--dry-run", "--discovery-range", "SUBNET",
-                    "--domain-id", "5"], capsys)
+    rc, out = _run(
+        [
+            "g",
+            "--graph-file",
+            str(g),
+            "--dry-run",
+            "--discovery-range",
+            "SUBNET",
+            "--domain-id",
+            "5",
+        ],
+        capsys,
+    )
     assert rc == 0, out
     line = next(x for x in out.splitlines() if "truss_talker.py" in x and "--ros-args" in x)
     assert line.startswith(sys.executable + " ")
     assert "--ros-args --params-file " + str(tmp_path / "config" / "talker.yaml") in line
-    assert "__node" not in line                     # nodes keep the name they give themselves
+    assert "__node" not in line  # nodes keep the name they give themselves
     assert "discovery widened explicitly: ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET" in out
     assert "ROS_DOMAIN_ID=5" in out
 
 
 def test_remap_name_renames(tmp_path, capsys) -> None:
     g = _graph(tmp_path)
-    g.write_text(g.read_text().replace("params: [talker.yaml]",
-                                       "params: [talker.yaml]\n        remap_name: true"))
+    g.write_text(
+        g.read_text().replace(
+            "params: [talker.yaml]", "params: [talker.yaml]\n        remap_name: true"
+        )
+    )
     rc, out = _run(["g", "--graph-file", str(g), "--dry-run"], capsys)
     assert rc == 0, out
     assert "--ros-args -r __node:=talker --params-file" in out
@@ -308,9 +348,16 @@ def _fake_launch_modules(monkeypatch) -> None:
 
     mods = {
         "launch": {"LaunchDescription": _Action},
-        "launch.actions": {n: type(n, (_Action,), {}) for n in (
-            "DeclareLaunchArgument", "ExecuteProcess", "OpaqueFunction",
-            "SetEnvironmentVariable", "Shutdown")},
+        "launch.actions": {
+            n: type(n, (_Action,), {})
+            for n in (
+                "DeclareLaunchArgument",
+                "ExecuteProcess",
+                "OpaqueFunction",
+                "SetEnvironmentVariable",
+                "Shutdown",
+            )
+        },
         "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
         "launch_ros": {},
         "launch_ros.actions": {"Node": type("Node", (_Action,), {})},
@@ -337,7 +384,9 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
     _fake_launch_modules(monkeypatch)
     cfg = tmp_path / "p.yaml"
     _write(cfg, "talker:\n  ros__parameters:\n    rate_hz: 20.0\n")
-    g = _write(tmp_path / "graphs.yaml", f"""\
+    g = _write(
+        tmp_path / "graphs.yaml",
+        f"""\
         graphs:
           g:
             nodes:
@@ -347,7 +396,8 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
                 params: [{cfg}]
                 parameters: {{use_sim_time: true}}
                 schema: {HERE}/nodes/schemas.py:TALKER
-        """)
+        """,
+    )
     ld = launcher.generate_launch_description("g", g)
     opaque = ld.args[0][-1]
     actions = opaque.kwargs["function"](None)
@@ -356,7 +406,7 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
     node = next(a for a in actions if type(a).__name__ == "Node")
     assert node.kwargs["package"] == "geotruss_planner"
     assert node.kwargs["executable"] == "geotruss-planner-node"
-    assert "name" not in node.kwargs                # launch_ros would rename every node
+    assert "name" not in node.kwargs  # launch_ros would rename every node
     assert node.kwargs["parameters"] == [str(cfg), {"use_sim_time": True}]
     assert type(node.kwargs["on_exit"]).__name__ == "Shutdown"
     _write(cfg, "talker:\n  ros__parameters:\n    rate_hz: 1000.0\n")

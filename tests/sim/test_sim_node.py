@@ -22,7 +22,7 @@ def _result(proc: Proc) -> dict:
     assert proc.wait(90.0) == 0, proc.text()
     line = [x for x in proc.text().splitlines() if x.startswith("RESULT ")]
     assert line, proc.text()
-    return json.loads(line[-1][len("RESULT "):])
+    return json.loads(line[-1][len("RESULT ") :])
 
 
 @pytest.mark.parametrize("pipelined", [False, True])
@@ -78,8 +78,11 @@ def test_clock_waits_for_a_plan_and_starts_from_its_pose(
 
 @pytest.mark.parametrize(
     "arg, needle",
-    [("real_time_factor:=-1.0", "real_time_factor"), ("scenario:=nowhere", "unknown scenario"),
-     ("publish_rate_hz:=50", "wrong type")],
+    [
+        ("real_time_factor:=-1.0", "real_time_factor"),
+        ("scenario:=nowhere", "unknown scenario"),
+        ("publish_rate_hz:=50", "wrong type"),
+    ],
 )
 def test_bad_parameters_exit_2_with_the_reason(
     sim_ros_env: dict[str, str], sim_spawn: Callable[..., Proc], arg: str, needle: str

@@ -88,8 +88,16 @@ def planned_configs(plan010: SolvedPlan) -> list[SupportConfig]:
         for i, k in enumerate(ph.knots):
             if k.solution.success:
                 sol = k.solution
-                out.append(SupportConfig(f"{ph.name}[{i}]", sol.nodes, sol.lengths,
-                                         k.spec.surfaces, PLAN_HEIGHT, ph.contact_phase))
+                out.append(
+                    SupportConfig(
+                        f"{ph.name}[{i}]",
+                        sol.nodes,
+                        sol.lengths,
+                        k.spec.surfaces,
+                        PLAN_HEIGHT,
+                        ph.contact_phase,
+                    )
+                )
     assert len(out) >= 10, "too few solved knots in the 0.10 m plan to test on"
     return out
 

@@ -163,8 +163,18 @@ def test_help() -> None:
     proc = subprocess.run([*_cmd(), "--help"], capture_output=True, text=True, env=_env(),
                           timeout=120)  # fmt: skip
     assert proc.returncode == 0
-    for opt in ("--heights", "--force-limit", "--friction", "--json", "--bisect", "--no-bisect",
-                "--bisect-range", "--tol", RANGE, "Exit codes"):
+    for opt in (
+        "--heights",
+        "--force-limit",
+        "--friction",
+        "--json",
+        "--bisect",
+        "--no-bisect",
+        "--bisect-range",
+        "--tol",
+        RANGE,
+        "Exit codes",
+    ):
         assert opt in proc.stdout, opt
 
 

@@ -46,8 +46,9 @@ def main() -> int:
         assert list(ok.plan.phases[0].knot_progress)[-1] == 1.0
         bad = call(node, client, target_height=-1.0)
         assert not bad.success and "outside" in bad.message, bad.message
-        print(f"client: plan with {len(names)} phases for 0.2 m; refusal: {bad.message}",
-              flush=True)
+        print(
+            f"client: plan with {len(names)} phases for 0.2 m; refusal: {bad.message}", flush=True
+        )
         return 0
     except AssertionError as exc:
         print(f"client: unexpected answer: {exc}", flush=True)

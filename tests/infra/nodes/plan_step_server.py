@@ -7,8 +7,13 @@ part of the response, so the test proves the service types and the cross-process
 
 import sys
 
-PHASES = ["P1_front_right_seating", "P2_front_left_seating", "P3_edge_clearance",
-          "P4_rear_recovery", "restoration"]
+PHASES = [
+    "P1_front_right_seating",
+    "P2_front_left_seating",
+    "P3_edge_clearance",
+    "P4_rear_recovery",
+    "restoration",
+]
 MAX_HEIGHT = 0.5
 
 

@@ -57,8 +57,11 @@ def main() -> int:
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.1)
             if p["count"] and got["ok"] >= p["count"]:
-                print(f"listener: received {got['ok']} TrussState from nonce {p['nonce']!r} "
-                      f"(bad {got['bad']}, other {got['other']})", flush=True)
+                print(
+                    f"listener: received {got['ok']} TrussState from nonce {p['nonce']!r} "
+                    f"(bad {got['bad']}, other {got['other']})",
+                    flush=True,
+                )
                 rc = 0 if got["bad"] == 0 else 1
                 break
             if p["timeout_s"] and time.monotonic() - start > p["timeout_s"]:

@@ -1,7 +1,7 @@
 """Test client of the sim node, in its own process: drives it and prints one RESULT json line.
 
-    sim_client.py commands   lockstep commands, then silence (stale), NaN command, /sim/reset
-    sim_client.py plan       a plan on /step_plan moves the robot to its start pose
+sim_client.py commands   lockstep commands, then silence (stale), NaN command, /sim/reset
+sim_client.py plan       a plan on /step_plan moves the robot to its start pose
 """
 
 from __future__ import annotations

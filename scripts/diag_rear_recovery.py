@@ -1,0 +1,180 @@
+#!/usr/bin/env python3
+"""Diagnostic (not the planner): rear-recovery variants of the step sequence, knot by knot.
+
+    .venv/bin/python scripts/diag_rear_recovery.py [--heights H ...] [--variant NAME ...]
+                                                   [--json FILE]
+
+Runs the planner's own source solve (``plan_source``: the same NLP, continuation, trust region,
+support margin and membership tests) with phase P4 replaced by one of these knot sequences, and
+prints every P4 knot: support surfaces (FL FR RL RR; 0 lifted, 1 ground, 2 wall, 3 top), solver
+status, membership, beta*, wheel x positions and the failing condition.
+
+  lift        the planner's P4 (RR, then RL, lifted from the ground over the edge)
+  wall        each rear wheel first rolls to the wall and climbs its face with the other rear
+              wheel on the ground, then is lifted from the top of the wall over the edge
+  wall-front  'wall' with soft targets that roll the front axle forward to a nominal wheelbase
+              (0.8 m) from the rear seat during P3's second segment and P4, so the middle
+              bottom node has room between the axles
+
+Used to find out why rear recovery fails above 0.10 m (docs/RESULTS.md, "Feasible range").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E402
+from geotruss_planner.planning import core  # noqa: E402
+from geotruss_planner.truss import outcomes  # noqa: E402
+from geotruss_planner.truss.contact import Surface  # noqa: E402
+from geotruss_planner.truss.geometry import DEFAULT_PARAMS, FL, FR, RL, RR  # noqa: E402
+from geotruss_planner.truss.outcomes import KnotSpec, _lift  # noqa: E402
+from geotruss_planner.truss.phase_solve import PointTarget  # noqa: E402
+
+G, W, T = Surface.GROUND, Surface.WALL, Surface.TOP
+VARIANTS = ("lift", "wall", "wall-front")
+N_CLIMB = 4  # knots up the wall face
+WALL_TOP_MARGIN = 0.01  # m: the climbing wheel's contact stays this far below the edge
+WALL_LIFTOFF = 0.006  # m: a wheel leaving the wall first steps off its face (> half the
+#                       NLP's rounded-corner width, or the lifted wheel is not clear of the step)
+NOMINAL_WHEELBASE = 0.8  # m, 2 x geometry._NOMINAL_X
+
+
+def _climb(node: int, base: tuple[Surface, ...], s0: float, s1: float, h: float,
+           wall_x: float) -> list[KnotSpec]:  # fmt: skip
+    """Roll rear wheel ``node`` to the wall on the ground, then up the face."""
+    r = DEFAULT_PARAMS.wheel_radius
+    wheel = (RL, RR).index(node) + 2
+    s_app = s0 + 0.2 * (s1 - s0)
+    out = [KnotSpec(s_app, base, (PointTarget(node, 0, wall_x - r - WALL_LIFTOFF),))]  # type: ignore[arg-type]
+    surf = tuple(W if w == wheel else base[w] for w in range(4))
+    for i in range(1, N_CLIMB + 1):
+        z = r + i / N_CLIMB * (h - WALL_TOP_MARGIN - r)
+        s = s_app + i / N_CLIMB * (s1 - s_app)
+        out.append(KnotSpec(s, surf, (PointTarget(node, 2, z),)))  # type: ignore[arg-type]
+    return out
+
+
+def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: float,
+               s0: float, s1: float) -> list[KnotSpec]:  # fmt: skip
+    """The planner's lift; a wheel on the wall steps WALL_LIFTOFF off the face at lift-off."""
+    specs = _lift(wheel, p, base, h, wall_x, DEFAULT_PARAMS, s0, s1, outcomes.REAR_SEAT)
+    if base[wheel] != W:
+        return specs
+    n = len(outcomes.UNLOAD_FRACTIONS)  # the lift-off knot follows the weight-shift knots
+    off = specs[n]
+    tg = tuple(replace(t, value=t.value - WALL_LIFTOFF) if t.axis == 0 else t for t in off.targets)
+    specs[n] = replace(off, targets=tg)
+    return specs
+
+
+def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
+    extra = (PointTarget(FL, 0, x, soft=True), PointTarget(FR, 0, x, soft=True))
+    return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
+
+
+def _install(variant: str) -> None:
+    """Replace P4's knots in the planner's source solve by the variant's (this process only)."""
+    if variant == "lift":
+        return
+    base_knots = outcomes.phase_knots
+    r = DEFAULT_PARAMS.wheel_radius
+    front = variant == "wall-front"
+
+    def knots(phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
+              segment: int = 0) -> list[KnotSpec]:  # fmt: skip
+        xf = wall_x + outcomes.REAR_SEAT * r + NOMINAL_WHEELBASE
+        if phase == 2 and segment == 1 and front:
+            return _with_front(base_knots(phase, p, h, wall_x, params, segment), xf)
+        if phase != 3:
+            return base_knots(phase, p, h, wall_x, params, segment)
+        seq = [
+            lambda: _climb(RR, (T, T, G, G), 0.0, 0.2, h, wall_x),
+            lambda: _lift_from(3, p, (T, T, G, W), h, wall_x, 0.2, 0.5),
+            lambda: _climb(RL, (T, T, G, T), 0.5, 0.7, h, wall_x),
+            lambda: _lift_from(2, p, (T, T, W, T), h, wall_x, 0.7, 1.0),
+        ]
+        specs = seq[segment]()
+        return _with_front(specs, xf) if front else specs
+
+    core.phase_knots = knots  # type: ignore[assignment]
+    segs = list(outcomes.PHASE_SEGMENTS)
+    segs[3] = 4
+    core.PHASE_SEGMENTS = tuple(segs)
+
+
+def run_one(height: float, variant: str) -> dict[str, Any]:
+    _install(variant)
+    plan = core.plan_source(height)
+    p4 = plan.phases[3]
+    knots = []
+    for k in p4.knots:
+        m, n = k.membership, k.solution.nodes
+        knots.append({
+            "s": k.spec.s, "surfaces": [int(v) for v in k.spec.surfaces],
+            "solver": k.solution.message, "in_M": m.ok, "beta": m.beta,
+            "wheel_x": [float(n[i, 0]) for i in (FL, FR, RL, RR)],
+            "failure": "" if m.ok else m.summary(),
+        })  # fmt: skip
+    return {
+        "height": height, "variant": variant, "feasible": plan.feasible,
+        "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
+        "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
+        "p4_knots": knots,
+    }  # fmt: skip
+
+
+def _print(res: dict[str, Any]) -> None:
+    ok = "FEASIBLE" if res["feasible"] else "infeasible"
+    print(f"\nH = {res['height']:.3f} m, variant {res['variant']}: {ok} "
+          f"({res['objective_evaluations']} evaluations, {res['time_s']:.1f} s)")  # fmt: skip
+    for name, why in res["phases"].items():
+        print(f"  {name:24s} {why[:110]}")
+    print(f"  {'s':>6} {'surf':8} {'solver':14} {'in M':5} {'beta*':>6}  wheel x FL FR RL RR [m]")
+    for k in res["p4_knots"]:
+        surf = "".join(str(v) for v in k["surfaces"])
+        wx = " ".join(f"{v:+.3f}" for v in k["wheel_x"])
+        print(f"  {k['s']:6.3f} {surf:8} {k['solver'][:14]:14} {'yes' if k['in_M'] else 'NO':5} "
+              f"{k['beta']:6.2f}  {wx}  {k['failure'][:70]}")  # fmt: skip
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--heights", type=_height_arg, nargs="+", default=[0.15, 0.20, 0.30],
+                    metavar="H", help="step heights [m] (default: 0.15 0.20 0.30)")  # fmt: skip
+    ap.add_argument("--variant", choices=VARIANTS, nargs="+", default=list(VARIANTS))
+    ap.add_argument("--jobs", type=int, default=available_cores(), help="worker processes")
+    ap.add_argument("--json", type=Path, help="write all results here")
+    a = ap.parse_args(argv)
+    cases = [(h, v) for v in a.variant for h in a.heights]
+    print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
+    # one process per plan: _install patches the planner module of that process only
+    with ProcessPoolExecutor(max_workers=max(1, a.jobs), max_tasks_per_child=1) as pool:
+        results = list(pool.map(run_one, *zip(*cases, strict=True)))
+    for res in results:
+        _print(res)
+    print("\nsummary:")
+    for res in results:
+        bad = next((f"{n}: {w}" for n, w in res["phases"].items() if w != "ok"), "")
+        print(
+            f"  {res['height']:.3f} m {res['variant']:10s} "
+            f"{'FEASIBLE' if res['feasible'] else 'infeasible':10s} {bad[:90]}"
+        )
+    if a.json:
+        a.json.write_text(json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
