@@ -19,12 +19,12 @@ CASES = [("0.10", "source"), ("0.075", "projected"), ("0.075", "perturbed")]
 CONTROLLERS = ["ps", "rf", "pg"]
 
 
-def run(height: str, scenario: str, ctrl: str, out: Path) -> dict:
+def run(height: str, scenario: str, ctrl: str, out: Path, extra: list[str]) -> dict:
     d = out / f"{scenario}_{ctrl}"
     d.mkdir(parents=True, exist_ok=True)
     cmd = [str(ROOT / ".venv/bin/geotruss-sim-run"), "--height", height, "--scenario", scenario,
            "--controller", ctrl, "--out", str(d), "--json", str(d / "result.json"),
-           "--timeout", "900"]  # fmt: skip
+           "--timeout", "900", *extra]  # fmt: skip
     print("[table] " + " ".join(cmd[1:]), file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     try:
@@ -50,10 +50,16 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "table")
     ap.add_argument("--json", type=Path,
                     default=ROOT / "docs" / "data" / "primitive_execution.json")  # fmt: skip
+    ap.add_argument(
+        "--pipelined",
+        action="store_true",
+        help="pass --pipelined to geotruss-sim-run (one period of actuation delay)",
+    )
     a = ap.parse_args()
+    extra = ["--pipelined"] if a.pipelined else []
     jobs = [(h, s, c) for c in CONTROLLERS for h, s in CASES]
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        results = list(pool.map(lambda j: run(*j, a.out), jobs))
+        results = list(pool.map(lambda j: run(*j, a.out, extra), jobs))
     a.json.parent.mkdir(parents=True, exist_ok=True)
     keep = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
             "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",

@@ -11,6 +11,8 @@ sim:
     publish_rate_hz: 50.0       # Hz of sim time: /truss_state and /clock
     lockstep: true              # wait for the controller's command after each state
     lockstep_timeout_s: 0.5     # s of wall time to wait for it
+    pipelined: true             # step while the controller computes: 20 ms actuation delay, as
+                                # on the CAN bus (false: answer every state before stepping)
     command_timeout_s: 0.1      # s of sim time: older commands -> hold members, stop wheels
     wait_for_plan: true         # clock stands still until a plan arrives on /step_plan
     settle_s: 1.0               # s of sim time: gravity ramp + settling after every reset

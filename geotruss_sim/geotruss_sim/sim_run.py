@@ -141,7 +141,7 @@ def build_graph(
     mcap: Path,
     rtf: float,
     graph_file: Path | None = None,
-    pipelined: bool = False,
+    pipelined: bool = True,
 ) -> launcher.Graph:
     """The ``sim`` graph with this run's parameters on each node."""
     gf = graph_file or launcher.default_graph_file()
@@ -619,9 +619,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--render-fps", type=float, default=5.0, help="animation frame rate")
     ap.add_argument(
         "--pipelined",
-        action="store_true",
-        help="the sim steps while the controller computes (one period of actuation "
-        "delay, as on the CAN bus; faster on two cores)",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="the sim steps while the controller computes: one period (20 ms) of actuation "
+        "delay, as on the CAN bus, and a higher real-time factor on two cores (default: on; "
+        "--no-pipelined answers every state before stepping)",
     )
     return ap
 
