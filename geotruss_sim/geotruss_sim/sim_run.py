@@ -679,6 +679,7 @@ def main(argv: list[str] | None = None) -> int:
             log(f"stopping the graph ({live.stop_reason})")
             sup.stop()
     result = evaluate(scenario, args.controller, live, mcap)
+    result["pipelined"] = bool(args.pipelined)  # one period of actuation delay (the default)
     if args.render is not None and math.isfinite(live.t_start) and mcap.is_file():
         try:
             result["render"] = _render(scenario, mcap, args.render.resolve(), live.t_start,

@@ -6,6 +6,7 @@ equals what the test publisher recorded for that cycle (replay comparison test).
 
 from __future__ import annotations
 
+import os
 import sys
 
 import rclpy
@@ -40,10 +41,10 @@ def main() -> int:
         pass
     finally:
         print(f"received {received}", flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # A test helper: its count is out, so leave without the middleware teardown (destroy_node /
+    # shutdown), which once hung past the test's 15 s stop timeout on the loaded CI machine.
+    os._exit(0)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main())  # main() leaves through os._exit

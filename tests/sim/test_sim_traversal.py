@@ -44,6 +44,7 @@ def test_source_step_traversal_through_the_ros_graph(
         assert f in r, f
     assert set(r["qp_solve_ms"]) >= {"median", "p99"}
     assert r["height"] == 0.10 and r["scenario"] == "source" and r["controller"] == "pg"
+    assert r["pipelined"] is True  # geotruss-sim-run's default: 20 ms actuation delay
     assert r["plan"]["ok"], r["plan"]
     # messages really crossed between the processes: the recorder (its own process) holds the
     # sim's states and clock, the controller's commands and status, the planner's plan
