@@ -15,6 +15,10 @@ status, membership, beta*, wheel x positions and the failing condition.
   wall-front  'wall' with soft targets that roll the front axle forward to a nominal wheelbase
               (0.8 m) from the rear seat during P3's second segment and P4, so the middle
               bottom node has room between the axles
+  restance    before P4's lifts, RL is lifted on the ground and set down RESTANCE_DY inward
+              (towards the robot's centre line) and RESTANCE_DX back: a wheel on the ground
+              cannot move sideways, and the RR lift over a 0.20 m edge needs the rear stance
+              shifted (see docs/RESULTS.md); then the planner's RR and RL lifts
 
 Used to find out why rear recovery fails above 0.10 m (docs/RESULTS.md, "Feasible range").
 """
@@ -34,21 +38,26 @@ from typing import Any
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import numpy as np  # noqa: E402
+
 from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E402
 from geotruss_planner.planning import core  # noqa: E402
 from geotruss_planner.truss import outcomes  # noqa: E402
 from geotruss_planner.truss.contact import Surface  # noqa: E402
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS, FL, FR, RL, RR  # noqa: E402
+from geotruss_planner.truss.geometry import DEFAULT_PARAMS, FL, FR, RL, RR, WHEEL_NODES  # noqa: E402
 from geotruss_planner.truss.outcomes import KnotSpec, _lift  # noqa: E402
 from geotruss_planner.truss.phase_solve import PointTarget  # noqa: E402
 
 G, W, T = Surface.GROUND, Surface.WALL, Surface.TOP
-VARIANTS = ("lift", "wall", "wall-front")
+VARIANTS = ("lift", "wall", "wall-front", "restance")
 N_CLIMB = 4  # knots up the wall face
 WALL_TOP_MARGIN = 0.01  # m: the climbing wheel's contact stays this far below the edge
 WALL_LIFTOFF = 0.006  # m: a wheel leaving the wall first steps off its face (> half the
 #                       NLP's rounded-corner width, or the lifted wheel is not clear of the step)
 NOMINAL_WHEELBASE = 0.8  # m, 2 x geometry._NOMINAL_X
+RESTANCE_DY = 0.08  # m RL is moved towards the centre line (y = 0) in the re-stance
+RESTANCE_DX = -0.10  # m RL is moved along x in the re-stance (back)
+RESTANCE_RAISE = 0.03  # m RL is lifted above the ground while it moves
 
 
 def _climb(node: int, base: tuple[Surface, ...], s0: float, s1: float, h: float,
@@ -79,6 +88,29 @@ def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: 
     return specs
 
 
+def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float,
+              s1: float) -> list[KnotSpec]:  # fmt: skip
+    """Lift a rear wheel on the ground after the planner's gradual unloading, move it
+    RESTANCE_DY towards y = 0 and RESTANCE_DX along x, and set it down on the ground."""
+    node = WHEEL_NODES[wheel]
+    x0, y0, z0 = (float(v) for v in p[node])
+    dy = -RESTANCE_DY if y0 > 0 else RESTANCE_DY
+    x1, y1, zc = x0 + RESTANCE_DX, y0 + dy, z0 + RESTANCE_RAISE
+    way = [(x0, y0, z0), (x0, y0, zc), (0.5 * (x0 + x1), 0.5 * (y0 + y1), zc), (x1, y1, zc),
+           (x1, y1, z0)]  # fmt: skip
+    n = len(outcomes.UNLOAD_FRACTIONS)
+    s = np.linspace(s0, s1, n + len(way) + 1)[1:]
+    hold = (PointTarget(node, 0, x0), PointTarget(node, 2, z0))
+    out = [KnotSpec(float(s[k]), base, hold, unload=(wheel, f))  # type: ignore[arg-type]
+           for k, f in enumerate(outcomes.UNLOAD_FRACTIONS)]  # fmt: skip
+    lifted = tuple(Surface.NONE if w == wheel else base[w] for w in range(4))
+    for k, (x, y, z) in enumerate(way):
+        surf = base if k == len(way) - 1 else lifted  # set down on the ground at the end
+        tg = (PointTarget(node, 0, x), PointTarget(node, 1, y), PointTarget(node, 2, z))
+        out.append(KnotSpec(float(s[n + k]), surf, tg))  # type: ignore[arg-type]
+    return out
+
+
 def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
     extra = (PointTarget(FL, 0, x, soft=True), PointTarget(FR, 0, x, soft=True))
     return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
@@ -91,6 +123,26 @@ def _install(variant: str) -> None:
     base_knots = outcomes.phase_knots
     r = DEFAULT_PARAMS.wheel_radius
     front = variant == "wall-front"
+    segs = list(outcomes.PHASE_SEGMENTS)
+    if variant == "restance":
+
+        def restance_knots(
+            phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
+            segment: int = 0,
+        ) -> list[KnotSpec]:  # fmt: skip
+            if phase != 3:
+                return base_knots(phase, p, h, wall_x, params, segment)
+            seq = [
+                lambda: _restance(2, p, (T, T, G, G), 0.0, 0.3),
+                lambda: _lift(3, p, (T, T, G, G), h, wall_x, params, 0.3, 0.65, outcomes.REAR_SEAT),
+                lambda: _lift(2, p, (T, T, G, T), h, wall_x, params, 0.65, 1.0, outcomes.REAR_SEAT),
+            ]
+            return seq[segment]()
+
+        core.phase_knots = restance_knots  # type: ignore[assignment]
+        segs[3] = 3
+        core.PHASE_SEGMENTS = tuple(segs)
+        return
 
     def knots(phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
               segment: int = 0) -> list[KnotSpec]:  # fmt: skip
@@ -109,7 +161,6 @@ def _install(variant: str) -> None:
         return _with_front(specs, xf) if front else specs
 
     core.phase_knots = knots  # type: ignore[assignment]
-    segs = list(outcomes.PHASE_SEGMENTS)
     segs[3] = 4
     core.PHASE_SEGMENTS = tuple(segs)
 
