@@ -778,7 +778,8 @@ def run(
     """The sweep over ``heights`` and, with ``bisect``, the bisection (sharing plan checks).
 
     ``jobs`` > 1 runs the sweep's heights in that many worker processes (the solvers are
-    single-threaded); the bisection is sequential by nature and runs in this process."""
+    single-threaded; ``progress`` must then be picklable, a module-level function); the
+    bisection is sequential by nature and runs in this process."""
     hs = tuple(check_height(h) for h in heights)
     if not (isinstance(jobs, int) and jobs >= 1):
         raise TrussModelError(f"jobs must be an integer >= 1, got {jobs!r}")
