@@ -15,10 +15,12 @@ status, membership, beta*, wheel x positions and the failing condition.
   wall-front  'wall' with soft targets that roll the front axle forward to a nominal wheelbase
               (0.8 m) from the rear seat during P3's second segment and P4, so the middle
               bottom node has room between the axles
-  restance    before P4's lifts, RL is lifted on the ground and set down RESTANCE_DY inward
-              (towards the robot's centre line) and RESTANCE_DX back: a wheel on the ground
-              cannot move sideways, and the RR lift over a 0.20 m edge needs the rear stance
-              shifted (see docs/RESULTS.md); then the planner's RR and RL lifts
+  restance    before P4's lifts, RL is lifted on the ground and set down --restance-dy
+              inward (towards the robot's centre line) and --restance-dx along x: a wheel on
+              the ground cannot move sideways, and the RR lift over a 0.20 m edge needs the
+              rear stance shifted (see docs/RESULTS.md); then the planner's RR and RL lifts
+              (--lift-first RL: RR is re-stanced and RL lifted first; --rear-seat: where the
+              first lifted wheel is seated)
 
 Used to find out why rear recovery fails above 0.10 m (docs/RESULTS.md, "Feasible range").
 """
@@ -31,7 +33,7 @@ import os
 import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,9 +57,24 @@ WALL_TOP_MARGIN = 0.01  # m: the climbing wheel's contact stays this far below t
 WALL_LIFTOFF = 0.006  # m: a wheel leaving the wall first steps off its face (> half the
 #                       NLP's rounded-corner width, or the lifted wheel is not clear of the step)
 NOMINAL_WHEELBASE = 0.8  # m, 2 x geometry._NOMINAL_X
-RESTANCE_DY = 0.08  # m RL is moved towards the centre line (y = 0) in the re-stance
-RESTANCE_DX = -0.10  # m RL is moved along x in the re-stance (back)
-RESTANCE_RAISE = 0.03  # m RL is lifted above the ground while it moves
+RESTANCE_RAISE = 0.03  # m the re-stanced wheel is lifted above the ground while it moves
+
+
+@dataclass(frozen=True)
+class RestanceOptions:
+    """The re-stance variant's settings.  dy: m towards the centre line (y = 0); dx: m along
+    x (negative = back); seat: the first lifted wheel's seat, wheel radii past the edge;
+    first: the rear wheel lifted onto the top first ("RR" or "RL"; the other one is
+    re-stanced before it)."""
+
+    dy: float = 0.08
+    dx: float = -0.10
+    seat: float = outcomes.REAR_SEAT
+    first: str = "RR"
+
+    def label(self) -> str:
+        return (f"restance dy {self.dy:+.2f} dx {self.dx:+.2f} seat {self.seat:.1f}r "
+                f"{self.first} first")  # fmt: skip
 
 
 def _climb(node: int, base: tuple[Surface, ...], s0: float, s1: float, h: float,
@@ -88,14 +105,14 @@ def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: 
     return specs
 
 
-def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float,
-              s1: float) -> list[KnotSpec]:  # fmt: skip
-    """Lift a rear wheel on the ground after the planner's gradual unloading, move it
-    RESTANCE_DY towards y = 0 and RESTANCE_DX along x, and set it down on the ground."""
+def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: float,
+              opt: RestanceOptions) -> list[KnotSpec]:  # fmt: skip
+    """Lift a rear wheel on the ground after the planner's gradual unloading, move it opt.dy
+    towards y = 0 and opt.dx along x, and set it down on the ground."""
     node = WHEEL_NODES[wheel]
     x0, y0, z0 = (float(v) for v in p[node])
-    dy = -RESTANCE_DY if y0 > 0 else RESTANCE_DY
-    x1, y1, zc = x0 + RESTANCE_DX, y0 + dy, z0 + RESTANCE_RAISE
+    dy = -opt.dy if y0 > 0 else opt.dy
+    x1, y1, zc = x0 + opt.dx, y0 + dy, z0 + RESTANCE_RAISE
     way = [(x0, y0, z0), (x0, y0, zc), (0.5 * (x0 + x1), 0.5 * (y0 + y1), zc), (x1, y1, zc),
            (x1, y1, z0)]  # fmt: skip
     n = len(outcomes.UNLOAD_FRACTIONS)
@@ -116,7 +133,7 @@ def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
     return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
 
 
-def _install(variant: str) -> None:
+def _install(variant: str, ro: RestanceOptions) -> None:
     """Replace P4's knots in the planner's source solve by the variant's (this process only)."""
     if variant == "lift":
         return
@@ -132,10 +149,14 @@ def _install(variant: str) -> None:
         ) -> list[KnotSpec]:  # fmt: skip
             if phase != 3:
                 return base_knots(phase, p, h, wall_x, params, segment)
+            first, other = (3, 2) if ro.first == "RR" else (2, 3)  # wheel indices
+            after = tuple(T if w == first else G for w in range(4))
+            after = (T, T, *after[2:])
+            seat2 = outcomes.REAR_SEAT
             seq = [
-                lambda: _restance(2, p, (T, T, G, G), 0.0, 0.3),
-                lambda: _lift(3, p, (T, T, G, G), h, wall_x, params, 0.3, 0.65, outcomes.REAR_SEAT),
-                lambda: _lift(2, p, (T, T, G, T), h, wall_x, params, 0.65, 1.0, outcomes.REAR_SEAT),
+                lambda: _restance(other, p, (T, T, G, G), 0.0, 0.3, ro),
+                lambda: _lift(first, p, (T, T, G, G), h, wall_x, params, 0.3, 0.65, ro.seat),
+                lambda: _lift(other, p, after, h, wall_x, params, 0.65, 1.0, seat2),  # type: ignore[arg-type]
             ]
             return seq[segment]()
 
@@ -165,8 +186,8 @@ def _install(variant: str) -> None:
     core.PHASE_SEGMENTS = tuple(segs)
 
 
-def run_one(height: float, variant: str) -> dict[str, Any]:
-    _install(variant)
+def run_one(height: float, variant: str, ro: RestanceOptions) -> dict[str, Any]:
+    _install(variant, ro)
     plan = core.plan_source(height)
     p4 = plan.phases[3]
     knots = []
@@ -179,7 +200,8 @@ def run_one(height: float, variant: str) -> dict[str, Any]:
             "failure": "" if m.ok else m.summary(),
         })  # fmt: skip
     return {
-        "height": height, "variant": variant, "feasible": plan.feasible,
+        "height": height, "variant": ro.label() if variant == "restance" else variant,
+        "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
         "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
         "p4_knots": knots,
@@ -205,13 +227,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--heights", type=_height_arg, nargs="+", default=[0.15, 0.20, 0.30],
                     metavar="H", help="step heights [m] (default: 0.15 0.20 0.30)")  # fmt: skip
     ap.add_argument("--variant", choices=VARIANTS, nargs="+", default=list(VARIANTS))
+    ap.add_argument(
+        "--restance-dy",
+        type=float,
+        nargs="+",
+        default=[0.08],
+        metavar="M",
+        help="re-stance: m towards the centre line (several values: a grid)",
+    )
+    ap.add_argument(
+        "--restance-dx",
+        type=float,
+        nargs="+",
+        default=[-0.10],
+        metavar="M",
+        help="re-stance: m along x, negative = back (several values: a grid)",
+    )
+    ap.add_argument(
+        "--rear-seat",
+        type=float,
+        default=outcomes.REAR_SEAT,
+        metavar="R",
+        help="re-stance: seat of the first lifted rear wheel, wheel radii past the "
+        f"edge (default {outcomes.REAR_SEAT})",
+    )
+    ap.add_argument(
+        "--lift-first",
+        choices=("RR", "RL"),
+        default="RR",
+        help="re-stance: the rear wheel lifted onto the top first (default RR)",
+    )
     ap.add_argument("--jobs", type=int, default=available_cores(), help="worker processes")
     ap.add_argument("--json", type=Path, help="write all results here")
     a = ap.parse_args(argv)
-    cases = [(h, v) for v in a.variant for h in a.heights]
+    if a.jobs < 1:
+        ap.error("--jobs must be >= 1")
+    ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
+           for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
+    cases = [(h, v, ro) for v in a.variant for ro in (ros if v == "restance" else ros[:1])
+             for h in a.heights]  # fmt: skip
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only
-    with ProcessPoolExecutor(max_workers=max(1, a.jobs), max_tasks_per_child=1) as pool:
+    with ProcessPoolExecutor(max_workers=a.jobs, max_tasks_per_child=1) as pool:
         results = list(pool.map(run_one, *zip(*cases, strict=True)))
     for res in results:
         _print(res)
@@ -219,7 +276,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for res in results:
         bad = next((f"{n}: {w}" for n, w in res["phases"].items() if w != "ok"), "")
         print(
-            f"  {res['height']:.3f} m {res['variant']:10s} "
+            f"  {res['height']:.3f} m {res['variant']:42s} "
             f"{'FEASIBLE' if res['feasible'] else 'infeasible':10s} {bad[:90]}"
         )
     if a.json:
