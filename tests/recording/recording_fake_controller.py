@@ -7,18 +7,30 @@ equals what the test publisher recorded for that cycle (replay comparison test).
 from __future__ import annotations
 
 import os
+import signal
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from recording_publisher import command_for_stamp
 
 from geotruss_msgs.msg import ActuatorCommand, TrussState
 
 
 def main() -> int:
-    rclpy.init()
+    # Our own SIGINT/SIGTERM handling instead of rclpy's: a flag polled between short spins.
+    # With rclpy.spin and rclpy's handler, a SIGINT during the replay's burst of messages was,
+    # rarely, never acted on (the process printed nothing more and had to be killed).
+    stop = False
+
+    def on_signal(_sig: int, _frame: object) -> None:
+        nonlocal stop
+        stop = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("fake_controller")
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(ActuatorCommand, "/actuator_command", qos)
@@ -36,13 +48,12 @@ def main() -> int:
     node.create_subscription(TrussState, "/truss_state", on_state, qos)
     print("ready", flush=True)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop:
+            rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         print(f"received {received}", flush=True)
     # A test helper: its count is out, so leave without the middleware teardown (destroy_node /
-    # shutdown), which once hung past the test's 15 s stop timeout on the loaded CI machine.
+    # shutdown), which is not what the test is about and only adds time on a loaded machine.
     os._exit(0)
 
 
