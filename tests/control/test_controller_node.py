@@ -156,8 +156,9 @@ def test_controller_node(tmp_path: Path) -> None:
             # in the node's own clock: the stopping cycle sees the state just over 3 periods old,
             # i.e. it stopped within one period of the input becoming stale (the delay from the
             # rig's publish time adds DDS latency, large only on a loaded machine)
+            # (the message rounds the age to whole milliseconds: 60.3 ms reads "60 ms")
             age_ms = float(st.fault_text.split("truss state is ")[1].split(" ms")[0])
-            assert 3 * PERIOD * 1e3 < age_ms <= 4 * PERIOD * 1e3 + 5.0, st.fault_text
+            assert 3 * PERIOD * 1e3 - 0.5 <= age_ms <= 4 * PERIOD * 1e3 + 5.0, st.fault_text
             assert delay < 0.5, f"stopped {delay * 1e3:.0f} ms after the last published state"
             # resume on fresh state
             rig.publishing = True
