@@ -46,7 +46,15 @@ from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E
 from geotruss_planner.planning import core  # noqa: E402
 from geotruss_planner.truss import outcomes  # noqa: E402
 from geotruss_planner.truss.contact import Surface  # noqa: E402
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS, FL, FR, RL, RR, WHEEL_NODES  # noqa: E402
+from geotruss_planner.truss.geometry import (  # noqa: E402
+    DEFAULT_PARAMS,
+    FL,
+    FR,
+    RL,
+    RR,
+    WHEEL_NODES,
+    nominal_nodes,
+)
 from geotruss_planner.truss.outcomes import KnotSpec, _lift  # noqa: E402
 from geotruss_planner.truss.phase_solve import PointTarget  # noqa: E402
 
@@ -56,7 +64,8 @@ N_CLIMB = 4  # knots up the wall face
 WALL_TOP_MARGIN = 0.01  # m: the climbing wheel's contact stays this far below the edge
 WALL_LIFTOFF = 0.006  # m: a wheel leaving the wall first steps off its face (> half the
 #                       NLP's rounded-corner width, or the lifted wheel is not clear of the step)
-NOMINAL_WHEELBASE = 0.8  # m, 2 x geometry._NOMINAL_X
+_NOMINAL = nominal_nodes(DEFAULT_PARAMS)
+NOMINAL_WHEELBASE = float(_NOMINAL[FL, 0] - _NOMINAL[RL, 0])  # m, of the nominal morphology
 RESTANCE_RAISE = 0.03  # m the re-stanced wheel is lifted above the ground while it moves
 
 
@@ -117,9 +126,7 @@ def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: floa
            (x1, y1, z0)]  # fmt: skip
     n = len(outcomes.UNLOAD_FRACTIONS)
     s = np.linspace(s0, s1, n + len(way) + 1)[1:]
-    hold = (PointTarget(node, 0, x0), PointTarget(node, 2, z0))
-    out = [KnotSpec(float(s[k]), base, hold, unload=(wheel, f))  # type: ignore[arg-type]
-           for k, f in enumerate(outcomes.UNLOAD_FRACTIONS)]  # fmt: skip
+    out = outcomes.unload_knots(wheel, p[node], base, s[:n])
     lifted = tuple(Surface.NONE if w == wheel else base[w] for w in range(4))
     for k, (x, y, z) in enumerate(way):
         surf = base if k == len(way) - 1 else lifted  # set down on the ground at the end

@@ -84,6 +84,21 @@ def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArr
     return p
 
 
+def unload_knots(
+    wheel: int, start: FloatArray, base: tuple[Surface, ...], progress: FloatArray
+) -> list[KnotSpec]:
+    """Weight-shift knots before wheel ``wheel`` is lifted, one per UNLOAD_FRACTIONS entry at
+    the progress values ``progress``: the wheel keeps its contact at ``start`` (3,) while its
+    load is capped ever lower, so the continuation moves the centre of mass over the other
+    three wheels gradually."""
+    node = WHEEL_NODES[wheel]
+    hold = (PointTarget(node, 0, float(start[0])), PointTarget(node, 2, float(start[2])))
+    return [
+        KnotSpec(float(sv), base, hold, unload=(wheel, frac))  # type: ignore[arg-type]
+        for sv, frac in zip(progress, UNLOAD_FRACTIONS, strict=True)
+    ]
+
+
 def _lift(
     wheel: int, p: FloatArray, base: tuple[Surface, ...], height: float, wall_x: float,
     params: TrussParams, s0: float, s1: float, seat: float = 0.0,
@@ -111,12 +126,7 @@ def _lift(
     s = np.linspace(s0, s1, n_shift + len(way) + 1)[1:]
     lifted = tuple(N if w == wheel else base[w] for w in range(4))
     seated = tuple(T if w == wheel else base[w] for w in range(4))
-    out = []
-    # weight shift: the wheel keeps its contact while its load is capped ever lower, so the
-    # continuation moves the centre of mass over the other three wheels gradually
-    hold = (PointTarget(node, 0, float(start[0])), PointTarget(node, 2, z0))
-    for k, frac in enumerate(UNLOAD_FRACTIONS):
-        out.append(KnotSpec(float(s[k]), base, hold, unload=(wheel, frac)))  # type: ignore[arg-type]
+    out = unload_knots(wheel, start, base, s[:n_shift])
     s = s[n_shift:]
     for k, (x, z) in enumerate(way):
         last = k == len(way) - 1
