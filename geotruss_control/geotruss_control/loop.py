@@ -33,6 +33,7 @@ from geotruss_planner.truss.geometry import (
     FloatArray,
     TrussParams,
 )
+from geotruss_planner.truss.tasks import task_outputs
 from geotruss_planner.types import ActuatorCommandSample, StepPlan, TrussStateSample
 
 from .config import ControllerConfig
@@ -40,8 +41,8 @@ from .errors import ControlError, PlanError, StateError
 from .metrics import (
     CycleMetrics,
     RunMetrics,
-    e_perp_ratio,
     perp_energy,
+    perp_ratio,
     primitive_projector,
     saturation_flags,
 )
@@ -306,8 +307,10 @@ class ControllerCore:
         # filtered lengths and forces (qp.MeasurementFilter), predicted with the last command
         state = self._filter.update(self._state, self._u_prev[:N_MEMBERS])
         pl = self._plan
+        # the measured task outputs, shared by the sequencer and the QP (check_state: finite)
+        y_meas = task_outputs(state.nodes, self.params)
         try:
-            ref = pl.sequencer.update(state)
+            ref = pl.sequencer.update(state, y_meas)
         except ControlError as err:
             return self._stop(now, Fault.BAD_STATE, f"sequencer: {err}")
         info_fault, info_text = (
@@ -321,15 +324,16 @@ class ControllerCore:
         try:
             prob, _ = build_problem(
                 state.nodes, state.lengths, ref, self._u_prev, self.config, self.params,
-                state.forces, pl.plan.member_force_limit,
+                state.forces, pl.plan.member_force_limit, y_meas,
             )  # fmt: skip
             res = ctrl.solve(prob)
         except ControlError as err:
             return self._stop(now, Fault.QP, str(err), ref)
-        ldot = res.member_rates
-        ep, e = perp_energy(ldot, pl.projector)
+        ep, e = perp_energy(res.member_rates, pl.projector)
+        terr = prob.task_error
+        rot = terr[ROTATION_ROWS]
         m = CycleMetrics(
-            e_perp_ratio=e_perp_ratio(ldot, pl.projector),
+            e_perp_ratio=perp_ratio(ep, e),
             e_perp=ep,
             energy=e,
             qp_setup_ms=res.setup_ms,
@@ -338,8 +342,8 @@ class ControllerCore:
             slack_norm=res.slack_norm,
             saturated=saturation_flags(res.u, self.config, prob.lo, prob.hi),
             tracking_error=prob.tracking_error,
-            task_error=float(np.max(np.abs(prob.task_error[POSITION_ROWS]))),
-            angle_error=float(np.linalg.norm(prob.task_error[ROTATION_ROWS])),
+            task_error=float(np.abs(terr[POSITION_ROWS]).max()),
+            angle_error=math.sqrt(float(rot @ rot)),  # np.linalg.norm(rot), the same dot
         )
         self.run.add(m)
         self._u_prev = res.u.copy()

@@ -8,6 +8,7 @@ same dt, so the dt weights cancel).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,8 +41,24 @@ def perp_energy(ldot: FloatArray, projector: FloatArray) -> tuple[float, float]:
 
 def e_perp_ratio(ldot: FloatArray, projector: FloatArray) -> float:
     """E_perp / E of one member-rate command (0 for a zero command)."""
-    ep, e = perp_energy(ldot, projector)
-    return ep / e if e > _TINY_ENERGY else 0.0
+    return perp_ratio(*perp_energy(ldot, projector))
+
+
+def perp_ratio(e_perp: float, energy: float) -> float:
+    """E_perp / E from :func:`perp_energy`'s (E_perp, E) (0 for a zero command)."""
+    return e_perp / energy if energy > _TINY_ENERGY else 0.0
+
+
+@functools.lru_cache(maxsize=8)
+def _limits(rate: float, speed: float, tolerance: float) -> tuple[FloatArray, FloatArray]:
+    """(limits (25,), their saturation tolerances (25,)) of the actuators (read-only)."""
+    lim = np.empty(N_INPUTS)
+    lim[:N_MEMBERS] = rate
+    lim[N_MEMBERS:] = speed
+    tol = tolerance * lim
+    lim.setflags(write=False)
+    tol.setflags(write=False)
+    return lim, tol
 
 
 def saturation_flags(
@@ -57,10 +74,8 @@ def saturation_flags(
     over one step), an input pinned at a stroke-derived bound also counts.
     """
     x = np.asarray(u, dtype=float)
-    lim = np.empty(N_INPUTS)
-    lim[:N_MEMBERS] = config.member_rate_limit
-    lim[N_MEMBERS:] = config.wheel_speed_limit
-    tol = config.saturation_tolerance * lim
+    lim, tol = _limits(config.member_rate_limit, config.wheel_speed_limit,
+                       config.saturation_tolerance)  # fmt: skip
     flags = np.abs(x) >= lim - tol
     if lo is not None and hi is not None:
         at_lo = (x <= lo + tol) & (lo < 0.0)

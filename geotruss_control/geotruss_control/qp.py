@@ -101,7 +101,7 @@ from geotruss_planner.types import TrussStateSample
 
 from .config import ControllerConfig
 from .errors import ControlError, SolverError
-from .sequencer import POSITION_ROWS, ROTATION_ROWS, Reference, task_error
+from .sequencer import ROTATION_ROWS, Reference, task_error
 
 CONTROLLERS: tuple[str, ...] = ("pg", "ps", "rf")
 
@@ -112,6 +112,10 @@ N_SLACK = N_COMPAT_SLACK + N_WHEELS  # 16
 N_SUPPORT_ROWS = 2 * N_COMPAT_SLACK + N_WHEELS  # 28
 _INACTIVE_B = 1.0  # right-hand side of a padding row 0 <= 1 + xi
 _INF = np.inf
+_SOLVED = (
+    proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED,
+    proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE,
+)
 
 
 @dataclass(frozen=True)
@@ -159,6 +163,28 @@ _ROW_SLACK = np.concatenate(
 ).astype(np.int64)
 _ROW_SLACK.setflags(write=False)
 _DIRS = np.arange(N_DIRS)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+#: -E (28, 16) of the standard row layout (_ROW_SLACK), the slack block of the QP's C
+_NEG_SLACK_E = np.zeros((N_SUPPORT_ROWS, N_SLACK))
+_NEG_SLACK_E[np.arange(N_SUPPORT_ROWS), _ROW_SLACK] = -1.0
+_readonly(_NEG_SLACK_E)
+
+
+@functools.lru_cache(maxsize=64)
+def _support_layout(
+    wheels: tuple[int, ...],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows of the support wheels ``wheels``: (+residual rows (3 nc,) in (wheel, direction)
+    order, their -residual rows (3 nc,), no-separation rows (nc,)); read-only."""
+    w = np.array(wheels, dtype=np.int64)
+    pos = (2 * (N_DIRS * w[:, None] + _DIRS)).reshape(-1)
+    return _readonly(pos), _readonly(pos + 1), _readonly(2 * N_COMPAT_SLACK + w)
 
 
 @functools.lru_cache(maxsize=256)
@@ -212,30 +238,29 @@ def build_support(
     a = np.zeros((N_SUPPORT_ROWS, N_INPUTS))
     b = np.full(N_SUPPORT_ROWS, _INACTIVE_B)
     active = np.zeros(N_SUPPORT_ROWS, dtype=bool)
-    kmat = imap.K.reshape(-1, 3, N_INPUTS)  # (9, 3, 25): velocity of each node
     if any(s != Surface.NONE for s in sigma):
         rows = _rows_for(nodes, imap, sigma, params)  # (3 nc, 27), (3 nc, 4)
         res = rows.A @ imap.K  # contact-point velocity of the least-squares motion
         res[:, N_MEMBERS:] -= rows.B  # minus the rolling velocity r*omega
-        wheels = np.array(rows.wheels, dtype=np.int64)
-        pos = (2 * (N_DIRS * wheels[:, None] + _DIRS)).reshape(-1)  # + rows of (wheel, dir)
+        pos, neg, sep = _support_layout(rows.wheels)  # + / - rows of (wheel, dir), separation
         a[pos] = res
-        a[pos + 1] = -res
-        b[pos] = b[pos + 1] = config.support_tolerance
-        active[pos] = active[pos + 1] = True
-        sep = 2 * N_COMPAT_SLACK + wheels  # no separation: n_w^T v_w(u) <= 0
-        a[sep] = np.einsum("kc,kcu->ku", rows.frames[:, 0], kmat[list(rows.nodes)])
+        a[neg] = -res
+        b[pos] = b[neg] = config.support_tolerance
+        active[pos] = active[neg] = True
+        # no separation: n_w^T v_w(u) <= 0, the normal rows of res (n_w^T K[w]; no rolling
+        # term on the normal row)
+        a[sep] = res[0::N_DIRS]
         b[sep] = 0.0
         active[sep] = True
     for w, s in enumerate(approach):
         if s == Surface.NONE or sigma[w] != Surface.NONE:
             continue
         i = 2 * N_COMPAT_SLACK + w
-        a[i] = surface_normal(s) @ kmat[WHEEL_NODES[w]]
+        a[i] = surface_normal(s) @ imap.K.reshape(-1, 3, N_INPUTS)[WHEEL_NODES[w]]
         b[i] = -config.approach_speed
         active[i] = True
     labels = _support_labels(sigma, approach, float(config.approach_speed))
-    return SupportConstraints(a, b, _ROW_SLACK.copy(), labels, active, sigma, approach)
+    return SupportConstraints(a, b, _ROW_SLACK, labels, active, sigma, approach)
 
 
 @dataclass(frozen=True)
@@ -274,7 +299,8 @@ def load_guard_scale(
     """
     fmax = force_limit if force_limit > 0.0 else config.member_force_limit
     f0, f1 = config.force_guard_start * fmax, config.force_guard_full * fmax
-    return np.clip((f1 - np.abs(np.asarray(forces, dtype=float))) / (f1 - f0), 0.0, 1.0)
+    ramp = (f1 - np.abs(np.asarray(forces, dtype=float))) / (f1 - f0)
+    return np.minimum(np.maximum(ramp, 0.0), 1.0)  # np.clip(ramp, 0, 1) without its overhead
 
 
 def input_box(
@@ -305,16 +331,20 @@ def input_box(
     lmax = params.length_max - config.stroke_margin
     lo = np.empty(N_INPUTS)
     hi = np.empty(N_INPUTS)
-    lo[:N_MEMBERS] = np.clip((lmin - lengths) / dt, -vmax, 0.0)
-    hi[:N_MEMBERS] = np.clip((lmax - lengths) / dt, 0.0, vmax)
+    # np.clip(x, a, b) as np.minimum(np.maximum(x, a), b): the same values, a fraction of the
+    # call overhead (lengths are finite: checked with the state)
+    lo_m = np.minimum(np.maximum((lmin - lengths) / dt, -vmax), 0.0)
+    hi_m = np.minimum(np.maximum((lmax - lengths) / dt, 0.0), vmax)
     if forces is not None:
         f = np.asarray(forces, dtype=float)
-        if f.shape != (N_MEMBERS,) or not np.all(np.isfinite(f)):
+        if f.shape != (N_MEMBERS,) or not np.isfinite(f).all():
             raise ControlError(f"member forces must be a finite (21,) array, got {f.shape}")
         cap = vmax * load_guard_scale(f, force_limit, config)
-        comp, tens = f < 0.0, f > 0.0
-        hi[:N_MEMBERS][comp] = np.minimum(hi[:N_MEMBERS][comp], cap[comp])
-        lo[:N_MEMBERS][tens] = np.maximum(lo[:N_MEMBERS][tens], -cap[tens])
+        # compression (F < 0): the loading direction is extension, tension: shortening
+        hi_m = np.where(f < 0.0, np.minimum(hi_m, cap), hi_m)
+        lo_m = np.where(f > 0.0, np.maximum(lo_m, -cap), lo_m)
+    lo[:N_MEMBERS] = lo_m
+    hi[:N_MEMBERS] = hi_m
     lo[N_MEMBERS:] = -wmax
     hi[N_MEMBERS:] = wmax
     return lo, hi
@@ -387,13 +417,9 @@ def task_velocity_reference(
     rows) and angular_correction_max [rad/s] (body rate rows).  The feed-forward is the velocity
     of the reference along the current knot segment (zero while the sequencer holds).
     """
-    corr = config.task_gain * err
-    corr[POSITION_ROWS] = np.clip(
-        corr[POSITION_ROWS], -config.task_correction_max, config.task_correction_max
-    )
-    corr[ROTATION_ROWS] = np.clip(
-        corr[ROTATION_ROWS], -config.angular_correction_max, config.angular_correction_max
-    )
+    lim = np.full(N_TASK, config.task_correction_max)  # POSITION_ROWS
+    lim[ROTATION_ROWS] = config.angular_correction_max  # the other three rows
+    corr = np.minimum(np.maximum(config.task_gain * err, -lim), lim)  # np.clip, less overhead
     return ydot_ff + corr
 
 
@@ -406,34 +432,38 @@ def build_problem(
     params: TrussParams = DEFAULT_PARAMS,
     forces: FloatArray | None = None,
     force_limit: float = 0.0,
+    measured_outputs: FloatArray | None = None,
 ) -> tuple[QPProblem, InputMap]:
     """Evaluate the model at the measured state and assemble the physical QP of one cycle.
 
     ``forces`` (21,) [N] enable the load guard of the input box (F_max = ``force_limit``, or
-    ``config.member_force_limit`` when <= 0); None leaves it out.
+    ``config.member_force_limit`` when <= 0); None leaves it out.  ``measured_outputs`` (12,)
+    may pass ``task_outputs(nodes, params)`` when the caller has it already (the sequencer
+    evaluated them this cycle); None computes them.
     """
     t0 = time.perf_counter()
     try:
         imap = input_map(nodes, reference.sigma, params)
         support = build_support(nodes, imap, reference.sigma, reference.approach, config, params)
-        err = task_error(nodes, reference.y_ref, reference.nodes_ref, params)
+        err = task_error(nodes, reference.y_ref, reference.nodes_ref, params, measured_outputs)
     except TrussModelError as exc:
         raise ControlError(f"truss model evaluation failed: {exc}") from exc
     ydot_star = task_velocity_reference(err, reference.ydot_ff, config)
+    lengths = np.asarray(lengths, dtype=float)
     lo, hi = input_box(lengths, config, params, forces, force_limit)
     prob = QPProblem(
         dt=config.dt,
         G=imap.G,
         ydot_star=ydot_star,
         Q=np.asarray(config.task_weights),
-        lengths=np.asarray(lengths, dtype=float),
+        lengths=lengths,
         l_ref=reference.l_ref,
         u_prev=np.asarray(u_prev, dtype=float),
         lo=lo,
         hi=hi,
         support=support,
         task_error=err,
-        tracking_error=float(np.max(np.abs(lengths - reference.l_ref))),
+        tracking_error=float(np.abs(lengths - reference.l_ref).max()),
         model_ms=(time.perf_counter() - t0) * 1e3,
     )
     return prob, imap
@@ -527,6 +557,26 @@ _INPUT_NAMES = tuple(f"ldot[{i}]" for i in range(N_MEMBERS)) + tuple(
     f"omega[{w}]" for w in WHEEL_NAMES
 )
 _SLACK_NAMES = tuple(f"xi[{i}]" for i in range(N_SLACK))
+_PG_NAMES = _INPUT_NAMES + _SLACK_NAMES
+_PS_NAMES = tuple(f"phidot[{k}]" for k in range(4)) + _INPUT_NAMES[N_MEMBERS:] + _SLACK_NAMES
+_BOX_ROW_NAMES = tuple(f"member rate {i} in box" for i in range(N_MEMBERS))
+#: read-only constants of the PG/RF formulation: T = I (25, 25) and l = -inf on the support rows
+_EYE_U = _readonly(np.eye(N_INPUTS))
+_NO_LOWER = _readonly(np.full(N_SUPPORT_ROWS, -_INF))
+
+
+@functools.lru_cache(maxsize=8)
+def _diag_from(start: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index of the diagonal entries start..n-1 of an (n, n) matrix."""
+    i = _readonly(np.arange(start, n))
+    return i, i
+
+
+def _slack_block(sup: SupportConstraints) -> FloatArray:
+    """-E (28, 16) of the support rows (the shared constant for the standard layout)."""
+    if sup.slack_of_row is _ROW_SLACK:
+        return _NEG_SLACK_E
+    return -sup.slack_matrix()
 
 
 def jacobi_scale(h: FloatArray) -> FloatArray:
@@ -536,8 +586,8 @@ def jacobi_scale(h: FloatArray) -> FloatArray:
     weighted by rho); without it proxsuite's absolute tolerances are meaningless for the member
     rates and its infeasibility test fires on feasible problems.
     """
-    d = np.diag(h)
-    floor = 1e-12 * max(float(np.max(d)), 1e-300)
+    d = h.diagonal()
+    floor = 1e-12 * max(float(d.max()), 1e-300)
     return 1.0 / np.sqrt(np.maximum(d, floor))
 
 
@@ -561,6 +611,7 @@ class QPController:
         self.config = config
         self.params = params
         self._B = np.zeros((N_MEMBERS, 4))
+        self._set_weights()
         if primitives is not None:
             self.set_primitives(primitives)
         n = self.n_dec + N_SLACK
@@ -586,7 +637,17 @@ class QPController:
         if config.rate_hz != self.config.rate_hz:
             raise ControlError("rate_hz cannot change at run time")
         self.config = config
+        self._set_weights()
         self._configure_solver()
+
+    def _set_weights(self) -> None:
+        """The per-configuration vectors of the cost: smoothing weights S (25,) and S + reg."""
+        cfg = self.config
+        s = np.empty(N_INPUTS)
+        s[:N_MEMBERS] = cfg.smoothing_weight_members
+        s[N_MEMBERS:] = cfg.smoothing_weight_wheels * self.params.wheel_radius**2
+        self._smooth = _readonly(s)
+        self._smooth_diag = _readonly(s + cfg.regularization)
 
     def set_primitives(self, primitives: FloatArray) -> None:
         """Primitives B (21, 4) [m] of the current plan."""
@@ -607,20 +668,19 @@ class QPController:
 
     def _input_cost(self, p: QPProblem) -> tuple[FloatArray, FloatArray]:
         """(H_u (25, 25), g_u (25,)) of the u-part of the cost (factor 2 included)."""
-        cfg = self.config
         gq = p.G.T * p.Q  # (25, 12)
         h = gq @ p.G
         g = -gq @ p.ydot_star
+        diag = h.reshape(-1)[:: N_INPUTS + 1]  # a view of h's diagonal
         wp = self._primitive_weight()
         if wp > 0.0:
-            h[:N_MEMBERS, :N_MEMBERS] += wp * np.eye(N_MEMBERS)
+            diag[:N_MEMBERS] += wp  # + wp I on the member block
             g[:N_MEMBERS] += wp * (p.lengths - p.l_ref) / p.dt
-        s = np.empty(N_INPUTS)
-        s[:N_MEMBERS] = cfg.smoothing_weight_members
-        s[N_MEMBERS:] = cfg.smoothing_weight_wheels * self.params.wheel_radius**2
-        h[np.diag_indices(N_INPUTS)] += s + cfg.regularization
-        g -= s * p.u_prev
-        return 2.0 * h, 2.0 * g
+        diag += self._smooth_diag  # S + regularization
+        g -= self._smooth * p.u_prev
+        h *= 2.0
+        g *= 2.0
+        return h, g
 
     def _primitive_weight(self) -> float:
         return self.config.primitive_weight
@@ -631,18 +691,21 @@ class QPController:
         n = N_INPUTS + N_SLACK
         h = np.zeros((n, n))
         h[:N_INPUTS, :N_INPUTS] = hu
-        h[N_INPUTS:, N_INPUTS:] = 2.0 * self.config.slack_weight * np.eye(N_SLACK)
-        g = np.concatenate([gu, np.zeros(N_SLACK)])
+        h[_diag_from(N_INPUTS, n)] = 2.0 * self.config.slack_weight  # 2 rho I on the slack
+        g = np.zeros(n)
+        g[:N_INPUTS] = gu
         sup = p.support
-        c = np.hstack([sup.A, -sup.slack_matrix()])
-        scale = jacobi_scale(h)
+        c = np.empty((N_SUPPORT_ROWS, n))
+        c[:, :N_INPUTS] = sup.A
+        c[:, N_INPUTS:] = _slack_block(sup)
+        l_box = np.zeros(n)
+        l_box[:N_INPUTS] = p.lo
+        u_box = np.full(n, _INF)
+        u_box[:N_INPUTS] = p.hi
         return QPData(
-            H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c,
-            l=np.full(N_SUPPORT_ROWS, -_INF), u=sup.b.copy(),
-            l_box=np.concatenate([p.lo, np.zeros(N_SLACK)]),
-            u_box=np.concatenate([p.hi, np.full(N_SLACK, _INF)]),
-            T=np.eye(N_INPUTS), slack=slice(N_INPUTS, n), scale=scale,
-            names=_INPUT_NAMES + _SLACK_NAMES, row_names=sup.labels,
+            H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c, l=_NO_LOWER, u=sup.b.copy(),
+            l_box=l_box, u_box=u_box, T=_EYE_U, slack=slice(N_INPUTS, n), scale=jacobi_scale(h),
+            names=_PG_NAMES, row_names=sup.labels,
         )  # fmt: skip
 
     # -- solve ----------------------------------------------------------------------------------
@@ -654,17 +717,26 @@ class QPController:
         """
         t0 = time.perf_counter()
         d = self.formulate(p)
-        for name in ("H", "g", "C", "u", "l_box", "u_box"):
-            a = getattr(d, name)  # H, g, C must be finite; bounds may be infinite, not NaN
-            if not np.isfinite(a).all() if name in ("H", "g", "C") else np.isnan(a).any():
-                raise SolverError(
-                    f"{self.name}-QP: QP data {name} is not finite "
-                    "(model or reference produced NaN/inf); not solved"
-                )
+        # H, g, C must be finite; bounds may be infinite, not NaN
+        if not (
+            np.isfinite(d.H).all()
+            and np.isfinite(d.g).all()
+            and np.isfinite(d.C).all()
+            and not np.isnan(d.u).any()
+            and not np.isnan(d.l_box).any()
+            and not np.isnan(d.u_box).any()
+        ):
+            for name in ("H", "g", "C", "u", "l_box", "u_box"):  # name the first bad one
+                a = getattr(d, name)
+                if not np.isfinite(a).all() if name in ("H", "g", "C") else np.isnan(a).any():
+                    raise SolverError(
+                        f"{self.name}-QP: QP data {name} is not finite "
+                        "(model or reference produced NaN/inf); not solved"
+                    )
         sc = d.scale
-        hs = d.H * sc[:, None] * sc[None, :]
+        hs = d.H * sc[:, None] * sc
         gs = d.g * sc
-        cs = d.C * sc[None, :]
+        cs = d.C * sc
         lbox, ubox = d.l_box / sc, d.u_box / sc
         try:
             if not self._initialized:
@@ -699,21 +771,19 @@ class QPController:
             info = self._qp.results.info
             status = info.status
         x = np.asarray(self._qp.results.x, dtype=float) * sc
-        ok = status in (
-            proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED,
-            proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE,
-        )
-        if not ok or not np.all(np.isfinite(x)):
+        ok = status in _SOLVED
+        if not ok or not np.isfinite(x).all():
             self._initialized = False
             raise SolverError(
                 f"{self.name}-QP: proxsuite returned {status.name} after {info.iter} iterations "
                 f"(primal residual {info.pri_res:.2e}, dual residual {info.dua_res:.2e})"
             )
-        u = d.T @ x[: d.T.shape[1]]
-        u = np.clip(u, p.lo, p.hi)  # exact limits: removes the solver's eps-level violations
+        u = x[:N_INPUTS].copy() if d.T is _EYE_U else d.T @ x[: d.T.shape[1]]
+        # exact limits: removes the solver's eps-level violations (np.clip, less overhead)
+        u = np.minimum(np.maximum(u, p.lo), p.hi)
         xi = np.maximum(x[d.slack], 0.0)
         return QPResult(
-            u=u, xi=xi, slack_norm=float(np.linalg.norm(xi)), status=status.name,
+            u=u, xi=xi, slack_norm=math.sqrt(float(xi @ xi)), status=status.name,
             iterations=int(info.iter), setup_ms=(t1 - t0) * 1e3 + p.model_ms,
             solve_ms=(t2 - t1) * 1e3, objective=d.objective(x), data=d, x=x,
             solve_cpu_ms=(c2 - c1) * 1e3,
@@ -761,11 +831,19 @@ class PSQP(QPController):
         basis = np.zeros((N_MEMBERS, 4))
         basis[:, :rank] = u[:, :rank]
         self._basis = basis
+        self._tmat: FloatArray | None = None
 
     def _t(self) -> FloatArray:
-        t = np.zeros((N_INPUTS, self.n_dec))
-        t[:N_MEMBERS, :4] = getattr(self, "_basis", self._B)
-        t[N_MEMBERS:, 4:] = np.eye(N_WHEELS)
+        """T = blockdiag(U_B, I4) (25, 8), read-only; built once per set of primitives."""
+        t = getattr(self, "_tmat", None)
+        if t is None:
+            t = np.zeros((N_INPUTS, self.n_dec))
+            t[:N_MEMBERS, :4] = getattr(self, "_basis", self._B)
+            t[N_MEMBERS:, 4:] = np.eye(N_WHEELS)
+            self._tmat = t = _readonly(t)
+            # a zero column (rank(B) < 4) leaves its phidot out of the cost: unit curvature
+            unused = np.where(np.any(t[:N_MEMBERS, :4] != 0.0, axis=0), 0.0, 1.0)
+            self._unused = _readonly(unused)
         return t
 
     def formulate(self, p: QPProblem) -> QPData:
@@ -775,24 +853,30 @@ class PSQP(QPController):
         n = nd + N_SLACK
         h = np.zeros((n, n))
         h[:nd, :nd] = t.T @ hu @ t
-        h[nd:, nd:] = 2.0 * self.config.slack_weight * np.eye(N_SLACK)
-        g = np.concatenate([t.T @ gu, np.zeros(N_SLACK)])
+        h[_diag_from(nd, n)] = 2.0 * self.config.slack_weight  # 2 rho I on the slack
+        g = np.zeros(n)
+        g[:nd] = t.T @ gu
         sup = p.support
         c = np.zeros((N_SUPPORT_ROWS + N_MEMBERS, n))
         c[:N_SUPPORT_ROWS, :nd] = sup.A @ t
-        c[:N_SUPPORT_ROWS, nd:] = -sup.slack_matrix()
+        c[:N_SUPPORT_ROWS, nd:] = _slack_block(sup)
         c[N_SUPPORT_ROWS:, :4] = t[:N_MEMBERS, :4]
-        h[np.diag_indices(4)] += np.where(np.any(t[:N_MEMBERS, :4] != 0.0, axis=0), 0.0, 1.0)
-        lo = np.concatenate([np.full(N_SUPPORT_ROWS, -_INF), p.lo[:N_MEMBERS]])
-        hi = np.concatenate([sup.b, p.hi[:N_MEMBERS]])
-        scale = jacobi_scale(h)
-        names = tuple(f"phidot[{k}]" for k in range(4)) + _INPUT_NAMES[N_MEMBERS:] + _SLACK_NAMES
-        rows = sup.labels + tuple(f"member rate {i} in box" for i in range(N_MEMBERS))
+        h[_diag_from(0, 4)] += self._unused
+        lo = np.empty(N_SUPPORT_ROWS + N_MEMBERS)
+        lo[:N_SUPPORT_ROWS] = -_INF
+        lo[N_SUPPORT_ROWS:] = p.lo[:N_MEMBERS]
+        hi = np.empty(N_SUPPORT_ROWS + N_MEMBERS)
+        hi[:N_SUPPORT_ROWS] = sup.b
+        hi[N_SUPPORT_ROWS:] = p.hi[:N_MEMBERS]
+        l_box = np.zeros(n)  # phidot free, omega in its box, xi >= 0
+        l_box[:4] = -_INF
+        l_box[4:nd] = p.lo[N_MEMBERS:]
+        u_box = np.full(n, _INF)
+        u_box[4:nd] = p.hi[N_MEMBERS:]
         return QPData(
             H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c, l=lo, u=hi,
-            l_box=np.concatenate([np.full(4, -_INF), p.lo[N_MEMBERS:], np.zeros(N_SLACK)]),
-            u_box=np.concatenate([np.full(4, _INF), p.hi[N_MEMBERS:], np.full(N_SLACK, _INF)]),
-            T=t, slack=slice(nd, n), scale=scale, names=names, row_names=rows,
+            l_box=l_box, u_box=u_box, T=t, slack=slice(nd, n), scale=jacobi_scale(h),
+            names=_PS_NAMES, row_names=sup.labels + _BOX_ROW_NAMES,
         )  # fmt: skip
 
 

@@ -61,6 +61,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
+from scipy.linalg.lapack import dgesdd
 
 from geotruss_planner.truss.contact import (
     PHASE_SURFACES,
@@ -129,7 +130,7 @@ def rotation_between(nodes_from: FloatArray, nodes_to: FloatArray) -> FloatArray
     b = np.asarray(nodes_to, dtype=float).reshape(N_NODES, 3)[_BODY_IDX]
     a = a - a.sum(axis=0) / 3.0  # centroid (the same sums as mean(axis=0))
     b = b - b.sum(axis=0) / 3.0
-    u, _, vt = np.linalg.svd(a.T @ b)
+    u, vt = _svd3(a.T @ b)
     # det(V U^T) = det(V) det(U) = +-1: a reflection is flipped out of the fit
     rot = (vt.T * _FLIP if _det3(vt) * _det3(u) < 0.0 else vt.T) @ u.T
     v0 = 0.5 * float(rot[2, 1] - rot[1, 2])
@@ -143,6 +144,15 @@ def rotation_between(nodes_from: FloatArray, nodes_to: FloatArray) -> FloatArray
     return v * (math.atan2(s, c) / s)
 
 
+def _svd3(m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(U, V^T) of the SVD of a 3x3 matrix: LAPACK dgesdd (what np.linalg.svd calls) without
+    numpy's wrapper overhead; np.linalg.svd when LAPACK reports a failure."""
+    u, _, vt, info = dgesdd(m)
+    if info != 0:
+        u, _, vt = np.linalg.svd(m)
+    return u, vt
+
+
 def _det3(m: FloatArray) -> float:
     """Determinant of a 3x3 matrix (cofactor expansion)."""
     (a, b, c), (d, e, f), (g, h, i) = m.tolist()
@@ -154,10 +164,15 @@ def task_error(
     y_ref: FloatArray,
     nodes_ref: FloatArray,
     params: TrussParams = DEFAULT_PARAMS,
+    measured: FloatArray | None = None,
 ) -> FloatArray:
     """Reference minus measured task outputs (12,): position/span rows [m], rows 3-5 the rotation
-    vector from the measured to the reference body orientation [rad]."""
-    e = np.asarray(y_ref, dtype=float) - task_outputs(nodes, params)
+    vector from the measured to the reference body orientation [rad].
+
+    ``measured`` may pass ``task_outputs(nodes, params)`` when the caller has it (else computed).
+    """
+    y = task_outputs(nodes, params) if measured is None else measured
+    e = np.asarray(y_ref, dtype=float) - y
     e[ROTATION_ROWS] = rotation_between(nodes, nodes_ref)
     return e
 
@@ -332,6 +347,7 @@ class _Knot:
 
 
 NONE4: tuple[Surface, ...] = (Surface.NONE,) * N_WHEELS
+_CONTACT_SURFACES = {int(s): s for s in (Surface.GROUND, Surface.WALL, Surface.TOP)}
 
 
 class Sequencer:
@@ -386,6 +402,9 @@ class Sequencer:
         self._contact = list(NONE4)
         self._candidate = list(NONE4)
         self._count = [0] * N_WHEELS
+        #: (tau, y_ref) of the last reference on the current segment: the next cycle's lag
+        #: check is at that tau (tau advances after the check), so its outputs are reused
+        self._y_at: tuple[float, FloatArray] | None = None
 
     # -- public -----------------------------------------------------------------------------------
 
@@ -405,8 +424,14 @@ class Sequencer:
     def set_config(self, config: ControllerConfig) -> None:
         self.config = config
 
-    def update(self, state: TrussStateSample) -> Reference:
-        """Advance one control period with the measured state and return the reference."""
+    def update(
+        self, state: TrussStateSample, measured_outputs: FloatArray | None = None
+    ) -> Reference:
+        """Advance one control period with the measured state and return the reference.
+
+        ``measured_outputs`` may pass ``task_outputs(state.nodes, params)`` (12,) when the
+        caller has it (the control loop shares it with the QP); None computes it here.
+        """
         nodes = np.asarray(state.nodes, dtype=float)
         lengths = np.asarray(state.lengths, dtype=float)
         if nodes.shape != (N_NODES, 3) or lengths.shape != (N_MEMBERS,):
@@ -447,18 +472,12 @@ class Sequencer:
         mode = SequencerMode.TRACKING
         note = ""
         approach = list(NONE4)
+        y = task_outputs(nodes, self.params) if measured_outputs is None else measured_outputs
         if self._tau < 1.0:
             l_ref, p_ref = self._interp(self._tau)
-            lag_l = float(np.max(np.abs(lengths - l_ref)))
-            lag_y = float(
-                np.max(
-                    np.abs(
-                        task_error(nodes, task_outputs(p_ref, self.params), p_ref, self.params)[
-                            ARRIVAL_ROWS
-                        ]
-                    )
-                )
-            )
+            lag_l = float(np.abs(lengths - l_ref).max())
+            # task position lag: the ARRIVAL_ROWS of task_error (no rotation rows among them)
+            lag_y = float(np.abs((self._outputs_at(self._tau, p_ref) - y)[ARRIVAL_ROWS]).max())
             if lost:
                 mode = SequencerMode.HOLDING
                 note = "holding: support lost: " + self._describe(lost, kn.surfaces, meas)
@@ -473,8 +492,8 @@ class Sequencer:
                 self._tau = min(1.0, self._tau + cfg.dt / self._T)
                 advancing = True
         else:
-            err_l = float(np.max(np.abs(lengths - kn.lengths)))
-            e = task_error(nodes, kn.y, kn.nodes, self.params)
+            err_l = float(np.abs(lengths - kn.lengths).max())
+            e = task_error(nodes, kn.y, kn.nodes, self.params, y)
             err_y = float(np.max(np.abs(e[ARRIVAL_ROWS])))
             err_r = float(np.linalg.norm(e[ROTATION_ROWS][:2]))  # roll and pitch
             err_yaw = abs(float(e[ROTATION_ROWS][2]))
@@ -558,15 +577,14 @@ class Sequencer:
 
     @staticmethod
     def _raw_contacts(state: TrussStateSample) -> list[Surface]:
-        out = []
         surf = np.asarray(state.wheel_surface).reshape(-1)
         cont = np.asarray(state.wheel_contact).reshape(-1)
         if surf.shape != (N_WHEELS,) or cont.shape != (N_WHEELS,):
             raise StateError("wheel_surface and wheel_contact must have 4 entries")
-        for w in range(N_WHEELS):
-            v = int(surf[w])
-            out.append(Surface(v) if (bool(cont[w]) and v in (1, 2, 3)) else Surface.NONE)
-        return out
+        return [
+            _CONTACT_SURFACES.get(int(v), Surface.NONE) if c else Surface.NONE
+            for v, c in zip(surf.tolist(), cont.tolist(), strict=True)
+        ]
 
     def _debounce(self, raw: list[Surface]) -> None:
         n = self.config.contact_debounce_cycles
@@ -595,6 +613,7 @@ class Sequencer:
         self._p_s = np.asarray(p_s, dtype=float).reshape(N_NODES, 3).copy()
         self._y_s = task_outputs(self._p_s, self.params)
         self._surf_s = tuple(surf_s)
+        self._y_at = None
         self._rot_sk = rotation_between(self._p_s, kn.nodes)
         dl = float(np.max(np.abs(kn.lengths - self._l_s)))
         dy = float(np.max(np.abs((kn.y - self._y_s)[POSITION_ROWS])))
@@ -605,6 +624,15 @@ class Sequencer:
             dth / cfg.reference_angular_speed,
             cfg.dt,
         )
+
+    def _outputs_at(self, tau: float, p_ref: FloatArray) -> FloatArray:
+        """task_outputs(p_ref) (12,) of the reference configuration ``p_ref`` = _interp(tau)[1]
+        on the current segment (the last reference's when at the same tau)."""
+        if self._y_at is not None and self._y_at[0] == tau:
+            return self._y_at[1]
+        y = task_outputs(p_ref, self.params)
+        self._y_at = (tau, y)
+        return y
 
     def _interp(self, tau: float) -> tuple[FloatArray, FloatArray]:
         kn = self.knots[self._k]
@@ -650,10 +678,11 @@ class Sequencer:
             ff = (kn.y - self._y_s) / self._T
             ff[ROTATION_ROWS] = self._rot_sk / self._T
         finished = mode == SequencerMode.FINISHED
+        y_ref = self._outputs_at(tau, p_ref)
         return Reference(
             l_ref=l_ref,
             nodes_ref=p_ref,
-            y_ref=task_outputs(p_ref, self.params),
+            y_ref=y_ref.copy(),
             ydot_ff=ff,
             sigma=self._sigma(tuple(self._contact)),
             approach=approach,

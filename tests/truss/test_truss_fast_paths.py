@@ -264,3 +264,55 @@ def test_surfaces_may_be_plain_ints(configs: list[np.ndarray]) -> None:
         b = tasks.input_map(p, surfaces)
         assert np.array_equal(a.K, b.K) and np.array_equal(a.G, b.G)
         assert all(isinstance(s, Surface) for s in a.contacts.surfaces)
+
+
+def _pinv_fit(r: np.ndarray) -> np.ndarray:
+    """The rigid-fit blocks (3, node, 3) from the pseudo-inverse of the stacked -[r_n]x (the
+    formulation task_jacobian used before the closed form)."""
+
+    def skew(v: np.ndarray) -> np.ndarray:
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+    sp = np.linalg.pinv(np.vstack([-skew(v) for v in r]))
+    out = np.zeros((3, 3, 3))
+    for a in range(3):
+        for b in range(3):
+            out[:, b, :] += ((1.0 if a == b else 0.0) - 1.0 / 3.0) * sp[:, 3 * a : 3 * a + 3]
+    return out
+
+
+def test_rigid_fit_closed_form_matches_pinv() -> None:
+    """inertia_inverse (adjugate of the triangle's inertia) against the pseudo-inverse of the
+    stacked cross-product matrices, on random triangles from regular to thin (down to the
+    det / tr^3 = 1e-4 switch), and the pinv fallback on (near) collinear ones."""
+    rng = np.random.default_rng(7)
+    for k in range(300):
+        pts = rng.normal(scale=0.3, size=(3, 3))
+        if k % 3 == 1:  # thin: the third point near the line through the first two
+            pts[2] = pts[0] + rng.uniform(0.2, 0.8) * (pts[1] - pts[0])
+            pts[2] += rng.normal(scale=10.0 ** rng.uniform(-2.5, -1.0), size=3)
+        r = pts - pts.sum(axis=0) / 3.0
+        jinv = tasks.inertia_inverse(r)
+        ref = _pinv_fit(r)
+        if jinv is None:
+            continue
+        fit = np.einsum("ij,bjk->ibk", jinv, (r @ tasks._SKEW.T).reshape(3, 3, 3))
+        scale = float(np.max(np.abs(ref)))
+        np.testing.assert_allclose(fit, ref, rtol=0, atol=1e-12 * max(scale, 1.0))
+        jmat = np.trace(r.T @ r) * np.eye(3) - r.T @ r
+        np.testing.assert_allclose(jinv @ jmat, np.eye(3), rtol=0, atol=1e-12)
+    collinear = np.array([[0.0, 0.0, 0.0], [0.5, 0.1, 0.0], [1.0, 0.2, 0.0]])
+    r = collinear - collinear.mean(axis=0)
+    assert tasks.inertia_inverse(r) is None
+    assert tasks.inertia_inverse(np.full((3, 3), np.nan)) is None
+
+
+def test_task_jacobian_pinv_fallback_for_a_degenerate_triangle() -> None:
+    """A (near) collinear middle triangle takes the pseudo-inverse path: J_y as the reference."""
+    p = nominal_nodes().copy()
+    p[MB] = 0.5 * (p[ML] + p[MR]) + np.array([0.0, 0.0, 1e-4])
+    tri = p[[ML, MR, MB]]
+    assert tasks.inertia_inverse(tri - tri.mean(axis=0)) is None
+    ref = ref_task_jacobian(p)  # entries up to ~1e4: 1e-12 relative to the largest
+    atol = TOL * float(np.max(np.abs(ref)))
+    np.testing.assert_allclose(tasks.task_jacobian(p), ref, rtol=0, atol=atol)

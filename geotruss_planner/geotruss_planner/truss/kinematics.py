@@ -33,7 +33,7 @@ def as_nodes(q: FloatArray) -> FloatArray:
             f"node positions must have 27 values (9 nodes x 3), got shape {a.shape}"
         )
     a = a.reshape(N_NODES, 3)
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise TrussModelError("node positions contain NaN or infinite values")
     return a
 
@@ -76,13 +76,16 @@ def closure_residual(q: FloatArray, lengths: FloatArray) -> FloatArray:
 
 
 _ROWS = np.arange(N_MEMBERS)
+#: flat positions in a (21, 27) matrix of member e's block at its node i and at its node j (21, 3)
+_FLAT_I = _ROWS[:, None] * N_COORDS + 3 * _I[:, None] + np.arange(3)
+_FLAT_J = _ROWS[:, None] * N_COORDS + 3 * _J[:, None] + np.arange(3)
 
 
 def _incidence(d: FloatArray) -> FloatArray:
     """(21, 27) with row e = d_e^T at node i and -d_e^T at node j of member e = (i, j)."""
-    jac = np.zeros((N_MEMBERS, N_NODES, 3))
-    jac[_ROWS, _I] = d
-    jac[_ROWS, _J] = -d
+    jac = np.zeros(N_MEMBERS * N_COORDS)
+    jac[_FLAT_I] = d
+    jac[_FLAT_J] = -d
     return jac.reshape(N_MEMBERS, N_COORDS)
 
 
@@ -94,8 +97,8 @@ def closure_jacobian(q: FloatArray) -> FloatArray:
 def rigidity_matrix(q: FloatArray) -> FloatArray:
     """Normalized rigidity matrix R(q), shape (21, 27), with ldot = R qdot (eq. rigidity) [-]."""
     d = member_vectors(q)
-    n = np.linalg.norm(d, axis=1)
-    if np.any(n < 1e-9):
+    n = np.sqrt(np.add.reduce(d * d, axis=1))  # np.linalg.norm(d, axis=1), same sums
+    if (n < 1e-9).any():
         raise TrussModelError("two connected nodes coincide: rigidity matrix undefined")
     return _incidence(d / n[:, None])  # row e: the unit member direction at i, minus it at j
 

@@ -13,6 +13,7 @@ the Jacobian of a local chart; everything else is the Jacobian of a position fun
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from enum import Enum
 
@@ -104,6 +105,20 @@ _TRI = np.array([ML, MR, MB], dtype=np.int64)  # the middle triangle (body frame
 _TRI_COEF = np.eye(3) - 1.0 / 3.0
 _SPAN_I = np.array([FL, RL], dtype=np.int64)
 _SPAN_J = np.array([FR, RR], dtype=np.int64)
+_SPAN_ROWS = np.array([[10], [11]], dtype=np.int64)
+#: columns of J_y (27 = node-major q) of the middle triangle's nodes (9,) and of the span nodes
+_TRI_COLS = (3 * _TRI[:, None] + np.arange(3)).reshape(-1)
+_SPAN_I_COLS = 3 * _SPAN_I[:, None] + np.arange(3)  # (2, 3)
+_SPAN_J_COLS = 3 * _SPAN_J[:, None] + np.arange(3)
+#: vec([r]x) = _SKEW @ r, [r]x (3, 3) the cross-product matrix (row-major), [r]x v = r x v
+_SKEW = np.zeros((9, 3))
+_SKEW[[1, 2, 3, 5, 6, 7], [2, 1, 2, 0, 1, 0]] = [-1.0, 1.0, 1.0, -1.0, -1.0, 1.0]
+_SKEW.setflags(write=False)
+#: Smallest det(J) / tr(J)^3 of the middle triangle's inertia J for which the rigid fit uses
+#: J's adjugate: at most 1/32 (equilateral), 0.029 for the nominal triangle; at 1e-4, J's
+#: condition number is below ~1e3, so the adjugate loses < 1e-13 (relative) against the
+#: pseudo-inverse of S.  A thinner (near collinear) triangle takes the pseudo-inverse.
+_FIT_DET_MIN = 1e-4
 
 
 @functools.lru_cache(maxsize=16)
@@ -132,22 +147,47 @@ def task_outputs(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatAr
     """Position part of y (12,): orientation entries are 0 (they exist as rates only)."""
     p = as_nodes(q)
     m, total = _mass_data(params)
-    y = np.zeros(N_TASK)
-    y[0:3] = m @ p / total
-    y[6], y[7] = 0.5 * (p[FL, 0] + p[FR, 0]), 0.5 * (p[FL, 2] + p[FR, 2])
-    y[8], y[9] = 0.5 * (p[RL, 0] + p[RR, 0]), 0.5 * (p[RL, 2] + p[RR, 2])
-    d = p[_SPAN_I] - p[_SPAN_J]
-    y[10:12] = np.sqrt(np.einsum("ij,ij->i", d, d))
-    return y
+    cx, cy, cz = (m @ p / total).tolist()
+    # the rest from a few scalars (Python floats: less overhead than array ops on 2-vectors);
+    # the spans' squared norms summed as einsum sums three terms, (x^2 + z^2) + y^2
+    pts = p.tolist()
+    fl, fr, rl, rr = pts[FL], pts[FR], pts[RL], pts[RR]
+    fx, fy, fz = fl[0] - fr[0], fl[1] - fr[1], fl[2] - fr[2]
+    rx, ry, rz = rl[0] - rr[0], rl[1] - rr[1], rl[2] - rr[2]
+    return np.array([
+        cx, cy, cz, 0.0, 0.0, 0.0,
+        0.5 * (fl[0] + fr[0]), 0.5 * (fl[2] + fr[2]), 0.5 * (rl[0] + rr[0]), 0.5 * (rl[2] + rr[2]),
+        math.sqrt((fx * fx + fz * fz) + fy * fy), math.sqrt((rx * rx + rz * rz) + ry * ry),
+    ])  # fmt: skip
 
 
-def task_jacobian(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
-    """J_y(q), shape (12, 27): ydot = J_y qdot."""
-    p = as_nodes(q)
-    jac = _task_jacobian_template(params).copy()
-    # angular velocity of the middle triangle: least-squares rigid fit of its node velocities,
-    # v_n - v_c = -[r_n]x w for the three nodes n, stacked into s (9, 3)
-    r = p[_TRI] - p[_TRI].mean(axis=0)  # (3, 3): r_n
+def inertia_inverse(r: FloatArray) -> FloatArray | None:
+    """J^-1 (3, 3) of J = sum_n (|r_n|^2 I - r_n r_n^T), the unit-mass inertia of points r (k, 3)
+    [m] about their centroid (r centred), by the adjugate; None when J is badly conditioned
+    (det J <= 1e-4 tr(J)^3: the points are close to collinear).
+
+    J = S^T S for S the stacked -[r_n]x, so the least-squares rigid fit of point velocities v_n,
+    v_n - v_c = -[r_n]x w, is w = S^+ (v - v_c) = J^-1 sum_n [r_n]x v_n (sum_n r_n = 0).
+    """
+    (p00, p01, p02), (_, p11, p12), (_, _, p22) = (r.T @ r).tolist()
+    j00, j11, j22 = p11 + p22, p00 + p22, p00 + p11
+    j01, j02, j12 = -p01, -p02, -p12
+    c00 = j11 * j22 - j12 * j12
+    c01 = j02 * j12 - j01 * j22
+    c02 = j01 * j12 - j02 * j11
+    c11 = j00 * j22 - j02 * j02
+    c12 = j01 * j02 - j00 * j12
+    c22 = j00 * j11 - j01 * j01
+    det = j00 * c00 + j01 * c01 + j02 * c02
+    tr = j00 + j11 + j22
+    if not det > _FIT_DET_MIN * tr * tr * tr:  # also catches NaN
+        return None
+    return np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) / det
+
+
+def _rigid_fit_pinv(r: FloatArray) -> FloatArray:
+    """The fit blocks (3, 3 nodes, 3) of the angular velocity from the pseudo-inverse of the
+    stacked -[r_n]x (9, 3); used for a (near) collinear middle triangle."""
     s = np.zeros((3, 3, 3))
     s[:, 0, 1], s[:, 0, 2] = r[:, 2], -r[:, 1]
     s[:, 1, 0], s[:, 1, 2] = -r[:, 2], r[:, 0]
@@ -155,16 +195,36 @@ def task_jacobian(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatA
     sp = np.linalg.pinv(s.reshape(9, 3)).reshape(3, 3, 3)  # (3, a, 3): block of node a
     c = _TRI_COEF
     # node b's block: sum over a of (delta_ab - 1/3) * block_a, summed in the order a = 0, 1, 2
-    jac[3:6, _TRI, :] = (
+    return (
         c[0][None, :, None] * sp[:, 0:1, :]
         + c[1][None, :, None] * sp[:, 1:2, :]
         + c[2][None, :, None] * sp[:, 2:3, :]
     )
+
+
+def task_jacobian(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
+    """J_y(q), shape (12, 27): ydot = J_y qdot."""
+    return _task_jacobian(as_nodes(q), params)
+
+
+def _task_jacobian(p: FloatArray, params: TrussParams) -> FloatArray:
+    """:func:`task_jacobian` of checked node positions ``p`` (9, 3)."""
+    jac = _task_jacobian_template(params).reshape(N_TASK, N_COORDS).copy()
+    # angular velocity of the middle triangle: least-squares rigid fit of its node velocities,
+    # w = J^-1 sum_n [r_n]x v_n (see inertia_inverse): node n's block J^-1 [r_n]x
+    tri = p[_TRI]
+    r = tri - tri.sum(axis=0) / 3.0  # (3, 3): r_n (the same sums as mean(axis=0))
+    jinv = inertia_inverse(r)
+    if jinv is None:
+        fit = _rigid_fit_pinv(r)  # (3, node, 3)
+    else:
+        fit = (jinv @ (r @ _SKEW.T).reshape(3, 3, 3)).transpose(1, 0, 2)
+    jac[3:6, _TRI_COLS] = fit.reshape(3, 9)
     d = p[_SPAN_I] - p[_SPAN_J]  # (2, 3): FL - FR, RL - RR
     u = d / np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
-    jac[[10, 11], _SPAN_I, :] = u
-    jac[[10, 11], _SPAN_J, :] = -u
-    return jac.reshape(N_TASK, N_COORDS)
+    jac[_SPAN_ROWS, _SPAN_I_COLS] = u
+    jac[_SPAN_ROWS, _SPAN_J_COLS] = -u
+    return jac
 
 
 @dataclass(frozen=True)
@@ -190,8 +250,9 @@ class ContactRows:
 
 
 _NORMALS = {s: surface_normal(s) for s in (Surface.GROUND, Surface.WALL, Surface.TOP)}
-_AXLE_I = np.array([MEMBERS[WHEEL_AXLE_MEMBER[w]][0] for w in range(N_WHEELS)], dtype=np.int64)
-_AXLE_J = np.array([MEMBERS[WHEEL_AXLE_MEMBER[w]][1] for w in range(N_WHEELS)], dtype=np.int64)
+_NORMAL_XYZ = {s: tuple(n.tolist()) for s, n in _NORMALS.items()}
+_AXLE_I = tuple(int(MEMBERS[WHEEL_AXLE_MEMBER[w]][0]) for w in range(N_WHEELS))
+_AXLE_J = tuple(int(MEMBERS[WHEEL_AXLE_MEMBER[w]][1]) for w in range(N_WHEELS))
 _WHEEL_NODE = np.array(WHEEL_NODES, dtype=np.int64)
 
 
@@ -203,40 +264,68 @@ def contact_rows(
     l = n x t, the axle along the wheel's bottom member pointing left."""
     if len(surfaces) != N_WHEELS:
         raise TrussModelError(f"need one surface per wheel (4), got {len(surfaces)}")
-    p = as_nodes(q)
+    return _contact_rows(as_nodes(q), surfaces, params)
+
+
+def _contact_rows(p: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams) -> ContactRows:
+    """:func:`contact_rows` of checked node positions ``p`` (9, 3) and four surfaces.
+
+    The frames are a few scalars per wheel: computed with Python floats, then written into the
+    rows at once.  The operations are those of the vectorised formulation, in its order (the
+    squared norms summed as numpy's einsum sums three terms: (x^2 + z^2) + y^2), so the frames
+    are bitwise the same.
+    """
     wheels = tuple(w for w, s in enumerate(surfaces) if s != Surface.NONE)
     surf = tuple(Surface(surfaces[w]) if surfaces[w] in _NORMALS else surfaces[w] for w in wheels)
+    normals = [_NORMAL_XYZ[s] if s in _NORMAL_XYZ else surface_normal(s).tolist() for s in surf]
     nc = len(wheels)
-    frames = np.empty((nc, 3, 3))
+    pts = p.tolist()
+    out = []
+    for w, (nx, ny, nz) in zip(wheels, normals, strict=True):
+        pi, pj = pts[_AXLE_I[w]], pts[_AXLE_J[w]]  # FL - FR or RL - RR: points left
+        ax, ay, az = pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]
+        na = math.sqrt((ax * ax + az * az) + ay * ay)
+        ax, ay, az = ax / na, ay / na, az / na
+        tx, ty, tz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx  # t = a x n
+        nt = math.sqrt((tx * tx + tz * tz) + ty * ty)
+        if nt < 1e-6:
+            raise TrussModelError(f"wheel {w} axle is normal to its contact surface: cannot roll")
+        tx, ty, tz = tx / nt, ty / nt, tz / nt
+        lat = (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx)  # l = n x t
+        out.append(((nx, ny, nz), (tx, ty, tz), lat))
+    frames = np.array(out, dtype=float).reshape(nc, 3, 3)
+    amat, bmat = _rolling_rows(frames, wheels, params.wheel_radius)
+    return ContactRows(wheels, surf, frames, amat, bmat)
+
+
+@functools.lru_cache(maxsize=64)
+def _rolling_layout(wheels: tuple[int, ...]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Flat positions of the frame entries in A (3 nc, 27) (nc, 3, 3) and of the rolling
+    entries in B (3 nc, 4) (nc,) of contacts at ``wheels`` (read-only)."""
+    k = np.arange(len(wheels), dtype=np.int64)
+    node = _WHEEL_NODE[np.array(wheels, dtype=np.int64)]
+    # A[3k + d, 3 node_k + c] = frames[k, d, c]
+    a = (3 * k[:, None, None] + np.arange(3)[None, :, None]) * N_COORDS + (
+        3 * node[:, None, None] + np.arange(3)[None, None, :]
+    )
+    b = (3 * k + 1) * N_WHEELS + np.array(wheels, dtype=np.int64)  # B[3k + 1, w_k] = r
+    a.setflags(write=False)
+    b.setflags(write=False)
+    return a, b
+
+
+def _rolling_rows(
+    frames: FloatArray, wheels: tuple[int, ...], radius: float
+) -> tuple[FloatArray, FloatArray]:
+    """(A (3 nc, 27), B (3 nc, 4)) of the contact frames (nc, 3, 3) at ``wheels``."""
+    nc = len(wheels)
+    amat = np.zeros(3 * nc * N_COORDS)
+    bmat = np.zeros(3 * nc * N_WHEELS)
     if nc:
-        idx = np.array(wheels, dtype=np.int64)
-        n = np.array([_NORMALS[s] if s in _NORMALS else surface_normal(s) for s in surf])
-        a = p[_AXLE_I[idx]] - p[_AXLE_J[idx]]  # FL - FR or RL - RR: points left
-        a = a / np.sqrt(np.einsum("ij,ij->i", a, a))[:, None]
-        t = np.empty((nc, 3))  # t = a x n
-        t[:, 0] = a[:, 1] * n[:, 2] - a[:, 2] * n[:, 1]
-        t[:, 1] = a[:, 2] * n[:, 0] - a[:, 0] * n[:, 2]
-        t[:, 2] = a[:, 0] * n[:, 1] - a[:, 1] * n[:, 0]
-        nt = np.sqrt(np.einsum("ij,ij->i", t, t))
-        bad = np.flatnonzero(nt < 1e-6)
-        if bad.size:
-            raise TrussModelError(
-                f"wheel {wheels[int(bad[0])]} axle is normal to its contact surface: cannot roll"
-            )
-        t /= nt[:, None]
-        frames[:, 0] = n
-        frames[:, 1] = t
-        frames[:, 2, 0] = n[:, 1] * t[:, 2] - n[:, 2] * t[:, 1]  # l = n x t
-        frames[:, 2, 1] = n[:, 2] * t[:, 0] - n[:, 0] * t[:, 2]
-        frames[:, 2, 2] = n[:, 0] * t[:, 1] - n[:, 1] * t[:, 0]
-    amat = np.zeros((nc, 3, N_NODES, 3))
-    bmat = np.zeros((nc, 3, N_WHEELS))
-    if nc:
-        k = np.arange(nc)
-        amat[k, :, _WHEEL_NODE[idx], :] = frames
-        bmat[k, 1, idx] = params.wheel_radius
-    return ContactRows(wheels, surf, frames, amat.reshape(3 * nc, N_COORDS),
-                       bmat.reshape(3 * nc, N_WHEELS))  # fmt: skip
+        ia, ib = _rolling_layout(wheels)
+        amat[ia] = frames
+        bmat[ib] = radius
+    return amat.reshape(3 * nc, N_COORDS), bmat.reshape(3 * nc, N_WHEELS)
 
 
 @dataclass(frozen=True)
@@ -259,18 +348,21 @@ class InputMap:
 
 def _system(
     q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams
-) -> tuple[FloatArray, ContactRows]:
-    """M = [R; A] (21 + 3 nc, 27) and the contact rows."""
-    rmat = rigidity_matrix(q)
-    rows = contact_rows(q, surfaces, params)
-    return np.vstack([rmat, rows.A]), rows
+) -> tuple[FloatArray, ContactRows, FloatArray]:
+    """M = [R; A] (21 + 3 nc, 27), the contact rows and the checked node positions (9, 3)."""
+    if len(surfaces) != N_WHEELS:
+        raise TrussModelError(f"need one surface per wheel (4), got {len(surfaces)}")
+    p = as_nodes(q)
+    rmat = rigidity_matrix(p)
+    rows = _contact_rows(p, surfaces, params)
+    return np.vstack([rmat, rows.A]), rows, p
 
 
 def constraint_system(
     q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams = DEFAULT_PARAMS
 ) -> tuple[FloatArray, FloatArray]:
     """M qdot = E u: truss rows R qdot = ldot and rolling rows A qdot = B omega.  (M, E)."""
-    m, rows = _system(q, surfaces, params)
+    m, rows, _ = _system(q, surfaces, params)
     e = np.zeros((m.shape[0], N_INPUTS))
     e[:N_MEMBERS, :N_MEMBERS] = np.eye(N_MEMBERS)
     e[N_MEMBERS:, N_MEMBERS:] = rows.B
@@ -314,6 +406,16 @@ def _pinv_and_left_null(m: FloatArray) -> tuple[FloatArray, FloatArray, int]:
     return mp, u_[:, rank:], rank
 
 
+@functools.lru_cache(maxsize=64)
+def _wheel_columns(wheels: tuple[int, ...]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(rolling row of each contact in M, its wheel's column in u) (nc,) each (read-only)."""
+    roll = N_MEMBERS + 3 * np.arange(len(wheels), dtype=np.int64) + 1
+    widx = N_MEMBERS + np.array(wheels, dtype=np.int64)
+    roll.setflags(write=False)
+    widx.setflags(write=False)
+    return roll, widx
+
+
 def input_map(
     q: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams = DEFAULT_PARAMS
 ) -> InputMap:
@@ -325,10 +427,9 @@ def input_map(
     its rolling row), so M^+ E and U_0^T E are read off column by column instead of multiplied
     out.
     """
-    m, rows = _system(q, surfaces, params)
+    m, rows, p = _system(q, surfaces, params)
     mp, null, rank = _pinv_and_left_null(m)  # (27, 21 + 3 nc), (21 + 3 nc, 21 + 3 nc - rank)
-    roll = N_MEMBERS + 3 * np.arange(len(rows.wheels)) + 1  # rolling row of each contact
-    widx = N_MEMBERS + np.array(rows.wheels, dtype=np.int64)
+    roll, widx = _wheel_columns(rows.wheels)
     r = params.wheel_radius
     k = np.zeros((N_COORDS, N_INPUTS))
     k[:, :N_MEMBERS] = mp[:, :N_MEMBERS]
@@ -336,7 +437,7 @@ def input_map(
     comp = np.zeros((null.shape[1], N_INPUTS))  # compatibility conditions
     comp[:, :N_MEMBERS] = null[:N_MEMBERS].T
     comp[:, widx] = null[roll].T * r
-    return InputMap(K=k, G=task_jacobian(q, params) @ k, C=comp, rank=rank, contacts=rows)
+    return InputMap(K=k, G=_task_jacobian(p, params) @ k, C=comp, rank=rank, contacts=rows)
 
 
 class InputMode(Enum):
