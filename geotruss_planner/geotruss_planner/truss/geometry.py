@@ -25,7 +25,15 @@ quantity in the closure equation.  The table's 0.342 m is the actuator's own ret
 each spherical-joint hub adds :data:`HUB_OFFSET` = 61.9 mm per end.  That offset is chosen so
 that the all-retracted truss (regular octahedra, side 0.342 + 2*0.0619 = 0.4658 m) standing on
 its wheels is exactly the table's retracted height: r + sqrt(3)/2 * 0.4658 = 0.496 m.
-Stroke = 0.342 * (1.46 - 1) = 0.1573 m, so pin-to-pin lengths lie in [0.4658, 0.6231] m.
+
+The table's extension ratio 1.46 is read as the *member's* ratio, pin to pin: l_max = 1.46 *
+l_min = 0.6801 m, a stroke of 0.2143 m (the actuator body alone then extends 0.342 -> 0.556 m).
+Reasons: the extension ratio of a VGT member is the ratio of its joint-to-joint lengths, the
+number that sets the truss's workspace; and the prototype climbs 0.195 m (2.11 wheel radii,
+Section 4.5), which the other reading cannot reproduce.  Session 4 measured both: with the
+ratio applied to the actuator body alone (l_max = 0.342 * 1.46 + 2 * 0.0619 = 0.6231 m, a
+pin-to-pin ratio of only 1.34) no rear recovery above 0.114 m exists in our gait, because the
+middle bottom node MB is boxed in by its six members (docs/RESULTS.md, "Feasible range").
 
 Wheels
 ------
@@ -39,8 +47,10 @@ Nominal morphology
 A regular double octahedron puts the middle bottom node a third of a triangle height *below*
 the wheel axles, i.e. underground.  The nominal morphology is therefore irregular: the middle
 triangle is raised so that MB sits 40 mm above the axle line, and every member keeps at least
-23 mm of stroke on each side (see :func:`nominal_nodes`).  Numbers were picked by minimising
-the spread of lengths about mid-stroke subject to MB clearance, then rounded to 5 mm.
+23 mm from its retracted end (and 90 mm from its extended end; see :func:`nominal_nodes`).
+Numbers were picked (for the shorter stroke of the actuator-ratio reading above) by minimising
+the spread of lengths about mid-stroke subject to MB clearance, then rounded to 5 mm; the longer
+stroke leaves them in range and they were kept.
 
 Masses
 ------
@@ -116,7 +126,7 @@ class TrussParams:
     """
 
     actuator_retracted: float = ACTUATOR_RETRACTED  # m
-    extension_ratio: float = EXTENSION_RATIO  # -
+    extension_ratio: float = EXTENSION_RATIO  # -, member, pin to pin
     hub_offset: float = HUB_OFFSET  # m, per member end
     wheel_radius: float = WHEEL_RADIUS  # m
     member_rate_max: float = 0.0065  # m/s, rated-load speed
@@ -147,12 +157,13 @@ class TrussParams:
 
     @property
     def length_max(self) -> float:
-        """Pin-to-pin length with the actuator fully extended [m]."""
-        return self.actuator_retracted * self.extension_ratio + 2.0 * self.hub_offset
+        """Pin-to-pin length with the actuator fully extended [m]: extension_ratio * length_min
+        (the member's ratio, joint to joint; see the module docstring)."""
+        return self.extension_ratio * self.length_min
 
     @property
     def stroke(self) -> float:
-        """Actuator stroke [m]."""
+        """Member (and actuator) stroke [m]."""
         return self.length_max - self.length_min
 
     @property

@@ -8,7 +8,9 @@ and down onto the top, clear of the edge; the other three wheels support the tru
 quasi-statically (the NLP carries the equilibrium, so the centre of mass stays over them).
 
 Sequence:
-  start  nominal morphology, front wheel rims ``START_GAP`` from the wall, all on the ground.
+  start  the approach stance: the nominal morphology with the rear cell offset sideways by
+         ``REAR_OFFSET`` (the middle triangle by half of it), front wheel rims ``START_GAP``
+         from the wall, all on the ground.
   P1     front-right seating: FR lifted over the edge and set on the top.
   P2     front-left seating: FL likewise; now both front wheels are on the top.
   P3     edge-clearance elevation: raise the middle bottom node MB above the step top and
@@ -20,6 +22,7 @@ Sequence:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +37,7 @@ from .geometry import (
     RR,
     WHEEL_NODES,
     FloatArray,
+    TrussModelError,
     TrussParams,
 )
 from .phase_solve import PointTarget
@@ -49,6 +53,10 @@ SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the e
 REAR_APPROACH_GAP = 0.005  # m between a rear wheel rim and the wall at the end of P3
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 MB_BEYOND_EDGE = 0.05  # m past the edge the middle bottom node reaches at the end of P3
+#: knots over which P3 carries the raised MB forward past the edge.  The whole truss rolls
+#: forward there; with rolling without lateral slip a yawed axle drifts sideways as it rolls,
+#: and 2 knots (the earlier choice) left the continuation too long a step at 0.11-0.21 m.
+MB_CARRY_KNOTS = 4
 
 G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
 
@@ -75,13 +83,61 @@ class KnotSpec:
     unload: tuple[int, float] | None = None
 
 
+#: Lateral offset [m] of the rear wheels in the approach stance, towards -y (the side of FR and
+#: RR, the wheels lifted first).  Why: a supporting wheel rolls without slipping sideways, so
+#: the rear wheels' lateral positions are set by the stance they approach in, and lifting RR
+#: over a 0.15-0.20 m edge with RL on the ground needs the rear axle shifted beside the front
+#: one (with the rear wheels straight behind the front ones no RR-seated configuration exists
+#: there: docs/RESULTS.md, "Feasible range").  The robot takes this stance on the flat before
+#: the step (a lane change of the rear axle); the plan and the sim start in it.  Measured
+#: (session 4, 0.05-0.21 m on a 1-2 cm grid): 0 plans 0.05-0.14 m; -0.21 plans 0.05-0.12,
+#: 0.14-0.16, 0.18, 0.195 and 0.20 m (0.13, 0.17, 0.19 and 0.21 m fail); -0.10 and -0.15 plan
+#: fewer heights.
+REAR_OFFSET = -0.21
+
+
 def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
-    """Nominal morphology placed with the front wheel rims START_GAP before the wall (9, 3)."""
-    from .geometry import nominal_nodes
+    """The approach stance placed with the front wheel rims START_GAP before the wall (9, 3) [m].
+
+    Every wheel where the nominal morphology has it, the rear ones REAR_OFFSET sideways; the
+    rest of the truss is solved (eq. source_solve on flat ground: closure, stroke, balance, the
+    lengths as close to the nominal ones as the wheel positions allow).  A rigid shear of the
+    nominal would take three members out of their stroke.
+    """
+    return _approach_stance(float(wall_x), params).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _approach_stance(wall_x: float, params: TrussParams) -> FloatArray:
+    from .geometry import ML, MR, RT, nominal_nodes
+    from .kinematics import member_lengths
+    from .phase_solve import ConfigProblem, solve_configuration
 
     p = nominal_nodes(params)
     p[:, 0] += wall_x - params.wheel_radius - START_GAP - p[FL, 0]
-    return p
+    if REAR_OFFSET == 0.0:
+        return p
+    guess = p.copy()
+    guess[[RL, RR, RT], 1] += REAR_OFFSET
+    guess[[ML, MR, MB], 1] += 0.5 * REAR_OFFSET
+    targets = tuple(
+        PointTarget(WHEEL_NODES[w], a, float(guess[WHEEL_NODES[w], a]))
+        for w in range(4)
+        for a in (0, 1)
+    )
+    prob = ConfigProblem(
+        surfaces=(G, G, G, G), targets=targets, height=1.0, wall_x=wall_x,
+        q_ref=guess.reshape(-1), l_ref=member_lengths(p), fixed_y=np.full(4, np.nan),
+        eps_y=1e-6,
+    )  # fmt: skip
+    sol = solve_configuration(prob, (guess, member_lengths(guess)), params=params, local=True)
+    if not sol.success:
+        raise TrussModelError(
+            f"no approach stance with the rear cell offset {REAR_OFFSET} m: {sol.message}"
+        )
+    out = sol.nodes.copy()
+    out.setflags(write=False)
+    return out
 
 
 def unload_knots(
@@ -163,10 +219,11 @@ def phase_knots(
             x0, z0 = float(p[MB, 0]), float(p[MB, 2])
             zc = max(z0, height + MB_ELEVATION)  # raise MB, never push it down
             x1 = wall_x + MB_BEYOND_EDGE
-            way = ((x0, 0.5 * (z0 + zc)), (x0, zc), (0.5 * (x0 + x1), zc), (x1, zc))
+            carry = [(x0 + f * (x1 - x0), zc) for f in np.linspace(0.0, 1.0, MB_CARRY_KNOTS + 1)]
+            way = [(x0, 0.5 * (z0 + zc)), *carry]
             return [
-                KnotSpec(s, (T, T, G, G), (PointTarget(MB, 0, x), PointTarget(MB, 2, z)))
-                for s, (x, z) in zip((0.15, 0.3, 0.45, 0.6), way, strict=True)
+                KnotSpec(float(s), (T, T, G, G), (PointTarget(MB, 0, x), PointTarget(MB, 2, z)))
+                for s, (x, z) in zip(np.linspace(0.0, 0.6, len(way) + 1)[1:], way, strict=True)
             ]
         # then roll on from where the rear wheels are until they reach the wall: the centre of
         # mass is now over the top, where the three-wheel supports of P4 can hold it

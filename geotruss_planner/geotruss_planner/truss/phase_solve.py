@@ -43,6 +43,7 @@ from .geometry import (
     N_MEMBERS,
     N_NODES,
     N_WHEELS,
+    WHEEL_AXLE_MEMBER,
     WHEEL_NODES,
     FloatArray,
     TrussModelError,
@@ -117,6 +118,17 @@ class ConfigProblem:
     #: apart and the continuation cannot jump to a distant branch (inf / None = no trust region)
     q_anchor: FloatArray | None = None
     trust_radius: float = float("inf")
+    #: support margin as a distance [m]: on a three-wheel support with every wheel on the
+    #: ground or the top, the centre of mass projects at least this far inside each edge of
+    #: the support triangle (0 = off).  A load margin alone (min_normal) allows a few cm on a
+    #: narrow triangle, less than the sim's tracking error moves the centre of mass.
+    com_margin: float = 0.0
+    #: no lateral slip as rolling: a supporting wheel with a finite ``fixed_y`` on the ground or
+    #: the top moves from its position in ``q_anchor`` (the previous knot) perpendicular to its
+    #: axle (the axle direction averaged over the two configurations, a trapezoidal step of the
+    #: rolling constraint), instead of keeping its y: an axle that yaws steers its wheels, as a
+    #: real one does (False, or no q_anchor: the wheel keeps y = fixed_y, exact for straight axles)
+    rolling: bool = False
 
     def caps(self) -> FloatArray:
         """load_cap as a (4,) array (inf where uncapped)."""
@@ -133,7 +145,13 @@ class ConfigProblem:
             bool(np.isfinite(self.eps_y)),
             tuple(bool(np.isfinite(v)) for v in self.caps()),
             self.has_trust(),
+            self.com_margin > 0.0,
+            self.rolls(),
         )
+
+    def rolls(self) -> bool:
+        """Whether the rolling form of the no-slip condition applies (see ``rolling``)."""
+        return self.rolling and self.q_anchor is not None
 
     def has_trust(self) -> bool:
         """Whether the trust-region constraint is active."""
@@ -223,8 +241,9 @@ class _CompiledProblem:
         beta, fmax, mu, eps = ca.SX.sym("beta"), ca.SX.sym("fmax"), ca.SX.sym("mu"), ca.SX.sym("e")
         caps, fmin = ca.SX.sym("caps", N_WHEELS), ca.SX.sym("fmin")
         qanc, trust = ca.SX.sym("qanc", N_COORDS), ca.SX.sym("trust")
+        dcom = ca.SX.sym("dcom")
         p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps, caps,
-                       fmin, qanc, trust)  # fmt: skip
+                       fmin, qanc, trust, dcom)  # fmt: skip
         self.n_targets = nt
         self.active = active
         r = params.wheel_radius
@@ -250,15 +269,22 @@ class _CompiledProblem:
         # contact equalities, no lateral slip, support and clearance inequalities
         for _, expr in contact_equalities(pos, prob.surfaces, h, wall, r):
             eq(expr)
+        anc = ca.reshape(qanc, 3, N_NODES).T
         for w in active:
-            if np.isfinite(prob.fixed_y[w]):
-                eq(pos[WHEEL_NODES[w], 1] - yfix[w])
+            if not np.isfinite(prob.fixed_y[w]):
+                continue
+            n = WHEEL_NODES[w]
+            if prob.rolls() and prob.surfaces[w] in (Surface.GROUND, Surface.TOP):
+                i, j = MEMBERS[WHEEL_AXLE_MEMBER[w]]
+                axle = 0.5 * ((anc[i, :2] - anc[j, :2]) + (pos[i, :2] - pos[j, :2]))
+                eq(ca.dot(pos[n, :2] - anc[n, :2], axle))
+            else:
+                eq(pos[n, 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
         for _, expr in shape_inequalities(pos, r):
             ge(expr)
         if prob.has_trust():  # trust region about the previous knot, per node
-            anc = ca.reshape(qanc, 3, N_NODES).T
             dq = pos - anc
             ge(trust * trust - ca.sum2(dq * dq))
         smax = lambda a, b: smooth_max_conservative(a, b, ca.sqrt)  # noqa: E731
@@ -300,6 +326,17 @@ class _CompiledProblem:
         mass = node_masses(params)
         com = [sum(float(mass[n]) * pos[n, a] for n in range(N_NODES)) / float(mass.sum())
                for a in range(3)]  # fmt: skip
+        flat = all(prob.surfaces[w] in (Surface.GROUND, Surface.TOP) for w in active)
+        if prob.com_margin > 0.0 and len(active) == 3 and flat:
+            tri = [pos[WHEEL_NODES[w], :2] for w in active]
+            for i in range(3):
+                a, b, o = tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]
+                e = b - a
+                side_c = e[0] * (com[1] - a[1]) - e[1] * (com[0] - a[0])
+                side_o = e[0] * (o[1] - a[1]) - e[1] * (o[0] - a[0])
+                # signed distance of the centre of mass from edge ab, positive towards o
+                ge(side_c * side_o / (ca.sqrt(ca.sumsqr(e)) * ca.sqrt(side_o * side_o + 1e-12))
+                   - dcom)  # fmt: skip
         yexpr = [com[t.axis] if t.node == COM else pos[t.node, t.axis] for t in prob.targets]
         yerr = ca.vertcat(*yexpr) - ystar if nt else ca.SX()
         hard = [i for i, t in enumerate(prob.targets) if not t.soft]
@@ -378,6 +415,7 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
             if prob.q_anchor is not None
             else np.zeros(N_COORDS),
             [prob.trust_radius if prob.has_trust() else 0.0],
+            [prob.com_margin],
         ]
     )
 
