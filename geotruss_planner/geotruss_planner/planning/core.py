@@ -187,6 +187,9 @@ SUPPORT_MARGIN = 0.08
 #: passes with 3.5-3.9 cm at RL's lift; at 0.195 m the load margin alone left 1.7 cm, and the
 #: sim rocked onto RL and off FL at RL's lift-off (session 4).
 SUPPORT_DISTANCE = 0.035
+#: Gap between a ground wheel's rim and the wall in every planned knot (see
+#: ConfigProblem.wall_gap): the rolling plans put FL and RL on the wall face at 0.10 m in the sim.
+GROUND_WALL_GAP = 0.01
 
 
 def _min_normal(params: TrussParams) -> float:
@@ -218,7 +221,7 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
         eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
         force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
-        min_normal=_min_normal(params), com_margin=SUPPORT_DISTANCE, rolling=True,
+        min_normal=_min_normal(params), com_margin=SUPPORT_DISTANCE, rolling=True, wall_gap=GROUND_WALL_GAP,
         q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
         trust_radius=opt.trust_radius,
     )  # fmt: skip
@@ -393,7 +396,7 @@ def _project_phase(
                 w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
                 force_limit=opt.force_limit, friction=opt.friction,
                 load_cap=_load_cap(spec, params), min_normal=_min_normal(params),
-                com_margin=SUPPORT_DISTANCE, rolling=True,
+                com_margin=SUPPORT_DISTANCE, rolling=True, wall_gap=GROUND_WALL_GAP,
                 q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
             )  # fmt: skip
             start = ref

@@ -129,6 +129,10 @@ class ConfigProblem:
     #: rolling constraint), instead of keeping its y: an axle that yaws steers its wheels, as a
     #: real one does (False, or no q_anchor: the wheel keeps y = fixed_y, exact for straight axles)
     rolling: bool = False
+    #: smallest gap [m] between the rim of a wheel supported on the ground and the wall (a
+    #: planning margin: a wheel planned at the wall touches it in the sim, and its wall
+    #: friction then holds the lift that follows)
+    wall_gap: float = 0.0
 
     def caps(self) -> FloatArray:
         """load_cap as a (4,) array (inf where uncapped)."""
@@ -147,6 +151,7 @@ class ConfigProblem:
             self.has_trust(),
             self.com_margin > 0.0,
             self.rolls(),
+            self.wall_gap > 0.0,
         )
 
     def rolls(self) -> bool:
@@ -241,9 +246,9 @@ class _CompiledProblem:
         beta, fmax, mu, eps = ca.SX.sym("beta"), ca.SX.sym("fmax"), ca.SX.sym("mu"), ca.SX.sym("e")
         caps, fmin = ca.SX.sym("caps", N_WHEELS), ca.SX.sym("fmin")
         qanc, trust = ca.SX.sym("qanc", N_COORDS), ca.SX.sym("trust")
-        dcom = ca.SX.sym("dcom")
+        dcom, gap = ca.SX.sym("dcom"), ca.SX.sym("gap")
         p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps, caps,
-                       fmin, qanc, trust, dcom)  # fmt: skip
+                       fmin, qanc, trust, dcom, gap)  # fmt: skip
         self.n_targets = nt
         self.active = active
         r = params.wheel_radius
@@ -282,6 +287,10 @@ class _CompiledProblem:
                 eq(pos[n, 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
+        if prob.wall_gap > 0.0:
+            for w in active:
+                if prob.surfaces[w] == Surface.GROUND:
+                    ge(wall - pos[WHEEL_NODES[w], 0] - r - gap)
         for _, expr in shape_inequalities(pos, r):
             ge(expr)
         if prob.has_trust():  # trust region about the previous knot, per node
@@ -415,7 +424,7 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
             if prob.q_anchor is not None
             else np.zeros(N_COORDS),
             [prob.trust_radius if prob.has_trust() else 0.0],
-            [prob.com_margin],
+            [prob.com_margin, prob.wall_gap],
         ]
     )
 
