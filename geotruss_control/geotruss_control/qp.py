@@ -339,10 +339,12 @@ def input_box(
         f = np.asarray(forces, dtype=float)
         if f.shape != (N_MEMBERS,) or not np.isfinite(f).all():
             raise ControlError(f"member forces must be a finite (21,) array, got {f.shape}")
-        cap = vmax * load_guard_scale(f, force_limit, config)
-        # compression (F < 0): the loading direction is extension, tension: shortening
-        hi_m = np.where(f < 0.0, np.minimum(hi_m, cap), hi_m)
-        lo_m = np.where(f > 0.0, np.maximum(lo_m, -cap), lo_m)
+        fmax = force_limit if force_limit > 0.0 else config.member_force_limit
+        if float(np.abs(f).max()) > config.force_guard_start * fmax:  # else: cap = vmax
+            cap = vmax * load_guard_scale(f, force_limit, config)
+            # compression (F < 0): the loading direction is extension, tension: shortening
+            hi_m = np.where(f < 0.0, np.minimum(hi_m, cap), hi_m)
+            lo_m = np.where(f > 0.0, np.maximum(lo_m, -cap), lo_m)
     lo[:N_MEMBERS] = lo_m
     hi[:N_MEMBERS] = hi_m
     lo[N_MEMBERS:] = -wmax
@@ -403,7 +405,22 @@ class MeasurementFilter:
                 l_hat = pred + a * (lm - pred)
                 f_hat = f_hat + a * (fm - f_hat)
         self._lengths, self._forces, self._stamp = l_hat, f_hat, stamp
-        return dataclasses.replace(state, lengths=l_hat.copy(), forces=f_hat.copy())
+        return _with_estimates(state, l_hat.copy(), f_hat.copy())
+
+
+_STATE_FIELDS = tuple(f.name for f in dataclasses.fields(TrussStateSample) if f.init)
+
+
+def _with_estimates(
+    state: TrussStateSample, lengths: FloatArray, forces: FloatArray
+) -> TrussStateSample:
+    """``dataclasses.replace(state, lengths=lengths, forces=forces)`` without its per-call scan
+    of the fields (a subclass of TrussStateSample goes through dataclasses.replace)."""
+    if type(state) is not TrussStateSample:
+        return dataclasses.replace(state, lengths=lengths, forces=forces)
+    kw = {name: getattr(state, name) for name in _STATE_FIELDS}
+    kw["lengths"], kw["forces"] = lengths, forces
+    return TrussStateSample(**kw)
 
 
 def task_velocity_reference(
@@ -565,13 +582,6 @@ _EYE_U = _readonly(np.eye(N_INPUTS))
 _NO_LOWER = _readonly(np.full(N_SUPPORT_ROWS, -_INF))
 
 
-@functools.lru_cache(maxsize=8)
-def _diag_from(start: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Index of the diagonal entries start..n-1 of an (n, n) matrix."""
-    i = _readonly(np.arange(start, n))
-    return i, i
-
-
 def _slack_block(sup: SupportConstraints) -> FloatArray:
     """-E (28, 16) of the support rows (the shared constant for the standard layout)."""
     if sup.slack_of_row is _ROW_SLACK:
@@ -691,7 +701,7 @@ class QPController:
         n = N_INPUTS + N_SLACK
         h = np.zeros((n, n))
         h[:N_INPUTS, :N_INPUTS] = hu
-        h[_diag_from(N_INPUTS, n)] = 2.0 * self.config.slack_weight  # 2 rho I on the slack
+        h.reshape(-1)[:: n + 1][N_INPUTS:] = 2.0 * self.config.slack_weight  # 2 rho I, slack
         g = np.zeros(n)
         g[:N_INPUTS] = gu
         sup = p.support
@@ -853,7 +863,8 @@ class PSQP(QPController):
         n = nd + N_SLACK
         h = np.zeros((n, n))
         h[:nd, :nd] = t.T @ hu @ t
-        h[_diag_from(nd, n)] = 2.0 * self.config.slack_weight  # 2 rho I on the slack
+        diag = h.reshape(-1)[:: n + 1]  # a view of h's diagonal
+        diag[nd:] = 2.0 * self.config.slack_weight  # 2 rho I on the slack
         g = np.zeros(n)
         g[:nd] = t.T @ gu
         sup = p.support
@@ -861,7 +872,7 @@ class PSQP(QPController):
         c[:N_SUPPORT_ROWS, :nd] = sup.A @ t
         c[:N_SUPPORT_ROWS, nd:] = _slack_block(sup)
         c[N_SUPPORT_ROWS:, :4] = t[:N_MEMBERS, :4]
-        h[_diag_from(0, 4)] += self._unused
+        diag[:4] += self._unused
         lo = np.empty(N_SUPPORT_ROWS + N_MEMBERS)
         lo[:N_SUPPORT_ROWS] = -_INF
         lo[N_SUPPORT_ROWS:] = p.lo[:N_MEMBERS]

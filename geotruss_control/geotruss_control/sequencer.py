@@ -99,6 +99,8 @@ ROTATION_ROWS = np.array([3, 4, 5], dtype=np.int64)
 #: the lateral CoM position (the step is a straight wall: lateral offset is checked separately).
 ARRIVAL_ROWS = np.array([0, 2, 6, 7, 8, 9, 10, 11], dtype=np.int64)
 _COM_Y = 1
+_ROLL_PITCH = slice(int(ROTATION_ROWS[0]), int(ROTATION_ROWS[2]))  # rows 3, 4
+_YAW = int(ROTATION_ROWS[2])
 _BODY = (ML, MR, MB)  # the middle triangle is the body frame of the task outputs
 #: Plan consistency: max |member_lengths(nodes) - lengths| of a knot [m].
 PLAN_CLOSURE_TOL = 0.002
@@ -494,9 +496,10 @@ class Sequencer:
         else:
             err_l = float(np.abs(lengths - kn.lengths).max())
             e = task_error(nodes, kn.y, kn.nodes, self.params, y)
-            err_y = float(np.max(np.abs(e[ARRIVAL_ROWS])))
-            err_r = float(np.linalg.norm(e[ROTATION_ROWS][:2]))  # roll and pitch
-            err_yaw = abs(float(e[ROTATION_ROWS][2]))
+            err_y = float(np.abs(e[ARRIVAL_ROWS]).max())
+            rp = e[_ROLL_PITCH]
+            err_r = math.sqrt(float(rp @ rp))  # roll and pitch (np.linalg.norm, the same dot)
+            err_yaw = abs(float(e[_YAW]))
             err_lat = abs(float(e[_COM_Y]))
             converged = (
                 (err_l < cfg.knot_length_tolerance or not self.gate_lengths)

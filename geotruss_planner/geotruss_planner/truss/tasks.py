@@ -103,13 +103,10 @@ def desired_task_velocity(phase: ContactPhase) -> tuple[NDArray[np.int64], Float
 _TRI = np.array([ML, MR, MB], dtype=np.int64)  # the middle triangle (body frame)
 #: coefficient of node a's fit block in node b's angular-velocity block: delta_ab - 1/3
 _TRI_COEF = np.eye(3) - 1.0 / 3.0
-_SPAN_I = np.array([FL, RL], dtype=np.int64)
-_SPAN_J = np.array([FR, RR], dtype=np.int64)
-_SPAN_ROWS = np.array([[10], [11]], dtype=np.int64)
-#: columns of J_y (27 = node-major q) of the middle triangle's nodes (9,) and of the span nodes
+#: (row of J_y, node i, node j) of the two span outputs |p_i - p_j|
+_SPANS = ((10, FL, FR), (11, RL, RR))
+#: columns of J_y (27 = node-major q) of the middle triangle's nodes (9,)
 _TRI_COLS = (3 * _TRI[:, None] + np.arange(3)).reshape(-1)
-_SPAN_I_COLS = 3 * _SPAN_I[:, None] + np.arange(3)  # (2, 3)
-_SPAN_J_COLS = 3 * _SPAN_J[:, None] + np.arange(3)
 #: vec([r]x) = _SKEW @ r, [r]x (3, 3) the cross-product matrix (row-major), [r]x v = r x v
 _SKEW = np.zeros((9, 3))
 _SKEW[[1, 2, 3, 5, 6, 7], [2, 1, 2, 0, 1, 0]] = [-1.0, 1.0, 1.0, -1.0, -1.0, 1.0]
@@ -220,10 +217,13 @@ def _task_jacobian(p: FloatArray, params: TrussParams) -> FloatArray:
     else:
         fit = (jinv @ (r @ _SKEW.T).reshape(3, 3, 3)).transpose(1, 0, 2)
     jac[3:6, _TRI_COLS] = fit.reshape(3, 9)
-    d = p[_SPAN_I] - p[_SPAN_J]  # (2, 3): FL - FR, RL - RR
-    u = d / np.sqrt(np.einsum("ij,ij->i", d, d))[:, None]
-    jac[_SPAN_ROWS, _SPAN_I_COLS] = u
-    jac[_SPAN_ROWS, _SPAN_J_COLS] = -u
+    pts = p.tolist()
+    for row, i, j in _SPANS:  # unit vector u of FL - FR / RL - RR: +u at i, -u at j
+        dx, dy, dz = pts[i][0] - pts[j][0], pts[i][1] - pts[j][1], pts[i][2] - pts[j][2]
+        n = math.sqrt((dx * dx + dz * dz) + dy * dy)  # einsum's order, as in task_outputs
+        ux, uy, uz = dx / n, dy / n, dz / n
+        jac[row, 3 * i : 3 * i + 3] = ux, uy, uz
+        jac[row, 3 * j : 3 * j + 3] = -ux, -uy, -uz
     return jac
 
 
