@@ -404,9 +404,10 @@ class Sequencer:
         self._contact = list(NONE4)
         self._candidate = list(NONE4)
         self._count = [0] * N_WHEELS
-        #: (tau, y_ref) of the last reference on the current segment: the next cycle's lag
-        #: check is at that tau (tau advances after the check), so its outputs are reused
-        self._y_at: tuple[float, FloatArray] | None = None
+        #: (tau, (l_ref, nodes_ref, y_ref)) of the last reference on the current segment: the
+        #: next cycle's lag check is at that tau (tau advances after the check): reused
+        self._ref_at: tuple[float, tuple[FloatArray, FloatArray, FloatArray]] | None = None
+        self._ff = np.zeros(N_TASK)
 
     # -- public -----------------------------------------------------------------------------------
 
@@ -476,10 +477,10 @@ class Sequencer:
         approach = list(NONE4)
         y = task_outputs(nodes, self.params) if measured_outputs is None else measured_outputs
         if self._tau < 1.0:
-            l_ref, p_ref = self._interp(self._tau)
+            l_ref, _, y_ref = self._reference_at(self._tau)
             lag_l = float(np.abs(lengths - l_ref).max())
             # task position lag: the ARRIVAL_ROWS of task_error (no rotation rows among them)
-            lag_y = float(np.abs((self._outputs_at(self._tau, p_ref) - y)[ARRIVAL_ROWS]).max())
+            lag_y = float(np.abs((y_ref - y)[ARRIVAL_ROWS]).max())
             if lost:
                 mode = SequencerMode.HOLDING
                 note = "holding: support lost: " + self._describe(lost, kn.surfaces, meas)
@@ -616,7 +617,7 @@ class Sequencer:
         self._p_s = np.asarray(p_s, dtype=float).reshape(N_NODES, 3).copy()
         self._y_s = task_outputs(self._p_s, self.params)
         self._surf_s = tuple(surf_s)
-        self._y_at = None
+        self._ref_at = None
         self._rot_sk = rotation_between(self._p_s, kn.nodes)
         dl = float(np.max(np.abs(kn.lengths - self._l_s)))
         dy = float(np.max(np.abs((kn.y - self._y_s)[POSITION_ROWS])))
@@ -627,15 +628,19 @@ class Sequencer:
             dth / cfg.reference_angular_speed,
             cfg.dt,
         )
+        # feed-forward while advancing: the segment's task velocity
+        self._ff = (kn.y - self._y_s) / self._T
+        self._ff[ROTATION_ROWS] = self._rot_sk / self._T
 
-    def _outputs_at(self, tau: float, p_ref: FloatArray) -> FloatArray:
-        """task_outputs(p_ref) (12,) of the reference configuration ``p_ref`` = _interp(tau)[1]
-        on the current segment (the last reference's when at the same tau)."""
-        if self._y_at is not None and self._y_at[0] == tau:
-            return self._y_at[1]
-        y = task_outputs(p_ref, self.params)
-        self._y_at = (tau, y)
-        return y
+    def _reference_at(self, tau: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(l_ref (21,), nodes_ref (9, 3), y_ref (12,)) at phase ``tau`` of the current segment
+        (the last reference's arrays when at the same tau; callers must not modify them)."""
+        if self._ref_at is not None and self._ref_at[0] == tau:
+            return self._ref_at[1]
+        l_ref, p_ref = self._interp(tau)
+        out = (l_ref, p_ref, task_outputs(p_ref, self.params))
+        self._ref_at = (tau, out)
+        return out
 
     def _interp(self, tau: float) -> tuple[FloatArray, FloatArray]:
         kn = self.knots[self._k]
@@ -675,18 +680,13 @@ class Sequencer:
     ) -> Reference:
         kn = self.knots[self._k]
         tau = 1.0 if mode == SequencerMode.FINISHED else self._tau
-        l_ref, p_ref = self._interp(tau)
-        ff = np.zeros(N_TASK)
-        if advancing:
-            ff = (kn.y - self._y_s) / self._T
-            ff[ROTATION_ROWS] = self._rot_sk / self._T
+        l_ref, p_ref, y_ref = self._reference_at(tau)
         finished = mode == SequencerMode.FINISHED
-        y_ref = self._outputs_at(tau, p_ref)
         return Reference(
-            l_ref=l_ref,
-            nodes_ref=p_ref,
+            l_ref=l_ref.copy(),
+            nodes_ref=p_ref.copy(),
             y_ref=y_ref.copy(),
-            ydot_ff=ff,
+            ydot_ff=self._ff.copy() if advancing else np.zeros(N_TASK),
             sigma=self._sigma(tuple(self._contact)),
             approach=approach,
             plan_phase=FINISHED_PHASE if finished else kn.phase,

@@ -76,18 +76,20 @@ def test_shared_measured_outputs_change_nothing(plan: StepPlan, config: Controll
 def test_reused_reference_outputs_are_the_outputs_of_the_reference(
     plan: StepPlan, config: ControllerConfig
 ) -> None:
-    """The sequencer reuses y(nodes_ref) of the last cycle for the lag check: each reference's
-    y_ref is task_outputs(nodes_ref), and the returned array is the caller's own."""
+    """The sequencer reuses the last cycle's reference (l_ref, nodes_ref, y_ref) for the lag
+    check: each reference is the segment's interpolation at its tau with y_ref =
+    task_outputs(nodes_ref), and the returned arrays are the caller's own."""
     seq = Sequencer(plan, config)
+    other = Sequencer(plan, config)
     st = _states(plan, np.random.default_rng(4), 1)[0]
-    prev = None
     for _ in range(20):
         ref = seq.update(st)
+        l_ref, p_ref = seq._interp(ref.tau)
+        assert np.array_equal(ref.l_ref, l_ref) and np.array_equal(ref.nodes_ref, p_ref)
         assert np.array_equal(ref.y_ref, task_outputs(ref.nodes_ref))
-        if prev is not None:
-            assert ref.y_ref is not prev.y_ref
-        ref.y_ref[:] = np.nan  # must not reach the next cycle
-        prev = ref
+        assert np.array_equal(ref.ydot_ff, other.update(st).ydot_ff)
+        for a in (ref.l_ref, ref.nodes_ref, ref.y_ref, ref.ydot_ff):
+            a[...] = np.nan  # must not reach the next cycle
 
 
 @pytest.mark.parametrize("sigma", SIGMAS, ids=lambda s: "".join(x.name[0] for x in s))
