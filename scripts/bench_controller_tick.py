@@ -13,7 +13,8 @@ wrappers around
 - ``sequencer``: ``Sequencer.update`` (progress, reference, contacts);
 - ``build_problem``: ``qp.build_problem`` (input map, support rows, task error, input box);
 - ``solve``: ``QPController.solve`` (formulation, proxsuite update and warm-started solve);
-- ``metrics+rest``: the remainder of the tick (E_perp/E, saturation flags, run metrics, status).
+- ``metrics+rest``: the remainder of the tick (the measured task outputs shared by the sequencer
+  and the QP, E_perp/E, saturation flags, run metrics, status).
 
 The wrappers cost well under a microsecond each, included in the components.  Prints, per
 controller, the median / p90 / p99 of every component and of the whole tick [ms].  Without
@@ -210,8 +211,7 @@ def print_table(runs: list[_Run]) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0] if __doc__ else None,
-        epilog="Components: " + ", ".join(COLUMNS) + " (see the module docstring).",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument(
         "--plan-json",
