@@ -310,9 +310,19 @@ class _CompiledProblem:
         for k, w in enumerate(active):
             s = prob.surfaces[w]
             nvec = [0.0, 0.0, 1.0] if s in (Surface.GROUND, Surface.TOP) else [-1.0, 0.0, 0.0]
-            # rolling/lateral directions for a level axle (exact for the straight climbs planned)
-            tvec = [1.0, 0.0, 0.0] if s != Surface.WALL else [0.0, 0.0, 1.0]
-            lvec = np.cross(nvec, tvec)
+            # the contact frame of the membership LP (contact.contact_frames): rolling direction
+            # t = axle x n / |axle x n|, lateral l = n x t, with the axle along the wheel's bottom
+            # member (a yawed axle turns its friction cone with it)
+            i, j = MEMBERS[WHEEL_AXLE_MEMBER[w]]
+            ax = pos[i, :] - pos[j, :]
+            if s == Surface.WALL:  # n = -x: axle x n = (0, -a_z, a_y)
+                tn = ca.sqrt(ax[2] * ax[2] + ax[1] * ax[1])
+                tvec = [0.0, -ax[2] / tn, ax[1] / tn]
+                lvec = [0.0, ax[1] / tn, ax[2] / tn]
+            else:  # n = +z: axle x n = (a_y, -a_x, 0)
+                tn = ca.sqrt(ax[0] * ax[0] + ax[1] * ax[1])
+                tvec = [ax[1] / tn, -ax[0] / tn, 0.0]
+                lvec = [ax[0] / tn, ax[1] / tn, 0.0]
             for f in range(N_FACETS):
                 gen = [nvec[a] + mu * (np.cos(th[f]) * tvec[a] + np.sin(th[f]) * lvec[a])
                        for a in range(3)]  # fmt: skip
