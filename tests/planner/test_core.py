@@ -246,19 +246,35 @@ def test_untuned_heights_are_not_all_infeasible(source: SolvedPlan) -> None:
 
 @pytest.mark.parametrize("method", ["primitive", "full"])
 def test_supported_wheels_do_not_slip_sideways(source: SolvedPlan, method: str) -> None:
-    """A wheel supported in two consecutive configurations keeps its lateral (y) position."""
+    """A wheel supported in two consecutive configurations rolls without lateral slip: on the
+    ground or the top its horizontal displacement has no component along its axle (the axle
+    averaged over the two configurations); on the wall it keeps its y.  Checked from the node
+    positions alone, and the axles do yaw in these plans (so a fixed-y check would fail)."""
+    from geotruss_planner.truss.geometry import MEMBERS, WHEEL_AXLE_MEMBER
+
     plan = untuned_plan(source, method, 0.085)
     prev, prev_surf = plan.start, (Surface.GROUND,) * 4
-    slips = []
+    slips, yaw = [], 0.0
     for ph in plan.phases:
         for k in ph.knots:
+            p = k.solution.nodes
             for w in range(4):
-                if k.spec.surfaces[w] != Surface.NONE and prev_surf[w] != Surface.NONE:
-                    dy = abs(k.solution.nodes[WHEEL_NODES[w], 1] - prev[WHEEL_NODES[w], 1])
-                    if dy > 1e-5:
-                        slips.append((ph.name, round(k.spec.s, 2), w, f"{1e3 * dy:.2f} mm"))
-            prev, prev_surf = k.solution.nodes, k.spec.surfaces
+                s0, s1 = prev_surf[w], k.spec.surfaces[w]
+                if s1 == Surface.NONE or s0 == Surface.NONE:
+                    continue
+                n = WHEEL_NODES[w]
+                i, j = MEMBERS[WHEEL_AXLE_MEMBER[w]]
+                if Surface.WALL in (s0, s1):
+                    side = abs(p[n, 1] - prev[n, 1])
+                else:
+                    a = 0.5 * ((prev[i, :2] - prev[j, :2]) + (p[i, :2] - p[j, :2]))
+                    side = abs((p[n, :2] - prev[n, :2]) @ a) / np.linalg.norm(a)
+                    yaw = max(yaw, abs(np.arctan2(a[0], a[1])))
+                if side > 1e-5:
+                    slips.append((ph.name, round(k.spec.s, 2), w, f"{1e3 * side:.2f} mm"))
+            prev, prev_surf = p, k.spec.surfaces
     assert slips == []
+    assert yaw > np.radians(1.0), "no axle yawed: the test does not exercise the rolling form"
 
 
 @pytest.mark.parametrize("method", ["primitive", "full"])
@@ -314,13 +330,13 @@ def test_primitives_reconstruct_the_endpoints(
 
 
 def test_recompute_never_reports_infeasible_phases(source: SolvedPlan) -> None:
-    """At 0.15 m (where the source solve itself fails in rear recovery) pure projection must
-    return every phase as projected and say which fails, not hide it."""
-    plan = project_plan(source, 0.15, replace(source.options, recompute_policy="never"))
+    """At 0.25 m (where rear recovery does not project, and its recomputation fails too) pure
+    projection must return every phase as projected and say which fails, not hide it."""
+    plan = project_plan(source, 0.25, replace(source.options, recompute_policy="never"))
     assert [ph.method for ph in plan.phases] == ["projected"] * len(plan.phases)
     assert_honest(plan)
     failing = [ph for ph in plan.phases if not ph.feasible]
-    assert failing, "projection to 0.15 m reported feasible without recomputation"
+    assert failing, "projection to 0.25 m reported feasible without recomputation"
     assert not plan.feasible
     for ph in failing:
         k = next(k for k in ph.knots if not (k.solution.success and k.membership.ok))
@@ -328,8 +344,8 @@ def test_recompute_never_reports_infeasible_phases(source: SolvedPlan) -> None:
 
 
 def test_recompute_auto_recomputes_only_failing_phases(source: SolvedPlan) -> None:
-    never = project_plan(source, 0.15, replace(source.options, recompute_policy="never"))
-    auto = project_plan(source, 0.15, replace(source.options, recompute_policy="auto"))
+    never = project_plan(source, 0.25, replace(source.options, recompute_policy="never"))
+    auto = project_plan(source, 0.25, replace(source.options, recompute_policy="auto"))
     for ph_a in auto.phases:
         if ph_a.method == "recomputed":
             assert ph_a.reason.startswith("projection failed: knot s="), ph_a.reason

@@ -34,8 +34,10 @@ def test_retracted_height_reproduces_the_table() -> None:
 def test_member_lengths_and_stroke_from_the_table() -> None:
     par = geo.DEFAULT_PARAMS
     assert par.actuator_retracted == 0.342 and par.extension_ratio == 1.46
-    assert par.stroke == pytest.approx(0.342 * 0.46, abs=1e-12)
     assert par.length_min == pytest.approx(0.342 + 2 * par.hub_offset)
+    # the member's ratio, pin to pin (geometry module docstring)
+    assert par.length_max / par.length_min == pytest.approx(1.46, abs=1e-12)
+    assert par.stroke == pytest.approx(0.46 * par.length_min, abs=1e-12)
     assert par.length_max - par.length_min == pytest.approx(par.stroke)
     assert 2 * par.wheel_radius == pytest.approx(0.185)
     assert par.member_rate_max == 0.0065 and par.member_force_max == 54.0

@@ -64,7 +64,7 @@ def test_stroke_violation(start_config: SupportConfig) -> None:
     ell = start_config.lengths
     k = int(np.argmax(ell))
     par = DEFAULT_PARAMS
-    ratio = (float(ell[k]) - 0.003 - 2 * par.hub_offset) / par.actuator_retracted
+    ratio = (float(ell[k]) - 0.003) / par.length_min  # the member's ratio, pin to pin
     short = DEFAULT_PARAMS.with_(extension_ratio=ratio)
     res = check_membership(start_config.nodes, ell, GROUND, Step(H), short)
     (margin,) = _only(res, "stroke")
@@ -89,7 +89,8 @@ def test_clearance_violation(start_config: SupportConfig) -> None:
     nodes[:, 0] += 2 * START_GAP
     res = check_membership(nodes, start_config.lengths, GROUND, Step(H))
     (margin,) = _only(res, "clearance/support")
-    assert margin == pytest.approx(-START_GAP, abs=1e-9)
+    # the approach stance is solved with its wheel targets held to 1e-6 m (outcomes.start_nodes)
+    assert margin == pytest.approx(-START_GAP, abs=2e-6)
     assert "clear of step" in res.violations[0].detail
 
 

@@ -87,7 +87,8 @@ def test_ground_and_top_phases_keep_beta_without_friction(
     start_config: SupportConfig, planned_configs: list[SupportConfig]
 ) -> None:
     """With all supports on horizontal surfaces, gravity needs no friction: beta* stays >= 1 as
-    mu -> 0 (it drops somewhat: lateral friction lets the contacts relieve some members)."""
+    mu -> 0.  It drops (lateral friction lets the contacts relieve some members): in the sheared
+    approach stance from 6.1 to 2.3, so only beta* >= 1 and monotonicity are asserted."""
     top = planned_configs[-1]
     assert top.surfaces == PHASE_SURFACES[ContactPhase.TOP]
     front_top = next(c for c in planned_configs
@@ -97,7 +98,6 @@ def test_ground_and_top_phases_keep_beta_without_friction(
         b_low = load_multiplier(c.nodes, c.surfaces, mu=1e-3).beta
         assert b_nom >= 1.0
         assert 1.0 <= b_low <= b_nom + 1e-9, (c.name, b_nom, b_low)
-        assert b_low > 0.5 * b_nom, (c.name, b_nom, b_low)
 
 
 @pytest.mark.parametrize("which", ["three_point_config", "start_config", "front_wall_config"])
