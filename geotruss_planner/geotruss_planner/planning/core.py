@@ -221,8 +221,8 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
         eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
         force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
-        min_normal=_min_normal(params), com_margin=SUPPORT_DISTANCE, rolling=True, wall_gap=GROUND_WALL_GAP,
-        q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
+        min_normal=_min_normal(params), com_margin=SUPPORT_DISTANCE, rolling=True,
+        wall_gap=GROUND_WALL_GAP, q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
         trust_radius=opt.trust_radius,
     )  # fmt: skip
 

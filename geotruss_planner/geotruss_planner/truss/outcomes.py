@@ -46,11 +46,11 @@ from .phase_solve import PointTarget
 #: (1.0-2.5 r) was tried: it did not extend the feasible range (the lift over the edge fails).
 REAR_SEAT = 0.6
 UNLOAD_FRACTIONS = (0.15, 0.08, 0.03)  # load caps (fraction of the weight) before a lift
-START_GAP = 0.015  # m between a front wheel rim and the wall at the start (> the planner's GROUND_WALL_GAP)
+START_GAP = 0.015  # m, front wheel rims to the wall at the start (> planner GROUND_WALL_GAP)
 LIFT_CLEARANCE = 0.03  # m between a lifted wheel rim and the top surface while it passes over
 LIFT_BACKOFF = 0.01  # m a lifted wheel moves away from the wall before rising
 SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the edge
-REAR_APPROACH_GAP = 0.015  # m between a rear wheel rim and the wall at the end of P3 (> GROUND_WALL_GAP)
+REAR_APPROACH_GAP = 0.015  # m, rear wheel rims to the wall at the end of P3 (> the same)
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 MB_BEYOND_EDGE = 0.05  # m past the edge the middle bottom node reaches at the end of P3
 #: knots over which P3 carries the raised MB forward past the edge.  The whole truss rolls

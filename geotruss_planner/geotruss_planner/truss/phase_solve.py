@@ -350,11 +350,11 @@ class _CompiledProblem:
             tri = [pos[WHEEL_NODES[w], :2] for w in active]
             for i in range(3):
                 a, b, o = tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]
-                e = b - a
-                side_c = e[0] * (com[1] - a[1]) - e[1] * (com[0] - a[0])
-                side_o = e[0] * (o[1] - a[1]) - e[1] * (o[0] - a[0])
+                edge = b - a
+                side_c = edge[0] * (com[1] - a[1]) - edge[1] * (com[0] - a[0])
+                side_o = edge[0] * (o[1] - a[1]) - edge[1] * (o[0] - a[0])
                 # signed distance of the centre of mass from edge ab, positive towards o
-                ge(side_c * side_o / (ca.sqrt(ca.sumsqr(e)) * ca.sqrt(side_o * side_o + 1e-12))
+                ge(side_c * side_o / (ca.sqrt(ca.sumsqr(edge)) * ca.sqrt(side_o * side_o + 1e-12))
                    - dcom)  # fmt: skip
         yexpr = [com[t.axis] if t.node == COM else pos[t.node, t.axis] for t in prob.targets]
         yerr = ca.vertcat(*yexpr) - ystar if nt else ca.SX()
