@@ -278,6 +278,44 @@ def test_supported_wheels_do_not_slip_sideways(source: SolvedPlan, method: str) 
 
 
 @pytest.mark.parametrize("method", ["primitive", "full"])
+def test_three_wheel_supports_keep_the_centre_of_mass_inside(
+    source: SolvedPlan, method: str
+) -> None:
+    """On every three-wheel support on the ground or the top the centre of mass projects at
+    least SUPPORT_DISTANCE inside each edge of the support triangle, and every ground wheel
+    keeps GROUND_WALL_GAP from the wall: measured from the node positions and the masses."""
+    from geotruss_planner.planning.core import GROUND_WALL_GAP, SUPPORT_DISTANCE
+    from geotruss_planner.truss.geometry import node_masses
+
+    m = node_masses(source.params)
+    r = source.params.wheel_radius
+    plan = untuned_plan(source, method, 0.085)
+    worst, n3 = np.inf, 0
+    for ph in plan.phases:
+        for k in ph.knots:
+            p = k.solution.nodes
+            sup = [w for w in range(4) if k.spec.surfaces[w] != Surface.NONE]
+            for w in sup:
+                if k.spec.surfaces[w] == Surface.GROUND:
+                    gap = plan.options.wall_x - p[WHEEL_NODES[w], 0] - r
+                    assert gap >= GROUND_WALL_GAP - 1e-6, (ph.name, k.spec.s, w, gap)
+            if len(sup) != 3 or Surface.WALL in k.spec.surfaces:
+                continue
+            n3 += 1
+            c = (m @ p / m.sum())[:2]
+            tri = [p[WHEEL_NODES[w], :2] for w in sup]
+            for i in range(3):
+                a, b, o = tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]
+                e = b - a
+                nrm = np.array([-e[1], e[0]]) / np.linalg.norm(e)
+                if nrm @ (o - a) < 0:
+                    nrm = -nrm
+                worst = min(worst, float(nrm @ (c - a)))
+    assert n3 >= 10, "the plan has three-wheel supports (the four lifts)"
+    assert worst >= SUPPORT_DISTANCE - 1e-6, f"centre of mass {worst * 1e3:.1f} mm inside an edge"
+
+
+@pytest.mark.parametrize("method", ["primitive", "full"])
 def test_front_and_rear_wheels_never_overlap(source: SolvedPlan, method: str) -> None:
     """Every knot keeps each front wheel a wheel diameter (plus the 2 cm gap) from each rear
     wheel, measured here from the node positions (wheels as spheres of radius r)."""
