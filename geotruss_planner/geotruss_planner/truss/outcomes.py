@@ -8,9 +8,9 @@ and down onto the top, clear of the edge; the other three wheels support the tru
 quasi-statically (the NLP carries the equilibrium, so the centre of mass stays over them).
 
 Sequence:
-  start  the approach stance: the nominal morphology with the rear cell offset sideways by
-         ``REAR_OFFSET`` (the middle triangle by half of it), front wheel rims ``START_GAP``
-         from the wall, all on the ground.
+  start  the approach stance: the nominal morphology's wheel positions with the rear wheels
+         ``REAR_OFFSET`` sideways (the truss between solved, :func:`start_nodes`), front wheel
+         rims ``START_GAP`` from the wall, all on the ground.
   P1     front-right seating: FR lifted over the edge and set on the top.
   P2     front-left seating: FL likewise; now both front wheels are on the top.
   P3     edge-clearance elevation: raise the middle bottom node MB above the step top and
@@ -90,8 +90,8 @@ class KnotSpec:
 #: one (with the rear wheels straight behind the front ones no RR-seated configuration exists
 #: there: docs/RESULTS.md, "Feasible range").  The robot takes this stance on the flat before
 #: the step (a lane change of the rear axle); the plan and the sim start in it.  Measured
-#: (session 4, 0.05-0.21 m on a 1-2 cm grid): 0 plans 0.05-0.14 m; -0.21 plans 0.05-0.12,
-#: 0.14-0.16, 0.18, 0.195 and 0.20 m (0.13, 0.17, 0.19 and 0.21 m fail); -0.10 and -0.15 plan
+#: (session 4, source solve, 1 cm grid): 0 plans 0.05-0.14 m; -0.21 plans 0.05-0.14, 0.16,
+#: 0.195 and 0.20 m (the final grid is in docs/RESULTS.md, "Session 4"); -0.10 and -0.15 plan
 #: fewer heights.
 REAR_OFFSET = -0.21
 

@@ -4,13 +4,17 @@ One configuration problem finds (q, l) in the morphology set M_{sigma,H} (eq. mo
 that best meets a phase outcome.  The set is built into the NLP:
 
 * closure g(q, l) = 0 (eq. closure) and stroke bounds on l;
-* contact equalities c(q) = 0: each supporting wheel rim touches its surface, and keeps the
-  lateral (y) position it had in the previous configuration (rolling, no lateral slip);
+* contact equalities c(q) = 0: each supporting wheel rim touches its surface and rolls without
+  lateral slip from the previous configuration (with ``rolling``: its displacement is
+  perpendicular to its axle; without: it keeps its y);
 * inequalities d(q) >= 0: nodes, wheels and member sample points stay outside the step block
   and above the ground; a wheel on the top is over the top, a wheel on the wall is on the face;
 * quasi-static balance (eq. static_balance) at a gravity scale beta_req >= 1 with member forces
-  within +-F_max and contact forces in linearised friction cones: so beta* >= beta_req holds by
-  construction, and is re-checked by the LP in :mod:`.morphology`.
+  within +-F_max and contact forces in linearised friction cones, in the same contact frames as
+  the LP: so beta* >= beta_req holds by construction, and is re-checked by the LP in
+  :mod:`.morphology`;
+* planning margins: every uncapped supporting wheel carries >= min_normal, the centre of mass
+  stays com_margin inside a three-wheel support, ground wheels keep wall_gap from the wall.
 
 Objective:  w_y ||y(q) - y*||^2 + lam ||l - l_ref||^2 + mu_q ||q - q_ref||^2,  with the optional
 constraint |y(q) - y*|_inf <= eps_y.  The source solve (eq. source_solve) uses l_ref = l_nom and a
