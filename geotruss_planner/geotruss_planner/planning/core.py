@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -196,6 +197,17 @@ def _min_normal(params: TrussParams) -> float:
     return SUPPORT_MARGIN * params.total_mass * params.gravity
 
 
+def _planning_margins(params: TrussParams) -> dict[str, Any]:
+    """The ConfigProblem fields every planned knot shares, source solve and projection alike:
+    rolling without lateral slip and the support, centre-of-mass and wall margins."""
+    return {
+        "min_normal": _min_normal(params),
+        "com_margin": SUPPORT_DISTANCE,
+        "rolling": True,
+        "wall_gap": GROUND_WALL_GAP,
+    }
+
+
 def _load_cap(spec: KnotSpec, params: TrussParams) -> FloatArray | None:
     """Normal-force caps [N] of a weight-shift knot (None when no wheel is being unloaded)."""
     if spec.unload is None:
@@ -221,8 +233,8 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
         eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
         force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
-        min_normal=_min_normal(params), com_margin=SUPPORT_DISTANCE, rolling=True,
-        wall_gap=GROUND_WALL_GAP, q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
+        **_planning_margins(params),
+        q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
         trust_radius=opt.trust_radius,
     )  # fmt: skip
 
@@ -395,8 +407,7 @@ def _project_phase(
                 fixed_y=_fixed_y(cur_nodes, spec.surfaces), eps_y=opt.eps_y,
                 w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
                 force_limit=opt.force_limit, friction=opt.friction,
-                load_cap=_load_cap(spec, params), min_normal=_min_normal(params),
-                com_margin=SUPPORT_DISTANCE, rolling=True, wall_gap=GROUND_WALL_GAP,
+                load_cap=_load_cap(spec, params), **_planning_margins(params),
                 q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
             )  # fmt: skip
             start = ref

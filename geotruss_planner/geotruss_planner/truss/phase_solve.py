@@ -279,14 +279,19 @@ class _CompiledProblem:
         for _, expr in contact_equalities(pos, prob.surfaces, h, wall, r):
             eq(expr)
         anc = ca.reshape(qanc, 3, N_NODES).T
+
+        def axle(nodes: ca.SX, w: int) -> ca.SX:
+            """Wheel w's axle vector (1, 3): its bottom member, FL - FR or RL - RR."""
+            i, j = MEMBERS[WHEEL_AXLE_MEMBER[w]]
+            return nodes[i, :] - nodes[j, :]
+
         for w in active:
             if not np.isfinite(prob.fixed_y[w]):
                 continue
             n = WHEEL_NODES[w]
             if prob.rolls() and prob.surfaces[w] in (Surface.GROUND, Surface.TOP):
-                i, j = MEMBERS[WHEEL_AXLE_MEMBER[w]]
-                axle = 0.5 * ((anc[i, :2] - anc[j, :2]) + (pos[i, :2] - pos[j, :2]))
-                eq(ca.dot(pos[n, :2] - anc[n, :2], axle))
+                mean_axle = 0.5 * (axle(anc, w)[:2] + axle(pos, w)[:2])
+                eq(ca.dot(pos[n, :2] - anc[n, :2], mean_axle))
             else:
                 eq(pos[n, 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
@@ -317,8 +322,7 @@ class _CompiledProblem:
             # the contact frame of the membership LP (contact.contact_frames): rolling direction
             # t = axle x n / |axle x n|, lateral l = n x t, with the axle along the wheel's bottom
             # member (a yawed axle turns its friction cone with it)
-            i, j = MEMBERS[WHEEL_AXLE_MEMBER[w]]
-            ax = pos[i, :] - pos[j, :]
+            ax = axle(pos, w)
             if s == Surface.WALL:  # n = -x: axle x n = (0, -a_z, a_y)
                 tn = ca.sqrt(ax[2] * ax[2] + ax[1] * ax[1])
                 tvec = [0.0, -ax[2] / tn, ax[1] / tn]
