@@ -20,13 +20,21 @@ For each it reports alpha* for the wheel-only, shape-only and contact-augmented 
 (:func:`~geotruss_planner.truss.statics.load_multiplier`), stroke reserve, rank R, closure
 residual and membership of M_{sigma,H} (with the failed condition when not a member).  It prints
 the paper's Table theory beside our mean alpha* per phase and input mode, and finds by bisection
-the highest step at which every knot of the planned sequence stays in its morphology set.
+two heights (:data:`CRITERIA`):
+
+* the highest step at which all five support configurations are in their morphology sets,
+  ``max_feasible_height``: the paper's criterion (its 0.46 m = 4.97 wheel radii are sampled
+  support configurations, Section 4.1; its prototype climbs 0.195 m);
+* the highest step at which every knot of the planned sequence is in its morphology set,
+  ``max_plannable_height``: a connected, executable traversal, which is stricter.
 
 The wall-support solve follows the planner's source problem (fixed lateral wheel positions from
 the initial configuration, l_ref = nominal lengths, the plan's eps_y on the targets).  When that
-hard-target problem fails, it is re-solved with the targets as a penalty only (eps_y = inf) and
-the configuration records ``solve.mode = "soft-target"`` and its target error: membership of
-M_{sigma,H} does not depend on the target, the configuration is still a wall support.
+hard-target problem fails, it is re-solved with the targets as a penalty only (eps_y = inf);
+then with the lateral wheel positions free (from the P3 endpoint, then the P2 endpoint for the
+rear wall).  The configuration records ``solve.mode`` and ``solve.lateral``: membership of
+M_{sigma,H} depends on neither the target nor the stance, so each is still a wall support, but a
+"free" one is not reached from the planned stance without a lateral re-stance.
 
 Exit codes: 0 every requested height has a feasible plan and five support configurations in
 their morphology sets; 1 some height or configuration is infeasible (reported, not crashed on);
@@ -45,7 +53,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -81,6 +89,11 @@ DEFAULT_BISECT_RANGE: tuple[float, float] = (0.10, GEOMETRIC_HEIGHT_LIMIT)
 DEFAULT_TOL = 0.005  # m, width of the final bisection bracket
 FRICTION_RANGE = (0.0, 3.0)  # (lo, hi], as PlannerOptions accepts
 
+#: Gravity scales a wall-support solve is re-solved at, each from the last success, once it has
+#: found a configuration at the planner's beta_req (1.05): the configuration evaluated is the one
+#: with the largest load margin found, so beta* reports the phase's load margin, not the bound.
+LOAD_MARGIN_LADDER: tuple[float, ...] = (1.25, 1.5, 1.75, 2.0, 2.5, 3.0)
+
 MODES: tuple[InputMode, ...] = (InputMode.WHEEL, InputMode.SHAPE, InputMode.AUGMENTED)
 PHASE_ORDER: tuple[ContactPhase, ...] = (
     ContactPhase.GROUND,
@@ -107,7 +120,7 @@ CONFIG_SOURCES: dict[ContactPhase, str] = {
     ContactPhase.GROUND: "start (nominal at the wall)",
     ContactPhase.FRONT_WALL: "wall solve from the start",
     ContactPhase.FRONT_TOP: "P2 endpoint",
-    ContactPhase.REAR_WALL: "wall solve from the P3 endpoint",
+    ContactPhase.REAR_WALL: "wall solve from the P3 endpoint (free lateral: also the P2 one)",
     ContactPhase.TOP: "restoration endpoint",
 }
 
@@ -145,10 +158,15 @@ class WallSolve:
 
     success: bool
     message: str
-    mode: str  # "hard-target" (eps_y as the plan) or "soft-target" (penalty only)
+    mode: str  # "hard-target" (eps_y as the plan), "soft-target" (penalty only), "free-lateral .."
     target_error: float  # m, max |y - y*|
     time_s: float
     attempts: tuple[str, ...]
+    #: "fixed": the wheels keep the lateral positions of the configuration the solve started
+    #: from (the planned stance); "free": found only with the lateral wheel positions free
+    lateral: str = "fixed"
+    #: the largest gravity scale the solve was asked to carry (LOAD_MARGIN_LADDER)
+    beta_req: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -203,6 +221,7 @@ class PhaseEvaluation:
                 "success": self.solve.success, "message": self.solve.message,
                 "mode": self.solve.mode, "target_error": _num(self.solve.target_error),
                 "time_s": self.solve.time_s, "attempts": list(self.solve.attempts),
+                "lateral": self.solve.lateral, "beta_req": _num(self.solve.beta_req),
             },
             "eval_time_s": self.eval_time_s,
             "reached_by_feasible_plan": self.reached_by_feasible_plan,
@@ -281,13 +300,26 @@ def solve_wall_configuration(
     l_nom: FloatArray,
     options: PlannerOptions,
     params: TrussParams = DEFAULT_PARAMS,
+    *,
+    alternatives: Sequence[tuple[str, FloatArray, FloatArray]] = (),
 ) -> tuple[ConfigSolution, WallSolve]:
     """Wall-support configuration (FRONT_WALL or REAR_WALL) at ``height``.
 
     The problem is the planner's source problem for the targets of
     :func:`~geotruss_planner.truss.outcomes.support_configuration_targets`: q_ref and fixed_y
-    from ``init_nodes``, l_ref = ``l_nom``, eps_y = options.eps_y.  If IPOPT fails on it, the
-    same problem is solved with eps_y = inf (targets as a penalty only).
+    from ``init_nodes``, l_ref = ``l_nom``, eps_y = options.eps_y.  Attempts, first success
+    wins (each recorded in ``WallSolve.attempts``):
+
+    1. the wheels keep the lateral positions of ``init_nodes`` (the stance the plan reached),
+       targets within eps_y ("hard-target"), then as a penalty only ("soft-target");
+    2. the same with the lateral wheel positions free ("free-lateral ..."), from ``init_nodes``
+       and then from each of ``alternatives`` (label, nodes (9, 3), lengths (21,));
+    3. from the solution, the same problem at each gravity scale of LOAD_MARGIN_LADDER in turn
+       while IPOPT solves it: the returned configuration has the largest load margin found.
+
+    Membership of M_{sigma,H} does not depend on the targets or on the lateral stance: a
+    configuration found in step 2 is a wall support of the phase, but not one the planned
+    stance reaches without a lateral re-stance (``WallSolve.lateral`` says which).
     """
     spec = support_configuration_targets(phase, height, options.wall_x, params)
     nodes0 = np.asarray(init_nodes, dtype=float).reshape(9, 3)
@@ -298,18 +330,45 @@ def solve_wall_configuration(
         lam=options.lam, mu_q=options.mu_q, force_limit=options.force_limit,
         friction=options.friction,
     )  # fmt: skip
-    init = (nodes0, np.asarray(init_lengths, dtype=float))
+    free = np.full(len(WHEEL_NODES), np.nan)
+    inits = [("", nodes0, np.asarray(init_lengths, dtype=float))]
+    inits += [(f" from {lab}", np.asarray(n, dtype=float).reshape(9, 3),
+               np.asarray(ell, dtype=float)) for lab, n, ell in alternatives]  # fmt: skip
+    tries: list[tuple[str, str, ConfigProblem, tuple[FloatArray, FloatArray]]] = [
+        ("fixed", "hard-target", prob, inits[0][1:]),
+        ("fixed", "soft-target", replace(prob, eps_y=float("inf")), inits[0][1:]),
+    ]
+    for lab, n, ell in inits:
+        loose = replace(prob, fixed_y=free, q_ref=n.reshape(-1))
+        tries += [
+            ("free", f"free-lateral hard-target{lab}", loose, (n, ell)),
+            ("free", f"free-lateral soft-target{lab}", replace(loose, eps_y=float("inf")),
+             (n, ell)),
+        ]  # fmt: skip
     t0 = time.perf_counter()
-    sol = solve_configuration(prob, init, params=params)
-    attempts = [f"hard-target: {sol.message}"]
-    mode = "hard-target"
-    if not sol.success:
-        soft = solve_configuration(replace(prob, eps_y=float("inf")), init, params=params)
-        attempts.append(f"soft-target: {soft.message}")
-        if soft.success:
-            sol, mode = soft, "soft-target"
+    attempts: list[str] = []
+    sol: ConfigSolution | None = None
+    lateral, mode = "fixed", "hard-target"
+    for lat, label, pr, init in tries:
+        cand = solve_configuration(pr, init, params=params)
+        attempts.append(f"{label}: {cand.message}")
+        if sol is None or cand.success:
+            sol, lateral, mode = cand, lat, label
+        if cand.success:
+            break
+    assert sol is not None
+    beta_req = prob.beta_req
+    if sol.success:  # the largest load margin near it: raise beta_req while IPOPT still solves
+        pr = next(p for lat, label, p, _ in tries if label == mode)
+        for b in LOAD_MARGIN_LADDER:
+            cand = solve_configuration(replace(pr, beta_req=b), (sol.nodes, sol.lengths),
+                                       params=params)  # fmt: skip
+            if not cand.success:
+                break
+            sol, beta_req = cand, b
+        attempts.append(f"load margin: beta_req {beta_req:g}")
     info = WallSolve(sol.success, sol.message, mode, float(sol.target_error),
-                     time.perf_counter() - t0, tuple(attempts))  # fmt: skip
+                     time.perf_counter() - t0, tuple(attempts), lateral, beta_req)  # fmt: skip
     return sol, info
 
 
@@ -394,8 +453,14 @@ def support_configurations(
     l_nom = member_lengths(start)
     G, FW, FT, RW, T = PHASE_ORDER  # noqa: N806
 
-    def wall(phase: ContactPhase, nodes: FloatArray, lengths: FloatArray) -> PhaseEvaluation:
-        sol, info = solve_wall_configuration(phase, h, nodes, lengths, l_nom, options, params)
+    def wall(
+        phase: ContactPhase,
+        nodes: FloatArray,
+        lengths: FloatArray,
+        alternatives: Sequence[tuple[str, FloatArray, FloatArray]] = (),
+    ) -> PhaseEvaluation:
+        sol, info = solve_wall_configuration(phase, h, nodes, lengths, l_nom, options, params,
+                                             alternatives=alternatives)  # fmt: skip
         return evaluate_configuration(sol.nodes, sol.lengths, phase, h, options, params,
                                       solve=info)  # fmt: skip
 
@@ -414,7 +479,11 @@ def support_configurations(
         _guarded(
             FT, h, lambda: evaluate_configuration(p2.nodes, p2.lengths, FT, h, options, params)
         ),  # fmt: skip
-        _guarded(RW, h, lambda: wall(RW, p3.nodes, p3.lengths)),
+        _guarded(
+            RW,
+            h,
+            lambda: wall(RW, p3.nodes, p3.lengths, [("the P2 endpoint", p2.nodes, p2.lengths)]),
+        ),
         _guarded(
             T, h, lambda: evaluate_configuration(rest.nodes, rest.lengths, T, h, options, params)
         ),  # fmt: skip
@@ -445,8 +514,14 @@ class HeightResult:
     time_s: float
 
     @property
+    def support_feasible(self) -> bool:
+        """All five support-phase configurations in their morphology sets (paper criterion)."""
+        return all(c.in_morphology_set for c in self.configurations)
+
+    @property
     def feasible(self) -> bool:
-        return self.plan.feasible and all(c.in_morphology_set for c in self.configurations)
+        """support_feasible and every knot of the plan in its morphology set."""
+        return self.plan.feasible and self.support_feasible
 
     def to_json(self) -> dict[str, Any]:
         valid = [c for c in self.configurations if c.in_morphology_set]
@@ -454,6 +529,7 @@ class HeightResult:
             "height": self.height,
             "height_wheel_radii": self.height / DEFAULT_PARAMS.wheel_radius,
             "feasible": self.feasible,
+            "support_feasible": self.support_feasible,
             "plan": self.plan.to_json(),
             "configurations_in_morphology_set": len(valid),
             "min_beta": _num(min((c.beta for c in valid), default=float("nan"))),
@@ -529,13 +605,32 @@ def plan_check_at(
     return chk
 
 
+class Probe(NamedTuple):
+    """One height tried by a bisection: feasible or not, and where and why it failed."""
+
+    height: float
+    feasible: bool
+    failing_phase: str | None
+    failing_knot: int | None
+    reason: str
+
+
+#: What a bisection asks of a height (``Bisection.criterion``).
+CRITERIA: dict[str, str] = {
+    "support": "all five support-phase configurations in their morphology sets (the paper's "
+    "Section 4.1 analysis: sampled configurations, not a connected traversal)",
+    "plan": "every knot of the planned sequence P1-P4 + restoration in its morphology set "
+    "(a connected, executable traversal: stricter than the paper's analysis)",
+}
+
+
 @dataclass(frozen=True)
 class Bisection:
-    """Bisection for the highest step whose whole plan stays in its morphology sets.
+    """Bisection for the highest step that meets ``criterion`` (a key of :data:`CRITERIA`).
 
     max_feasible_height: the highest height found feasible (None if ``lo`` already fails);
     bracket: (last feasible, first infeasible) [m] (infeasible None: ``hi`` itself is feasible).
-    steps: every height tried with its check.  note: what the bracket means.
+    steps: every height tried.  note: what the bracket means.
     """
 
     lo: float
@@ -543,30 +638,72 @@ class Bisection:
     tol: float
     max_feasible_height: float | None
     bracket: tuple[float | None, float | None]
-    steps: tuple[PlanCheck, ...]
+    steps: tuple[Probe, ...]
     note: str
     time_s: float
+    criterion: str = "plan"
 
     def to_json(self) -> dict[str, Any]:
         r = DEFAULT_PARAMS.wheel_radius
         m = self.max_feasible_height
         return {
+            "criterion": self.criterion, "criterion_meaning": CRITERIA[self.criterion],
             "range": [self.lo, self.hi], "tol": self.tol,
             "max_feasible_height": m,
             "max_feasible_height_wheel_radii": None if m is None else m / r,
             "bracket": list(self.bracket),
-            "steps": [{"height": s.height, "feasible": s.feasible,
-                       "failing_phase": s.failing_phase, "failing_knot": s.failing_knot,
-                       "reason": s.reason} for s in self.steps],
+            "steps": [s._asdict() for s in self.steps],
             "note": self.note, "time_s": self.time_s,
         }  # fmt: skip
 
 
 NON_MONOTONE_NOTE = (
-    "plan feasibility is not guaranteed monotone in H (each height is a separate non-convex "
+    "feasibility is not guaranteed monotone in H (each height is a separate non-convex "
     "solve), so the bracket is one feasible/infeasible transition found by bisection, not a "
     "proof that every lower step is feasible or every higher one infeasible"
 )
+
+
+def _bisect(lo: float, hi: float, tol: float, probe_at: Callable[[float], Probe],
+            criterion: str, progress: Progress) -> Bisection:  # fmt: skip
+    lo, hi = check_height(lo), check_height(hi)
+    if not lo < hi:
+        raise TrussModelError(f"bisection range must have lo < hi, got [{lo}, {hi}] m")
+    if not (math.isfinite(tol) and tol > 0):
+        raise TrussModelError(f"bisection tolerance must be finite and > 0 m, got {tol!r}")
+    t0 = time.perf_counter()
+    steps: list[Probe] = []
+    n_max = max(1, math.ceil(math.log2((hi - lo) / tol)))
+
+    def probe(h: float, label: str) -> bool:
+        p = probe_at(h)
+        steps.append(p)
+        why = "" if p.feasible else f" ({p.failing_phase}: {p.reason[:90]})"
+        progress(f"[bisect {criterion} {label}] H={h:.4f} m: "
+                 f"{'feasible' if p.feasible else 'infeasible'}{why}")  # fmt: skip
+        return p.feasible
+
+    def done(best: float | None, bracket: tuple[float | None, float | None],
+             note: str) -> Bisection:  # fmt: skip
+        return Bisection(lo, hi, tol, best, bracket, tuple(steps), note,
+                         time.perf_counter() - t0, criterion)  # fmt: skip
+
+    if not probe(lo, "lo"):
+        return done(None, (None, lo), f"the lower end {lo:.3f} m is already infeasible; "
+                    + NON_MONOTONE_NOTE)  # fmt: skip
+    if probe(hi, "hi"):
+        return done(hi, (hi, None), f"the upper end {hi:.3f} m is feasible (a lower bound "
+                    "only); " + NON_MONOTONE_NOTE)  # fmt: skip
+    a, b = lo, hi
+    k = 0
+    while b - a > tol:
+        k += 1
+        mid = 0.5 * (a + b)
+        if probe(mid, f"{k}/{n_max}"):
+            a = mid
+        else:
+            b = mid
+    return done(a, (a, b), NON_MONOTONE_NOTE)
 
 
 def bisect_max_height(
@@ -579,44 +716,40 @@ def bisect_max_height(
     plans: dict[float, PlanCheck] | None = None,
 ) -> Bisection:
     """Highest step in [lo, hi] at which every knot of plan_source(H) is in M_{sigma,H}."""
-    lo, hi = check_height(lo), check_height(hi)
-    if not lo < hi:
-        raise TrussModelError(f"bisection range must have lo < hi, got [{lo}, {hi}] m")
-    if not (math.isfinite(tol) and tol > 0):
-        raise TrussModelError(f"bisection tolerance must be finite and > 0 m, got {tol!r}")
-    t0 = time.perf_counter()
     cache = {} if plans is None else plans
-    steps: list[PlanCheck] = []
-    n_max = max(1, math.ceil(math.log2((hi - lo) / tol)))
 
-    def probe(h: float, label: str) -> bool:
-        chk = plan_check_at(h, options, params, cache)
-        steps.append(chk)
-        why = "" if chk.feasible else f" ({chk.failing_phase} knot {chk.failing_knot}: " \
-            f"{chk.reason[:90]})"  # fmt: skip
-        progress(f"[bisect {label}] H={h:.4f} m: {'feasible' if chk.feasible else 'infeasible'}"
-                 f"{why}")  # fmt: skip
-        return chk.feasible
+    def probe_at(h: float) -> Probe:
+        c = plan_check_at(h, options, params, cache)
+        where = None if c.feasible else f"{c.failing_phase} knot {c.failing_knot}"
+        return Probe(c.height, c.feasible, where, c.failing_knot, c.reason)
 
-    if not probe(lo, "lo"):
-        return Bisection(lo, hi, tol, None, (None, lo), tuple(steps),
-                         f"the lower end {lo:.3f} m is already infeasible; " + NON_MONOTONE_NOTE,
-                         time.perf_counter() - t0)  # fmt: skip
-    if probe(hi, "hi"):
-        return Bisection(lo, hi, tol, hi, (hi, None), tuple(steps),
-                         f"the upper end {hi:.3f} m is feasible (a lower bound only); "
-                         + NON_MONOTONE_NOTE, time.perf_counter() - t0)  # fmt: skip
-    a, b = lo, hi
-    k = 0
-    while b - a > tol:
-        k += 1
-        mid = 0.5 * (a + b)
-        if probe(mid, f"{k}/{n_max}"):
-            a = mid
-        else:
-            b = mid
-    return Bisection(lo, hi, tol, a, (a, b), tuple(steps), NON_MONOTONE_NOTE,
-                     time.perf_counter() - t0)  # fmt: skip
+    return _bisect(lo, hi, tol, probe_at, "plan", progress)
+
+
+def bisect_max_support_height(
+    lo: float,
+    hi: float,
+    tol: float,
+    options: PlannerOptions,
+    params: TrussParams = DEFAULT_PARAMS,
+    progress: Progress = _quiet,
+    results: dict[float, HeightResult] | None = None,
+) -> Bisection:
+    """Highest step in [lo, hi] at which all five support-phase configurations are in their
+    morphology sets (the paper's criterion).  ``results`` caches evaluate_height per height;
+    their plan checks also feed :func:`bisect_max_height`."""
+    cache = {} if results is None else results
+
+    def probe_at(h: float) -> Probe:
+        key = round(check_height(h), 9)
+        if key not in cache:
+            cache[key] = evaluate_height(key, options, params)
+        r = cache[key]
+        bad = [c for c in r.configurations if not c.in_morphology_set]
+        return Probe(key, not bad, bad[0].phase.name if bad else None, None,
+                     bad[0].reason if bad else "")  # fmt: skip
+
+    return _bisect(lo, hi, tol, probe_at, "support", progress)
 
 
 def build_table(results: Sequence[HeightResult]) -> dict[str, Any]:
@@ -699,7 +832,10 @@ class Report:
     options: PlannerOptions
     heights: tuple[float, ...]
     results: list[HeightResult] = field(default_factory=list)
+    #: highest step with all five support configurations in M (the paper's criterion)
     bisection: Bisection | None = None
+    #: highest step with every knot of the plan in M (a connected traversal)
+    plan_bisection: Bisection | None = None
     sweep_time_s: float = 0.0
     total_time_s: float = 0.0
 
@@ -707,6 +843,7 @@ class Report:
         table = build_table(self.results)
         r = DEFAULT_PARAMS.wheel_radius
         mfh = self.bisection.max_feasible_height if self.bisection else None
+        mph = self.plan_bisection.max_feasible_height if self.plan_bisection else None
         n_conf = sum(len(x.configurations) for x in self.results)
         return {
             "members": MEMBERS.tolist(),
@@ -721,7 +858,13 @@ class Report:
                          "geometric_height_limit": GEOMETRIC_HEIGHT_LIMIT},
             "max_feasible_height": mfh,
             "max_feasible_height_wheel_radii": None if mfh is None else mfh / r,
+            "max_feasible_height_criterion": CRITERIA["support"],
+            "max_plannable_height": mph,
+            "max_plannable_height_wheel_radii": None if mph is None else mph / r,
+            "max_plannable_height_criterion": CRITERIA["plan"],
             "bisection": None if self.bisection is None else self.bisection.to_json(),
+            "plan_bisection": None if self.plan_bisection is None
+            else self.plan_bisection.to_json(),
             "table": table,
             "claims": claims(table),
             "summary": summary(self.results),
@@ -792,13 +935,20 @@ def run(
     t0 = time.perf_counter()
     rep = Report(options, hs)
     rep.results.extend(_sweep(hs, options, params, progress, jobs))
-    plans: dict[float, PlanCheck] = {round(x.height, 9): x.plan for x in rep.results}
     rep.sweep_time_s = time.perf_counter() - t0
     if bisect:
-        progress(f"[bisect] highest feasible step in [{bisect_range[0]:.3f}, "
-                 f"{bisect_range[1]:.3f}] m, tol {tol * 1e3:.1f} mm")  # fmt: skip
-        rep.bisection = bisect_max_height(bisect_range[0], bisect_range[1], tol, options, params,
-                                          progress, plans)  # fmt: skip
+        done = {round(x.height, 9): x for x in rep.results}
+        progress(
+            f"[bisect] highest step with every support phase in M, in "
+            f"[{bisect_range[0]:.3f}, {bisect_range[1]:.3f}] m, tol {tol * 1e3:.1f} mm"
+        )
+        rep.bisection = bisect_max_support_height(
+            bisect_range[0], bisect_range[1], tol, options, params, progress, done
+        )
+        plans: dict[float, PlanCheck] = {k: x.plan for k, x in done.items()}
+        progress("[bisect] highest step with every knot of the plan in M")
+        rep.plan_bisection = bisect_max_height(bisect_range[0], bisect_range[1], tol, options,
+                                               params, progress, plans)  # fmt: skip
     rep.total_time_s = time.perf_counter() - t0
     return rep
 
@@ -858,26 +1008,32 @@ def format_report(rep: Report) -> str:
     lines.append("paper claims on our model:")
     for k, v in cl.items():
         lines.append(f"  {k:40s} {'n/a (no data)' if v is None else ('yes' if v else 'NO')}")
-    b = rep.bisection
-    lines.append("")
-    if b is not None:
-        r = DEFAULT_PARAMS.wheel_radius
+    r = DEFAULT_PARAMS.wheel_radius
+    for b, title in (
+        (rep.bisection, "max feasible height, every support phase in M"),
+        (rep.plan_bisection, "max plannable height, every plan knot in M"),
+    ):
+        if b is None:
+            continue
+        lines.append("")
         lo_b, hi_b = b.bracket
         if b.max_feasible_height is None:
-            lines.append(f"max feasible height: none in [{b.lo:.3f}, {b.hi:.3f}] m "
+            lines.append(f"{title}: none in [{b.lo:.3f}, {b.hi:.3f}] m "
                          f"({b.lo:.3f} m already infeasible)")  # fmt: skip
         else:
             m = b.max_feasible_height
             br = f"[{lo_b:.4f}, {hi_b:.4f}] m" if hi_b is not None else f"[{lo_b:.4f}, -]"
-            lines.append(f"max feasible height (bisection): {m:.4f} m = {m / r:.2f} wheel radii; "
+            lines.append(f"{title} (bisection): {m:.4f} m = {m / r:.2f} wheel radii; "
                          f"bracket {br}   (paper: {PAPER_MAX_HEIGHT} m = "
-                         f"{PAPER_MAX_HEIGHT / r:.2f} r)")  # fmt: skip
+                         f"{PAPER_MAX_HEIGHT / r:.2f} r, support phases)")  # fmt: skip
+        lines.append(f"  criterion: {CRITERIA[b.criterion]}")
         lines.append(f"  note: {b.note}")
-        above = [x.height for x in rep.results if x.plan.feasible and hi_b is not None
-                 and x.height > hi_b]  # fmt: skip
+        ok = (lambda x: x.support_feasible) if b.criterion == "support" else (
+            lambda x: x.plan.feasible)  # fmt: skip
+        above = [x.height for x in rep.results if ok(x) and hi_b is not None and x.height > hi_b]
         if above:
             lines.append(
-                "  non-monotone: the sweep found feasible plans above the bracket at "
+                "  non-monotone: the sweep found feasible heights above the bracket at "
                 + ", ".join(f"{h:.3f}" for h in above)
                 + " m"
             )
@@ -944,8 +1100,10 @@ def build_parser() -> argparse.ArgumentParser:
             "and augmented inputs, beta*, stroke reserve,\nrank R, closure residual and "
             "membership of the morphology set M_{sigma,H}.\n\nPrints the paper's Table theory "
             "beside our mean alpha* (over configurations in M), min\nbeta* and stroke reserve, "
-            "and (--bisect) the highest step at which every knot of the plan\nstays in its "
-            "morphology set. Progress goes to stderr, the report to stdout."
+            "and (--bisect) two heights: the highest step at which all five\nsupport "
+            "configurations are in their morphology sets (the paper's criterion), and the\n"
+            "highest at which every knot of the plan is (a connected traversal). Progress goes "
+            "to\nstderr, the report to stdout."
         ),
         epilog=(
             f"Valid heights: (0, {GEOMETRIC_HEIGHT_LIMIT:.3f}] m (the geometric limit); wheel "

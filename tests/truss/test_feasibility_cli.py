@@ -258,3 +258,80 @@ def test_solver_errors_are_reported_not_raised(monkeypatch: pytest.MonkeyPatch) 
     doc = json.loads(json.dumps(rep.to_json(), allow_nan=False))
     assert doc["configurations"][1]["nodes"][0] == [None, None, None]
     assert "plan fails" in fz.format_report(rep) or "INFEASIBLE" in fz.format_report(rep)
+
+
+def _fake_results(feasible: Any, calls: list[float]) -> Any:
+    """evaluate_height stand-in: five support configurations, REAR_WALL out of M where
+    ``feasible(h)`` is false; the plan fails everywhere (the two criteria must not mix)."""
+
+    def fake(height: float, options: Any, params: Any = None, progress: Any = None) -> Any:
+        calls.append(height)
+        ok = bool(feasible(height))
+        confs = tuple(
+            fz.failed_evaluation(ph, height, "rear wall: closure short by 0.01 m")
+            if ph.name == "REAR_WALL" and not ok
+            else fz.replace(fz.failed_evaluation(ph, height, ""), in_morphology_set=True)
+            for ph in fz.PHASE_ORDER
+        )
+        plan = fz.PlanCheck(height, False, "P4_rear_recovery", 3, 0.42, "closure short", 1.5,
+                            0.002, 32, 1, 0.0)  # fmt: skip
+        return fz.HeightResult(height, plan, confs, 0.0)
+
+    return fake
+
+
+def test_support_bisection_uses_the_support_criterion(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The paper's criterion (all five support configurations in M) is bisected on its own: a
+    failing plan does not make a height infeasible for it, and every probe is cached for the
+    plan bisection that follows."""
+    calls: list[float] = []
+    monkeypatch.setattr(fz, "evaluate_height", _fake_results(lambda h: h <= 0.4718, calls))
+    cache: dict[float, Any] = {}
+    b = fz.bisect_max_support_height(0.10, 0.70, 0.002, PlannerOptions(), results=cache)
+    lo, hi = b.bracket
+    assert lo is not None and hi is not None and lo <= 0.4718 < hi and hi - lo <= 0.002
+    assert b.criterion == "support" and b.max_feasible_height == lo
+    assert set(cache) == {round(h, 9) for h in calls} and len(calls) == len(b.steps)
+    failing = [s for s in b.steps if not s.feasible]
+    assert failing and all(s.failing_phase == "REAR_WALL" for s in failing)
+    doc = b.to_json()
+    assert doc["criterion"] == "support" and "sampled configurations" in doc["criterion_meaning"]
+
+
+def test_run_reports_both_heights(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[float] = []
+    monkeypatch.setattr(fz, "evaluate_height", _fake_results(lambda h: h <= 0.3, calls))
+    monkeypatch.setattr(fz, "plan_check_at", _fake_checks(lambda h: h <= 0.15, []))
+    rep = fz.run([0.12], PlannerOptions(), bisect=True, bisect_range=(0.10, 0.40), tol=0.01,
+                 jobs=1)  # fmt: skip
+    doc = rep.to_json()
+    assert doc["max_feasible_height"] <= 0.3 < doc["bisection"]["bracket"][1]
+    assert doc["max_plannable_height"] <= 0.15 < doc["plan_bisection"]["bracket"][1]
+    assert doc["plan_bisection"]["criterion"] == "plan"
+    text = fz.format_report(rep)
+    assert "max feasible height, every support phase in M" in text
+    assert "max plannable height, every plan knot in M" in text
+
+
+def test_rear_wall_support_exists_at_the_default_friction(plan010: Any) -> None:
+    """At 0.10 m and friction 0.8 the rear wall support is found (session 5: with the plan's
+    lateral stance it is not, so the solve frees the lateral positions and says so); the LP
+    confirms the load margin the ladder asked for."""
+    from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase, Step
+    from geotruss_planner.truss.morphology import check_membership
+
+    opt = PlannerOptions()
+    by = {ph.name: ph.endpoint.solution for ph in plan010.phases}
+    p3, p2 = by["P3_edge_clearance"], by["P2_front_left_seating"]
+    sol, info = fz.solve_wall_configuration(
+        fz.ContactPhase.REAR_WALL, plan010.height, p3.nodes, p3.lengths,
+        member_lengths(plan010.start), opt, alternatives=[("P2", p2.nodes, p2.lengths)],
+    )  # fmt: skip
+    assert info.success, info.attempts
+    assert info.attempts[0].startswith("hard-target") and info.attempts[1].startswith("soft")
+    if info.lateral == "free":  # the two fixed-stance attempts failed first
+        assert not any(a.endswith("Solve_Succeeded") for a in info.attempts[:2])
+    mem = check_membership(sol.nodes, sol.lengths, PHASE_SURFACES[ContactPhase.REAR_WALL],
+                           Step(plan010.height, opt.wall_x), friction=opt.friction)  # fmt: skip
+    assert mem.ok, mem.summary()
+    assert info.beta_req >= 1.05 and mem.beta >= info.beta_req - 1e-4
