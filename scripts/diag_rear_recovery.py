@@ -15,6 +15,12 @@ status, membership, beta*, wheel x positions and the failing condition.
   wall-front  'wall' with soft targets that roll the front axle forward to a nominal wheelbase
               (0.8 m) from the rear seat during P3's second segment and P4, so the middle
               bottom node has room between the axles
+  wall-both   the paper's "rear wheels on wall" support (session 5): the rear-wall support
+              configuration is solved first at H with the rear wheels where P3 left them (the
+              front axle free), then (1) with the rear wheels held, the front axle and the
+              middle triangle move towards it (soft targets, --approach-knots knots), (2) both
+              rear wheels go onto the wall face and climb it together, (3) RR and then RL are
+              lifted from the top of the wall over the edge
   restance    before P4's lifts, RL is lifted on the ground and set down --restance-dy
               inward (towards the robot's centre line) and --restance-dx along x: a wheel on
               the ground cannot move sideways, and the RR lift over a 0.20 m edge needs the
@@ -45,21 +51,30 @@ import numpy as np  # noqa: E402
 from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E402
 from geotruss_planner.planning import core  # noqa: E402
 from geotruss_planner.truss import outcomes  # noqa: E402
-from geotruss_planner.truss.contact import Surface  # noqa: E402
+from geotruss_planner.truss.contact import ContactPhase, Surface  # noqa: E402
 from geotruss_planner.truss.geometry import (  # noqa: E402
     DEFAULT_PARAMS,
     FL,
     FR,
+    MB,
+    ML,
+    MR,
     RL,
     RR,
     WHEEL_NODES,
     nominal_nodes,
 )
+from geotruss_planner.truss.kinematics import member_lengths  # noqa: E402
 from geotruss_planner.truss.outcomes import KnotSpec, _lift  # noqa: E402
-from geotruss_planner.truss.phase_solve import PointTarget  # noqa: E402
+from geotruss_planner.truss.phase_solve import (  # noqa: E402
+    ConfigProblem,
+    PointTarget,
+    solve_configuration,
+)
 
 G, W, T = Surface.GROUND, Surface.WALL, Surface.TOP
-VARIANTS = ("lift", "wall", "wall-front", "restance")
+VARIANTS = ("lift", "wall", "wall-front", "wall-both", "restance")
+N_APPROACH = 10  # knots of wall-both's approach to the rear-wall support
 N_CLIMB = 4  # knots up the wall face
 WALL_TOP_MARGIN = 0.01  # m: the climbing wheel's contact stays this far below the edge
 WALL_LIFTOFF = 0.006  # m: a wheel leaving the wall first steps off its face (> half the
@@ -135,14 +150,68 @@ def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: floa
     return out
 
 
+def rear_wall_goal(p: Any, h: float, wall_x: float) -> Any:
+    """The rear-wall support at ``h`` (both rear wheels half-way up the face) with the rear
+    wheels at the lateral positions of ``p`` (9, 3) and the front wheels' free (the planner's
+    NLP, no trust region, targets as a penalty); None when IPOPT finds none."""
+    spec = outcomes.support_configuration_targets(ContactPhase.REAR_WALL, h, wall_x)
+    fixed_y = np.array([np.nan, np.nan, p[RL, 1], p[RR, 1]])
+    l_nom = member_lengths(outcomes.start_nodes(wall_x))
+    prob = ConfigProblem(surfaces=spec.surfaces, targets=spec.targets, height=h, wall_x=wall_x,
+                         q_ref=p.reshape(-1), l_ref=l_nom, fixed_y=fixed_y,
+                         eps_y=float("inf"))  # fmt: skip
+    sol = solve_configuration(prob, (p, member_lengths(p)))
+    return sol.nodes if sol.success else None
+
+
+def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int) -> list[KnotSpec]:
+    r = DEFAULT_PARAMS.wheel_radius
+    if segment == 0:
+        goal = rear_wall_goal(p, h, wall_x)
+        if goal is None:
+            goal = p  # reported: the approach then holds still and the climb fails
+        out = []
+        for k in range(1, n_approach + 1):
+            b = k / n_approach
+            tg = tuple(
+                PointTarget(n, a, float((1 - b) * p[n, a] + b * goal[n, a]), soft=True)
+                for n, a in ((FL, 0), (FR, 0), (MB, 0), (MB, 2), (ML, 2), (MR, 2))
+            )
+            hold = (PointTarget(RL, 0, float(p[RL, 0])), PointTarget(RR, 0, float(p[RR, 0])))
+            out.append(KnotSpec(0.3 * b, (T, T, G, G), (*tg, *hold)))  # fmt: skip
+        return out
+    if segment == 1:
+        zs = np.linspace(r + 0.004, h - WALL_TOP_MARGIN, N_CLIMB)
+        return [KnotSpec(0.3 + 0.2 * (i + 1) / N_CLIMB, (T, T, W, W),
+                         (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))))
+                for i, z in enumerate(zs)]  # fmt: skip
+    if segment == 2:
+        return _lift_from(3, p, (T, T, W, W), h, wall_x, 0.5, 0.75)
+    return _lift_from(2, p, (T, T, W, T), h, wall_x, 0.75, 1.0)
+
+
 def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
     extra = (PointTarget(FL, 0, x, soft=True), PointTarget(FR, 0, x, soft=True))
     return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
 
 
-def _install(variant: str, ro: RestanceOptions) -> None:
+def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH) -> None:
     """Replace P4's knots in the planner's source solve by the variant's (this process only)."""
     if variant == "lift":
+        return
+    if variant == "wall-both":
+        base = outcomes.phase_knots
+
+        def wall_both_knots(
+            phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
+            segment: int = 0,
+        ) -> list[KnotSpec]:  # fmt: skip
+            if phase != 3:
+                return base(phase, p, h, wall_x, params, segment)
+            return _wall_both(p, h, wall_x, segment, n_approach)
+
+        core.phase_knots = wall_both_knots  # type: ignore[assignment]
+        core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], 4, *outcomes.PHASE_SEGMENTS[4:])
         return
     base_knots = outcomes.phase_knots
     r = DEFAULT_PARAMS.wheel_radius
@@ -193,8 +262,9 @@ def _install(variant: str, ro: RestanceOptions) -> None:
     core.PHASE_SEGMENTS = tuple(segs)
 
 
-def run_one(height: float, variant: str, ro: RestanceOptions) -> dict[str, Any]:
-    _install(variant, ro)
+def run_one(height: float, variant: str, ro: RestanceOptions,
+            n_approach: int = N_APPROACH) -> dict[str, Any]:  # fmt: skip
+    _install(variant, ro, n_approach)
     plan = core.plan_source(height)
     p4 = plan.phases[3]
     knots = []
@@ -204,6 +274,7 @@ def run_one(height: float, variant: str, ro: RestanceOptions) -> dict[str, Any]:
             "s": k.spec.s, "surfaces": [int(v) for v in k.spec.surfaces],
             "solver": k.solution.message, "in_M": m.ok, "beta": m.beta,
             "wheel_x": [float(n[i, 0]) for i in (FL, FR, RL, RR)],
+            "mb": [float(v) for v in n[MB]],
             "failure": "" if m.ok else m.summary(),
         })  # fmt: skip
     return {
@@ -221,12 +292,13 @@ def _print(res: dict[str, Any]) -> None:
           f"({res['objective_evaluations']} evaluations, {res['time_s']:.1f} s)")  # fmt: skip
     for name, why in res["phases"].items():
         print(f"  {name:24s} {why[:110]}")
-    print(f"  {'s':>6} {'surf':8} {'solver':14} {'in M':5} {'beta*':>6}  wheel x FL FR RL RR [m]")
+    print(f"  {'s':>6} {'surf':8} {'solver':14} {'in M':5} {'beta*':>6}  wheel x FL FR RL RR [m]"
+          "   MB z [m]")  # fmt: skip
     for k in res["p4_knots"]:
         surf = "".join(str(v) for v in k["surfaces"])
         wx = " ".join(f"{v:+.3f}" for v in k["wheel_x"])
         print(f"  {k['s']:6.3f} {surf:8} {k['solver'][:14]:14} {'yes' if k['in_M'] else 'NO':5} "
-              f"{k['beta']:6.2f}  {wx}  {k['failure'][:70]}")  # fmt: skip
+              f"{k['beta']:6.2f}  {wx}  {k['mb'][2]:.3f}  {k['failure'][:70]}")  # fmt: skip
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -264,6 +336,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="RR",
         help="re-stance: the rear wheel lifted onto the top first (default RR)",
     )
+    ap.add_argument("--approach-knots", type=int, default=N_APPROACH, metavar="N",
+                    help=f"wall-both: knots of the approach (default {N_APPROACH})")  # fmt: skip
     ap.add_argument("--jobs", type=int, default=available_cores(), help="worker processes")
     ap.add_argument("--json", type=Path, help="write all results here")
     a = ap.parse_args(argv)
@@ -271,8 +345,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--jobs must be >= 1")
     ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
            for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
-    cases = [(h, v, ro) for v in a.variant for ro in (ros if v == "restance" else ros[:1])
-             for h in a.heights]  # fmt: skip
+    cases = [(h, v, ro, a.approach_knots) for v in a.variant
+             for ro in (ros if v == "restance" else ros[:1]) for h in a.heights]  # fmt: skip
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only
     with ProcessPoolExecutor(max_workers=a.jobs, max_tasks_per_child=1) as pool:
