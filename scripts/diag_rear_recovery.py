@@ -152,7 +152,7 @@ def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: floa
 
 def rear_wall_goal(p: Any, h: float, wall_x: float) -> Any:
     """The rear-wall support at ``h`` (both rear wheels half-way up the face) with the rear
-    wheels at the lateral positions of ``p`` (9, 3) and the front wheels' free (the planner's
+    wheels at the lateral positions of ``p`` (9, 3) and the front wheels free (the planner's
     NLP, no trust region, targets as a penalty); None when IPOPT finds none."""
     spec = outcomes.support_configuration_targets(ContactPhase.REAR_WALL, h, wall_x)
     fixed_y = np.array([np.nan, np.nan, p[RL, 1], p[RR, 1]])
@@ -168,8 +168,10 @@ def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int) -
     r = DEFAULT_PARAMS.wheel_radius
     if segment == 0:
         goal = rear_wall_goal(p, h, wall_x)
-        if goal is None:
-            goal = p  # reported: the approach then holds still and the climb fails
+        if goal is None:  # the approach then holds still, and the climb's knots fail
+            print(f"[diag] H={h:.3f} m: no rear-wall support with the rear stance of P3",
+                  file=sys.stderr)  # fmt: skip
+            goal = p
         out = []
         for k in range(1, n_approach + 1):
             b = k / n_approach

@@ -678,7 +678,8 @@ def _bisect(lo: float, hi: float, tol: float, probe_at: Callable[[float], Probe]
     def probe(h: float, label: str) -> bool:
         p = probe_at(h)
         steps.append(p)
-        why = "" if p.feasible else f" ({p.failing_phase}: {p.reason[:90]})"
+        knot = "" if p.failing_knot is None else f" knot {p.failing_knot}"
+        why = "" if p.feasible else f" ({p.failing_phase}{knot}: {p.reason[:90]})"
         progress(f"[bisect {criterion} {label}] H={h:.4f} m: "
                  f"{'feasible' if p.feasible else 'infeasible'}{why}")  # fmt: skip
         return p.feasible
@@ -720,8 +721,7 @@ def bisect_max_height(
 
     def probe_at(h: float) -> Probe:
         c = plan_check_at(h, options, params, cache)
-        where = None if c.feasible else f"{c.failing_phase} knot {c.failing_knot}"
-        return Probe(c.height, c.feasible, where, c.failing_knot, c.reason)
+        return Probe(c.height, c.feasible, c.failing_phase, c.failing_knot, c.reason)
 
     return _bisect(lo, hi, tol, probe_at, "plan", progress)
 
