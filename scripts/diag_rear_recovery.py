@@ -56,11 +56,13 @@ from geotruss_planner.truss.geometry import (  # noqa: E402
     DEFAULT_PARAMS,
     FL,
     FR,
+    FT,
     MB,
     ML,
     MR,
     RL,
     RR,
+    RT,
     WHEEL_NODES,
     nominal_nodes,
 )
@@ -150,21 +152,39 @@ def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: floa
     return out
 
 
+#: Initial guesses of the rear-wall goal: the middle triangle (MB, ML, MR) of the P3 endpoint
+#: shifted by (dx, dz) [m]; several branches exist, and the nearest to P3 is kept.
+GOAL_GUESSES = ((0.0, 0.0), (-0.15, 0.10), (-0.30, 0.15), (0.0, 0.20))
+
+
 def rear_wall_goal(p: Any, h: float, wall_x: float) -> Any:
     """The rear-wall support at ``h`` (both rear wheels half-way up the face) with the rear
     wheels at the lateral positions of ``p`` (9, 3) and the front wheels free (the planner's
-    NLP, no trust region, targets as a penalty); None when IPOPT finds none."""
+    NLP, no trust region, targets as a penalty, q_ref = p), solved from each GOAL_GUESSES start;
+    the solution nearest to ``p`` (largest node displacement), or None when IPOPT finds none."""
     spec = outcomes.support_configuration_targets(ContactPhase.REAR_WALL, h, wall_x)
     fixed_y = np.array([np.nan, np.nan, p[RL, 1], p[RR, 1]])
     l_nom = member_lengths(outcomes.start_nodes(wall_x))
     prob = ConfigProblem(surfaces=spec.surfaces, targets=spec.targets, height=h, wall_x=wall_x,
                          q_ref=p.reshape(-1), l_ref=l_nom, fixed_y=fixed_y,
-                         eps_y=float("inf"))  # fmt: skip
-    sol = solve_configuration(prob, (p, member_lengths(p)))
-    return sol.nodes if sol.success else None
+                         eps_y=float("inf"), mu_q=1.0)  # fmt: skip
+    best, best_d = None, np.inf
+    for dx, dz in GOAL_GUESSES:
+        g = p.copy()
+        g[[MB, ML, MR], 0] += dx
+        g[[MB, ML, MR], 2] += dz
+        sol = solve_configuration(prob, (g, member_lengths(g)))
+        dist = float(np.abs(sol.nodes - p).max())
+        if sol.success and dist < best_d:
+            best, best_d = sol.nodes, dist
+    return best
 
 
-def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int) -> list[KnotSpec]:
+APPROACHES = ("together", "mb-first", "all-nodes")
+
+
+def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int,
+               approach: str = "together", rear_cap: float = 1.0) -> list[KnotSpec]:  # fmt: skip
     r = DEFAULT_PARAMS.wheel_radius
     if segment == 0:
         goal = rear_wall_goal(p, h, wall_x)
@@ -175,12 +195,24 @@ def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int) -
         out = []
         for k in range(1, n_approach + 1):
             b = k / n_approach
+            bz, bx = b, b  # "together": every target blends at the same pace
+            if approach == "mb-first":  # the middle triangle rises first, then all moves on
+                bz, bx = min(1.0, 2.0 * b), max(0.0, 2.0 * b - 1.0)
+            pts = [(FL, 0, bx), (FR, 0, bx), (MB, 0, bx), (MB, 2, bz), (ML, 2, bz), (MR, 2, bz)]
+            if approach == "all-nodes":  # every non-wheel node blends in x, y and z
+                pts = [(FL, 0, b), (FR, 0, b)]
+                pts += [(n, a, b) for n in (FT, ML, MR, MB, RT) for a in (0, 1, 2)]
             tg = tuple(
-                PointTarget(n, a, float((1 - b) * p[n, a] + b * goal[n, a]), soft=True)
-                for n, a in ((FL, 0), (FR, 0), (MB, 0), (MB, 2), (ML, 2), (MR, 2))
+                PointTarget(n, a, float((1 - bb) * p[n, a] + bb * goal[n, a]), soft=True)
+                for n, a, bb in pts
             )
             hold = (PointTarget(RL, 0, float(p[RL, 0])), PointTarget(RR, 0, float(p[RR, 0])))
-            out.append(KnotSpec(0.3 * b, (T, T, G, G), (*tg, *hold)))  # fmt: skip
+            caps = ()
+            if rear_cap < 1.0:  # both rear wheels' loads capped ever lower towards rear_cap
+                frac = (1 - b) * 1.0 + b * rear_cap
+                caps = ((2, frac), (3, frac))
+            out.append(KnotSpec(0.3 * b, (T, T, G, G), (*tg, *hold),
+                                load_fractions=caps))  # fmt: skip
         return out
     if segment == 1:
         zs = np.linspace(r + 0.004, h - WALL_TOP_MARGIN, N_CLIMB)
@@ -197,7 +229,8 @@ def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
     return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
 
 
-def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH) -> None:
+def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
+             approach: str = "together", rear_cap: float = 1.0) -> None:  # fmt: skip
     """Replace P4's knots in the planner's source solve by the variant's (this process only)."""
     if variant == "lift":
         return
@@ -210,7 +243,7 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH) ->
         ) -> list[KnotSpec]:  # fmt: skip
             if phase != 3:
                 return base(phase, p, h, wall_x, params, segment)
-            return _wall_both(p, h, wall_x, segment, n_approach)
+            return _wall_both(p, h, wall_x, segment, n_approach, approach, rear_cap)
 
         core.phase_knots = wall_both_knots  # type: ignore[assignment]
         core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], 4, *outcomes.PHASE_SEGMENTS[4:])
@@ -264,9 +297,9 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH) ->
     core.PHASE_SEGMENTS = tuple(segs)
 
 
-def run_one(height: float, variant: str, ro: RestanceOptions,
-            n_approach: int = N_APPROACH) -> dict[str, Any]:  # fmt: skip
-    _install(variant, ro, n_approach)
+def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
+            approach: str = "together", rear_cap: float = 1.0) -> dict[str, Any]:  # fmt: skip
+    _install(variant, ro, n_approach, approach, rear_cap)
     plan = core.plan_source(height)
     p4 = plan.phases[3]
     knots = []
@@ -280,7 +313,10 @@ def run_one(height: float, variant: str, ro: RestanceOptions,
             "failure": "" if m.ok else m.summary(),
         })  # fmt: skip
     return {
-        "height": height, "variant": ro.label() if variant == "restance" else variant,
+        "height": height,
+        "variant": ro.label() if variant == "restance" else (
+            f"wall-both {approach} rear cap {rear_cap:g}" if variant == "wall-both"
+            else variant),
         "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
         "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
@@ -340,6 +376,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--approach-knots", type=int, default=N_APPROACH, metavar="N",
                     help=f"wall-both: knots of the approach (default {N_APPROACH})")  # fmt: skip
+    ap.add_argument("--approach", choices=APPROACHES, nargs="+", default=["together"],
+                    help="wall-both: how the approach blends its targets towards the rear-wall "
+                    "support: all at one pace, the middle triangle's height first, or every "
+                    "non-wheel node (default together)")  # fmt: skip
+    ap.add_argument(
+        "--rear-cap",
+        type=float,
+        nargs="+",
+        default=[1.0],
+        metavar="F",
+        help="wall-both: each rear wheel's load is capped down to this fraction of "
+        "the weight over the approach (1 = no cap; several values: a grid)",
+    )
     ap.add_argument("--jobs", type=int, default=available_cores(), help="worker processes")
     ap.add_argument("--json", type=Path, help="write all results here")
     a = ap.parse_args(argv)
@@ -347,7 +396,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--jobs must be >= 1")
     ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
            for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
-    cases = [(h, v, ro, a.approach_knots) for v in a.variant
+    cases = [(h, v, ro, a.approach_knots, ap, rc) for v in a.variant for ap in a.approach
+             for rc in a.rear_cap
              for ro in (ros if v == "restance" else ros[:1]) for h in a.heights]  # fmt: skip
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only

@@ -209,12 +209,15 @@ def _planning_margins(params: TrussParams) -> dict[str, Any]:
 
 
 def _load_cap(spec: KnotSpec, params: TrussParams) -> FloatArray | None:
-    """Normal-force caps [N] of a weight-shift knot (None when no wheel is being unloaded)."""
-    if spec.unload is None:
+    """Normal-force caps [N] of a weight-shift knot (None when no wheel is being unloaded):
+    ``spec.unload`` and ``spec.load_fractions`` together, the smaller cap where both name a
+    wheel."""
+    pairs = ([spec.unload] if spec.unload is not None else []) + list(spec.load_fractions)
+    if not pairs:
         return None
     caps = np.full(N_WHEELS, np.inf)
-    wheel, frac = spec.unload
-    caps[wheel] = frac * BETA_REQUIRED * params.total_mass * params.gravity
+    for wheel, frac in pairs:
+        caps[wheel] = min(caps[wheel], frac * BETA_REQUIRED * params.total_mass * params.gravity)
     return caps
 
 

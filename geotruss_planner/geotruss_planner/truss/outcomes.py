@@ -81,6 +81,9 @@ class KnotSpec:
     length_blend: float | None = None
     #: (wheel, fraction): that supporting wheel carries at most this fraction of the weight
     unload: tuple[int, float] | None = None
+    #: more such caps, on several wheels at once (e.g. both rear wheels before they go onto the
+    #: wall face, whose friction can carry only part of the weight)
+    load_fractions: tuple[tuple[int, float], ...] = ()
 
 
 #: Lateral offset [m] of the rear wheels in the approach stance, towards -y (the side of FR and
