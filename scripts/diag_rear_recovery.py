@@ -298,7 +298,9 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
 
 
 def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
-            approach: str = "together", rear_cap: float = 1.0) -> dict[str, Any]:  # fmt: skip
+            approach: str = "together", rear_cap: float = 1.0,
+            mb_beyond_edge: float = outcomes.MB_BEYOND_EDGE) -> dict[str, Any]:  # fmt: skip
+    outcomes.MB_BEYOND_EDGE = mb_beyond_edge  # P3's carry of MB past the edge (this process)
     _install(variant, ro, n_approach, approach, rear_cap)
     plan = core.plan_source(height)
     p4 = plan.phases[3]
@@ -315,8 +317,8 @@ def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = 
     return {
         "height": height,
         "variant": ro.label() if variant == "restance" else (
-            f"wall-both {approach} rear cap {rear_cap:g}" if variant == "wall-both"
-            else variant),
+            f"wall-both {approach} rear cap {rear_cap:g} MB past edge {mb_beyond_edge:g}"
+            if variant == "wall-both" else variant),
         "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
         "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
@@ -389,6 +391,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="wall-both: each rear wheel's load is capped down to this fraction of "
         "the weight over the approach (1 = no cap; several values: a grid)",
     )
+    ap.add_argument("--mb-beyond-edge", type=float, nargs="+", default=[outcomes.MB_BEYOND_EDGE],
+                    metavar="M", help="P3: how far past the edge MB is carried [m] (default "
+                    f"{outcomes.MB_BEYOND_EDGE}; several values: a grid)")  # fmt: skip
     ap.add_argument("--jobs", type=int, default=available_cores(), help="worker processes")
     ap.add_argument("--json", type=Path, help="write all results here")
     a = ap.parse_args(argv)
@@ -396,8 +401,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--jobs must be >= 1")
     ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
            for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
-    cases = [(h, v, ro, a.approach_knots, ap, rc) for v in a.variant for ap in a.approach
-             for rc in a.rear_cap
+    cases = [(h, v, ro, a.approach_knots, ap, rc, mb) for v in a.variant for ap in a.approach
+             for rc in a.rear_cap for mb in a.mb_beyond_edge
              for ro in (ros if v == "restance" else ros[:1]) for h in a.heights]  # fmt: skip
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only
