@@ -21,6 +21,9 @@ status, membership, beta*, wheel x positions and the failing condition.
               middle triangle move towards it (soft targets, --approach-knots knots), (2) both
               rear wheels go onto the wall face and climb it together, (3) RR and then RL are
               lifted from the top of the wall over the edge
+  wall-hybrid RR to the wall and half-way up it (RL on the ground), then RL to the wall and up
+              to RR's height (so member RL-RR passes below the step corner), both up to the
+              edge together, then RR and RL lifted from the top of the wall (session 5)
   restance    before P4's lifts, RL is lifted on the ground and set down --restance-dy
               inward (towards the robot's centre line) and --restance-dx along x: a wheel on
               the ground cannot move sideways, and the RR lift over a 0.20 m edge needs the
@@ -75,7 +78,7 @@ from geotruss_planner.truss.phase_solve import (  # noqa: E402
 )
 
 G, W, T = Surface.GROUND, Surface.WALL, Surface.TOP
-VARIANTS = ("lift", "wall", "wall-front", "wall-both", "restance")
+VARIANTS = ("lift", "wall", "wall-front", "wall-both", "wall-hybrid", "restance")
 N_APPROACH = 10  # knots of wall-both's approach to the rear-wall support
 N_CLIMB = 4  # knots up the wall face
 WALL_TOP_MARGIN = 0.01  # m: the climbing wheel's contact stays this far below the edge
@@ -104,18 +107,60 @@ class RestanceOptions:
 
 
 def _climb(node: int, base: tuple[Surface, ...], s0: float, s1: float, h: float,
-           wall_x: float) -> list[KnotSpec]:  # fmt: skip
-    """Roll rear wheel ``node`` to the wall on the ground, then up the face."""
+           wall_x: float, z_top: float | None = None,
+           hold: tuple[PointTarget, ...] = ()) -> list[KnotSpec]:  # fmt: skip
+    """Roll rear wheel ``node`` to the wall on the ground, then up the face to ``z_top`` (its
+    centre height [m]; default just below the edge), with the ``hold`` targets on every knot."""
     r = DEFAULT_PARAMS.wheel_radius
+    top = h - WALL_TOP_MARGIN if z_top is None else z_top
     wheel = (RL, RR).index(node) + 2
     s_app = s0 + 0.2 * (s1 - s0)
-    out = [KnotSpec(s_app, base, (PointTarget(node, 0, wall_x - r - WALL_LIFTOFF),))]  # type: ignore[arg-type]
+    gap = max(WALL_LIFTOFF, core.GROUND_WALL_GAP + 0.002)  # a ground wheel keeps its wall gap
+    out = [KnotSpec(s_app, base, (PointTarget(node, 0, wall_x - r - gap), *hold))]  # type: ignore[arg-type]
     surf = tuple(W if w == wheel else base[w] for w in range(4))
     for i in range(1, N_CLIMB + 1):
-        z = r + i / N_CLIMB * (h - WALL_TOP_MARGIN - r)
+        z = r + i / N_CLIMB * (top - r)
         s = s_app + i / N_CLIMB * (s1 - s_app)
-        out.append(KnotSpec(s, surf, (PointTarget(node, 2, z),)))  # type: ignore[arg-type]
+        out.append(KnotSpec(s, surf, (PointTarget(node, 2, z), *hold)))  # type: ignore[arg-type]
     return out
+
+
+#: wall-hybrid: RR climbs to this fraction of the face before RL comes to the wall, so that
+#: member RL-RR passes below the step corner (with RR on the top it hits the corner)
+HYBRID_FRACTION = 0.5
+#: before RL goes onto the wall its load is capped along these fractions of the weight: the
+#: wall friction carries at most mu^2 / (1 + mu^2) = 39 % of the weight on both rear wheels.
+#: (Tried as well, session 5, at 0.25 and 0.30 m: soft targets drawing MB up to 0.35-0.55 m above
+#: the step top, or rolling the front axle back to 0.22-0.30 m past the wall, during this
+#: unloading.  Neither changed the 0.30 m result; MB 0.45 and 0.55 broke 0.25 m.)
+HYBRID_UNLOAD = (0.4, 0.33, 0.27, 0.21, 0.15)
+
+
+def _wall_hybrid(p: Any, h: float, wall_x: float, segment: int,
+                 fraction: float = HYBRID_FRACTION) -> list[KnotSpec]:  # fmt: skip
+    """RR to the wall and half-way up it (RL on the ground); RL to the wall and up to RR's
+    height; both up to the edge together; RR, then RL, lifted from the top of the wall."""
+    r = DEFAULT_PARAMS.wheel_radius
+    z_mid = r + fraction * (h - WALL_TOP_MARGIN - r)
+    if segment == 0:
+        return _climb(RR, (T, T, G, G), 0.0, 0.2, h, wall_x, z_mid)
+    if segment == 1:  # RL to the wall; the middle triangle up and RL unloaded before it climbs
+        hold = (PointTarget(RR, 2, float(p[RR, 2])),)
+        climb = _climb(RL, (T, T, G, W), 0.2, 0.4, h, wall_x, float(p[RR, 2]), hold)
+        shift = [
+            KnotSpec(climb[0].s + (k + 1) * 0.01, (T, T, G, W), climb[0].targets,
+                     unload=(2, frac))  # type: ignore[arg-type]
+            for k, frac in enumerate(HYBRID_UNLOAD)
+        ]  # fmt: skip
+        return [climb[0], *shift, *climb[1:]]
+    if segment == 2:
+        zs = np.linspace(float(p[RL, 2]), h - WALL_TOP_MARGIN, N_CLIMB + 1)[1:]
+        return [KnotSpec(0.4 + 0.1 * (i + 1) / N_CLIMB, (T, T, W, W),
+                         (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))))
+                for i, z in enumerate(zs)]  # fmt: skip
+    if segment == 3:
+        return _lift_from(3, p, (T, T, W, W), h, wall_x, 0.5, 0.75)
+    return _lift_from(2, p, (T, T, W, T), h, wall_x, 0.75, 1.0)
 
 
 def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: float,
@@ -230,9 +275,24 @@ def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
 
 
 def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
-             approach: str = "together", rear_cap: float = 1.0) -> None:  # fmt: skip
+             approach: str = "together", rear_cap: float = 1.0,
+             hybrid_fraction: float = HYBRID_FRACTION) -> None:  # fmt: skip
     """Replace P4's knots in the planner's source solve by the variant's (this process only)."""
     if variant == "lift":
+        return
+    if variant == "wall-hybrid":
+        base_h = outcomes.phase_knots
+
+        def wall_hybrid_knots(
+            phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
+            segment: int = 0,
+        ) -> list[KnotSpec]:  # fmt: skip
+            if phase != 3:
+                return base_h(phase, p, h, wall_x, params, segment)
+            return _wall_hybrid(p, h, wall_x, segment, hybrid_fraction)
+
+        core.phase_knots = wall_hybrid_knots  # type: ignore[assignment]
+        core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], 5, *outcomes.PHASE_SEGMENTS[4:])
         return
     if variant == "wall-both":
         base = outcomes.phase_knots
@@ -299,9 +359,10 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
 
 def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
             approach: str = "together", rear_cap: float = 1.0,
-            mb_beyond_edge: float = outcomes.MB_BEYOND_EDGE) -> dict[str, Any]:  # fmt: skip
+            mb_beyond_edge: float = outcomes.MB_BEYOND_EDGE,
+            hybrid_fraction: float = HYBRID_FRACTION) -> dict[str, Any]:  # fmt: skip
     outcomes.MB_BEYOND_EDGE = mb_beyond_edge  # P3's carry of MB past the edge (this process)
-    _install(variant, ro, n_approach, approach, rear_cap)
+    _install(variant, ro, n_approach, approach, rear_cap, hybrid_fraction)
     plan = core.plan_source(height)
     p4 = plan.phases[3]
     knots = []
@@ -318,7 +379,9 @@ def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = 
         "height": height,
         "variant": ro.label() if variant == "restance" else (
             f"wall-both {approach} rear cap {rear_cap:g} MB past edge {mb_beyond_edge:g}"
-            if variant == "wall-both" else variant),
+            if variant == "wall-both" else (
+                f"wall-hybrid RR at {hybrid_fraction:g} MB past edge {mb_beyond_edge:g}"
+                if variant == "wall-hybrid" else variant)),
         "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
         "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
@@ -394,6 +457,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--mb-beyond-edge", type=float, nargs="+", default=[outcomes.MB_BEYOND_EDGE],
                     metavar="M", help="P3: how far past the edge MB is carried [m] (default "
                     f"{outcomes.MB_BEYOND_EDGE}; several values: a grid)")  # fmt: skip
+    ap.add_argument(
+        "--hybrid-fraction",
+        type=float,
+        nargs="+",
+        default=[HYBRID_FRACTION],
+        metavar="F",
+        help="wall-hybrid: fraction of the face RR climbs before RL "
+        f"comes to the wall (default {HYBRID_FRACTION}; several values: a grid)",
+    )
     ap.add_argument("--jobs", type=int, default=available_cores(), help="worker processes")
     ap.add_argument("--json", type=Path, help="write all results here")
     a = ap.parse_args(argv)
@@ -401,8 +473,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--jobs must be >= 1")
     ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
            for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
-    cases = [(h, v, ro, a.approach_knots, ap, rc, mb) for v in a.variant for ap in a.approach
-             for rc in a.rear_cap for mb in a.mb_beyond_edge
+    cases = [(h, v, ro, a.approach_knots, ap, rc, mb, hf) for v in a.variant
+             for ap in a.approach for rc in a.rear_cap for mb in a.mb_beyond_edge
+             for hf in a.hybrid_fraction
              for ro in (ros if v == "restance" else ros[:1]) for h in a.heights]  # fmt: skip
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only
