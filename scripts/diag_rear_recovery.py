@@ -359,9 +359,10 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
 
 def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
             approach: str = "together", rear_cap: float = 1.0,
-            mb_beyond_edge: float = outcomes.MB_BEYOND_EDGE,
+            mb_beyond_edge: float | None = None,
             hybrid_fraction: float = HYBRID_FRACTION) -> dict[str, Any]:  # fmt: skip
-    outcomes.MB_BEYOND_EDGE = mb_beyond_edge  # P3's carry of MB past the edge (this process)
+    if mb_beyond_edge is not None:  # P3's carry of MB past the edge, at every height
+        outcomes.MB_BEYOND_EDGE = outcomes.MB_BEYOND_EDGE_LOW = mb_beyond_edge
     _install(variant, ro, n_approach, approach, rear_cap, hybrid_fraction)
     plan = core.plan_source(height)
     p4 = plan.phases[3]
@@ -378,9 +379,9 @@ def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = 
     return {
         "height": height,
         "variant": ro.label() if variant == "restance" else (
-            f"wall-both {approach} rear cap {rear_cap:g} MB past edge {mb_beyond_edge:g}"
+            f"wall-both {approach} rear cap {rear_cap:g} MB past edge {mb_beyond_edge}"
             if variant == "wall-both" else (
-                f"wall-hybrid RR at {hybrid_fraction:g} MB past edge {mb_beyond_edge:g}"
+                f"wall-hybrid RR at {hybrid_fraction:g} MB past edge {mb_beyond_edge}"
                 if variant == "wall-hybrid" else variant)),
         "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
@@ -454,9 +455,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="wall-both: each rear wheel's load is capped down to this fraction of "
         "the weight over the approach (1 = no cap; several values: a grid)",
     )
-    ap.add_argument("--mb-beyond-edge", type=float, nargs="+", default=[outcomes.MB_BEYOND_EDGE],
-                    metavar="M", help="P3: how far past the edge MB is carried [m] (default "
-                    f"{outcomes.MB_BEYOND_EDGE}; several values: a grid)")  # fmt: skip
+    ap.add_argument("--mb-beyond-edge", type=float, nargs="+", default=[None], metavar="M",
+                    help="P3: how far past the edge MB is carried [m], at every height "
+                    "(default: the planner's outcomes.mb_beyond_edge(H); several values: a "
+                    "grid)")  # fmt: skip
     ap.add_argument(
         "--hybrid-fraction",
         type=float,

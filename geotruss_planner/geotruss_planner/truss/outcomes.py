@@ -14,7 +14,8 @@ Sequence:
   P1     front-right seating: FR lifted over the edge and set on the top.
   P2     front-left seating: FL likewise; now both front wheels are on the top.
   P3     edge-clearance elevation: raise the middle bottom node MB above the step top and
-         roll forward until it is past the edge (segment 1); then, from there, roll on towards
+         roll forward until it reaches the edge (:func:`mb_beyond_edge`: 5 cm past it on low
+         steps, 5 cm before it from 0.145 m; segment 1); then, from there, roll on towards
          the wall with the rear wheels (segment 2; a soft target: as close as the shape allows).
   P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top.
   restoration  back to the nominal morphology with all wheels on the top.
@@ -52,7 +53,25 @@ LIFT_BACKOFF = 0.01  # m a lifted wheel moves away from the wall before rising
 SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the edge
 REAR_APPROACH_GAP = 0.015  # m, rear wheel rims to the wall at the end of P3 (> the same)
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
-MB_BEYOND_EDGE = 0.05  # m past the edge the middle bottom node reaches at the end of P3
+#: m past the edge the middle bottom node reaches at the end of P3 (negative: it stops before
+#: the edge), for steps of MB_STOP_HEIGHT and above; below it, MB_BEYOND_EDGE_LOW.  Session 5:
+#: carried past the edge (+0.05, sessions 1-4), MB failed P3 at 0.15, 0.21, 0.22, 0.24 and 0.25 m,
+#: and the rear lifts at 0.18-0.19 m found MB pressed against the front axle (its members to FL
+#: and FR at their minimum length, so the axle could not roll back under it).  Stopped 5 cm
+#: before the edge, MB is still MB_ELEVATION above the step top, and the sequence plans 0.05-0.16,
+#: 0.18-0.22, 0.24 and 0.25 m (``scripts/diag_rear_recovery.py --variant lift
+#: --mb-beyond-edge``; 0, -0.10 and -0.15 gave the same verdicts at 0.10-0.30 m).
+MB_BEYOND_EDGE = -0.05
+#: Below MB_STOP_HEIGHT the outcome of sessions 1-4 is kept: it plans every height there too,
+#: it is the plan that the sim table, the CAN run and the 0.10 -> 0.075 m measurement executed,
+#: and with -0.05 that transfer saves 63.0 % of the evaluations instead of 65.5 % (RESULTS).
+MB_BEYOND_EDGE_LOW = 0.05
+MB_STOP_HEIGHT = 0.145  # m: the lowest step at which +0.05 fails (0.15 m) and -0.05 plans
+
+
+def mb_beyond_edge(height: float) -> float:
+    """The P3 outcome for MB along x [m past the edge] at step height ``height`` [m]."""
+    return MB_BEYOND_EDGE if height >= MB_STOP_HEIGHT else MB_BEYOND_EDGE_LOW
 #: knots over which P3 carries the raised MB forward past the edge.  The whole truss rolls
 #: forward there; with rolling without lateral slip a yawed axle drifts sideways as it rolls,
 #: and 2 knots (the earlier choice) left the continuation too long a step at 0.11-0.21 m.
@@ -221,7 +240,7 @@ def phase_knots(
         if segment == 0:  # raise MB over the edge, then carry it past the edge
             x0, z0 = float(p[MB, 0]), float(p[MB, 2])
             zc = max(z0, height + MB_ELEVATION)  # raise MB, never push it down
-            x1 = wall_x + MB_BEYOND_EDGE
+            x1 = wall_x + mb_beyond_edge(height)
             carry = [(x0 + f * (x1 - x0), zc) for f in np.linspace(0.0, 1.0, MB_CARRY_KNOTS + 1)]
             way = [(x0, 0.5 * (z0 + zc)), *carry]
             return [
