@@ -72,6 +72,8 @@ MB_STOP_HEIGHT = 0.145  # m: the lowest step at which +0.05 fails (0.15 m) and -
 def mb_beyond_edge(height: float) -> float:
     """The P3 outcome for MB along x [m past the edge] at step height ``height`` [m]."""
     return MB_BEYOND_EDGE if height >= MB_STOP_HEIGHT else MB_BEYOND_EDGE_LOW
+
+
 #: knots over which P3 carries the raised MB forward past the edge.  The whole truss rolls
 #: forward there; with rolling without lateral slip a yawed axle drifts sideways as it rolls,
 #: and 2 knots (the earlier choice) left the continuation too long a step at 0.11-0.21 m.
