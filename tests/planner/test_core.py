@@ -381,17 +381,29 @@ def test_recompute_never_reports_infeasible_phases(source: SolvedPlan) -> None:
         assert f"s={k.spec.s:.2f}" in ph.failure()
 
 
-def test_recompute_auto_recomputes_only_failing_phases(source: SolvedPlan) -> None:
+def test_recompute_auto_recomputes_failing_phases_and_widens_back(source: SolvedPlan) -> None:
+    """At 0.25 m: phases project until the first one that fails; it is recomputed, and when its
+    recomputation from the projected endpoint fails too, the window widens back one phase at a
+    time (session 5).  Phases before the window stay projected, every recomputed phase says
+    why, and the discarded attempts' cost is still counted in the plan's total."""
     never = project_plan(source, 0.25, replace(source.options, recompute_policy="never"))
     auto = project_plan(source, 0.25, replace(source.options, recompute_policy="auto"))
-    for ph_a in auto.phases:
-        if ph_a.method == "recomputed":
-            assert ph_a.reason.startswith("projection failed: knot s="), ph_a.reason
-        else:
-            assert ph_a.method == "projected" and ph_a.reason == ""
     first_bad = next(i for i, ph in enumerate(never.phases) if not ph.feasible)
-    assert all(ph.method == "projected" for ph in auto.phases[:first_bad])
-    assert auto.phases[first_bad].method == "recomputed"
+    methods = [ph.method for ph in auto.phases]
+    lo = methods.index("recomputed")
+    assert lo <= first_bad and all(m == "projected" for m in methods[:lo]), methods
+    for ph in auto.phases[:lo]:
+        assert ph.reason == ""
+    for ph in auto.phases[lo:]:
+        if ph.method == "recomputed":
+            assert ph.reason.startswith(("projection failed: knot s=", "recomputed together "
+                                         "with")), ph.reason  # fmt: skip
+    if lo < first_bad:  # widened back over phases that projected on their own
+        assert all(never.phases[i].feasible for i in range(lo, first_bad))
+        assert auto.phases[lo].reason.startswith("recomputed together with")
+    kept = sum(ph.stats.objective_evaluations for ph in auto.phases)
+    assert auto.stats.objective_evaluations >= kept
+    assert auto.feasible, [ph.failure() for ph in auto.phases]
     assert_honest(auto)
 
 

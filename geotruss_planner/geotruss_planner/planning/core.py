@@ -333,7 +333,12 @@ def plan_full(
 def project_plan(
     source: SolvedPlan, height: float, options: PlannerOptions | None = None,
 ) -> SolvedPlan:  # fmt: skip
-    """Project a source plan to ``height`` (eq. projection); recompute only failing phases."""
+    """Project a source plan to ``height`` (eq. projection); recompute only failing phases.
+
+    With recompute_policy "auto" a phase whose projection fails is recomputed at ``height``
+    from the endpoint before it; if that recomputation fails too, the phase before it is
+    recomputed with it (and so on back, while the phase before is a projected one), since the
+    projected endpoint it starts from may be the cause.  Every solve's cost is counted."""
     opt = options or source.options
     params = source.params
     h = check_height(height)
@@ -342,23 +347,51 @@ def project_plan(
     start = source.start
     l_nom = nominal_lengths_at(start)
     phases: list[SolvedPhase] = []
-    prev: ConfigSolution | None = None
-    prev_nodes = start
-    stats = SolveStats()
-    for k, src_phase in enumerate(source.phases):
+    pending = SolveStats()  # cost of phases discarded by a widened recomputation
+    lo: int | None = None  # phases lo..hi are recomputed together (see below)
+    hi = -1
+    k = 0
+    n = len(source.phases)
+    while k < n:
+        prev = phases[-1].endpoint.solution if phases else None
+        prev_nodes = prev.nodes if prev is not None else start
         if opt.recompute_policy == "always":
             ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
                                      "recompute_policy=always")  # fmt: skip
+        elif lo is not None and lo <= k <= hi:
+            why = (f"recomputed together with {PHASES[hi][0]}, whose recomputation from the "
+                   f"projected {PHASES[lo - 1][0] if lo > 0 else 'start'} failed")  # fmt: skip
+            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
+                                     why)  # fmt: skip
+            ph = replace(ph, stats=ph.stats + pending)
+            pending = SolveStats()
         else:
-            ph = _project_phase(k, src_phase, prev_nodes, source.height, h, step, opt, params)
+            ph = _project_phase(k, source.phases[k], prev_nodes, source.height, h, step, opt,
+                                params)  # fmt: skip
             if not ph.feasible and opt.recompute_policy == "auto":
                 why = ph.failure()
                 rec = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params,
                                           "recomputed", f"projection failed: {why}")  # fmt: skip
                 ph = replace(rec, stats=rec.stats + ph.stats)
+        first = lo if lo is not None and lo <= k <= hi else k
+        if (not ph.feasible and opt.recompute_policy == "auto" and first > 0
+                and phases[first - 1].method == "projected"):  # fmt: skip
+            # A recomputed phase that fails from the projected endpoint before it: widen the
+            # recomputation one phase back (the paper recomputes load transfer and rear
+            # recovery together at 0.30 m); the discarded attempts' cost is kept in the plan.
+            for dropped in phases[first - 1 :]:
+                pending = pending + dropped.stats
+            pending = pending + ph.stats
+            del phases[first - 1 :]
+            lo, hi = first - 1, max(hi, k)
+            k = lo
+            continue
         phases.append(ph)
+        k += 1
+    stats = SolveStats()
+    for ph in phases:
         stats = stats + ph.stats
-        prev, prev_nodes = ph.endpoint.solution, ph.endpoint.solution.nodes
+    stats = stats + pending
     return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
 
 

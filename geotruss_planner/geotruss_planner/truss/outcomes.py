@@ -14,8 +14,8 @@ Sequence:
   P1     front-right seating: FR lifted over the edge and set on the top.
   P2     front-left seating: FL likewise; now both front wheels are on the top.
   P3     edge-clearance elevation: raise the middle bottom node MB above the step top and
-         roll forward until it reaches the edge (:func:`mb_beyond_edge`: 5 cm past it on low
-         steps, 5 cm before it from 0.145 m; segment 1); then, from there, roll on towards
+         roll forward until it reaches the edge (:func:`mb_beyond_edge`: 5 cm past it up to
+         0.20 m, 5 cm before it above; segment 1); then, from there, roll on towards
          the wall with the rear wheels (segment 2; a soft target: as close as the shape allows).
   P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top.
   restoration  back to the nominal morphology with all wheels on the top.
@@ -62,11 +62,14 @@ MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 #: 0.18-0.22, 0.24 and 0.25 m (``scripts/diag_rear_recovery.py --variant lift
 #: --mb-beyond-edge``; 0, -0.10 and -0.15 gave the same verdicts at 0.10-0.30 m).
 MB_BEYOND_EDGE = -0.05
-#: Below MB_STOP_HEIGHT the outcome of sessions 1-4 is kept: it plans every height there too,
-#: it is the plan that the sim table, the CAN run and the 0.10 -> 0.075 m measurement executed,
-#: and with -0.05 that transfer saves 63.0 % of the evaluations instead of 65.5 % (RESULTS).
+#: Up to MB_STOP_HEIGHT the outcome of sessions 1-4 is kept.  It plans 0.05-0.14, 0.16, 0.195
+#: and 0.20 m, it is what the sim, the CAN run and the execution table executed, and changing it
+#: there costs: with -0.05 at every height the 0.195 m plan is feasible but slower, and the sim
+#: ran out of its 600 s before the rear was up (session 5); the 0.10 -> 0.075 m transfer then
+#: saves 63.0 % of the evaluations instead of 65.5 %.  (-0.05 would also plan 0.15, 0.18 and
+#: 0.19 m, where +0.05 fails: docs/RESULTS.md, "Session 5".)
 MB_BEYOND_EDGE_LOW = 0.05
-MB_STOP_HEIGHT = 0.145  # m: the lowest step at which +0.05 fails (0.15 m) and -0.05 plans
+MB_STOP_HEIGHT = 0.205  # m: above the highest step the sessions-1-4 outcome plans (0.20 m)
 
 
 def mb_beyond_edge(height: float) -> float:
