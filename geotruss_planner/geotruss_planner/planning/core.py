@@ -359,8 +359,8 @@ def project_plan(
             ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
                                      "recompute_policy=always")  # fmt: skip
         elif lo is not None and lo <= k <= hi:
-            why = (f"recomputed together with {PHASES[hi][0]}, whose recomputation from the "
-                   f"projected {PHASES[lo - 1][0] if lo > 0 else 'start'} failed")  # fmt: skip
+            why = (f"recomputed together with {PHASES[hi][0]}: its recomputation failed from "
+                   "the projected phases before it")  # fmt: skip
             ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
                                      why)  # fmt: skip
             ph = replace(ph, stats=ph.stats + pending)
