@@ -460,3 +460,38 @@ def test_bad_heights_are_rejected_before_any_solve(source: SolvedPlan, height: f
                  lambda: plan_source(height)):  # fmt: skip
         with pytest.raises(TrussModelError, match=r"\(0, 0\.700\] m"):
             call()
+
+
+# --------------------------------------------------------------------------- session 5 outcomes
+
+
+def test_load_caps_on_several_wheels_combine() -> None:
+    """KnotSpec.load_fractions caps several wheels at once, and with ``unload`` on the same
+    wheel the smaller cap wins; the cap is the fraction of the weight at beta_req."""
+    from geotruss_planner.planning.core import _load_cap
+    from geotruss_planner.truss.outcomes import KnotSpec
+    from geotruss_planner.truss.phase_solve import BETA_REQUIRED
+
+    g = Surface.GROUND
+    weight = BETA_REQUIRED * DEFAULT_PARAMS.total_mass * DEFAULT_PARAMS.gravity
+    assert _load_cap(KnotSpec(0.5, (g, g, g, g), ()), DEFAULT_PARAMS) is None
+    spec = KnotSpec(0.5, (g, g, g, g), (), unload=(2, 0.10), load_fractions=((2, 0.3), (3, 0.2)))
+    caps = _load_cap(spec, DEFAULT_PARAMS)
+    assert caps is not None
+    np.testing.assert_allclose(caps[2:], [0.10 * weight, 0.2 * weight])
+    assert np.all(np.isinf(caps[:2]))
+
+
+def test_p3_outcome_switches_at_its_height() -> None:
+    """P3 carries MB 5 cm past the edge up to MB_STOP_HEIGHT and stops it 5 cm before the edge
+    above (session 5); the knot targets follow."""
+    from geotruss_planner.truss import outcomes
+    from geotruss_planner.truss.geometry import MB
+
+    assert outcomes.mb_beyond_edge(0.20) == pytest.approx(0.05)
+    assert outcomes.mb_beyond_edge(0.25) == pytest.approx(-0.05)
+    start = outcomes.start_nodes(0.0)
+    for h, want in ((0.10, 0.05), (0.30, -0.05)):
+        last = outcomes.phase_knots(2, start, h, 0.0, DEFAULT_PARAMS, 0)[-1]
+        x = [t.value for t in last.targets if t.node == MB and t.axis == 0]
+        assert x == [pytest.approx(want)]
