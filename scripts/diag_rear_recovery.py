@@ -144,7 +144,7 @@ def _wall_hybrid(p: Any, h: float, wall_x: float, segment: int,
     z_mid = r + fraction * (h - WALL_TOP_MARGIN - r)
     if segment == 0:
         return _climb(RR, (T, T, G, G), 0.0, 0.2, h, wall_x, z_mid)
-    if segment == 1:  # RL to the wall; the middle triangle up and RL unloaded before it climbs
+    if segment == 1:  # RL to the wall, and unloaded there before it goes onto the face
         hold = (PointTarget(RR, 2, float(p[RR, 2])),)
         climb = _climb(RL, (T, T, G, W), 0.2, 0.4, h, wall_x, float(p[RR, 2]), hold)
         shift = [
@@ -206,7 +206,8 @@ def rear_wall_goal(p: Any, h: float, wall_x: float) -> Any:
     """The rear-wall support at ``h`` (both rear wheels half-way up the face) with the rear
     wheels at the lateral positions of ``p`` (9, 3) and the front wheels free (the planner's
     NLP, no trust region, targets as a penalty, q_ref = p), solved from each GOAL_GUESSES start;
-    the solution nearest to ``p`` (largest node displacement), or None when IPOPT finds none."""
+    the solution nearest to ``p`` (smallest largest node displacement), or None when IPOPT
+    finds none."""
     spec = outcomes.support_configuration_targets(ContactPhase.REAR_WALL, h, wall_x)
     fixed_y = np.array([np.nan, np.nan, p[RL, 1], p[RR, 1]])
     l_nom = member_lengths(outcomes.start_nodes(wall_x))
@@ -376,13 +377,16 @@ def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = 
             "mb": [float(v) for v in n[MB]],
             "failure": "" if m.ok else m.summary(),
         })  # fmt: skip
+    label = {
+        "restance": ro.label(),
+        "wall-both": f"wall-both {approach} rear cap {rear_cap:g}",
+        "wall-hybrid": f"wall-hybrid RR at {hybrid_fraction:g}",
+    }.get(variant, variant)
+    if mb_beyond_edge is not None:
+        label += f" MB past edge {mb_beyond_edge:g}"
     return {
         "height": height,
-        "variant": ro.label() if variant == "restance" else (
-            f"wall-both {approach} rear cap {rear_cap:g} MB past edge {mb_beyond_edge}"
-            if variant == "wall-both" else (
-                f"wall-hybrid RR at {hybrid_fraction:g} MB past edge {mb_beyond_edge}"
-                if variant == "wall-hybrid" else variant)),
+        "variant": label,
         "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
         "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
@@ -475,9 +479,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.error("--jobs must be >= 1")
     ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
            for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
-    cases = [(h, v, ro, a.approach_knots, ap, rc, mb, hf) for v in a.variant
-             for ap in a.approach for rc in a.rear_cap for mb in a.mb_beyond_edge
-             for hf in a.hybrid_fraction
+    # each variant's grid over its own options only (the others at their first value)
+    cases = [(h, v, ro, a.approach_knots, how, rc, mb, hf) for v in a.variant
+             for how in (a.approach if v == "wall-both" else a.approach[:1])
+             for rc in (a.rear_cap if v == "wall-both" else a.rear_cap[:1])
+             for mb in a.mb_beyond_edge
+             for hf in (a.hybrid_fraction if v == "wall-hybrid" else a.hybrid_fraction[:1])
              for ro in (ros if v == "restance" else ros[:1]) for h in a.heights]  # fmt: skip
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only
