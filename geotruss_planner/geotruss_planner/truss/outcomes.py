@@ -56,9 +56,9 @@ MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 #: m past the edge the middle bottom node reaches at the end of P3 (negative: it stops before
 #: the edge), for steps of MB_STOP_HEIGHT and above; below it, MB_BEYOND_EDGE_LOW.  Session 5:
 #: carried past the edge (+0.05, sessions 1-4), P3 failed at 0.15, 0.19, 0.21, 0.22, 0.24 and
-#: 0.25 m and P4 at 0.17 and 0.18 m; after P3 at 0.20 m MB's members to FL and FR sit at their minimum
-#: length (measured in the rear-wall diagnostic), so the front axle cannot roll back under MB
-#: while the rear recovers.  Stopped 5 cm
+#: 0.25 m and P4 at 0.17 and 0.18 m; after P3 at 0.20 m MB's members to FL and FR sit at their
+#: minimum length (measured in the rear-wall diagnostic), so the front axle cannot roll back
+#: under MB while the rear recovers.  Stopped 5 cm
 #: before the edge, MB is still MB_ELEVATION above the step top, and the sequence plans 0.05-0.16,
 #: 0.18-0.22, 0.24 and 0.25 m (``scripts/diag_rear_recovery.py --variant lift
 #: --mb-beyond-edge``; 0, -0.10 and -0.15 gave the same verdicts at 0.10-0.30 m).
