@@ -164,6 +164,9 @@ def plan_replay(rec: Recording, topics: Sequence[str] | None) -> ReplayPlan:
     )
 
 
+SPIN_JOIN_TIMEOUT_S = 5.0  # s the spin thread gets to leave after the executor's shutdown
+
+
 def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
     # the project's DDS rule (the venv's start-up hook sets the same defaults)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -183,6 +186,7 @@ def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
     lock = threading.Lock()
     interrupted = False
     published = 0
+    spinner: threading.Thread | None = None
     try:
         pubs = {}
         for t in plan.topics:
@@ -230,6 +234,14 @@ def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
         interrupted = True
     finally:
         executor.shutdown(timeout_sec=1.0)
+        if spinner is not None:
+            # the spin thread must have left rclpy's wait before the node and the context go:
+            # destroying them under it aborted the process at exit (a CI run, session 5:
+            # "terminate called without an active exception", exit -6, after a complete replay)
+            spinner.join(timeout=SPIN_JOIN_TIMEOUT_S)
+            if spinner.is_alive():
+                print("geotruss-replay: warning: the spin thread did not stop within "
+                      f"{SPIN_JOIN_TIMEOUT_S:.0f} s", file=sys.stderr)  # fmt: skip
         node.destroy_node()
         rclpy.try_shutdown()
     elapsed = time.monotonic() - start if "start" in locals() else 0.0
