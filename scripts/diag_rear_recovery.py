@@ -40,7 +40,7 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -275,6 +275,22 @@ def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
     return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
 
 
+def _install_p4(p4: Callable[[Any, float, float, Any, int], list[KnotSpec]],
+                n_segments: int) -> None:  # fmt: skip
+    """Make ``p4(p, h, wall_x, params, segment)`` the planner's P4 knots, in ``n_segments``
+    segments, and leave every other phase as it is (this process only)."""
+    base = outcomes.phase_knots
+
+    def knots(phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
+              segment: int = 0) -> list[KnotSpec]:  # fmt: skip
+        if phase != 3:
+            return base(phase, p, h, wall_x, params, segment)
+        return p4(p, h, wall_x, params, segment)
+
+    core.phase_knots = knots  # type: ignore[assignment]
+    core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], n_segments, *outcomes.PHASE_SEGMENTS[4:])
+
+
 def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
              approach: str = "together", rear_cap: float = 1.0,
              hybrid_fraction: float = HYBRID_FRACTION) -> None:  # fmt: skip
@@ -282,45 +298,22 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
     if variant == "lift":
         return
     if variant == "wall-hybrid":
-        base_h = outcomes.phase_knots
-
-        def wall_hybrid_knots(
-            phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
-            segment: int = 0,
-        ) -> list[KnotSpec]:  # fmt: skip
-            if phase != 3:
-                return base_h(phase, p, h, wall_x, params, segment)
-            return _wall_hybrid(p, h, wall_x, segment, hybrid_fraction)
-
-        core.phase_knots = wall_hybrid_knots  # type: ignore[assignment]
-        core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], 5, *outcomes.PHASE_SEGMENTS[4:])
+        _install_p4(
+            lambda p, h, wall_x, params, seg: _wall_hybrid(p, h, wall_x, seg, hybrid_fraction), 5
+        )
         return
     if variant == "wall-both":
-        base = outcomes.phase_knots
-
-        def wall_both_knots(
-            phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
-            segment: int = 0,
-        ) -> list[KnotSpec]:  # fmt: skip
-            if phase != 3:
-                return base(phase, p, h, wall_x, params, segment)
-            return _wall_both(p, h, wall_x, segment, n_approach, approach, rear_cap)
-
-        core.phase_knots = wall_both_knots  # type: ignore[assignment]
-        core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], 4, *outcomes.PHASE_SEGMENTS[4:])
+        _install_p4(
+            lambda p, h, wall_x, params, seg: _wall_both(
+                p, h, wall_x, seg, n_approach, approach, rear_cap
+            ),
+            4,
+        )
         return
-    base_knots = outcomes.phase_knots
-    r = DEFAULT_PARAMS.wheel_radius
-    front = variant == "wall-front"
-    segs = list(outcomes.PHASE_SEGMENTS)
     if variant == "restance":
 
-        def restance_knots(
-            phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
-            segment: int = 0,
-        ) -> list[KnotSpec]:  # fmt: skip
-            if phase != 3:
-                return base_knots(phase, p, h, wall_x, params, segment)
+        def restance_p4(p: Any, h: float, wall_x: float, params: Any,
+                        segment: int) -> list[KnotSpec]:  # fmt: skip
             first, other = (3, 2) if ro.first == "RR" else (2, 3)  # wheel indices
             after = tuple(T if w == first else G for w in range(4))
             after = (T, T, *after[2:])
@@ -332,10 +325,12 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
             ]
             return seq[segment]()
 
-        core.phase_knots = restance_knots  # type: ignore[assignment]
-        segs[3] = 3
-        core.PHASE_SEGMENTS = tuple(segs)
+        _install_p4(restance_p4, 3)
         return
+    base_knots = outcomes.phase_knots
+    r = DEFAULT_PARAMS.wheel_radius
+    front = variant == "wall-front"
+    segs = list(outcomes.PHASE_SEGMENTS)
 
     def knots(phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
               segment: int = 0) -> list[KnotSpec]:  # fmt: skip

@@ -348,20 +348,19 @@ def solve_wall_configuration(
     t0 = time.perf_counter()
     attempts: list[str] = []
     sol: ConfigSolution | None = None
-    lateral, mode = "fixed", "hard-target"
+    lateral, mode, chosen = "fixed", "hard-target", prob
     for lat, label, pr, init in tries:
         cand = solve_configuration(pr, init, params=params)
         attempts.append(f"{label}: {cand.message}")
         if sol is None or cand.success:
-            sol, lateral, mode = cand, lat, label
+            sol, lateral, mode, chosen = cand, lat, label, pr
         if cand.success:
             break
     assert sol is not None
     beta_req = prob.beta_req
     if sol.success:  # the largest load margin near it: raise beta_req while IPOPT still solves
-        pr = next(p for lat, label, p, _ in tries if label == mode)
         for b in LOAD_MARGIN_LADDER:
-            cand = solve_configuration(replace(pr, beta_req=b), (sol.nodes, sol.lengths),
+            cand = solve_configuration(replace(chosen, beta_req=b), (sol.nodes, sol.lengths),
                                        params=params)  # fmt: skip
             if not cand.success:
                 break
