@@ -9,7 +9,8 @@ support margin and membership tests) with phase P4 replaced by one of these knot
 prints every P4 knot: support surfaces (FL FR RL RR; 0 lifted, 1 ground, 2 wall, 3 top), solver
 status, membership, beta*, wheel x positions and the failing condition.
 
-  lift        the planner's P4 (RR, then RL, lifted from the ground over the edge)
+  lift        the planner's P4 (RR, then RL, lifted from the ground over the edge; from
+              outcomes.HIGH_STEP_HEIGHT on: RL lifted, RR rolled to the wall and lifted)
   wall        each rear wheel first rolls to the wall and climbs its face with the other rear
               wheel on the ground, then is lifted from the top of the wall over the edge
   wall-front  'wall' with soft targets that roll the front axle forward to a nominal wheelbase
@@ -288,7 +289,8 @@ def _install_p4(p4: Callable[[Any, float, float, Any, int], list[KnotSpec]],
         return p4(p, h, wall_x, params, segment)
 
     core.phase_knots = knots  # type: ignore[assignment]
-    core.PHASE_SEGMENTS = (*outcomes.PHASE_SEGMENTS[:3], n_segments, *outcomes.PHASE_SEGMENTS[4:])
+    segs = (*outcomes.PHASE_SEGMENTS[:3], n_segments, *outcomes.PHASE_SEGMENTS[4:])
+    core.phase_segments = lambda phase, height: segs[phase]  # type: ignore[assignment]
 
 
 def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
@@ -350,7 +352,7 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
 
     core.phase_knots = knots  # type: ignore[assignment]
     segs[3] = 4
-    core.PHASE_SEGMENTS = tuple(segs)
+    core.phase_segments = lambda phase, height: segs[phase]  # type: ignore[assignment]
 
 
 def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,

@@ -13,4 +13,5 @@ planner:
     recompute_policy: auto     # auto | never | always
     member_force_limit: 54.0   # N
     friction: 0.8
+    support_distance: 0.035    # m, centre of mass inside a three-wheel support (sim-derived)
     compare_full: false        # also run Full for every request (for accounting)

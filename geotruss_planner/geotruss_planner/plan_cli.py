@@ -93,12 +93,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="write the plan here")
     ap.add_argument("--force-limit", type=float, default=54.0, help="member force limit [N]")
     ap.add_argument("--friction", type=float, default=0.8, help="friction coefficient")
+    ap.add_argument("--support-distance", type=float, default=PlannerOptions.support_distance,
+                    help="m the centre of mass stays inside a three-wheel support (default "
+                    "%(default)s, from the sim; 0.30 m plans only at 0.015)")  # fmt: skip
     ap.add_argument("--policy", choices=RECOMPUTE_POLICIES, default="auto",
                     help="recompute policy for phases that fail projection")  # fmt: skip
     a = ap.parse_args(argv)
     try:
         opt = PlannerOptions(force_limit=a.force_limit, friction=a.friction,
-                             recompute_policy=a.policy)  # fmt: skip
+                             recompute_policy=a.policy,
+                             support_distance=a.support_distance)  # fmt: skip
         print(f"source solve at {a.source:.3f} m ...", file=sys.stderr, flush=True)
         src = plan_source(a.source, opt)
         if not src.feasible:

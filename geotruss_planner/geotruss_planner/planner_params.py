@@ -27,6 +27,8 @@ SCHEMA = Schema(
         "member_force_limit": Param(float, 54.0, min=1.0, max=1000.0, unit="N",
                                     description="member axial force limit in beta*"),
         "friction": Param(float, 0.8, min=0.05, max=3.0, description="friction coefficient"),
+        "support_distance": Param(float, 0.035, min=0.0, max=0.2, unit="m",
+                                  description="centre of mass inside a three-wheel support"),
         "compare_full": Param(bool, False, description="also run Full for every request"),
 },
 )  # fmt: skip
@@ -44,5 +46,6 @@ def options_from(values: dict[str, object]) -> PlannerOptions:
         recompute_policy=str(values["recompute_policy"]),
         force_limit=float(values["member_force_limit"]),  # type: ignore[arg-type]
         friction=float(values["friction"]),  # type: ignore[arg-type]
+        support_distance=float(values["support_distance"]),  # type: ignore[arg-type]
         wall_x=float(values["step_distance"]),  # type: ignore[arg-type]
     )

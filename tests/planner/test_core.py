@@ -367,40 +367,31 @@ def test_primitives_reconstruct_the_endpoints(
 # --------------------------------------------------------------------------- recompute policies
 
 
-def test_recompute_never_reports_infeasible_phases(source: SolvedPlan) -> None:
-    """At 0.25 m (where rear recovery does not project, and its recomputation fails too) pure
-    projection must return every phase as projected and say which fails, not hide it."""
-    plan = project_plan(source, 0.25, replace(source.options, recompute_policy="never"))
-    assert [ph.method for ph in plan.phases] == ["projected"] * len(plan.phases)
-    assert_honest(plan)
-    failing = [ph for ph in plan.phases if not ph.feasible]
-    assert failing, "projection to 0.25 m reported feasible without recomputation"
-    assert not plan.feasible
-    for ph in failing:
-        k = next(k for k in ph.knots if not (k.solution.success and k.membership.ok))
-        assert f"s={k.spec.s:.2f}" in ph.failure()
+def test_recompute_never_cannot_cross_the_high_step_switch(source: SolvedPlan) -> None:
+    """From 0.10 m to 0.25 m rear recovery is another knot sequence (RL lifted first, RR rolled
+    to the wall: outcomes.HIGH_STEP_HEIGHT).  With no recomputation allowed there is nothing
+    to project it from, and the planner says so instead of returning a plan."""
+    with pytest.raises(PlannerError, match="another knot sequence on each side of 0.205 m"):
+        project_plan(source, 0.25, replace(source.options, recompute_policy="never"))
 
 
-def test_recompute_auto_recomputes_failing_phases_and_widens_back(source: SolvedPlan) -> None:
-    """At 0.25 m: phases project until the first one that fails; it is recomputed, and when its
-    recomputation from the projected endpoint fails too, the window widens back one phase at a
-    time (session 5).  Phases before the window stay projected, every recomputed phase says
-    why, and the discarded attempts' cost is still counted in the plan's total."""
-    never = project_plan(source, 0.25, replace(source.options, recompute_policy="never"))
+def test_recompute_auto_across_the_switch_recomputes_rear_recovery(source: SolvedPlan) -> None:
+    """At 0.25 m from 0.10 m: P1-P3 are the same knot sequence and project (or are recomputed,
+    saying why); P4 is recomputed because its outcome is another knot sequence, and the
+    restoration after it is solved from its endpoint.  Every phase says why it was recomputed,
+    and the plan is feasible and honest."""
     auto = project_plan(source, 0.25, replace(source.options, recompute_policy="auto"))
-    first_bad = next(i for i, ph in enumerate(never.phases) if not ph.feasible)
     methods = [ph.method for ph in auto.phases]
+    assert methods[3:] == ["recomputed", "recomputed"], methods
+    structural = "the outcome at 0.25 m is another knot sequence than at 0.1 m"
+    widened = "recomputed together with P4_rear_recovery"
+    assert auto.phases[3].reason == structural or auto.phases[3].reason.startswith(widened)
+    assert auto.phases[4].reason == "it starts from the recomputed rear recovery's endpoint"
     lo = methods.index("recomputed")
-    assert lo <= first_bad and all(m == "projected" for m in methods[:lo]), methods
-    for ph in auto.phases[:lo]:
-        assert ph.reason == ""
-    for ph in auto.phases[lo:]:
-        if ph.method == "recomputed":
-            assert ph.reason.startswith(("projection failed: knot s=", "recomputed together "
-                                         "with")), ph.reason  # fmt: skip
-    if lo < first_bad:  # widened back over phases that projected on their own
-        assert all(never.phases[i].feasible for i in range(lo, first_bad))
-        assert auto.phases[lo].reason.startswith("recomputed together with")
+    assert all(m == "projected" for m in methods[:lo]), methods
+    if lo < 3:  # P4's recomputation failed from the projected P3: widened back (session 5)
+        for ph in auto.phases[lo:4]:
+            assert ph.reason.startswith(widened), ph.reason
     kept = sum(ph.stats.objective_evaluations for ph in auto.phases)
     assert auto.stats.objective_evaluations >= kept
     assert auto.feasible, [ph.failure() for ph in auto.phases]

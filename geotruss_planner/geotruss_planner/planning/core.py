@@ -29,7 +29,15 @@ from ..truss.geometry import (
     TrussParams,
 )
 from ..truss.morphology import MembershipResult, check_membership
-from ..truss.outcomes import PHASE_SEGMENTS, PHASES, KnotSpec, phase_knots, start_nodes
+from ..truss.outcomes import (
+    HIGH_STEP_HEIGHT,
+    PHASES,
+    KnotSpec,
+    knot_surfaces_of_phase,
+    phase_knots,
+    phase_segments,
+    start_nodes,
+)
 from ..truss.phase_solve import (
     BETA_REQUIRED,
     ConfigProblem,
@@ -37,10 +45,12 @@ from ..truss.phase_solve import (
     SolveStats,
     solve_configuration,
     target_value,
+    wheel_normals,
 )
 from ..types import Configuration, PhasePlan, PlanStats, StepPlan
 
 RECOMPUTE_POLICIES = ("auto", "never", "always")
+RESTORATION = len(PHASES) - 1  # index of the restoration phase (after the four primitives)
 
 
 class PlannerError(TrussModelError):
@@ -70,6 +80,9 @@ class PlannerOptions:
     friction: float = DEFAULT_PARAMS.friction
     wall_x: float = 0.0
     trust_radius: float = 0.24
+    #: [m] the centre of mass stays this far inside a three-wheel support on the ground or the
+    #: top (SUPPORT_DISTANCE, from the sim; lower it only knowing that the sim rocked at 1.7 cm)
+    support_distance: float = 0.035
 
     def __post_init__(self) -> None:
         for name in (
@@ -85,6 +98,10 @@ class PlannerOptions:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise PlannerError(f"planner option {name} must be finite and > 0, got {v!r}")
+        if not (np.isfinite(self.support_distance) and 0 <= self.support_distance <= 0.2):
+            raise PlannerError(
+                f"support_distance must be in [0, 0.2] m, got {self.support_distance!r}"
+            )
         if not (np.isfinite(self.friction) and 0 < self.friction <= 3):
             raise PlannerError(f"friction must be in (0, 3], got {self.friction!r}")
         if self.recompute_policy not in RECOMPUTE_POLICIES:
@@ -186,8 +203,8 @@ SUPPORT_MARGIN = 0.08
 #: Support margin as a distance: on a three-wheel support on the ground or the top the centre
 #: of mass stays this far inside every edge of the support triangle.  The sim's 0.10 m climb
 #: passes with 3.5-3.9 cm at RL's lift; at 0.195 m the load margin alone left 1.7 cm, and the
-#: sim rocked onto RL and off FL at RL's lift-off (session 4).
-SUPPORT_DISTANCE = 0.035
+#: sim rocked onto RL and off FL at RL's lift-off (session 4).  PlannerOptions.support_distance.
+SUPPORT_DISTANCE = PlannerOptions.support_distance
 #: Gap between a ground wheel's rim and the wall in every planned knot (see
 #: ConfigProblem.wall_gap): the rolling plans put FL and RL on the wall face at 0.10 m in the sim.
 GROUND_WALL_GAP = 0.01
@@ -197,12 +214,12 @@ def _min_normal(params: TrussParams) -> float:
     return SUPPORT_MARGIN * params.total_mass * params.gravity
 
 
-def _planning_margins(params: TrussParams) -> dict[str, Any]:
+def _planning_margins(params: TrussParams, opt: PlannerOptions) -> dict[str, Any]:
     """The ConfigProblem fields every planned knot shares, source solve and projection alike:
     rolling without lateral slip and the support, centre-of-mass and wall margins."""
     return {
         "min_normal": _min_normal(params),
-        "com_margin": SUPPORT_DISTANCE,
+        "com_margin": opt.support_distance,
         "rolling": True,
         "wall_gap": GROUND_WALL_GAP,
     }
@@ -236,10 +253,41 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
         eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
         force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
-        **_planning_margins(params),
+        **_planning_margins(params, opt),
         q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
         trust_radius=opt.trust_radius,
     )  # fmt: skip
+
+
+def _half_step(
+    spec: KnotSpec, cur: ConfigSolution | None, cur_nodes: FloatArray, params: TrussParams
+) -> KnotSpec:
+    """The knot half-way from the current configuration to ``spec``: every point target at the
+    mid-point of its current and its target value, and every load cap at the mid-point of the
+    wheel's current load and its cap (a weight shift is continued in load as a motion is in
+    space; a cap the wheel already meets stays as it is)."""
+    targets = tuple(
+        replace(t, value=0.5 * (t.value + target_value(cur_nodes, t, params))) for t in spec.targets
+    )
+    if cur is None or (spec.unload is None and not spec.load_fractions):
+        return replace(spec, targets=targets)
+    try:
+        load = wheel_normals(cur, spec.surfaces) / (
+            BETA_REQUIRED * params.total_mass * params.gravity
+        )
+    except TrussModelError:  # the current solution has another support: no load to start from
+        return replace(spec, targets=targets)
+
+    def mid(wheel: int, frac: float) -> tuple[int, float]:
+        now = float(load[wheel])
+        return (wheel, 0.5 * (frac + now)) if np.isfinite(now) and now > frac else (wheel, frac)
+
+    return replace(
+        spec,
+        targets=targets,
+        unload=None if spec.unload is None else mid(*spec.unload),
+        load_fractions=tuple(mid(w, f) for w, f in spec.load_fractions),
+    )
 
 
 MAX_BISECTIONS = 3  # adaptive continuation depth: up to 2**3 sub-steps between two knots
@@ -268,10 +316,7 @@ def _solve_continued(
         sol = far
     if sol.success or depth >= MAX_BISECTIONS or not spec.targets:
         return sol, sol.stats
-    half = replace(spec, targets=tuple(
-        replace(t, value=0.5 * (t.value + target_value(cur_nodes, t, params)))
-        for t in spec.targets
-    ))  # fmt: skip
+    half = _half_step(spec, cur, cur_nodes, params)
     mid, st_mid = _solve_continued(half, cur, cur_nodes, l_start, l_nom, height, opt, params,
                                    depth + 1, anchor)  # fmt: skip
     if not mid.success:
@@ -291,7 +336,7 @@ def _solve_phase_source(
     stats = SolveStats()
     l_start = prev.lengths if prev is not None else nominal_lengths_at(prev_nodes)
     cur, cur_nodes = prev, prev_nodes
-    for seg in range(PHASE_SEGMENTS[k]):
+    for seg in range(phase_segments(k, height)):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
             sol, st = _solve_continued(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
             stats = stats + st
@@ -365,6 +410,27 @@ def project_plan(
                                      why)  # fmt: skip
             ph = replace(ph, stats=ph.stats + pending)
             pending = SolveStats()
+        elif knot_surfaces_of_phase(k, source.height) != knot_surfaces_of_phase(k, h):
+            # the outcome at H is another knot sequence (HIGH_STEP_HEIGHT lies between the
+            # source and the target): there is no source knot to project each knot from
+            if opt.recompute_policy == "never":
+                raise PlannerError(
+                    f"recompute_policy 'never' cannot plan {PHASES[k][0]} from {source.height:g} "
+                    f"to {h:g} m: its outcome is another knot sequence on each side of "
+                    f"{HIGH_STEP_HEIGHT} m (source and target must both be below it or both at "
+                    "or above it, or use 'auto')"
+                )
+            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
+                                     f"the outcome at {h:g} m is another knot sequence than "
+                                     f"at {source.height:g} m")  # fmt: skip
+        elif (k == RESTORATION and opt.recompute_policy == "auto" and phases
+              and phases[-1].method == "recomputed"):  # fmt: skip
+            # restoration is no primitive (B holds P1-P4): it blends the lengths from the P4
+            # endpoint to the nominal ones, so the source's restoration knots are references of
+            # another motion once P4 was recomputed
+            why = "it starts from the recomputed rear recovery's endpoint"
+            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
+                                     why)  # fmt: skip
         else:
             ph = _project_phase(k, source.phases[k], prev_nodes, source.height, h, step, opt,
                                 params)  # fmt: skip
@@ -426,7 +492,7 @@ def _project_phase(
     cur_nodes = prev_nodes
     delta: FloatArray | None = None
     i = 0
-    for seg in range(PHASE_SEGMENTS[k]):
+    for seg in range(phase_segments(k, height)):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
             ref = src.knots[i].solution
             moved = _rigid_transfer(ref, spec, height - src_height, cur_nodes)
@@ -443,7 +509,7 @@ def _project_phase(
                 fixed_y=_fixed_y(cur_nodes, spec.surfaces), eps_y=opt.eps_y,
                 w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
                 force_limit=opt.force_limit, friction=opt.friction,
-                load_cap=_load_cap(spec, params), **_planning_margins(params),
+                load_cap=_load_cap(spec, params), **_planning_margins(params, opt),
                 q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
             )  # fmt: skip
             start = ref

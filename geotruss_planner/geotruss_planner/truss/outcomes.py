@@ -17,7 +17,8 @@ Sequence:
          roll forward until it reaches the edge (:func:`mb_beyond_edge`: 5 cm past it up to
          0.20 m, 5 cm before it above; segment 1); then, from there, roll on towards
          the wall with the rear wheels (segment 2; a soft target: as close as the shape allows).
-  P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top.
+  P4     wheelbase contraction for rear recovery: RR, then RL, lifted onto the top (from
+         HIGH_STEP_HEIGHT on: RL lifted, RR rolled to the wall, RR lifted).
   restoration  back to the nominal morphology with all wheels on the top.
 """
 
@@ -224,8 +225,26 @@ def _lift(
 
 #: Number of knot segments of each phase; a segment's targets are built from the configuration
 #: reached at the end of the previous segment (P3 rolls the rear on from where MB's passage left
-#: it; P4 lifts RR, then RL from wherever it rolled to).
+#: it; P4 lifts RR, then RL from wherever it rolled to).  Steps of HIGH_STEP_HEIGHT and above
+#: have a three-segment P4 (:func:`phase_segments`).
 PHASE_SEGMENTS: tuple[int, ...] = (1, 1, 2, 2, 1)
+PHASE_SEGMENTS_HIGH: tuple[int, ...] = (1, 1, 2, 3, 1)
+#: Rear recovery on high steps (session 6): RL is lifted first, then RR rolls to the wall
+#: (REAR_APPROACH_GAP, a soft target: as close as the shape allows) in HIGH_ROLL_KNOTS knots,
+#: and is lifted last.  Why: with RR lifted first (the order up to 0.20 m) RL's weight shift at
+#: 0.30 m ends with 12-15 of the 21 members at a stroke limit, a reach limit.  With RL first
+#: and RR left where P3 put it (25 cm from the wall), RR unloads to 3 % but its lift-off fails:
+#: the centre of mass cannot reach SUPPORT_DISTANCE inside the other three wheels with a wheel
+#: that far back on the ground.  Rolled towards the wall first, RR's lift-off holds the centre
+#: of mass 2.2 and 1.5 cm inside the support triangle (measured at 0.30 m, docs/RESULTS.md).
+HIGH_STEP_HEIGHT = MB_STOP_HEIGHT  # m: one switch for the P3 and the P4 outcome
+HIGH_ROLL_KNOTS = 4
+
+
+def phase_segments(phase: int, height: float) -> int:
+    """Number of knot segments of phase ``phase`` at step height ``height`` [m]."""
+    table = PHASE_SEGMENTS_HIGH if height >= HIGH_STEP_HEIGHT else PHASE_SEGMENTS
+    return table[phase]
 
 
 def phase_knots(
@@ -236,8 +255,8 @@ def phase_knots(
     configuration ``prev_nodes`` (9, 3) reached before it."""
     p = np.asarray(prev_nodes, dtype=float).reshape(9, 3)
     r = params.wheel_radius
-    if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < PHASE_SEGMENTS[phase]:
-        raise ValueError(f"no segment {segment} in phase {phase}")
+    if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < phase_segments(phase, height):
+        raise ValueError(f"no segment {segment} in phase {phase} at a {height} m step")
     if phase == 0:
         return _lift(1, p, (G, G, G, G), height, wall_x, params, 0.0, 1.0)
     if phase == 1:
@@ -264,6 +283,18 @@ def phase_knots(
             tg = (PointTarget(RL, 0, x, soft=True), PointTarget(RR, 0, x, soft=True))
             out.append(KnotSpec(s, (T, T, G, G), tg))
         return out
+    if phase == 3 and height >= HIGH_STEP_HEIGHT:
+        if segment == 0:
+            return _lift(2, p, (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT)
+        if segment == 1:  # RR rolls towards the wall before its weight shift
+            x0, x1 = float(p[RR, 0]), wall_x - r - REAR_APPROACH_GAP
+            s = np.linspace(0.5, 0.6, HIGH_ROLL_KNOTS + 1)[1:]
+            xs = x0 + (x1 - x0) * np.arange(1, HIGH_ROLL_KNOTS + 1) / HIGH_ROLL_KNOTS
+            return [
+                KnotSpec(float(sv), (T, T, T, G), (PointTarget(RR, 0, float(x), soft=True),))
+                for sv, x in zip(s, xs, strict=True)
+            ]
+        return _lift(3, p, (T, T, T, G), height, wall_x, params, 0.6, 1.0, REAR_SEAT)
     if phase == 3:
         if segment == 0:
             return _lift(3, p, (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT)
@@ -271,16 +302,19 @@ def phase_knots(
     return [KnotSpec(s, (T, T, T, T), (), s) for s in (0.25, 0.5, 0.75, 1.0)]
 
 
-def knot_surfaces_of_phase(phase: int) -> tuple[tuple[int, int, int, int], ...]:
-    """Support surfaces (Surface values) of each knot of a phase, in order.
+def knot_surfaces_of_phase(
+    phase: int, height: float = 0.1
+) -> tuple[tuple[int, int, int, int], ...]:
+    """Support surfaces (Surface values) of each knot of a phase, in order, at step height
+    ``height`` [m] (the default: the sequence of every step below HIGH_STEP_HEIGHT).
 
-    The surfaces depend only on the phase's structure, not on the height, so a receiver of a
-    plan message can restore them from the phase index.
+    The surfaces depend only on the phase's structure and on which side of HIGH_STEP_HEIGHT
+    the step is, so a receiver of a plan message can restore them from the phase index.
     """
     dummy = np.zeros((9, 3))
     out: list[tuple[int, int, int, int]] = []
-    for seg in range(PHASE_SEGMENTS[phase]):
-        for spec in phase_knots(phase, dummy, 0.1, 0.0, DEFAULT_PARAMS, seg):
+    for seg in range(phase_segments(phase, height)):
+        for spec in phase_knots(phase, dummy, height, 0.0, DEFAULT_PARAMS, seg):
             out.append(tuple(int(s) for s in spec.surfaces))  # type: ignore[arg-type]
     return tuple(out)
 

@@ -447,6 +447,23 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
     )
 
 
+def wheel_normals(sol: ConfigSolution, surfaces: tuple[Surface, ...]) -> FloatArray:
+    """Normal force [N] of each wheel (4,) in the equilibrium of ``sol`` at beta_req, solved
+    with the support ``surfaces`` (NaN for a lifted wheel): the sum of its cone generators'
+    weights, each generator having a unit normal component."""
+    active = [w for w in range(N_WHEELS) if surfaces[w] != Surface.NONE]
+    cw = np.asarray(sol.x[N_COORDS + 2 * N_MEMBERS :], dtype=float)
+    if cw.size != len(active) * N_FACETS:
+        raise TrussModelError(
+            f"solution has {cw.size} contact weights, the support {surfaces} needs "
+            f"{len(active) * N_FACETS}"
+        )
+    out = np.full(N_WHEELS, np.nan)
+    for k, w in enumerate(active):
+        out[w] = float(cw[k * N_FACETS : (k + 1) * N_FACETS].sum())
+    return out
+
+
 def solve_configuration(
     prob: ConfigProblem,
     init: ConfigSolution | tuple[FloatArray, FloatArray] | None = None,
