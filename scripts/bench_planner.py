@@ -161,6 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help=f"sweeps (default {' '.join(DEFAULT_SWEEPS)})")  # fmt: skip
     ap.add_argument("--repeat", type=int, default=1, help="best-of-N wall times (default 1)")
     ap.add_argument("--force-limit", type=float, default=None, help="member force limit [N]")
+    ap.add_argument("--support-distance", type=float, default=None,
+                    help="m the centre of mass stays inside a three-wheel support (default: the "
+                    "planner's, 0.035)")  # fmt: skip
     ap.add_argument("--json", type=Path, default=ROOT / "docs/data/transfer_benchmark.json")
     ap.add_argument("--plot", type=Path, default=ROOT / "docs/figures/transfer_cost.png")
     ap.add_argument("--replot", action="store_true",
@@ -176,6 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     opt = PlannerOptions()
     if args.force_limit is not None:
         opt = replace(opt, force_limit=args.force_limit)
+    if args.support_distance is not None:
+        opt = replace(opt, support_distance=args.support_distance)
     cache = PlanCache(opt)
     t0 = time.perf_counter()
     rows = []

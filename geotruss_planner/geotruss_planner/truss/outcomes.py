@@ -288,11 +288,11 @@ def phase_knots(
             return _lift(2, p, (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT)
         if segment == 1:  # RR rolls towards the wall before its weight shift
             x0, x1 = float(p[RR, 0]), wall_x - r - REAR_APPROACH_GAP
-            s = np.linspace(0.5, 0.6, HIGH_ROLL_KNOTS + 1)[1:]
+            progress = np.linspace(0.5, 0.6, HIGH_ROLL_KNOTS + 1)[1:]
             xs = x0 + (x1 - x0) * np.arange(1, HIGH_ROLL_KNOTS + 1) / HIGH_ROLL_KNOTS
             return [
                 KnotSpec(float(sv), (T, T, T, G), (PointTarget(RR, 0, float(x), soft=True),))
-                for sv, x in zip(s, xs, strict=True)
+                for sv, x in zip(progress, xs, strict=True)
             ]
         return _lift(3, p, (T, T, T, G), height, wall_x, params, 0.6, 1.0, REAR_SEAT)
     if phase == 3:
