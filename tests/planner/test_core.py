@@ -277,19 +277,16 @@ def test_supported_wheels_do_not_slip_sideways(source: SolvedPlan, method: str) 
     assert yaw > np.radians(1.0), "no axle yawed: the test does not exercise the rolling form"
 
 
-@pytest.mark.parametrize("method", ["primitive", "full"])
-def test_three_wheel_supports_keep_the_centre_of_mass_inside(
-    source: SolvedPlan, method: str
-) -> None:
-    """On every three-wheel support on the ground or the top the centre of mass projects at
-    least SUPPORT_DISTANCE inside each edge of the support triangle, and every ground wheel
-    keeps GROUND_WALL_GAP from the wall: measured from the node positions and the masses."""
-    from geotruss_planner.planning.core import GROUND_WALL_GAP, SUPPORT_DISTANCE
+def support_distances(plan: SolvedPlan) -> tuple[float, int]:
+    """The smallest distance [m] of the centre of mass inside an edge of a three-wheel support
+    on the ground or the top, over every knot, from the node positions and the masses, and the
+    number of such knots.  Also asserts that every ground wheel keeps GROUND_WALL_GAP from the
+    wall."""
+    from geotruss_planner.planning.core import GROUND_WALL_GAP
     from geotruss_planner.truss.geometry import node_masses
 
-    m = node_masses(source.params)
-    r = source.params.wheel_radius
-    plan = untuned_plan(source, method, 0.085)
+    m = node_masses(plan.params)
+    r = plan.params.wheel_radius
     worst, n3 = np.inf, 0
     for ph in plan.phases:
         for k in ph.knots:
@@ -311,6 +308,19 @@ def test_three_wheel_supports_keep_the_centre_of_mass_inside(
                 if nrm @ (o - a) < 0:
                     nrm = -nrm
                 worst = min(worst, float(nrm @ (c - a)))
+    return worst, n3
+
+
+@pytest.mark.parametrize("method", ["primitive", "full"])
+def test_three_wheel_supports_keep_the_centre_of_mass_inside(
+    source: SolvedPlan, method: str
+) -> None:
+    """On every three-wheel support on the ground or the top the centre of mass projects at
+    least SUPPORT_DISTANCE inside each edge of the support triangle, and every ground wheel
+    keeps GROUND_WALL_GAP from the wall."""
+    from geotruss_planner.planning.core import SUPPORT_DISTANCE
+
+    worst, n3 = support_distances(untuned_plan(source, method, 0.085))
     assert n3 >= 10, "the plan has three-wheel supports (the four lifts)"
     assert worst >= SUPPORT_DISTANCE - 1e-6, f"centre of mass {worst * 1e3:.1f} mm inside an edge"
 
@@ -486,3 +496,79 @@ def test_p3_outcome_switches_at_its_height() -> None:
         last = outcomes.phase_knots(2, start, h, 0.0, DEFAULT_PARAMS, 0)[-1]
         x = [t.value for t in last.targets if t.node == MB and t.axis == 0]
         assert x == [pytest.approx(want)]
+
+
+def test_rear_recovery_outcome_switches_at_the_high_step_height() -> None:
+    """Below HIGH_STEP_HEIGHT P4 lifts RR, then RL; from it on RL is lifted first, RR rolls
+    towards the wall (soft targets, all four wheels supporting) and is lifted last.  The knot
+    surfaces a plan message falls back on follow the same switch."""
+    from geotruss_planner.truss import outcomes
+
+    start = outcomes.start_nodes(0.0)
+    r = DEFAULT_PARAMS.wheel_radius
+
+    def lifted(h: float, seg: int) -> set[int]:
+        specs = outcomes.phase_knots(3, start, h, 0.0, DEFAULT_PARAMS, seg)
+        return {w for k in specs for w in range(4) if k.surfaces[w] == Surface.NONE}
+
+    assert outcomes.phase_segments(3, 0.20) == 2 and outcomes.phase_segments(3, 0.25) == 3
+    assert [lifted(0.20, 0), lifted(0.20, 1)] == [{3}, {2}]  # RR, then RL
+    assert [lifted(0.25, 0), lifted(0.25, 1), lifted(0.25, 2)] == [{2}, set(), {3}]
+    roll = outcomes.phase_knots(3, start, 0.25, 0.0, DEFAULT_PARAMS, 1)
+    assert all(k.surfaces == (Surface.TOP, Surface.TOP, Surface.TOP, Surface.GROUND)
+               for k in roll)  # fmt: skip
+    goal = -r - outcomes.REAR_APPROACH_GAP
+    xs = [t.value for k in roll for t in k.targets if t.node == WHEEL_NODES[3] and t.axis == 0]
+    assert all(t.soft for k in roll for t in k.targets)
+    assert xs[-1] == pytest.approx(goal) and np.all(
+        np.diff(xs) * (goal - start[WHEEL_NODES[3], 0]) > 0
+    )
+    assert outcomes.knot_surfaces_of_phase(3) == outcomes.knot_surfaces_of_phase(3, 0.20)
+    assert outcomes.knot_surfaces_of_phase(3, 0.25) != outcomes.knot_surfaces_of_phase(3, 0.20)
+    for phase in (0, 1, 2, 4):
+        assert outcomes.knot_surfaces_of_phase(phase, 0.25) == outcomes.knot_surfaces_of_phase(
+            phase
+        )
+
+
+def test_a_plan_at_030_m_with_the_reduced_support_distance() -> None:
+    """0.30 m plans with the centre of mass 1.5 cm (not 3.5 cm) inside the three-wheel supports
+    (session 6: RR's lift-off reaches 1.5-2.2 cm, docs/RESULTS.md).  Every knot passes the
+    independent checks, and the margin the plan was asked for holds, measured from the nodes."""
+    opt = PlannerOptions(support_distance=0.015)
+    plan = plan_full(0.30, opt)
+    assert plan.feasible, [ph.failure() for ph in plan.phases]
+    assert assert_honest(plan) >= 30
+    worst, n3 = support_distances(plan)
+    assert n3 >= 10
+    assert worst >= opt.support_distance - 1e-6, f"{worst * 1e3:.1f} mm"
+
+
+@pytest.mark.parametrize("bad", [-0.01, 0.25, float("nan"), float("inf")])
+def test_support_distance_outside_its_range_is_refused(bad: float) -> None:
+    with pytest.raises(PlannerError, match=r"support_distance must be in \[0, 0.2\] m"):
+        PlannerOptions(support_distance=bad)
+
+
+def test_a_weight_shift_is_bisected_in_load_as_well() -> None:
+    """The adaptive continuation's half step puts a load cap half-way between the wheel's load
+    in the current solution and the cap (a cap already met stays), as it puts point targets
+    half-way between their current and their target values."""
+    from geotruss_planner.planning.core import _half_step
+    from geotruss_planner.truss import outcomes
+    from geotruss_planner.truss.phase_solve import BETA_REQUIRED, wheel_normals
+
+    p = DEFAULT_PARAMS
+    plan = plan_source(0.10, PlannerOptions())
+    knots = plan.phases[0].knots  # P1: FR's weight shift (caps 0.15, 0.08, 0.03), then its lift
+    first, second = knots[0], knots[1]
+    assert first.spec.unload == (1, outcomes.UNLOAD_FRACTIONS[0])
+    weight = BETA_REQUIRED * p.total_mass * p.gravity
+    now = wheel_normals(first.solution, first.spec.surfaces) / weight
+    assert np.nansum(now) == pytest.approx(1.0, abs=1e-6)  # the wheels carry the weight
+    assert now[1] <= outcomes.UNLOAD_FRACTIONS[0] + 1e-6  # the cap holds
+    half = _half_step(second.spec, first.solution, first.solution.nodes, p)
+    assert half.unload is not None and half.unload[0] == 1
+    assert half.unload[1] == pytest.approx(0.5 * (second.spec.unload[1] + now[1]))
+    met = replace(second.spec, unload=(1, 0.9))  # a cap above the wheel's load stays
+    assert _half_step(met, first.solution, first.solution.nodes, p).unload == (1, 0.9)
