@@ -64,7 +64,12 @@ PHASE_COLORS: tuple[str, ...] = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9
 DEFAULT_HEIGHTS: tuple[float, ...] = tuple(
     float(h) for h in np.round(np.linspace(0.05, 0.20, 7), 4)
 )
-DEFAULT_TRANSFERS: tuple[tuple[float, float], ...] = ((0.10, 0.075), (0.20, 0.30))
+#: (source, target, support distance [m] or None for the planner's): 0.30 m plans only with the
+#: centre of mass 1.5 cm inside the three-wheel supports (docs/RESULTS.md, session 6)
+DEFAULT_TRANSFERS: tuple[tuple[float, float, float | None], ...] = (
+    (0.10, 0.075, None),
+    (0.20, 0.30, 0.015),
+)
 #: The paper's numbers for the two transfers (Section 4.3), shown for comparison only.
 PAPER_EVALUATIONS: dict[tuple[float, float], tuple[int, int]] = {
     (0.10, 0.075): (4374, 1588),  # (Full, Primitive)
@@ -579,9 +584,11 @@ def plot_transfer_evaluations(transfers: Sequence[TransferMeasurement], path: Pa
             note += f"\npaper: Full {paper[0]:,}, Primitive {paper[1]:,}"
         ax.text(i, -0.2 * top, note, ha="center", va="top", fontsize=7.5)
     ax.set_xticks(range(len(transfers)))
-    ax.set_xticklabels(
-        [f"{fmt_height(m.source_height)} → {fmt_height(m.target_height)} m" for m in transfers]
-    )
+    ax.set_xticklabels([
+        f"{fmt_height(m.source_height)} → {fmt_height(m.target_height)} m"
+        f"\n(support distance {100 * m.source.options.support_distance:g} cm)"
+        for m in transfers
+    ])  # fmt: skip
     ax.set_ylabel("objective evaluations (IPOPT, all phases)")
     ax.set_ylim(0, 1.3 * top)
     ax.legend(handles=[Patch(color="#7f7f7f", label="Full (recompute every phase)"),
@@ -599,14 +606,16 @@ def plot_transfer_evaluations(transfers: Sequence[TransferMeasurement], path: Pa
 # --------------------------------------------------------------------------- CLI
 
 
-def _transfer(text: str) -> tuple[float, float]:
+def _transfer(text: str) -> tuple[float, float, float | None]:
     try:
-        a, b = text.split(":")
-        return float(a), float(b)
+        parts = [float(v) for v in text.split(":")]
+        if len(parts) not in (2, 3):
+            raise ValueError(text)
     except ValueError as err:
         raise argparse.ArgumentTypeError(
-            f"transfer must be SOURCE:TARGET in m, got {text!r}"
+            f"transfer must be SOURCE:TARGET or SOURCE:TARGET:SUPPORT_DISTANCE in m, got {text!r}"
         ) from err
+    return parts[0], parts[1], (parts[2] if len(parts) == 3 else None)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -624,7 +633,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--family-source", type=float, default=0.10, help="source height [m]")
     ap.add_argument("--primitives-height", type=float, default=0.20, help="Fig. primitives H [m]")
     ap.add_argument("--transfers", type=_transfer, nargs="+", default=list(DEFAULT_TRANSFERS),
-                    metavar="SRC:TGT", help="transfers of Fig. minimal_main_results a")  # fmt: skip
+                    metavar="SRC:TGT[:D]", help="transfers of Fig. minimal_main_results a, "
+                    "optionally with the planner's support distance D [m] (default 0.10:0.075 "
+                    "0.20:0.30:0.015)")  # fmt: skip
     ap.add_argument("--force-limit", type=float, default=None, help="member force limit [N]")
     ap.add_argument("--only", choices=("family", "primitives", "transfers"), nargs="+",
                     default=None, help="regenerate only these figures")  # fmt: skip
@@ -645,10 +656,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     if "transfers" in which:
         transfers = []
-        for h0, h in args.transfers:
-            src = cache.source(h0)
-            log(f"transfer {h0:.3f} -> {h:.3f} m: Primitive then Full ...")
-            m = measure_transfer(src, h, opt)
+        for h0, h, dist in args.transfers:
+            t_opt = opt if dist is None else replace(opt, support_distance=dist)
+            src = (cache if dist is None else PlanCache(t_opt)).source(h0)
+            log(f"transfer {h0:.3f} -> {h:.3f} m (support distance {t_opt.support_distance} m): "
+                "Primitive then Full ...")  # fmt: skip
+            m = measure_transfer(src, h, t_opt)
             log("  " + describe_transfer(m))
             transfers.append(m)
         path = out / "minimal_main_results_a.png"
