@@ -371,6 +371,45 @@ def solve_wall_configuration(
     return sol, info
 
 
+def solve_top_configuration(
+    height: float,
+    init_nodes: FloatArray,
+    init_lengths: FloatArray,
+    l_nom: FloatArray,
+    options: PlannerOptions,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> tuple[ConfigSolution, WallSolve]:
+    """TOP support configuration solved directly at ``height``: all four wheels on the top, the
+    lengths as close to ``l_nom`` as the stance allows, from ``init_nodes`` (9, 3) /
+    ``init_lengths`` (21,) (the restoration endpoint), the wheels first at their lateral
+    positions there, then free.  Used when the restoration endpoint itself is not in M: its
+    plan failed before it, so it ends near but not on a TOP configuration (session 6: at
+    0.46 m, closure off by 4e-6 m).  Membership does not depend on how the plan got there."""
+    surfaces = (Surface.TOP,) * len(WHEEL_NODES)
+    nodes0 = np.asarray(init_nodes, dtype=float).reshape(9, 3)
+    prob = ConfigProblem(
+        surfaces=surfaces, targets=(), height=height, wall_x=options.wall_x,  # type: ignore[arg-type]
+        q_ref=nodes0.reshape(-1), l_ref=np.asarray(l_nom, dtype=float),
+        fixed_y=_fixed_y(nodes0, surfaces), lam=options.lam, mu_q=options.mu_q,
+        force_limit=options.force_limit, friction=options.friction,
+    )  # fmt: skip
+    t0 = time.perf_counter()
+    attempts: list[str] = []
+    init = (nodes0, np.asarray(init_lengths, dtype=float))
+    sol = solve_configuration(prob, init, params=params)
+    attempts.append(f"top re-solve: {sol.message}")
+    lateral = "fixed"
+    if not sol.success:
+        free = replace(prob, fixed_y=np.full(len(WHEEL_NODES), np.nan))
+        cand = solve_configuration(free, init, params=params)
+        attempts.append(f"top re-solve, free lateral: {cand.message}")
+        if cand.success:
+            sol, lateral = cand, "free"
+    info = WallSolve(sol.success, sol.message, "top re-solve", 0.0, time.perf_counter() - t0,
+                     tuple(attempts), lateral, prob.beta_req)  # fmt: skip
+    return sol, info
+
+
 def evaluate_configuration(
     nodes: FloatArray,
     lengths: FloatArray,
@@ -470,6 +509,15 @@ def support_configurations(
     if plan is None:
         out += [failed_evaluation(ph, h, "no plan (plan_source raised)") for ph in (FT, RW, T)]
         return out
+    def top(rest: ConfigSolution) -> PhaseEvaluation:
+        ev = evaluate_configuration(rest.nodes, rest.lengths, T, h, options, params)
+        if ev.in_morphology_set:
+            return ev
+        sol, info = solve_top_configuration(h, rest.nodes, rest.lengths, l_nom, options, params)
+        return evaluate_configuration(sol.nodes, sol.lengths, T, h, options, params,
+                                      source=f"top re-solve from the restoration endpoint "
+                                      f"(that endpoint: {ev.reason})", solve=info)  # fmt: skip
+
     by_name = {ph.name: ph for ph in plan.phases}
     p2 = by_name["P2_front_left_seating"].endpoint.solution
     p3 = by_name["P3_edge_clearance"].endpoint.solution
@@ -483,9 +531,7 @@ def support_configurations(
             h,
             lambda: wall(RW, p3.nodes, p3.lengths, [("the P2 endpoint", p2.nodes, p2.lengths)]),
         ),
-        _guarded(
-            T, h, lambda: evaluate_configuration(rest.nodes, rest.lengths, T, h, options, params)
-        ),  # fmt: skip
+        _guarded(T, h, lambda: top(rest)),
     ]
     prefix: dict[str, bool] = {}
     ok = True

@@ -335,3 +335,25 @@ def test_rear_wall_support_exists_at_the_default_friction(plan010: Any) -> None:
                            Step(plan010.height, opt.wall_x), friction=opt.friction)  # fmt: skip
     assert mem.ok, mem.summary()
     assert info.beta_req >= 1.05 and mem.beta >= info.beta_req - 1e-4
+
+
+def test_top_support_is_re_solved_from_an_endpoint_off_its_set(plan010: Any) -> None:
+    """A restoration endpoint that is not in M (here: the 0.10 m one with its nodes moved 1 mm,
+    so closure is off) is not the TOP answer: the TOP support is solved from it, all wheels on
+    the top, and that solution passes the independent membership test (session 6: at 0.46 m a
+    failed P4 left the restoration endpoint 4e-6 m off closure)."""
+    from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase, Step
+    from geotruss_planner.truss.morphology import check_membership
+
+    opt = PlannerOptions()
+    rest = plan010.phases[-1].endpoint.solution
+    rng = np.random.default_rng(6)
+    off = rest.nodes + rng.uniform(-1e-3, 1e-3, rest.nodes.shape)
+    step, surf = Step(plan010.height, opt.wall_x), PHASE_SURFACES[ContactPhase.TOP]
+    assert not check_membership(off, rest.lengths, surf, step, friction=opt.friction).ok
+    sol, info = fz.solve_top_configuration(plan010.height, off, rest.lengths,
+                                           member_lengths(plan010.start), opt)  # fmt: skip
+    assert info.success and info.mode == "top re-solve", info.attempts
+    mem = check_membership(sol.nodes, sol.lengths, surf, step, friction=opt.friction)
+    assert mem.ok, mem.summary()
+    assert np.max(np.abs(sol.nodes - rest.nodes)) < 0.05  # near the endpoint it started from
