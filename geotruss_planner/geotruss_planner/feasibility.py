@@ -509,6 +509,7 @@ def support_configurations(
     if plan is None:
         out += [failed_evaluation(ph, h, "no plan (plan_source raised)") for ph in (FT, RW, T)]
         return out
+
     def top(rest: ConfigSolution) -> PhaseEvaluation:
         ev = evaluate_configuration(rest.nodes, rest.lengths, T, h, options, params)
         if ev.in_morphology_set:

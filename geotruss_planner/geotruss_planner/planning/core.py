@@ -6,7 +6,9 @@
 * :func:`project_plan` adapts a source plan to H (eq. projection): every knot is re-solved with
   the source knot as reference and warm start (primal and dual), the targets at H enforced to
   eps_y.  Each projected knot is tested against M_{sigma,H}; a phase with a failing knot is
-  recomputed at H with the source formulation, starting from the previous endpoint.
+  recomputed at H with the source formulation, starting from the previous endpoint (and so is
+  a phase whose outcome at H is another knot sequence, and the restoration after a recomputed
+  rear recovery).
 * :func:`plan_full` is the baseline: the source procedure run at H from the nominal morphology,
   with the same solver, tolerances and membership tests.
 """
@@ -383,7 +385,10 @@ def project_plan(
     With recompute_policy "auto" a phase whose projection fails is recomputed at ``height``
     from the endpoint before it; if that recomputation fails too, the phase before it is
     recomputed with it (and so on back, while the phase before is a projected one), since the
-    projected endpoint it starts from may be the cause.  Every solve's cost is counted."""
+    projected endpoint it starts from may be the cause.  A phase whose outcome is another knot
+    sequence at ``height`` than at the source height (P4 across outcomes.HIGH_STEP_HEIGHT) has
+    nothing to project from and is recomputed ("never" refuses), and the restoration after a
+    recomputed P4 is solved from that P4's endpoint.  Every solve's cost is counted."""
     opt = options or source.options
     params = source.params
     h = check_height(height)
