@@ -83,6 +83,27 @@ def test_markdown_table() -> None:
     assert "| `rate_hz` | float in [1.0, 500.0] Hz | `50.0` | loop rate [Hz] |" in table
 
 
+@pytest.mark.parametrize(
+    "module",
+    [
+        "geotruss_planner.planner_params",
+        "geotruss_control.config",
+        "geotruss_sim.sim_params",
+        "geotruss_hw.recording.config",
+        "geotruss_hw.bridge",
+    ],
+)
+def test_readme_parameter_tables_are_the_schemas(module: str) -> None:
+    """The README's parameter table of each node is its schema's table, row for row (so a new
+    or changed parameter cannot go undocumented)."""
+    import importlib
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    table = importlib.import_module(module).SCHEMA.table_markdown()
+    for row in table.splitlines():
+        assert row in readme, f"{module}: README lacks the row {row!r}"
+
+
 # --- params: files --------------------------------------------------------------------------------
 
 
