@@ -154,11 +154,13 @@ def _arr(a: FloatArray) -> list[Any]:
 
 @dataclass(frozen=True)
 class WallSolve:
-    """How a wall-support configuration was found."""
+    """How a support configuration was solved: a wall support (solve_wall_configuration), or
+    the TOP support re-solved from a restoration endpoint off its set (solve_top_configuration,
+    mode "top re-solve")."""
 
     success: bool
     message: str
-    mode: str  # "hard-target" (eps_y as the plan), "soft-target" (penalty only), "free-lateral .."
+    mode: str  # "hard-target" (eps_y), "soft-target" (penalty), "free-lateral ..", "top re-solve"
     target_error: float  # m, max |y - y*|
     time_s: float
     attempts: tuple[str, ...]
