@@ -232,11 +232,13 @@ PHASE_SEGMENTS_HIGH: tuple[int, ...] = (1, 1, 2, 3, 1)
 #: Rear recovery on high steps (session 6): RL is lifted first, then RR rolls to the wall
 #: (REAR_APPROACH_GAP, a soft target: as close as the shape allows) in HIGH_ROLL_KNOTS knots,
 #: and is lifted last.  Why: with RR lifted first (the order up to 0.20 m) RL's weight shift at
-#: 0.30 m ends with 12-15 of the 21 members at a stroke limit, a reach limit.  With RL first
-#: and RR left where P3 put it (25 cm from the wall), RR unloads to 3 % but its lift-off fails:
-#: the centre of mass cannot reach SUPPORT_DISTANCE inside the other three wheels with a wheel
-#: that far back on the ground.  Rolled towards the wall first, RR's lift-off holds the centre
-#: of mass 2.2 and 1.5 cm inside the support triangle (measured at 0.30 m, docs/RESULTS.md).
+#: 0.30 m fails at the 8 % cap with 12 of the 21 members at a stroke limit, a reach limit.
+#: With RL first and RR left where P3 put it (its centre 0.253 m before the wall), RR unloads to
+#: 3 % but its lift-off fails: the centre of mass cannot get SUPPORT_DISTANCE inside the other
+#: three wheels with a wheel that far back on the ground.  Rolled towards the wall first (it
+#: gets to 0.225 m: closer, the rear axle member RL-RR would cut the step corner), RR lifts off
+#: with the centre of mass 2.2 and 1.5 cm inside the support triangle, so 0.30 m plans with a
+#: support distance of 1.5 cm, not 3.5 cm (measured at 0.30 m, docs/RESULTS.md "Session 6").
 HIGH_STEP_HEIGHT = MB_STOP_HEIGHT  # m: one switch for the P3 and the P4 outcome
 HIGH_ROLL_KNOTS = 4
 
