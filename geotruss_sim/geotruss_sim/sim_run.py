@@ -43,6 +43,8 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from geotruss_planner import launcher, rosenv  # noqa: E402
+from geotruss_planner.params import ParamError  # noqa: E402
+from geotruss_planner.planner_params import SCHEMA as PLANNER_SCHEMA  # noqa: E402
 from geotruss_planner.truss.contact import PHASE_NAMES, ContactPhase  # noqa: E402
 
 from .errors import ScenarioError, SimError  # noqa: E402
@@ -142,8 +144,10 @@ def build_graph(
     rtf: float,
     graph_file: Path | None = None,
     pipelined: bool = True,
+    support_distance: float | None = None,
 ) -> launcher.Graph:
-    """The ``sim`` graph with this run's parameters on each node."""
+    """The ``sim`` graph with this run's parameters on each node (``support_distance`` [m]: the
+    planner's, None for its configured one)."""
     gf = graph_file or launcher.default_graph_file()
     graphs = launcher.load_graphs(gf)
     if "sim" not in graphs:
@@ -168,6 +172,13 @@ def build_graph(
             # the planner needs no sim time: on it, it would take every /clock message (50 Hz of
             # sim time, i.e. hundreds per wall second) through its executor for nothing
             p["use_sim_time"] = False
+            if support_distance is not None:
+                try:
+                    p["support_distance"] = PLANNER_SCHEMA.check_value(
+                        "support_distance", float(support_distance)
+                    )
+                except ParamError as err:
+                    raise launcher.GraphError(f"--support-distance: {err}") from err
         elif spec.name == "recorder":
             p.update({
                 "output": str(mcap),
@@ -618,6 +629,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--render-fps", type=float, default=5.0, help="animation frame rate")
     ap.add_argument(
+        "--support-distance",
+        type=float,
+        default=None,
+        help="the planner's support distance [m] (default: its configured 0.035; 0.30 m plans "
+        "only at 0.015, and the sim rocked off a wheel at 0.017)",
+    )
+    ap.add_argument(
         "--pipelined",
         action=argparse.BooleanOptionalAction,
         default=True,
@@ -651,7 +669,12 @@ def main(argv: list[str] | None = None) -> int:
         f"run directory {out_dir}")  # fmt: skip
     try:
         graph = build_graph(
-            scenario, args.controller, mcap, args.real_time_factor, pipelined=args.pipelined
+            scenario,
+            args.controller,
+            mcap,
+            args.real_time_factor,
+            pipelined=args.pipelined,
+            support_distance=args.support_distance,
         )
     except launcher.GraphError as err:
         log(f"error: {err}")
