@@ -41,6 +41,7 @@ from mpl_toolkits.mplot3d import Axes3D  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 
 from .planning.core import (  # noqa: E402
+    PlannerError,
     PlannerOptions,
     SolvedPlan,
     nominal_lengths_at,
@@ -615,7 +616,13 @@ def _transfer(text: str) -> tuple[float, float, float | None]:
         raise argparse.ArgumentTypeError(
             f"transfer must be SOURCE:TARGET or SOURCE:TARGET:SUPPORT_DISTANCE in m, got {text!r}"
         ) from err
-    return parts[0], parts[1], (parts[2] if len(parts) == 3 else None)
+    dist = parts[2] if len(parts) == 3 else None
+    if dist is not None:
+        try:
+            PlannerOptions(support_distance=dist)
+        except PlannerError as err:
+            raise argparse.ArgumentTypeError(f"transfer {text!r}: {err}") from err
+    return parts[0], parts[1], dist
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -643,10 +650,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    ap = build_parser()
+    args = ap.parse_args(argv)
     opt = PlannerOptions()
     if args.force_limit is not None:
-        opt = replace(opt, force_limit=args.force_limit)  # validated by __post_init__
+        try:
+            opt = replace(opt, force_limit=args.force_limit)  # validated by __post_init__
+        except PlannerError as err:
+            ap.error(f"--force-limit: {err}")
     which = set(args.only or ("family", "primitives", "transfers"))
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -19,3 +19,20 @@ def test_transfer_takes_an_optional_support_distance() -> None:
 def test_a_malformed_transfer_names_the_format(bad: str) -> None:
     with pytest.raises(argparse.ArgumentTypeError, match="SOURCE:TARGET or SOURCE:TARGET:"):
         _transfer(bad)
+
+
+def test_a_support_distance_out_of_range_names_the_range() -> None:
+    with pytest.raises(argparse.ArgumentTypeError, match=r"support_distance must be in \[0, 0.2\]"):
+        _transfer("0.20:0.30:0.5")
+
+
+def test_a_bad_force_limit_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    from geotruss_planner.figures import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--force-limit", "-1", "--only", "transfers"])
+    assert exc.value.code == 2
+    assert (
+        "--force-limit: planner option force_limit must be finite and > 0"
+        in capsys.readouterr().err
+    )
