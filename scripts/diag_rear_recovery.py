@@ -156,12 +156,18 @@ def _wall_hybrid(p: Any, h: float, wall_x: float, segment: int,
         return [climb[0], *shift, *climb[1:]]
     if segment == 2:
         zs = np.linspace(float(p[RL, 2]), h - WALL_TOP_MARGIN, N_CLIMB + 1)[1:]
-        return [KnotSpec(0.4 + 0.1 * (i + 1) / N_CLIMB, (T, T, W, W),
-                         (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))))
-                for i, z in enumerate(zs)]  # fmt: skip
+        return _climb_both(zs, 0.4, 0.1)
     if segment == 3:
         return _lift_from(3, p, (T, T, W, W), h, wall_x, 0.5, 0.75)
     return _lift_from(2, p, (T, T, W, T), h, wall_x, 0.75, 1.0)
+
+
+def _climb_both(zs: Any, s0: float, ds: float) -> list[KnotSpec]:
+    """Both rear wheels up the wall face together, one knot per height in ``zs`` [m], at
+    progress s0 + ds * (i + 1) / N_CLIMB (the front wheels on the top)."""
+    return [KnotSpec(s0 + ds * (i + 1) / N_CLIMB, (T, T, W, W),
+                     (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))))
+            for i, z in enumerate(zs)]  # fmt: skip
 
 
 def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: float,
@@ -263,9 +269,7 @@ def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int,
         return out
     if segment == 1:
         zs = np.linspace(r + 0.004, h - WALL_TOP_MARGIN, N_CLIMB)
-        return [KnotSpec(0.3 + 0.2 * (i + 1) / N_CLIMB, (T, T, W, W),
-                         (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))))
-                for i, z in enumerate(zs)]  # fmt: skip
+        return _climb_both(zs, 0.3, 0.2)
     if segment == 2:
         return _lift_from(3, p, (T, T, W, W), h, wall_x, 0.5, 0.75)
     return _lift_from(2, p, (T, T, W, T), h, wall_x, 0.75, 1.0)
