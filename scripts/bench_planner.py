@@ -65,7 +65,7 @@ def measure(
 ) -> tuple[TransferMeasurement, float, float]:
     """One transfer; with ``repeat`` > 1 the wall times are the best of ``repeat`` runs of each
     method (evaluations are deterministic and taken from the first run)."""
-    src = cache.source(src_h)
+    src = cache.source_for(src_h, target)
     m = measure_transfer(src, target, opt)
     tp, tf = m.primitive.time_s, m.full.time_s
     for _ in range(repeat - 1):
@@ -199,9 +199,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         sources.append({"height": sp.height, "feasible": sp.feasible,
                         "failure": short_failure(sp),
                         "objective_evaluations": sp.stats.objective_evaluations,
-                        "time_s": sp.time_s})  # fmt: skip
+                        "time_s": sp.time_s,
+                        "alternates": [{"name": ph.name, "feasible": ph.feasible,
+                                        "failure": ph.failure(),
+                                        "objective_evaluations": ph.stats.objective_evaluations}
+                                       for ph in sp.alternates]})  # fmt: skip
         state = "feasible" if sp.feasible else f"INFEASIBLE ({short_failure(sp)})"
-        print(f"source {sp.height:.3f} m: {state}, {sp.stats.objective_evaluations} evaluations")
+        alt = ""
+        if sp.alternates:
+            ok = all(ph.feasible for ph in sp.alternates)
+            alt = (f"; the other rear recovery (for targets across the switch): "
+                   f"{'feasible' if ok else 'infeasible'}, "
+                   f"{sp.alternate_stats.objective_evaluations} evaluations")  # fmt: skip
+        print(f"source {sp.height:.3f} m: {state}, {sp.stats.objective_evaluations} evaluations"
+              f"{alt}")  # fmt: skip
     doc = {
         "description": "Primitive (projection, failing phases recomputed) vs Full (every phase "
         "recomputed from the nominal morphology); objective evaluations are IPOPT's n_call_nlp_f "

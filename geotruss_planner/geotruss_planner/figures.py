@@ -44,10 +44,12 @@ from .planning.core import (  # noqa: E402
     PlannerError,
     PlannerOptions,
     SolvedPlan,
+    crosses_outcome,
     nominal_lengths_at,
     plan_full,
     plan_source,
     project_plan,
+    with_alternates,
 )
 from .truss.geometry import MEMBERS, WHEEL_NODES, FloatArray  # noqa: E402
 
@@ -170,6 +172,20 @@ class PlanCache:
             log(f"  H = {key:.4f} m: {plan.stats.objective_evaluations} objective evaluations, "
                 f"{plan.time_s:.2f} s, {state}")  # fmt: skip
         return self._plans[key]
+
+    def source_for(self, height: float, target: float) -> SolvedPlan:
+        """The source plan at ``height`` for a projection to ``target``: with its alternates
+        (the other rear-recovery outcome, solved on first need and kept) when ``target`` is
+        across the switch (core.crosses_outcome)."""
+        plan = self.source(height)
+        if plan.feasible and crosses_outcome(plan, target) and not plan.alternates:
+            key = round(float(height), 6)
+            log(f"source at H = {key:.4f} m: solving the other rear-recovery outcome ...")
+            plan = self._plans[key] = with_alternates(plan)
+            bad = [ph.failure() for ph in plan.alternates if not ph.feasible]
+            state = f"INFEASIBLE: {bad[0]}" if bad else "feasible"
+            log(f"  {plan.alternate_stats.objective_evaluations} objective evaluations, {state}")
+        return plan
 
 
 # --------------------------------------------------------------------------- transfer measurement
@@ -669,7 +685,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         transfers = []
         for h0, h, dist in args.transfers:
             t_opt = opt if dist is None else replace(opt, support_distance=dist)
-            src = (cache if dist is None else PlanCache(t_opt)).source(h0)
+            src = (cache if dist is None else PlanCache(t_opt)).source_for(h0, h)
             log(f"transfer {h0:.3f} -> {h:.3f} m (support distance {t_opt.support_distance} m): "
                 "Primitive then Full ...")  # fmt: skip
             m = measure_transfer(src, h, t_opt)

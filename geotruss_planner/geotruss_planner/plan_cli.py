@@ -16,10 +16,12 @@ from .planning.core import (
     RECOMPUTE_POLICIES,
     PlannerError,
     PlannerOptions,
+    crosses_outcome,
     plan_full,
     plan_source,
     project_plan,
     to_step_plan,
+    with_alternates,
 )
 from .truss.contact import GEOMETRIC_HEIGHT_LIMIT
 from .truss.geometry import MEMBERS, TrussModelError
@@ -112,6 +114,14 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"  {src.stats.objective_evaluations} objective evaluations, {src.time_s:.2f} s",
               file=sys.stderr)  # fmt: skip
+        if crosses_outcome(src, a.target):
+            print(f"  {a.target:.3f} m has the other rear-recovery outcome: solving it at "
+                  f"{a.source:.3f} m too ...", file=sys.stderr, flush=True)  # fmt: skip
+            src = with_alternates(src)
+            alt = src.alternates
+            state = "feasible" if all(p.feasible for p in alt) else "infeasible"
+            print(f"  {src.alternate_stats.objective_evaluations} objective evaluations, "
+                  f"{state}", file=sys.stderr)  # fmt: skip
         t0 = time.perf_counter()
         tgt = project_plan(src, a.target, opt)
         print(f"primitive (projection) to {a.target:.3f} m: "

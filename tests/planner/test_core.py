@@ -19,10 +19,13 @@ from geotruss_planner.planning.core import (
     PlannerError,
     PlannerOptions,
     SolvedPlan,
+    crosses_outcome,
     plan_full,
     plan_source,
     project_plan,
+    with_alternates,
 )
+from geotruss_planner.truss import outcomes
 from geotruss_planner.truss.contact import Surface
 from geotruss_planner.truss.geometry import (
     DEFAULT_PARAMS,
@@ -387,15 +390,30 @@ def test_recompute_never_cannot_cross_the_high_step_switch(source: SolvedPlan) -
 
 def test_recompute_auto_across_the_switch_recomputes_rear_recovery(source: SolvedPlan) -> None:
     """At 0.25 m from 0.10 m: P1-P3 are the same knot sequence and project (or are recomputed,
-    saying why); P4 is recomputed because its outcome is another knot sequence, and the
-    restoration after it is solved from its endpoint.  Every phase says why it was recomputed,
-    and the plan is feasible and honest."""
-    auto = project_plan(source, 0.25, replace(source.options, recompute_policy="auto"))
+    saying why); P4 is recomputed because its outcome is another knot sequence and the 0.10 m
+    source's own high-step rear recovery is infeasible (its alternate stops at the first failing
+    knot), and the restoration after it is solved from its endpoint.  Every phase says why it
+    was recomputed, and the plan is feasible and honest."""
+    assert crosses_outcome(source, 0.25) and not crosses_outcome(source, 0.20)
+    lib = with_alternates(source)
+    assert lib.phases is source.phases and lib.stats == source.stats
+    alt = lib.alternates
+    assert [ph.name for ph in alt] == ["P4_rear_recovery"] and not alt[0].feasible
+    assert len(alt[0].knots) < len(outcomes.knot_surfaces_of_phase(3, 0.25))
+    *ok, last = alt[0].knots
+    assert all(k.solution.success and k.membership.ok for k in ok)
+    assert not (last.solution.success and last.membership.ok)  # the first failing knot
+    assert lib.alternate_stats.objective_evaluations == alt[0].stats.objective_evaluations > 0
+    auto = project_plan(lib, 0.25, replace(source.options, recompute_policy="auto"))
     methods = [ph.method for ph in auto.phases]
     assert methods[3:] == ["recomputed", "recomputed"], methods
-    structural = "the outcome at 0.25 m is another knot sequence than at 0.1 m"
+    structural = (
+        "the outcome at 0.25 m is another knot sequence than at 0.1 m and the source's "
+        "other rear recovery is infeasible at 0.1 m (P4_rear_recovery: knot s="
+    )
     widened = "recomputed together with P4_rear_recovery"
-    assert auto.phases[3].reason == structural or auto.phases[3].reason.startswith(widened)
+    reason = auto.phases[3].reason
+    assert reason.startswith(structural) or reason.startswith(widened), reason
     assert auto.phases[4].reason == "it starts from the recomputed rear recovery's endpoint"
     lo = methods.index("recomputed")
     assert all(m == "projected" for m in methods[:lo]), methods
@@ -531,17 +549,73 @@ def test_rear_recovery_outcome_switches_at_the_high_step_height() -> None:
         )
 
 
-def test_a_plan_at_030_m_with_the_reduced_support_distance() -> None:
-    """0.30 m plans with the centre of mass 1.5 cm (not 3.5 cm) inside the three-wheel supports
-    (session 6: RR's lift-off reaches 1.5-2.2 cm, docs/RESULTS.md).  Every knot passes the
-    independent checks, and the margin the plan was asked for holds, measured from the nodes."""
+@pytest.fixture(scope="module")
+def high_transfer() -> tuple[SolvedPlan, SolvedPlan, SolvedPlan]:
+    """0.20 -> 0.30 m at a 1.5 cm support distance: the source with its alternates, Primitive,
+    then Full, in this process with the same options."""
     opt = PlannerOptions(support_distance=0.015)
-    plan = plan_full(0.30, opt)
+    src = with_alternates(plan_source(0.20, opt))
+    return src, project_plan(src, 0.30, opt), plan_full(0.30, opt)
+
+
+@pytest.mark.parametrize("method", [1, 2], ids=["primitive", "full"])
+def test_a_plan_at_030_m_with_the_reduced_support_distance(
+    high_transfer: tuple[SolvedPlan, SolvedPlan, SolvedPlan], method: int
+) -> None:
+    """0.30 m plans with the centre of mass 1.5 cm (not 3.5 cm) inside the three-wheel supports
+    (session 6: RR's lift-off reaches 1.5-2.2 cm, docs/RESULTS.md), by either method.  Every
+    knot passes the independent checks, and the margin the plan was asked for holds, measured
+    from the nodes."""
+    plan = high_transfer[method]
     assert plan.feasible, [ph.failure() for ph in plan.phases]
     assert assert_honest(plan) >= 30
     worst, n3 = support_distances(plan)
     assert n3 >= 10
-    assert worst >= opt.support_distance - 1e-6, f"{worst * 1e3:.1f} mm"
+    assert worst >= plan.options.support_distance - 1e-6, f"{worst * 1e3:.1f} mm"
+
+
+def test_transfer_020_030_projects_rear_recovery_from_the_alternate(
+    high_transfer: tuple[SolvedPlan, SolvedPlan, SolvedPlan],
+) -> None:
+    """The issue's 0.20 -> 0.30 m: the 0.20 m source's own P4 lifts RR first, 0.30 m lifts RL
+    first; the source's alternate (the high-step P4 solved at 0.20 m) is feasible, so every
+    phase projects, P4 and the restoration from the alternates, and Primitive needs at least
+    32.5 % fewer objective evaluations than Full (the paper: 13,688 against 20,271)."""
+    src, prim, full = high_transfer
+    assert crosses_outcome(src, 0.30)
+    assert [ph.name for ph in src.alternates] == ["P4_rear_recovery", "restoration"]
+    assert all(ph.feasible for ph in src.alternates)
+    assert src.alternates[0].knot_surfaces() == outcomes.knot_surfaces_of_phase(3, 0.30)
+    assert [ph.method for ph in prim.phases] == ["projected"] * 5, [
+        (ph.name, ph.method, ph.reason) for ph in prim.phases
+    ]
+    assert prim.phases[3].knot_surfaces() == src.alternates[0].knot_surfaces()
+    assert evaluations(prim) <= (1 - 0.325) * evaluations(full), (
+        f"Primitive {evaluations(prim)} vs Full {evaluations(full)}"
+    )
+    # without the alternates the same transfer recomputes P4 (and the restoration), as before
+    bare = project_plan(replace(src, alternates=()), 0.30)
+    assert [ph.method for ph in bare.phases][3:] == ["recomputed", "recomputed"]
+    assert "holds no other rear-recovery outcome" in bare.phases[3].reason
+
+
+def test_the_secant_predictor_crosses_a_change_of_support(source: SolvedPlan) -> None:
+    """Across a change of support the NLP vectors differ in length (one cone per supporting
+    wheel): the previous knot's correction then moves the shape variables (nodes, lengths,
+    tensions) and leaves the contact forces at the source knot's."""
+    from geotruss_planner.planning.core import SHAPE_VARIABLES, _secant_start
+
+    before, lift = source.phases[0].knots[2].solution, source.phases[0].knots[3].solution
+    assert before.x.size > lift.x.size  # FR leaves the ground at its lift-off knot
+    delta = np.linspace(-1e-3, 1e-3, before.x.size)
+    start = _secant_start(lift, delta)
+    np.testing.assert_array_equal(start.x[:SHAPE_VARIABLES],
+                                  lift.x[:SHAPE_VARIABLES] + delta[:SHAPE_VARIABLES])  # fmt: skip
+    np.testing.assert_array_equal(start.x[SHAPE_VARIABLES:], lift.x[SHAPE_VARIABLES:])
+    assert start.lam_g is lift.lam_g
+    same = _secant_start(before, delta)
+    np.testing.assert_array_equal(same.x, before.x + delta)
+    assert _secant_start(lift, None) is lift
 
 
 @pytest.mark.parametrize("bad", [-0.01, 0.25, float("nan"), float("inf")])

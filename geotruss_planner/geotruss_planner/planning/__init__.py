@@ -5,10 +5,12 @@ from .core import (
     PlannerOptions,
     SolvedPlan,
     compare_methods,
+    crosses_outcome,
     plan_full,
     plan_source,
     project_plan,
     to_step_plan,
+    with_alternates,
 )
 from .service import PlanCache, PlanRequest, PlanResult, plan_step
 
@@ -20,9 +22,11 @@ __all__ = [
     "PlannerOptions",
     "SolvedPlan",
     "compare_methods",
+    "crosses_outcome",
     "plan_full",
     "plan_source",
     "plan_step",
     "project_plan",
     "to_step_plan",
+    "with_alternates",
 ]

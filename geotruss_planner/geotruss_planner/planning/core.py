@@ -24,6 +24,8 @@ import numpy as np
 from ..truss.contact import ContactPhase, Step, Surface, check_height
 from ..truss.geometry import (
     DEFAULT_PARAMS,
+    N_COORDS,
+    N_MEMBERS,
     N_WHEELS,
     WHEEL_NODES,
     FloatArray,
@@ -35,6 +37,7 @@ from ..truss.outcomes import (
     HIGH_STEP_HEIGHT,
     PHASES,
     KnotSpec,
+    is_high_step,
     knot_surfaces_of_phase,
     phase_knots,
     phase_segments,
@@ -53,6 +56,7 @@ from ..types import Configuration, PhasePlan, PlanStats, StepPlan
 
 RECOMPUTE_POLICIES = ("auto", "never", "always")
 RESTORATION = len(PHASES) - 1  # index of the restoration phase (after the four primitives)
+REAR_RECOVERY = RESTORATION - 1  # index of P4, the phase whose outcome depends on the height
 
 
 class PlannerError(TrussModelError):
@@ -143,6 +147,10 @@ class SolvedPhase:
     def feasible(self) -> bool:
         return all(k.solution.success and k.membership.ok for k in self.knots)
 
+    def knot_surfaces(self) -> tuple[tuple[int, int, int, int], ...]:
+        """Support surfaces of each knot (the form of outcomes.knot_surfaces_of_phase)."""
+        return tuple(tuple(int(v) for v in k.spec.surfaces) for k in self.knots)  # type: ignore[misc]
+
     def failure(self) -> str:
         """First failing knot and why, '' when feasible."""
         for k in self.knots:
@@ -164,10 +172,22 @@ class SolvedPlan:
     stats: SolveStats
     time_s: float
     params: TrussParams = field(default=DEFAULT_PARAMS, repr=False)
+    #: a source plan's P4 and restoration solved with the other rear-recovery outcome at the
+    #: same height, from the same P3 endpoint (``plan_source(alternates=True)``), so that a target
+    #: on the other side of HIGH_STEP_HEIGHT has a P4 to project; their cost is not in ``stats``
+    alternates: tuple[SolvedPhase, ...] = ()
 
     @property
     def feasible(self) -> bool:
         return all(p.feasible for p in self.phases)
+
+    @property
+    def alternate_stats(self) -> SolveStats:
+        """Solver cost of the alternates (part of the source solve, done once)."""
+        out = SolveStats()
+        for ph in self.alternates:
+            out = out + ph.stats
+        return out
 
     def primitives(self) -> FloatArray:
         """B = [b_1 .. b_4] (21, 4) m, b_k = l_k - l_{k-1}, l_0 = l_nom (eq. primitive_extract)."""
@@ -331,28 +351,40 @@ def _solve_continued(
 def _solve_phase_source(
     k: int, prev: ConfigSolution | None, prev_nodes: FloatArray, l_nom: FloatArray,
     height: float, opt: PlannerOptions, params: TrussParams, method: str, reason: str,
+    high_step: bool | None = None, stop_at_failure: bool = False,
 ) -> SolvedPhase:  # fmt: skip
-    """Solve phase k at ``height`` with the source formulation, knot after knot (cold IPOPT)."""
+    """Solve phase k at ``height`` with the source formulation, knot after knot (cold IPOPT);
+    ``high_step`` selects the rear-recovery outcome (outcomes.is_high_step).  With
+    ``stop_at_failure`` the phase ends at its first failing knot (it is then shorter than its
+    sequence, and infeasible)."""
     step = Step(height, opt.wall_x)
     knots: list[SolvedKnot] = []
     stats = SolveStats()
     l_start = prev.lengths if prev is not None else nominal_lengths_at(prev_nodes)
     cur, cur_nodes = prev, prev_nodes
-    for seg in range(phase_segments(k, height)):
-        for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
+    failed = False
+    for seg in range(phase_segments(k, height, high_step)):
+        for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg, high_step):
             sol, st = _solve_continued(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
             stats = stats + st
             knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
             cur, cur_nodes = sol, sol.nodes
+            failed = stop_at_failure and not (sol.success and knots[-1].membership.ok)
+            if failed:
+                break
+        if failed:
+            break
     name, cphase = PHASES[k]
     return SolvedPhase(name, cphase, method, reason, tuple(knots), stats)
 
 
 def plan_source(
     height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS,
-    *, method: str = "source",
+    *, method: str = "source", alternates: bool = False,
 ) -> SolvedPlan:  # fmt: skip
-    """Solve the whole semantic sequence at ``height`` from the nominal morphology."""
+    """Solve the whole semantic sequence at ``height`` from the nominal morphology.
+
+    With ``alternates``, :func:`with_alternates` is applied to the result."""
     opt = options or PlannerOptions()
     h = check_height(height)
     t0 = time.perf_counter()
@@ -367,7 +399,62 @@ def plan_source(
         phases.append(ph)
         stats = stats + ph.stats
         prev, prev_nodes = ph.endpoint.solution, ph.endpoint.solution.nodes
-    return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
+    plan = SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
+    return with_alternates(plan) if alternates else plan
+
+
+def with_alternates(source: SolvedPlan) -> SolvedPlan:
+    """The source plan with its alternates: P4 and the restoration solved a second time from
+    its P3 endpoint, with the other rear-recovery outcome (RL first below HIGH_STEP_HEIGHT, RR
+    first from it on), so that the primitive library holds a P4 for targets on either side of
+    the switch.  An alternate stops at its first failing knot (an infeasible one serves no
+    projection).  A one-time part of the source solve, like the source itself: its cost is
+    ``SolvedPlan.alternate_stats``, not in ``stats``, and its time is added to ``time_s``.
+    Returns ``source`` itself when it has them already."""
+    if source.alternates:
+        return source
+    t0 = time.perf_counter()
+    opt, params, h = source.options, source.params, source.height
+    l_nom = nominal_lengths_at(source.start)
+    other_high = not is_high_step(h)
+    why = f"the {'high' if other_high else 'low'}-step rear recovery, for projection"
+    method = source.phases[REAR_RECOVERY].method
+    prev = source.phases[REAR_RECOVERY - 1].endpoint.solution
+    other: list[SolvedPhase] = []
+    for k in (REAR_RECOVERY, RESTORATION):
+        ph = _solve_phase_source(k, prev, prev.nodes, l_nom, h, opt, params, method, why,
+                                 other_high, stop_at_failure=True)  # fmt: skip
+        other.append(ph)
+        if not ph.feasible:
+            break
+        prev = ph.endpoint.solution
+    return replace(source, alternates=tuple(other),
+                   time_s=source.time_s + time.perf_counter() - t0)  # fmt: skip
+
+
+def crosses_outcome(source: SolvedPlan, height: float) -> bool:
+    """Whether P4 at ``height`` is another knot sequence than the source's own P4 (the two
+    heights lie on either side of HIGH_STEP_HEIGHT): a projection there needs the source's
+    alternates (:func:`with_alternates`)."""
+    own = source.phases[REAR_RECOVERY].knot_surfaces()
+    return own != knot_surfaces_of_phase(REAR_RECOVERY, check_height(height))
+
+
+def _source_sequence(source: SolvedPlan, height: float) -> tuple[tuple[SolvedPhase, ...], str]:
+    """The source phases to project to ``height``: the source's own, or with P4 and the
+    restoration taken from its alternates when those have the knot sequence of ``height`` and
+    are feasible.  Also says why no alternate serves when the sequences differ ('' otherwise)."""
+    if not crosses_outcome(source, height):
+        return source.phases, ""
+    if not source.alternates:
+        return source.phases, "the source plan holds no other rear-recovery outcome"
+    if not all(ph.feasible for ph in source.alternates):
+        bad = next(ph for ph in source.alternates if not ph.feasible)
+        return source.phases, (f"the source's other rear recovery is infeasible at "
+                               f"{source.height:g} m ({bad.name}: {bad.failure()})")  # fmt: skip
+    if source.alternates[0].knot_surfaces() != knot_surfaces_of_phase(REAR_RECOVERY, height):
+        return source.phases, "the source's other rear recovery has another knot sequence too"
+    return source.phases[:REAR_RECOVERY] + source.alternates, ""
 
 
 def plan_full(
@@ -385,10 +472,12 @@ def project_plan(
     With recompute_policy "auto" a phase whose projection fails is recomputed at ``height``
     from the endpoint before it; if that recomputation fails too, the phase before it is
     recomputed with it (and so on back, while the phase before is a projected one), since the
-    projected endpoint it starts from may be the cause.  A phase whose outcome is another knot
-    sequence at ``height`` than at the source height (P4 across outcomes.HIGH_STEP_HEIGHT) has
-    nothing to project from and is recomputed ("never" refuses), and the restoration after a
-    recomputed P4 is solved from that P4's endpoint.  Every solve's cost is counted."""
+    projected endpoint it starts from may be the cause.  A P4 whose outcome is another knot
+    sequence at ``height`` than at the source height (across outcomes.HIGH_STEP_HEIGHT) is
+    projected from the source's alternates (``plan_source(alternates=True)``) when they hold
+    that sequence; otherwise it has nothing to project from and is recomputed ("never"
+    refuses), and the restoration after a recomputed P4 is solved from that P4's endpoint.
+    Every solve's cost is counted."""
     opt = options or source.options
     params = source.params
     h = check_height(height)
@@ -396,12 +485,14 @@ def project_plan(
     t0 = time.perf_counter()
     start = source.start
     l_nom = nominal_lengths_at(start)
+    src_phases, no_alternate = _source_sequence(source, h)
     phases: list[SolvedPhase] = []
     pending = SolveStats()  # cost of phases discarded by a widened recomputation
     lo: int | None = None  # phases lo..hi are recomputed together (see below)
     hi = -1
     k = 0
-    n = len(source.phases)
+    n = len(src_phases)
+    delta: FloatArray | None = None  # the last projected knot's correction (x - x_source)
     while k < n:
         prev = phases[-1].endpoint.solution if phases else None
         prev_nodes = prev.nodes if prev is not None else start
@@ -415,19 +506,20 @@ def project_plan(
                                      why)  # fmt: skip
             ph = replace(ph, stats=ph.stats + pending)
             pending = SolveStats()
-        elif knot_surfaces_of_phase(k, source.height) != knot_surfaces_of_phase(k, h):
+        elif src_phases[k].knot_surfaces() != knot_surfaces_of_phase(k, h):
             # the outcome at H is another knot sequence (HIGH_STEP_HEIGHT lies between the
-            # source and the target): there is no source knot to project each knot from
+            # source and the target) and the source holds no feasible one of it: there is no
+            # source knot to project each knot from
             if opt.recompute_policy == "never":
                 raise PlannerError(
                     f"recompute_policy 'never' cannot plan {PHASES[k][0]} from {source.height:g} "
                     f"to {h:g} m: its outcome is another knot sequence on each side of "
-                    f"{HIGH_STEP_HEIGHT} m (source and target must both be below it or both at "
-                    "or above it, or use 'auto')"
+                    f"{HIGH_STEP_HEIGHT} m and {no_alternate} (source and target must both be "
+                    "below it or both at or above it, or use 'auto')"
                 )
             ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
                                      f"the outcome at {h:g} m is another knot sequence than "
-                                     f"at {source.height:g} m")  # fmt: skip
+                                     f"at {source.height:g} m and {no_alternate}")  # fmt: skip
         elif (k == RESTORATION and opt.recompute_policy == "auto" and phases
               and phases[-1].method == "recomputed"):  # fmt: skip
             # restoration is no primitive (B holds P1-P4): it blends the lengths from the P4
@@ -437,8 +529,8 @@ def project_plan(
             ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
                                      why)  # fmt: skip
         else:
-            ph = _project_phase(k, source.phases[k], prev_nodes, source.height, h, step, opt,
-                                params)  # fmt: skip
+            ph, delta = _project_phase(k, src_phases[k], prev_nodes, source.height, h, step, opt,
+                                       params, delta)  # fmt: skip
             if not ph.feasible and opt.recompute_policy == "auto":
                 why = ph.failure()
                 rec = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params,
@@ -456,7 +548,10 @@ def project_plan(
             del phases[first - 1 :]
             lo, hi = first - 1, max(hi, k)
             k = lo
+            delta = None
             continue
+        if ph.method != "projected":
+            delta = None  # no source knot to measure a correction against
         phases.append(ph)
         k += 1
     stats = SolveStats()
@@ -488,14 +583,36 @@ def _rigid_transfer(
     return replace(ref, nodes=nodes, stats=SolveStats(), x=x)
 
 
+#: Leading entries of an NLP vector that every support shares: nodes, lengths, member tensions
+#: (the contact-force weights after them are as many as the supporting wheels).
+SHAPE_VARIABLES = N_COORDS + 2 * N_MEMBERS
+
+
+def _secant_start(ref: ConfigSolution, delta: FloatArray | None) -> ConfigSolution:
+    """Initial point of a projected knot: the source knot plus the correction that the
+    previous projected knot needed to go from H0 to H (a secant predictor: consecutive knots
+    are a short motion apart).  Across a change of support the vectors differ in length; the
+    correction then applies to the shape variables (SHAPE_VARIABLES), and the contact forces
+    and every dual value start from the source knot."""
+    if delta is None:
+        return ref
+    if delta.size == ref.x.size:
+        return replace(ref, x=ref.x + delta)
+    x = ref.x.copy()
+    x[:SHAPE_VARIABLES] += delta[:SHAPE_VARIABLES]
+    return replace(ref, x=x)
+
+
 def _project_phase(
     k: int, src: SolvedPhase, prev_nodes: FloatArray, src_height: float, height: float,
-    step: Step, opt: PlannerOptions, params: TrussParams,
-) -> SolvedPhase:  # fmt: skip
+    step: Step, opt: PlannerOptions, params: TrussParams, delta: FloatArray | None = None,
+) -> tuple[SolvedPhase, FloatArray | None]:  # fmt: skip
+    """Project the knots of source phase ``src`` to ``height`` one after the other (eq.
+    projection).  ``delta``: the correction of the last knot projected before this phase (the
+    secant predictor goes on across phases); returns the phase and its own last correction."""
     knots: list[SolvedKnot] = []
     stats = SolveStats()
     cur_nodes = prev_nodes
-    delta: FloatArray | None = None
     i = 0
     for seg in range(phase_segments(k, height)):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg):
@@ -517,12 +634,7 @@ def _project_phase(
                 load_cap=_load_cap(spec, params), **_planning_margins(params, opt),
                 q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
             )  # fmt: skip
-            start = ref
-            if delta is not None and delta.size == ref.x.size:
-                # secant predictor: the source knot plus the correction that the previous
-                # knot needed to go from H0 to H (consecutive knots are a short motion apart)
-                start = replace(ref, x=ref.x + delta)
-            sol = solve_configuration(prob, start, warm=True, params=params)
+            sol = solve_configuration(prob, _secant_start(ref, delta), warm=True, params=params)
             stats = stats + sol.stats
             if sol.success:
                 delta = sol.x - ref.x
@@ -530,7 +642,7 @@ def _project_phase(
             cur_nodes = sol.nodes
             i += 1
     name, cphase = PHASES[k]
-    return SolvedPhase(name, cphase, "projected", "", tuple(knots), stats)
+    return SolvedPhase(name, cphase, "projected", "", tuple(knots), stats), delta
 
 
 @dataclass(frozen=True)

@@ -22,10 +22,12 @@ from .core import (
     PlannerError,
     PlannerOptions,
     SolvedPlan,
+    crosses_outcome,
     plan_full,
     plan_source,
     project_plan,
     to_step_plan,
+    with_alternates,
 )
 
 FORCE_LIMIT_RANGE = (1.0, 1000.0)  # N
@@ -94,12 +96,24 @@ class PlanCache:
         self._max = max_entries
         self.lock = threading.Lock()  # held while solving: CasADi solvers are not re-entrant
 
+    @staticmethod
+    def _source_key(height: float, opt: PlannerOptions) -> str:
+        return _key("source", round(height, 6), replace(opt, recompute_policy="auto"))
+
     def source(self, height: float, opt: PlannerOptions) -> SolvedPlan:
         """The source plan at ``height`` (solved on first use)."""
-        k = _key("source", round(height, 6), replace(opt, recompute_policy="auto"))
+        k = self._source_key(height, opt)
         if k not in self._sources:
             self._sources[k] = plan_source(height, opt)
         return self._sources[k]
+
+    def source_for(self, height: float, opt: PlannerOptions, target: float) -> SolvedPlan:
+        """The source plan at ``height`` for a projection to ``target``: with its alternates
+        (solved on first need, then kept) when ``target`` is across the rear-recovery switch."""
+        plan = self.source(height, opt)
+        if plan.feasible and crosses_outcome(plan, target) and not plan.alternates:
+            plan = self._sources[self._source_key(height, opt)] = with_alternates(plan)
+        return plan
 
     def get(self, key: str) -> StepPlan | None:
         return self._plans.get(key)
@@ -139,7 +153,7 @@ def plan_step(
         if hit is not None:
             return PlanResult(True, "cached plan", hit, time.perf_counter() - t0, True)
         try:
-            source = cache.source(src_h, opt)
+            source = cache.source_for(src_h, opt, tgt_h)
             if not source.feasible:
                 bad = next(p for p in source.phases if not p.feasible)
                 return PlanResult(False, f"source plan at {src_h:.3f} m is infeasible: "

@@ -243,21 +243,33 @@ HIGH_STEP_HEIGHT = MB_STOP_HEIGHT  # m: one switch for the P3 and the P4 outcome
 HIGH_ROLL_KNOTS = 4
 
 
-def phase_segments(phase: int, height: float) -> int:
-    """Number of knot segments of phase ``phase`` at step height ``height`` [m]."""
-    table = PHASE_SEGMENTS_HIGH if height >= HIGH_STEP_HEIGHT else PHASE_SEGMENTS
+def is_high_step(height: float, high_step: bool | None = None) -> bool:
+    """Whether the high-step rear recovery (RL first) is the outcome at ``height`` [m]:
+    ``high_step`` when it is given (a source plan also solves the other outcome, so that it can
+    be projected to targets on the other side of HIGH_STEP_HEIGHT), else by the height."""
+    return bool(height >= HIGH_STEP_HEIGHT) if high_step is None else bool(high_step)
+
+
+def phase_segments(phase: int, height: float, high_step: bool | None = None) -> int:
+    """Number of knot segments of phase ``phase`` at step height ``height`` [m] (``high_step``:
+    see :func:`is_high_step`)."""
+    table = PHASE_SEGMENTS_HIGH if is_high_step(height, high_step) else PHASE_SEGMENTS
     return table[phase]
 
 
 def phase_knots(
     phase: int, prev_nodes: FloatArray, height: float, wall_x: float,
-    params: TrussParams = DEFAULT_PARAMS, segment: int = 0,
+    params: TrussParams = DEFAULT_PARAMS, segment: int = 0, high_step: bool | None = None,
 ) -> list[KnotSpec]:  # fmt: skip
     """Knot specifications of ``segment`` of phase ``phase`` (0..4), starting from the
-    configuration ``prev_nodes`` (9, 3) reached before it."""
+    configuration ``prev_nodes`` (9, 3) reached before it (``high_step``: the rear-recovery
+    outcome, by default the one of ``height``; see :func:`is_high_step`)."""
     p = np.asarray(prev_nodes, dtype=float).reshape(9, 3)
     r = params.wheel_radius
-    if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < phase_segments(phase, height):
+    high = is_high_step(height, high_step)
+    if not 0 <= phase < len(PHASE_SEGMENTS) or not 0 <= segment < phase_segments(
+        phase, height, high
+    ):
         raise ValueError(f"no segment {segment} in phase {phase} at a {height} m step")
     if phase == 0:
         return _lift(1, p, (G, G, G, G), height, wall_x, params, 0.0, 1.0)
@@ -285,7 +297,7 @@ def phase_knots(
             tg = (PointTarget(RL, 0, x, soft=True), PointTarget(RR, 0, x, soft=True))
             out.append(KnotSpec(s, (T, T, G, G), tg))
         return out
-    if phase == 3 and height >= HIGH_STEP_HEIGHT:
+    if phase == 3 and high:
         if segment == 0:
             return _lift(2, p, (T, T, G, G), height, wall_x, params, 0.0, 0.5, REAR_SEAT)
         if segment == 1:  # RR rolls towards the wall before its weight shift
@@ -305,18 +317,19 @@ def phase_knots(
 
 
 def knot_surfaces_of_phase(
-    phase: int, height: float = 0.1
+    phase: int, height: float = 0.1, high_step: bool | None = None
 ) -> tuple[tuple[int, int, int, int], ...]:
     """Support surfaces (Surface values) of each knot of a phase, in order, at step height
-    ``height`` [m] (the default: the sequence of every step below HIGH_STEP_HEIGHT).
+    ``height`` [m] (the default: the sequence of every step below HIGH_STEP_HEIGHT;
+    ``high_step``: see :func:`is_high_step`).
 
     The surfaces depend only on the phase's structure and on which side of HIGH_STEP_HEIGHT
     the step is, so a receiver of a plan message can restore them from the phase index.
     """
     dummy = np.zeros((9, 3))
     out: list[tuple[int, int, int, int]] = []
-    for seg in range(phase_segments(phase, height)):
-        for spec in phase_knots(phase, dummy, height, 0.0, DEFAULT_PARAMS, seg):
+    for seg in range(phase_segments(phase, height, high_step)):
+        for spec in phase_knots(phase, dummy, height, 0.0, DEFAULT_PARAMS, seg, high_step):
             out.append(tuple(int(s) for s in spec.surfaces))  # type: ignore[arg-type]
     return tuple(out)
 
