@@ -42,6 +42,7 @@ from geotruss_planner.figures import (  # noqa: E402
     short_failure,
 )
 from geotruss_planner.planning.core import PlannerOptions, plan_full, project_plan  # noqa: E402
+from geotruss_planner.truss.phase_solve import BARRIER_STRATEGIES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SWEEPS = ("0.10:0.05:0.15:0.0125", "0.20:0.15:0.30:0.025")
@@ -61,16 +62,19 @@ def parse_sweep(text: str) -> tuple[float, list[float]]:
 
 
 def measure(
-    cache: PlanCache, src_h: float, target: float, opt: PlannerOptions, repeat: int
-) -> tuple[TransferMeasurement, float, float]:
+    cache: PlanCache, src_h: float, target: float, opt: PlannerOptions, repeat: int,
+    full_opt: PlannerOptions | None = None,
+) -> tuple[TransferMeasurement, float, float]:  # fmt: skip
     """One transfer; with ``repeat`` > 1 the wall times are the best of ``repeat`` runs of each
-    method (evaluations are deterministic and taken from the first run)."""
+    method (evaluations are deterministic and taken from the first run).  ``full_opt``: Full's
+    options (default ``opt``)."""
+    full_opt = full_opt or opt
     src = cache.source_for(src_h, target)
-    m = measure_transfer(src, target, opt)
+    m = measure_transfer(src, target, opt, full_opt)
     tp, tf = m.primitive.time_s, m.full.time_s
     for _ in range(repeat - 1):
         tp = min(tp, project_plan(src, target, opt).time_s)
-        tf = min(tf, plan_full(target, opt, src.params).time_s)
+        tf = min(tf, plan_full(target, full_opt, src.params).time_s)
     return m, tp, tf
 
 
@@ -164,6 +168,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--support-distance", type=float, default=None,
                     help="m the centre of mass stays inside a three-wheel support (default: the "
                     "planner's, 0.035)")  # fmt: skip
+    ap.add_argument("--full-barrier", choices=BARRIER_STRATEGIES, default=None,
+                    help="IPOPT barrier strategy of Full's knot-after-knot solves only "
+                    "(default: the planner's continuation_barrier, monotone; the source and "
+                    "Primitive keep it; projection warm starts always use adaptive)")  # fmt: skip
     ap.add_argument("--json", type=Path, default=ROOT / "docs/data/transfer_benchmark.json")
     ap.add_argument("--plot", type=Path, default=ROOT / "docs/figures/transfer_cost.png")
     ap.add_argument("--replot", action="store_true",
@@ -181,13 +189,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         opt = replace(opt, force_limit=args.force_limit)
     if args.support_distance is not None:
         opt = replace(opt, support_distance=args.support_distance)
+    full_opt = opt
+    if args.full_barrier is not None:
+        full_opt = replace(opt, continuation_barrier=args.full_barrier)
     cache = PlanCache(opt)
     t0 = time.perf_counter()
     rows = []
     for src_h, targets in sweeps:
         for h in targets:
             log(f"transfer {src_h:.3f} -> {h:.4f} m ...")
-            m, tp, tf = measure(cache, src_h, h, opt, args.repeat)
+            m, tp, tf = measure(cache, src_h, h, opt, args.repeat, full_opt)
             rows.append(row(m, tp, tf))
             log(f"  evaluations {m.primitive.stats.objective_evaluations} / "
                 f"{m.full.stats.objective_evaluations}, time {tp:.2f} / {tf:.2f} s, feasible "
@@ -227,6 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         },  # fmt: skip
         "repeat": args.repeat,
         "options": {k: getattr(opt, k) for k in opt.__dataclass_fields__},
+        "full_options": {k: getattr(full_opt, k) for k in full_opt.__dataclass_fields__},
         "sources": sources,
         "transfers": rows,
         "total_time_s": time.perf_counter() - t0,

@@ -14,4 +14,5 @@ planner:
     member_force_limit: 54.0   # N
     friction: 0.8
     support_distance: 0.035    # m, centre of mass inside a three-wheel support (sim-derived)
+    continuation_barrier: monotone  # monotone | adaptive: IPOPT barrier of source and Full solves
     compare_full: false        # also run Full for every request (for accounting)

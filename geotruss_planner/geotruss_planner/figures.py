@@ -256,13 +256,15 @@ class TransferMeasurement:
 
 
 def measure_transfer(
-    source: SolvedPlan, target: float, options: PlannerOptions | None = None
-) -> TransferMeasurement:
+    source: SolvedPlan, target: float, options: PlannerOptions | None = None,
+    full_options: PlannerOptions | None = None,
+) -> TransferMeasurement:  # fmt: skip
     """Project ``source`` to ``target`` (ours), then run Full at ``target``, one after the other
-    in this process with the same options (the compiled solvers are shared by both)."""
+    in this process with the same options (``full_options`` for Full when given; the compiled
+    solvers are shared by both)."""
     opt = options or source.options
     prim = project_plan(source, target, opt)
-    full = plan_full(target, opt, source.params)
+    full = plan_full(target, full_options or opt, source.params)
     return TransferMeasurement(source, prim, full)
 
 

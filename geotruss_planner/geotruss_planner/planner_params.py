@@ -5,6 +5,7 @@ from __future__ import annotations
 from .params import Param, Schema
 from .planning.core import RECOMPUTE_POLICIES, PlannerOptions
 from .truss.contact import GEOMETRIC_HEIGHT_LIMIT
+from .truss.phase_solve import BARRIER_STRATEGIES
 
 SCHEMA = Schema(
     "planner",
@@ -29,6 +30,9 @@ SCHEMA = Schema(
         "friction": Param(float, 0.8, min=0.05, max=3.0, description="friction coefficient"),
         "support_distance": Param(float, 0.035, min=0.0, max=0.2, unit="m",
                                   description="centre of mass inside a three-wheel support"),
+        "continuation_barrier": Param(str, "monotone", choices=BARRIER_STRATEGIES,
+                                      description="IPOPT barrier strategy of source and Full "
+                                      "solves"),
         "compare_full": Param(bool, False, description="also run Full for every request"),
 },
 )  # fmt: skip
@@ -47,5 +51,6 @@ def options_from(values: dict[str, object]) -> PlannerOptions:
         force_limit=float(values["member_force_limit"]),  # type: ignore[arg-type]
         friction=float(values["friction"]),  # type: ignore[arg-type]
         support_distance=float(values["support_distance"]),  # type: ignore[arg-type]
+        continuation_barrier=str(values["continuation_barrier"]),
         wall_x=float(values["step_distance"]),  # type: ignore[arg-type]
     )

@@ -457,6 +457,7 @@ def test_recompute_always_is_full(source: SolvedPlan) -> None:
         ("friction", 3.5, "friction must be in (0, 3]"),
         ("friction", float("nan"), "friction must be in (0, 3]"),
         ("recompute_policy", "sometimes", "one of ('auto', 'never', 'always')"),
+        ("continuation_barrier", "fast", "one of ('monotone', 'adaptive')"),
         ("wall_x", float("inf"), "wall_x must be finite"),
         ("wall_x", float("nan"), "wall_x must be finite"),
     ],

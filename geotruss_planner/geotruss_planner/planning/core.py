@@ -44,6 +44,7 @@ from ..truss.outcomes import (
     start_nodes,
 )
 from ..truss.phase_solve import (
+    BARRIER_STRATEGIES,
     BETA_REQUIRED,
     ConfigProblem,
     ConfigSolution,
@@ -73,6 +74,9 @@ class PlannerOptions:
     force_limit [N]; friction [-]; wall_x [m]; trust_radius [m]: no node moves further than
     this between two consecutive knots (a trust region about the previous knot; the real truss
     moves members at 6.5 mm/s, so a long jump between knots would be a long unplanned motion).
+    continuation_barrier: IPOPT's barrier strategy in the knot-after-knot solves of the source
+    and of Full, "monotone" or "adaptive" (the projection's warm starts always use the adaptive
+    one; this option lets the baseline use it too, docs/RESULTS.md "Session 7").
     """
 
     eps_y: float = 1e-3
@@ -89,6 +93,7 @@ class PlannerOptions:
     #: [m] the centre of mass stays this far inside a three-wheel support on the ground or the
     #: top (SUPPORT_DISTANCE, from the sim; lower it only knowing that the sim rocked at 1.7 cm)
     support_distance: float = 0.035
+    continuation_barrier: str = "monotone"
 
     def __post_init__(self) -> None:
         for name in (
@@ -110,6 +115,11 @@ class PlannerOptions:
             )
         if not (np.isfinite(self.friction) and 0 < self.friction <= 3):
             raise PlannerError(f"friction must be in (0, 3], got {self.friction!r}")
+        if self.continuation_barrier not in BARRIER_STRATEGIES:
+            raise PlannerError(
+                f"continuation_barrier must be one of {BARRIER_STRATEGIES}, "
+                f"got {self.continuation_barrier!r}"
+            )
         if self.recompute_policy not in RECOMPUTE_POLICIES:
             raise PlannerError(
                 f"recompute_policy must be one of {RECOMPUTE_POLICIES}, "
@@ -329,9 +339,10 @@ def _solve_continued(
     init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
     # a start that stays near the current configuration first (continuation), then IPOPT's
     # default cold start, which explores further from it
-    sol = solve_configuration(prob, init, warm=False, params=params, local=True)
+    barrier = opt.continuation_barrier
+    sol = solve_configuration(prob, init, warm=False, params=params, local=True, barrier=barrier)
     if not sol.success:
-        far = solve_configuration(prob, init, warm=False, params=params)
+        far = solve_configuration(prob, init, warm=False, params=params, barrier=barrier)
         far = replace(far, stats=sol.stats + far.stats)
         if far.success:
             return far, far.stats

@@ -394,8 +394,19 @@ class _CompiledProblem:
         self.cold = ca.nlpsol("cold", "ipopt", nlp, dict(_IPOPT_COMMON))
         self.warm = ca.nlpsol("warm", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_WARM})
         self.local = ca.nlpsol("local", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_LOCAL})
+        self._nlp = nlp
+        self._adaptive: dict[str, Any] = {}
         yh_out = ca.vertcat(*[yerr[i] for i in hard]) if hard else ca.SX.zeros(1)
         self.yerr_fn = ca.Function("yerr", [x, p], [yh_out])  # hard targets only
+
+    def adaptive(self, kind: str) -> Any:
+        """The cold ("cold") or near-start ("local") instance with the adaptive barrier
+        strategy instead of the monotone one (built on first use)."""
+        if kind not in self._adaptive:
+            base = {**_IPOPT_COMMON, **(_IPOPT_LOCAL if kind == "local" else {})}
+            self._adaptive[kind] = ca.nlpsol(f"{kind}_adaptive", "ipopt", self._nlp,
+                                             {**base, "ipopt.mu_strategy": "adaptive"})  # fmt: skip
+        return self._adaptive[kind]
 
     def bounds(self, prob: ConfigProblem, params: TrussParams) -> tuple[FloatArray, FloatArray]:
         lo = np.full(self.nx, -np.inf)
@@ -422,6 +433,9 @@ _IPOPT_LOCAL: dict[str, Any] = {
     "ipopt.slack_bound_frac": 1e-6,
 }
 
+
+#: IPOPT barrier strategies a cold or local start can use (solve_configuration's ``barrier``)
+BARRIER_STRATEGIES = ("monotone", "adaptive")
 
 _CACHE: dict[tuple[Any, ...], _CompiledProblem] = {}
 
@@ -479,16 +493,21 @@ def solve_configuration(
     warm: bool = False,
     params: TrussParams = DEFAULT_PARAMS,
     local: bool = False,
+    barrier: str = "monotone",
 ) -> ConfigSolution:
     """Solve one configuration problem.
 
     init: a previous solution (its primal and, with ``warm``, dual values start IPOPT), or a
     (nodes, lengths) pair, or None (start from q_ref / l_ref).  ``warm`` selects the warm-start
-    IPOPT instance (warm_start_init_point, small mu_init); the cold instance otherwise.
-    ``local`` (without duals) selects a cold start that stays near the initial point.
+    IPOPT instance (warm_start_init_point, small mu_init, adaptive barrier); the cold instance
+    otherwise.  ``local`` (without duals) selects a cold start that stays near the initial
+    point.  ``barrier``: IPOPT's barrier strategy of a cold or local start, "monotone" (the
+    default) or "adaptive" (BARRIER_STRATEGIES).
     """
     if prob.height <= 0 or not np.isfinite(prob.height):
         raise TrussModelError(f"step height must be finite and > 0 m, got {prob.height}")
+    if barrier not in BARRIER_STRATEGIES:
+        raise TrussModelError(f"barrier must be one of {BARRIER_STRATEGIES}, got {barrier!r}")
     comp = _compiled(prob, params)
     pvec = _param_vector(prob)
     lo, hi = comp.bounds(prob, params)
@@ -510,7 +529,12 @@ def solve_configuration(
         x0[N_COORDS : N_COORDS + N_MEMBERS] = np.clip(l0, lo[N_COORDS], hi[N_COORDS])
         x0[2 * N_MEMBERS + N_COORDS :] = 1.0
     args["x0"] = np.clip(x0, lo, hi)
-    solver = comp.warm if warm and "lam_g0" in args else (comp.local if local else comp.cold)
+    if warm and "lam_g0" in args:
+        solver = comp.warm
+    elif barrier == "adaptive":
+        solver = comp.adaptive("local" if local else "cold")
+    else:
+        solver = comp.local if local else comp.cold
     t0 = time.perf_counter()
     try:
         sol = solver(**args)
