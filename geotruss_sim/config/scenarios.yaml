@@ -52,8 +52,9 @@ scenarios:
   enhanced:
     description: >
       The paper's enhanced condition: a 0.30 m step with the member force limit raised to
-      250 N, planned by transfer from a 0.20 m source with partial recomputation of the phases
-      that do not transfer (load transfer and rear recovery).
+      250 N, planned by transfer from a 0.20 m source (the paper recomputes load transfer and
+      rear recovery; ours recomputes only a phase that fails, and plans 0.30 m only with
+      --support-distance 0.015).
     height: 0.30
     member_force_limit: 250.0
     plan: {source_height: 0.20, recompute_policy: auto}
