@@ -650,3 +650,27 @@ def test_a_weight_shift_is_bisected_in_load_as_well() -> None:
     assert half.unload[1] == pytest.approx(0.5 * (second.spec.unload[1] + now[1]))
     met = replace(second.spec, unload=(1, 0.9))  # a cap above the wheel's load stays
     assert _half_step(met, first.solution, first.solution.nodes, p).unload == (1, 0.9)
+
+
+def test_the_service_solves_the_alternates_on_first_need(
+    high_transfer: tuple[SolvedPlan, SolvedPlan, SolvedPlan],
+) -> None:
+    """plan_step from a cached 0.20 m source without alternates: a target below the switch is
+    projected without them; the first target across it has them solved, kept in the cache and
+    used, so that P4 is projected and the reply says every phase was."""
+    from geotruss_planner.planning.service import PlanCache, PlanRequest, plan_step
+
+    src = replace(high_transfer[0], alternates=())
+    opt = src.options
+    cache = PlanCache()
+    cache._sources[cache._source_key(0.20, opt)] = src  # as if solved on start
+    below = plan_step(PlanRequest(0.19, 0.20), cache, default_source=0.10, base=opt)
+    assert below.success, below.message
+    assert not cache.source(0.20, opt).alternates  # not needed below the switch
+    res = plan_step(PlanRequest(0.30, 0.20), cache, default_source=0.10, base=opt)
+    assert res.success and res.message == "plan 0.200 -> 0.300 m: all phases projected"
+    kept = cache.source(0.20, opt)
+    assert [ph.name for ph in kept.alternates] == ["P4_rear_recovery", "restoration"]
+    assert res.plan is not None
+    assert res.plan.primitive_stats.objective_evaluations <= 0.675 * evaluations(high_transfer[2])
+    assert cache.source_for(0.20, opt, 0.30) is kept  # solved once
