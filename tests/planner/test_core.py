@@ -591,8 +591,8 @@ def test_transfer_020_030_projects_rear_recovery_from_the_alternate(
         (ph.name, ph.method, ph.reason) for ph in prim.phases
     ]
     assert prim.phases[3].knot_surfaces() == src.alternates[0].knot_surfaces()
-    for ph in prim.phases[3:]:  # the reason says where P4 and the restoration came from
-        assert ph.reason.startswith("from the source's alternate: the high-step rear recovery")
+    why = "from the source's alternate (the high-step rear recovery solved at 0.2 m)"
+    assert [ph.reason for ph in prim.phases[3:]] == [why, why]  # where P4 and restoration came from
     assert all(ph.reason == "" for ph in prim.phases[:3])
     assert evaluations(prim) <= (1 - 0.325) * evaluations(full), (
         f"Primitive {evaluations(prim)} vs Full {evaluations(full)}"

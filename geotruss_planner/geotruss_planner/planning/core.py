@@ -543,8 +543,9 @@ def project_plan(
             ph, delta = _project_phase(k, src_phases[k], prev_nodes, source.height, h, step, opt,
                                        params, delta)  # fmt: skip
             if src_phases[k] is not source.phases[k]:
-                ph = replace(ph, reason=f"from the source's alternate: {src_phases[k].reason} "
-                                        f"solved at {source.height:g} m")  # fmt: skip
+                kind = "high" if is_high_step(h) else "low"
+                ph = replace(ph, reason=f"from the source's alternate (the {kind}-step rear "
+                                        f"recovery solved at {source.height:g} m)")  # fmt: skip
             if not ph.feasible and opt.recompute_policy == "auto":
                 why = ph.failure()
                 rec = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params,
