@@ -44,7 +44,7 @@ from .planning.core import (  # noqa: E402
     PlannerError,
     PlannerOptions,
     SolvedPlan,
-    crosses_outcome,
+    needs_alternates,
     nominal_lengths_at,
     plan_full,
     plan_source,
@@ -178,7 +178,7 @@ class PlanCache:
         (the other rear-recovery outcome, solved on first need and kept) when ``target`` is
         across the switch (core.crosses_outcome)."""
         plan = self.source(height)
-        if plan.feasible and crosses_outcome(plan, target) and not plan.alternates:
+        if needs_alternates(plan, target):
             key = round(float(height), 6)
             log(f"source at H = {key:.4f} m: solving the other rear-recovery outcome ...")
             plan = self._plans[key] = with_alternates(plan)

@@ -16,7 +16,7 @@ from .planning.core import (
     RECOMPUTE_POLICIES,
     PlannerError,
     PlannerOptions,
-    crosses_outcome,
+    needs_alternates,
     plan_full,
     plan_source,
     project_plan,
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"  {src.stats.objective_evaluations} objective evaluations, {src.time_s:.2f} s",
               file=sys.stderr)  # fmt: skip
-        if crosses_outcome(src, a.target):
+        if needs_alternates(src, a.target):
             print(f"  {a.target:.3f} m has the other rear-recovery outcome: solving it at "
                   f"{a.source:.3f} m too ...", file=sys.stderr, flush=True)  # fmt: skip
             src = with_alternates(src)

@@ -183,7 +183,7 @@ class SolvedPlan:
     time_s: float
     params: TrussParams = field(default=DEFAULT_PARAMS, repr=False)
     #: a source plan's P4 and restoration solved with the other rear-recovery outcome at the
-    #: same height, from the same P3 endpoint (``plan_source(alternates=True)``), so that a target
+    #: same height, from the same P3 endpoint (:func:`with_alternates`), so that a target
     #: on the other side of HIGH_STEP_HEIGHT has a P4 to project; their cost is not in ``stats``
     alternates: tuple[SolvedPhase, ...] = ()
 
@@ -391,11 +391,9 @@ def _solve_phase_source(
 
 def plan_source(
     height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS,
-    *, method: str = "source", alternates: bool = False,
+    *, method: str = "source",
 ) -> SolvedPlan:  # fmt: skip
-    """Solve the whole semantic sequence at ``height`` from the nominal morphology.
-
-    With ``alternates``, :func:`with_alternates` is applied to the result."""
+    """Solve the whole semantic sequence at ``height`` from the nominal morphology."""
     opt = options or PlannerOptions()
     h = check_height(height)
     t0 = time.perf_counter()
@@ -410,8 +408,7 @@ def plan_source(
         phases.append(ph)
         stats = stats + ph.stats
         prev, prev_nodes = ph.endpoint.solution, ph.endpoint.solution.nodes
-    plan = SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
-    return with_alternates(plan) if alternates else plan
+    return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
 
 
 def with_alternates(source: SolvedPlan) -> SolvedPlan:
@@ -451,6 +448,12 @@ def crosses_outcome(source: SolvedPlan, height: float) -> bool:
     return own != knot_surfaces_of_phase(REAR_RECOVERY, check_height(height))
 
 
+def needs_alternates(source: SolvedPlan, height: float) -> bool:
+    """Whether a projection of ``source`` to ``height`` wants :func:`with_alternates` first: the
+    source is feasible, ``height`` crosses the rear-recovery switch, and they are not solved."""
+    return source.feasible and not source.alternates and crosses_outcome(source, height)
+
+
 def _source_sequence(source: SolvedPlan, height: float) -> tuple[tuple[SolvedPhase, ...], str]:
     """The source phases to project to ``height``: the source's own, or with P4 and the
     restoration taken from its alternates when those have the knot sequence of ``height`` and
@@ -485,7 +488,7 @@ def project_plan(
     recomputed with it (and so on back, while the phase before is a projected one), since the
     projected endpoint it starts from may be the cause.  A P4 whose outcome is another knot
     sequence at ``height`` than at the source height (across outcomes.HIGH_STEP_HEIGHT) is
-    projected from the source's alternates (``plan_source(alternates=True)``) when they hold
+    projected from the source's alternates (:func:`with_alternates`) when they hold
     that sequence; otherwise it has nothing to project from and is recomputed ("never"
     refuses), and the restoration after a recomputed P4 is solved from that P4's endpoint.
     Every solve's cost is counted."""
@@ -563,7 +566,6 @@ def project_plan(
             del phases[first - 1 :]
             lo, hi = first - 1, max(hi, k)
             k = lo
-            delta = None
             continue
         if ph.method != "projected":
             delta = None  # no source knot to measure a correction against

@@ -22,7 +22,7 @@ from .core import (
     PlannerError,
     PlannerOptions,
     SolvedPlan,
-    crosses_outcome,
+    needs_alternates,
     plan_full,
     plan_source,
     project_plan,
@@ -111,7 +111,7 @@ class PlanCache:
         """The source plan at ``height`` for a projection to ``target``: with its alternates
         (solved on first need, then kept) when ``target`` is across the rear-recovery switch."""
         plan = self.source(height, opt)
-        if plan.feasible and crosses_outcome(plan, target) and not plan.alternates:
+        if needs_alternates(plan, target):
             plan = self._sources[self._source_key(height, opt)] = with_alternates(plan)
         return plan
 
