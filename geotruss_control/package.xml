@@ -3,18 +3,18 @@
 <package format="3">
   <name>geotruss_control</name>
   <version>0.1.0</version>
-  <description>Contact-phase sequencer and QP controller that turns step plans into 50 Hz actuator commands.</description>
+  <description>Contact-phase sequencer and primitive-guided QP controller (PG-QP, PS-QP, RF-QP) at 50 Hz.</description>
   <maintainer email="geotruss@example.com">GeoTrussRover maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geotruss_msgs</exec_depend>
-  <exec_depend>geotruss_planner</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>geotruss_core</exec_depend>
+  <exec_depend>geotruss_rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>proxsuite</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -25,7 +25,6 @@ setup(
     entry_points={
         "console_scripts": [
             "geotruss-controller-node = geotruss_control.controller_node:main",
-            "geotruss-control-benchmark = geotruss_control.benchmark:main",
         ],
     },
 )

@@ -3,27 +3,21 @@
 <package format="3">
   <name>geotruss_hw</name>
   <version>0.1.0</version>
-  <description>CAN bridge to the 25 actuators (SocketCAN / python-can), MCAP recorder, log analysis and replay.</description>
+  <description>CAN hardware bridge of the 21 member and 4 wheel modules (DBC protocol, bridge node, module emulator).</description>
   <maintainer email="geotruss@example.com">GeoTrussRover maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geotruss_msgs</exec_depend>
-  <exec_depend>geotruss_planner</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geotruss_core</exec_depend>
+  <exec_depend>geotruss_rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>geotruss_sim</exec_depend>
-  <!-- pip-only (installed by docker/Dockerfile and scripts/setup.sh): python-can, cantools,
-       mcap, mcap-ros2-support; matplotlib for geotruss-analyze -->
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-cantools</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -25,13 +25,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "geotruss-recorder-node = geotruss_hw.recording.recorder_node:main",
-            "geotruss-analyze = geotruss_hw.recording.analyze:main",
-            "geotruss-replay = geotruss_hw.recording.replay:main",
             "geotruss-hw-bridge-node = geotruss_hw.bridge_node:main",
             "geotruss-hw-protocol = geotruss_hw.protocol:main",
-            "geotruss-hil-bridge-node = geotruss_hw.hil_node:main",
-            "geotruss-hil-run = geotruss_hw.hil_run:main",
         ],
     },
 )

@@ -3,23 +3,16 @@
 <package format="3">
   <name>geotruss_planner</name>
   <version>0.1.0</version>
-  <description>Step planner (contact-semantic phases, primitive projection, partial recomputation), the ROS-free truss model (geotruss_planner.truss), the graph launcher and shared parameter/environment helpers.</description>
+  <description>Step planner: contact-semantic phases, source solve, primitive projection, partial recomputation; the /plan_step service node, the feasibility analysis and the plan figures.</description>
   <maintainer email="geotruss@example.com">GeoTrussRover maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geotruss_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>launch</exec_depend>
-  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>geotruss_core</exec_depend>
+  <exec_depend>geotruss_rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-
+  <exec_depend>python3-matplotlib</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

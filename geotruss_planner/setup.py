@@ -15,7 +15,6 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
-        ("share/" + PACKAGE + "/launch", sorted(glob("launch/*.launch.py"))),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -25,7 +24,6 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "geotruss-launch = geotruss_planner.launcher:main",
             "geotruss-feasibility = geotruss_planner.feasibility:main",
             "geotruss-plan-figures = geotruss_planner.figures:main",
             "geotruss-planner-node = geotruss_planner.planner_node:main",

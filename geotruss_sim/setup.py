@@ -25,7 +25,6 @@ setup(
     entry_points={
         "console_scripts": [
             "geotruss-sim-node = geotruss_sim.sim_node:main",
-            "geotruss-sim-run = geotruss_sim.sim_run:main",
         ],
     },
 )

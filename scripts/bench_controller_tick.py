@@ -4,7 +4,8 @@
     .venv/bin/python scripts/bench_controller_tick.py [--plan-json PLAN.json] [--duration 60]
 
 The three controllers (pg, ps, rf), each with its own :class:`ControllerCore` and its own
-:class:`~geotruss_control.testing.KinematicStepTruss`, drive through the planner's plan in closed
+:class:`~geotruss_control.kinematic_robot.KinematicStepTruss`, drive through the planner's plan in
+closed
 loop, interleaved cycle by cycle so that they see the same machine load.  Only the ``tick`` call
 is timed (the kinematic robot's step is not); inside it the components are timed by thin
 wrappers around
@@ -48,11 +49,11 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 
 from geotruss_control import loop  # noqa: E402
-from geotruss_control.benchmark import LABELS, plan_from_json  # noqa: E402
 from geotruss_control.config import ControllerConfig  # noqa: E402
-from geotruss_control.loop import ControllerCore  # noqa: E402
-from geotruss_control.testing import KinematicStepTruss  # noqa: E402
-from geotruss_planner.types import StepPlan, TrussStateSample  # noqa: E402
+from geotruss_control.controller_core import ControllerCore  # noqa: E402
+from geotruss_control.kinematic_robot import KinematicStepTruss  # noqa: E402
+from geotruss_core.step_plan import StepPlan, TrussStateSample  # noqa: E402
+from geotruss_experiments.controller_benchmark import LABELS, plan_from_json  # noqa: E402
 
 COMPONENTS = ("filter", "sequencer", "build_problem", "solve")
 COLUMNS = (*COMPONENTS, "metrics+rest", "tick")

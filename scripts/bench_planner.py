@@ -33,6 +33,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from geotruss_core.truss.phase_solve import BARRIER_STRATEGIES  # noqa: E402
 from geotruss_planner.figures import (  # noqa: E402
     PlanCache,
     TransferMeasurement,
@@ -42,7 +43,6 @@ from geotruss_planner.figures import (  # noqa: E402
     short_failure,
 )
 from geotruss_planner.planning.core import PlannerOptions, plan_full, project_plan  # noqa: E402
-from geotruss_planner.truss.phase_solve import BARRIER_STRATEGIES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SWEEPS = ("0.10:0.05:0.15:0.0125", "0.20:0.15:0.30:0.025")

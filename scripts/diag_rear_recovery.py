@@ -52,11 +52,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E402
-from geotruss_planner.planning import core  # noqa: E402
-from geotruss_planner.truss import outcomes  # noqa: E402
-from geotruss_planner.truss.contact import ContactPhase, Surface  # noqa: E402
-from geotruss_planner.truss.geometry import (  # noqa: E402
+from geotruss_core.truss import outcomes  # noqa: E402
+from geotruss_core.truss.contact import ContactPhase, Surface  # noqa: E402
+from geotruss_core.truss.geometry import (  # noqa: E402
     DEFAULT_PARAMS,
     FL,
     FR,
@@ -70,13 +68,15 @@ from geotruss_planner.truss.geometry import (  # noqa: E402
     WHEEL_NODES,
     nominal_nodes,
 )
-from geotruss_planner.truss.kinematics import member_lengths  # noqa: E402
-from geotruss_planner.truss.outcomes import KnotSpec, _lift  # noqa: E402
-from geotruss_planner.truss.phase_solve import (  # noqa: E402
+from geotruss_core.truss.kinematics import member_lengths  # noqa: E402
+from geotruss_core.truss.outcomes import KnotSpec, _lift  # noqa: E402
+from geotruss_core.truss.phase_solve import (  # noqa: E402
     ConfigProblem,
     PointTarget,
     solve_configuration,
 )
+from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E402
+from geotruss_planner.planning import core  # noqa: E402
 
 G, W, T = Surface.GROUND, Surface.WALL, Surface.TOP
 VARIANTS = ("lift", "wall", "wall-front", "wall-both", "wall-hybrid", "restance")

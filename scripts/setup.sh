@@ -8,7 +8,7 @@
 #   1. .venv with python3.11 (the ROS 2 Jazzy wheels on PyPI are cp311 only)
 #   2. every dependency from requirements.lock (exact versions), then the CMake export fix
 #   3. geotruss_msgs built with plain cmake and installed into the venv prefix
-#   4. the four ament_python packages installed editable (their console scripts stand in for
+#   4. the ament_python packages installed editable (their console scripts stand in for
 #      `ros2 run`), and a .pth hook that gives every venv python the DDS defaults
 #      (RMW_IMPLEMENTATION=rmw_fastrtps_cpp, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
 #      AMENT_PREFIX_PATH including the venv) unless they are already set
@@ -20,7 +20,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 STATE="$VENV/.geotruss"            # stamps and the geotruss_msgs build tree live inside the venv
 PYTHON="${GEOTRUSS_PYTHON:-python3.11}"
-PY_PACKAGES=(geotruss_planner geotruss_control geotruss_hw geotruss_sim)
+PY_PACKAGES=(geotruss_core geotruss_rclpy geotruss_planner geotruss_control geotruss_sim geotruss_hw geotruss_recording geotruss_bringup geotruss_experiments)
 FORCE=0
 for arg in "$@"; do
   case "$arg" in
@@ -131,12 +131,12 @@ else
   stamp_write msgs "$msgs_hash"
 fi
 
-# --- 4. the four Python packages (editable) and the environment hook -----------------------------
+# --- 4. the Python packages (editable) and the environment hook -----------------------------
 pkg_files=()
 for p in "${PY_PACKAGES[@]}"; do
   pkg_files+=("$ROOT/$p/setup.py" "$ROOT/$p/setup.cfg" "$ROOT/$p/package.xml")
 done
-pkgs_hash="$(hash_of "${pkg_files[@]}" "$ROOT/geotruss_planner/geotruss_planner/rosenv.py" "$ROOT/scripts/setup.sh")-$deps_hash"
+pkgs_hash="$(hash_of "${pkg_files[@]}" "$ROOT/geotruss_core/geotruss_core/ros_environment.py" "$ROOT/scripts/setup.sh")-$deps_hash"
 pkgs_installed() {  # each package imports from this checkout and every entry point has its script
   "$VPY" - "$ROOT" "${PY_PACKAGES[@]}" <<'PY' 2>/dev/null
 import importlib.util, os, sys
@@ -164,8 +164,7 @@ else
   "$VPY" -m pip install --progress-bar off -q --no-deps --no-build-isolation --use-pep517 \
     --config-settings editable_mode=compat "${editable[@]}" 2>&1 \
     | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
-  # rosenv.py is run as a plain file: it must not depend on the package's __init__ being importable.
-  "$VPY" "$ROOT/geotruss_planner/geotruss_planner/rosenv.py" --write-pth
+  "$VPY" -m geotruss_core.ros_environment --write-pth
   stamp_write pkgs "$pkgs_hash"
 fi
 

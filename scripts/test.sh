@@ -9,7 +9,7 @@ cd "$ROOT"
 "$ROOT/scripts/setup.sh"
 
 # The DDS network rule: discovery never leaves this machine. Tests that start graphs also take a
-# distinct ROS_DOMAIN_ID each (geotruss_planner.rosenv.reserve_domain_id).
+# distinct ROS_DOMAIN_ID each (geotruss_core.ros_environment.reserve_domain_id).
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 unset ROS_LOCALHOST_ONLY
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp

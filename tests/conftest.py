@@ -16,7 +16,7 @@ if _TESTS not in sys.path:
 
 from proc_helpers import Proc, spawner  # noqa: E402
 
-from geotruss_planner import rosenv  # noqa: E402
+from geotruss_core import ros_environment as rosenv  # noqa: E402
 
 
 @pytest.fixture

@@ -6,10 +6,12 @@ ROS-free core (tested with pytest alone):
   PG-QP / PS-QP / RF-QP, each with one warm-started proxsuite dense QP object;
 - :mod:`.sequencer` -- plan validation, contact-phase state machine, progress s, l_ref(s, H);
 - :mod:`.metrics` -- E_perp/E, saturation, per-run accumulators;
-- :mod:`.loop` -- :class:`~.loop.ControllerCore`: watchdog, plan handling, one cycle;
+- :mod:`.controller_core` -- :class:`~.controller_core.ControllerCore`: watchdog, plan handling,
+  one cycle;
 - :mod:`.config` -- parameter schema (``config/controller.yaml``) and ControllerConfig;
-- :mod:`.testing` -- synthetic plans and kinematic robots for tests and the benchmark.
+- :mod:`.kinematic_robot` -- synthetic plans and kinematic robots for tests and the benchmark.
 
-ROS side: :mod:`.controller_node` (``geotruss-controller-node``) and :mod:`.benchmark`
-(``geotruss-control-benchmark``).  Importing this package imports nothing heavy.
+ROS side: :mod:`.controller_node` (``geotruss-controller-node``); the closed-loop benchmark
+``geotruss-control-benchmark`` is :mod:`geotruss_experiments.controller_benchmark`.  Importing
+this package imports nothing heavy.
 """

@@ -1,6 +1,6 @@
 """Controller parameters: one schema for the YAML file, the ROS node and the ROS-free core.
 
-:data:`SCHEMA` (a :class:`geotruss_planner.params.Schema`) lists every parameter of the
+:data:`SCHEMA` (a :class:`geotruss_core.param_schema.Schema`) lists every parameter of the
 ``controller`` node with its type, range, unit and meaning; ``config/controller.yaml`` sets them.
 :class:`ControllerConfig` is the frozen, validated value the core uses; build it with
 :meth:`ControllerConfig.from_values` (a mapping name -> value, checked against the schema) or
@@ -34,9 +34,9 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from geotruss_planner.params import Param, ParamError, Schema
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS
-from geotruss_planner.truss.tasks import N_TASK
+from geotruss_core.param_schema import Param, ParamError, Schema
+from geotruss_core.truss.geometry import DEFAULT_PARAMS
+from geotruss_core.truss.tasks import N_TASK
 
 from .errors import ConfigError
 

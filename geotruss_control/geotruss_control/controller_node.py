@@ -1,6 +1,6 @@
 """Controller node: /truss_state + /step_plan in, /actuator_command + /controller_status out.
 
-A thin rclpy wrapper around :class:`geotruss_control.loop.ControllerCore`:
+A thin rclpy wrapper around :class:`geotruss_control.controller_core.ControllerCore`:
 
 - a timer at ``rate_hz`` on the node clock (ROS time: it follows /clock under use_sim_time)
   runs one control cycle and publishes one ActuatorCommand and one ControllerStatus;
@@ -14,8 +14,8 @@ A thin rclpy wrapper around :class:`geotruss_control.loop.ControllerCore`:
   start-up and on every set (wrong type or range rejected with the reason); ``controller``
   (pg | ps | rf) switches the formulation at run time.
 
-Message <-> core conversions are :mod:`geotruss_planner.conversions`.  The node is spun by
-:func:`geotruss_planner.direct_wait.spin`: state, /clock and the control timer from a direct
+Message <-> core conversions are :mod:`geotruss_rclpy.msg_conversions`.  The node is spun by
+:func:`geotruss_rclpy.spin_wait.spin`: state, /clock and the control timer from a direct
 wait (:meth:`ControllerNode.busy_entities`), parameters, services and plans through the executor
 every 50 ms of wall time.
 
@@ -45,10 +45,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  #
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from geotruss_core import ros_environment as rosenv  # noqa: E402
+from geotruss_core.param_schema import ParamError  # noqa: E402
 from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState  # noqa: E402
 from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
-from geotruss_planner import direct_wait, rosenv  # noqa: E402
-from geotruss_planner.conversions import (  # noqa: E402
+from geotruss_rclpy import spin_wait  # noqa: E402
+from geotruss_rclpy.msg_conversions import (  # noqa: E402
     ConversionError,
     command_to_msg,
     plan_from_msg,
@@ -56,11 +58,11 @@ from geotruss_planner.conversions import (  # noqa: E402
     state_from_cdr,
     state_from_msg,
 )
-from geotruss_planner.params import ParamError  # noqa: E402
+from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback  # noqa: E402
 
 from .config import SCHEMA, ControllerConfig  # noqa: E402
+from .controller_core import ControllerCore, CycleOutput, Fault, StatusSample  # noqa: E402
 from .errors import ConfigError, ControlError, PlanError  # noqa: E402
-from .loop import ControllerCore, CycleOutput, Fault, StatusSample  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
@@ -99,13 +101,15 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
-        values = SCHEMA.declare(self)  # raises ParamError with file, key and valid range
+        values = declare_parameters(
+            self, SCHEMA
+        )  # raises ParamError with file, key and valid range
         try:
             self.config = ControllerConfig.from_values(values)
         except ConfigError as err:
             raise ParamError(str(err)) from err
         self.core = ControllerCore(self.config)
-        self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
+        self.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, self._apply))
         self._cmd_pub = self.create_publisher(
             ActuatorCommand, "actuator_command", STREAM, event_callbacks=NO_EVENTS_PUB
         )
@@ -229,7 +233,7 @@ class ControllerNode(Node):
             self._last_note = note
 
     def busy_entities(self) -> tuple[list[Any], list[Any]]:
-        """The control path for :func:`geotruss_planner.direct_wait.spin`: /clock (under
+        """The control path for :func:`geotruss_rclpy.spin_wait.spin`: /clock (under
         use_sim_time) and the state subscription, in the node's order, and the control timer.
 
         With rclpy's executor a cycle costs three wake-ups (state, /clock, then the timer the
@@ -258,7 +262,7 @@ class ControllerNode(Node):
 
 def requested_priority(argv: list[str]) -> int:
     """``sched_priority`` of this node from its ``--ros-args``, before ``rclpy.init``."""
-    from geotruss_planner.params import requested_sched_priority
+    from geotruss_core.param_schema import requested_sched_priority
 
     return requested_sched_priority(argv, "controller")
 
@@ -279,7 +283,7 @@ def main(args: list[str] | None = None) -> int:
         gc.freeze()  # start-up objects (rclpy, numpy, proxsuite) never rescanned by the GC
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        direct_wait.spin(node, executor, node.busy_entities)
+        spin_wait.spin(node, executor, node.busy_entities)
     except ParamError as err:
         print(f"geotruss-controller-node: {err}", flush=True)
         return 2

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from geotruss_core.errors import GeoTrussError
 
-class ControlError(Exception):
+
+class ControlError(GeoTrussError):
     """Root of every error raised by geotruss_control."""
 
 

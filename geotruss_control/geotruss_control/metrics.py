@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from geotruss_planner.truss.geometry import N_INPUTS, N_MEMBERS, FloatArray
+from geotruss_core.truss.geometry import N_INPUTS, N_MEMBERS, FloatArray
 
 from .config import ControllerConfig
 

@@ -30,7 +30,7 @@ Support inequalities (inspectable: :class:`SupportConstraints` carries labels pe
 --------------------------------------------------------------------------------------
 The truss model gives the least-squares body motion qdot = K u through the member rows
 R qdot = ldot and the rolling rows A qdot = B_w omega of the supports sigma, and the
-compatibility conditions C u = 0 (:func:`geotruss_planner.truss.tasks.input_map`).  Rather than
+compatibility conditions C u = 0 (:func:`geotruss_core.truss.tasks.input_map`).  Rather than
 bounding C u itself, whose basis (a left null space from an SVD) may rotate from one cycle to
 the next, the rows bound the *same residual expressed in contact coordinates*:
 r(u) = A K u - B_w omega, the normal, rolling and lateral velocity mismatch of each support wheel
@@ -84,8 +84,9 @@ from dataclasses import dataclass
 import numpy as np
 import proxsuite
 
-from geotruss_planner.truss.contact import Surface, surface_normal
-from geotruss_planner.truss.geometry import (
+from geotruss_core.step_plan import TrussStateSample
+from geotruss_core.truss.contact import Surface, surface_normal
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     N_INPUTS,
     N_MEMBERS,
@@ -96,8 +97,7 @@ from geotruss_planner.truss.geometry import (
     TrussModelError,
     TrussParams,
 )
-from geotruss_planner.truss.tasks import N_TASK, ContactRows, InputMap, contact_rows, input_map
-from geotruss_planner.types import TrussStateSample
+from geotruss_core.truss.tasks import N_TASK, ContactRows, InputMap, contact_rows, input_map
 
 from .config import ControllerConfig
 from .errors import ControlError, SolverError

@@ -63,7 +63,8 @@ from enum import IntEnum
 import numpy as np
 from scipy.linalg.lapack import dgesdd
 
-from geotruss_planner.truss.contact import (
+from geotruss_core.step_plan import PHASE_ORDER, StepPlan, TrussStateSample
+from geotruss_core.truss.contact import (
     PHASE_SURFACES,
     ContactPhase,
     Step,
@@ -71,7 +72,7 @@ from geotruss_planner.truss.contact import (
     classify_phase,
     wheel_surface_gap,
 )
-from geotruss_planner.truss.geometry import (
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     MB,
     ML,
@@ -85,9 +86,8 @@ from geotruss_planner.truss.geometry import (
     TrussModelError,
     TrussParams,
 )
-from geotruss_planner.truss.kinematics import member_lengths
-from geotruss_planner.truss.tasks import N_TASK, task_outputs
-from geotruss_planner.types import PHASE_ORDER, StepPlan, TrussStateSample
+from geotruss_core.truss.kinematics import member_lengths
+from geotruss_core.truss.tasks import N_TASK, task_outputs
 
 from .config import ControllerConfig
 from .errors import PlanError, StateError

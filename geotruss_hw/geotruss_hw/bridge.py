@@ -43,6 +43,14 @@ import numpy as np
 from can.interfaces import VALID_INTERFACES
 from numpy.typing import NDArray
 
+from geotruss_core.param_schema import Param, ParamError, Schema
+from geotruss_core.truss.geometry import (
+    DEFAULT_PARAMS,
+    N_MEMBERS,
+    N_WHEELS,
+    TrussParams,
+    nominal_nodes,
+)
 from geotruss_hw.protocol import (
     FEEDBACK_BASE,
     HEARTBEAT_BASE,
@@ -70,14 +78,6 @@ from geotruss_hw.protocol import (
     member_index,
     module_name,
     wheel_index,
-)
-from geotruss_planner.params import Param, ParamError, Schema
-from geotruss_planner.truss.geometry import (
-    DEFAULT_PARAMS,
-    N_MEMBERS,
-    N_WHEELS,
-    TrussParams,
-    nominal_nodes,
 )
 
 FloatArray = NDArray[np.float64]
@@ -453,13 +453,13 @@ def guess_only_fk(lengths: FloatArray, guess_nodes: FloatArray) -> GuessFK:
 
 
 def load_forward_kinematics() -> FKFunction:
-    """``geotruss_planner.truss.kinematics.forward_kinematics``, or :func:`guess_only_fk`.
+    """``geotruss_core.truss.kinematics.forward_kinematics``, or :func:`guess_only_fk`.
 
     Measured lengths may lie a little outside the nominal stroke (encoder at an end-stop, soft
     limits in simulation), so the stroke check is switched off where the FK offers it.
     """
     try:
-        from geotruss_planner.truss.kinematics import forward_kinematics
+        from geotruss_core.truss.kinematics import forward_kinematics
     except ImportError:
         return guess_only_fk
     if "check_stroke" not in inspect.signature(forward_kinematics).parameters:

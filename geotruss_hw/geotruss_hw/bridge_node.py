@@ -48,6 +48,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.qos import QoSProfile  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from geotruss_core.param_schema import ParamError  # noqa: E402
 from geotruss_hw.bridge import (  # noqa: E402
     NODE_ONLY_PARAMS,
     SCHEMA,
@@ -67,8 +68,8 @@ from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend 
 from geotruss_hw.protocol import module_name  # noqa: E402
 from geotruss_msgs.msg import ActuatorCommand as ActuatorCommandMsg  # noqa: E402
 from geotruss_msgs.msg import TrussState  # noqa: E402
-from geotruss_planner.direct_wait import shutting_down  # noqa: E402
-from geotruss_planner.params import ParamError  # noqa: E402
+from geotruss_rclpy.node_parameters import declare_parameters  # noqa: E402
+from geotruss_rclpy.spin_wait import shutting_down  # noqa: E402
 
 NODE_NAME = SCHEMA.node_name  # "hw_bridge"
 
@@ -134,7 +135,7 @@ class HwBridgeNode(LifecycleNode):
         self._physics = physics
         self._bus_factory = bus_factory
         self._emulator_config = emulator_config
-        self._values: dict[str, Any] = SCHEMA.declare(self)  # raises ParamError
+        self._values: dict[str, Any] = declare_parameters(self, SCHEMA)  # raises ParamError
         BridgeConfig.from_params(self._values)  # cross-field checks; raises ConfigError
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.bridge: HardwareBridge | None = None

@@ -33,6 +33,15 @@ import can
 import numpy as np
 from numpy.typing import NDArray
 
+from geotruss_core.step_plan import ActuatorCommandSample
+from geotruss_core.truss.geometry import (
+    DEFAULT_PARAMS,
+    MEMBERS,
+    N_MEMBERS,
+    N_WHEELS,
+    TrussParams,
+    nominal_nodes,
+)
 from geotruss_hw.protocol import (
     MEMBER_NODE_IDS,
     MODULE_NODE_IDS,
@@ -59,15 +68,6 @@ from geotruss_hw.protocol import (
     member_index,
     wheel_index,
 )
-from geotruss_planner.truss.geometry import (
-    DEFAULT_PARAMS,
-    MEMBERS,
-    N_MEMBERS,
-    N_WHEELS,
-    TrussParams,
-    nominal_nodes,
-)
-from geotruss_planner.types import ActuatorCommandSample
 
 FloatArray = NDArray[np.float64]
 

@@ -8,7 +8,7 @@ are rejected as :class:`ProtocolError`) and the bus-load budget.
 Node ids (7-bit node field, CANopen style ``function_base + node_id``)::
 
     0        the bridge (heartbeat) / broadcast (enable, e-stop)
-    1..21    members, in the order of geotruss_planner.truss.geometry.MEMBERS
+    1..21    members, in the order of geotruss_core.truss.geometry.MEMBERS
     22..25   wheels FL FR RL RR
 
 Frame ids (11 bit, lower id wins arbitration)::
@@ -40,10 +40,11 @@ import cantools
 import cantools.database
 from cantools.database.can import Database
 
-from geotruss_planner.truss.geometry import MEMBERS, N_MEMBERS, N_WHEELS, NODE_NAMES, WHEEL_NAMES
+from geotruss_core.errors import GeoTrussError
+from geotruss_core.truss.geometry import MEMBERS, N_MEMBERS, N_WHEELS, NODE_NAMES, WHEEL_NAMES
 
 
-class HardwareError(Exception):
+class HardwareError(GeoTrussError):
     """Root of every error raised by geotruss_hw (protocol, bus, configuration)."""
 
 

@@ -1,1 +1,3 @@
-"""GeoTrussRover primitive planner and the single ROS-free truss model (geotruss_planner.truss)."""
+"""GeoTrussRover step planner: source solve, primitive projection, partial recomputation, the
+/plan_step node, the feasibility analysis and the plan figures (the truss model is
+:mod:`geotruss_core.truss`)."""

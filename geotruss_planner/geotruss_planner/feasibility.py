@@ -7,7 +7,7 @@ configurations of the step:
 =========== ==========================================================================
 GROUND      the start: nominal morphology at the wall, all wheels on the ground
 FRONT_WALL  both front wheels pressed on the wall face half-way up (solved with
-            :func:`~geotruss_planner.truss.outcomes.support_configuration_targets`,
+            :func:`~geotruss_core.truss.outcomes.support_configuration_targets`,
             initialised from the start)
 FRONT_TOP   the P2 endpoint (both front wheels seated on the top)
 REAR_WALL   both rear wheels on the wall face half-way up (solved like FRONT_WALL,
@@ -16,8 +16,8 @@ TOP         the restoration endpoint (nominal morphology, all wheels on the top)
 =========== ==========================================================================
 
 For each it reports alpha* for the wheel-only, shape-only and contact-augmented inputs
-(:func:`~geotruss_planner.truss.tasks.task_achievement`), beta*
-(:func:`~geotruss_planner.truss.statics.load_multiplier`), stroke reserve, rank R, closure
+(:func:`~geotruss_core.truss.tasks.task_achievement`), beta*
+(:func:`~geotruss_core.truss.statics.load_multiplier`), stroke reserve, rank R, closure
 residual and membership of M_{sigma,H} (with the failed condition when not a member).  It prints
 the paper's Table theory beside our mean alpha* per phase and input mode, and finds by bisection
 two heights (:data:`CRITERIA`):
@@ -57,8 +57,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .planning.core import PlannerError, PlannerOptions, SolvedPlan, plan_source
-from .truss.contact import (
+from geotruss_core.truss.contact import (
     GEOMETRIC_HEIGHT_LIMIT,
     PHASE_NAMES,
     PHASE_SURFACES,
@@ -67,7 +66,7 @@ from .truss.contact import (
     Surface,
     check_height,
 )
-from .truss.geometry import (
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     MEMBER_NAMES,
     MEMBERS,
@@ -78,11 +77,13 @@ from .truss.geometry import (
     TrussModelError,
     TrussParams,
 )
-from .truss.kinematics import member_lengths
-from .truss.morphology import check_membership
-from .truss.outcomes import start_nodes, support_configuration_targets
-from .truss.phase_solve import ConfigProblem, ConfigSolution, solve_configuration
-from .truss.tasks import InputMode, task_achievement
+from geotruss_core.truss.kinematics import member_lengths
+from geotruss_core.truss.morphology import check_membership
+from geotruss_core.truss.outcomes import start_nodes, support_configuration_targets
+from geotruss_core.truss.phase_solve import ConfigProblem, ConfigSolution, solve_configuration
+from geotruss_core.truss.tasks import InputMode, task_achievement
+
+from .planning.core import PlannerError, PlannerOptions, SolvedPlan, plan_source
 
 DEFAULT_HEIGHTS: tuple[float, ...] = (0.10, 0.15, 0.20, 0.25, 0.46)
 DEFAULT_BISECT_RANGE: tuple[float, float] = (0.10, GEOMETRIC_HEIGHT_LIMIT)
@@ -308,7 +309,7 @@ def solve_wall_configuration(
     """Wall-support configuration (FRONT_WALL or REAR_WALL) at ``height``.
 
     The problem is the planner's source problem for the targets of
-    :func:`~geotruss_planner.truss.outcomes.support_configuration_targets`: q_ref and fixed_y
+    :func:`~geotruss_core.truss.outcomes.support_configuration_targets`: q_ref and fixed_y
     from ``init_nodes``, l_ref = ``l_nom``, eps_y = options.eps_y.  Attempts, first success
     wins (each recorded in ``WallSolve.attempts``):
 

@@ -40,6 +40,8 @@ from matplotlib.patches import Patch  # noqa: E402
 from mpl_toolkits.mplot3d import Axes3D  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection  # noqa: E402
 
+from geotruss_core.truss.geometry import MEMBERS, WHEEL_NODES, FloatArray  # noqa: E402
+
 from .planning.core import (  # noqa: E402
     PlannerError,
     PlannerOptions,
@@ -51,7 +53,6 @@ from .planning.core import (  # noqa: E402
     project_plan,
     with_alternates,
 )
-from .truss.geometry import MEMBERS, WHEEL_NODES, FloatArray  # noqa: E402
 
 PHASE_LABELS: tuple[str, ...] = ("P1", "P2", "P3", "P4", "restoration")
 PHASE_TITLES: tuple[str, ...] = (

@@ -12,6 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from geotruss_core.step_plan import StepPlan
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
+from geotruss_core.truss.geometry import MEMBERS, TrussModelError
+
 from .planning.core import (
     RECOMPUTE_POLICIES,
     PlannerError,
@@ -23,9 +27,6 @@ from .planning.core import (
     to_step_plan,
     with_alternates,
 )
-from .truss.contact import GEOMETRIC_HEIGHT_LIMIT
-from .truss.geometry import MEMBERS, TrussModelError
-from .types import StepPlan
 
 
 def _height(text: str) -> float:

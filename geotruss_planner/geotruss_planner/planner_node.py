@@ -16,14 +16,15 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from geotruss_core.param_schema import ParamError
+from geotruss_core.ros_environment import apply_for_node
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
 from geotruss_msgs.srv import PlanStep
+from geotruss_rclpy.msg_conversions import plan_to_msg
+from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
 
-from .conversions import plan_to_msg
-from .params import ParamError
 from .planner_params import SCHEMA, options_from
 from .planning import PlanCache, PlanRequest, plan_step
-from .rosenv import apply_for_node
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
@@ -32,8 +33,8 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__("planner")
-        self._values = SCHEMA.declare(self)
-        self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
+        self._values = declare_parameters(self, SCHEMA)
+        self.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, self._apply))
         self._cache = PlanCache()
         self._pub = self.create_publisher(StepPlanMsg, "step_plan", LATCHED)
         self.create_service(PlanStep, "plan_step", self._on_request,

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from .params import Param, Schema
+from geotruss_core.param_schema import Param, Schema
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
+from geotruss_core.truss.phase_solve import BARRIER_STRATEGIES
+
 from .planning.core import RECOMPUTE_POLICIES, PlannerOptions
-from .truss.contact import GEOMETRIC_HEIGHT_LIMIT
-from .truss.phase_solve import BARRIER_STRATEGIES
 
 SCHEMA = Schema(
     "planner",

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from geotruss_core.errors import GeoTrussError
 
-class SimError(RuntimeError):
+
+class SimError(GeoTrussError, RuntimeError):
     """Root of every error raised by geotruss_sim (bad scenario, model build, unstable step)."""
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from geotruss_planner.truss.geometry import WHEEL_NAMES
+from geotruss_core.truss.geometry import WHEEL_NAMES
 
 from .errors import SimError
 from .scenarios import get_scenario

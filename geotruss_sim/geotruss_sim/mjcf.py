@@ -1,6 +1,6 @@
 """MJCF of GeoTrussRover on a step, generated from the truss model and a scenario.
 
-Every robot number comes from :mod:`geotruss_planner.truss.geometry` (``TrussParams``,
+Every robot number comes from :mod:`geotruss_core.truss.geometry` (``TrussParams``,
 ``MEMBERS``, ``WHEEL_NODES``, ``node_masses``); only simulation numerics live in
 :class:`SimOptions`.  Modelling choices (measured on prototypes, see ENVIRONMENT.md):
 
@@ -54,7 +54,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from geotruss_planner.truss.geometry import (
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     MEMBER_NAMES,
     MEMBERS,

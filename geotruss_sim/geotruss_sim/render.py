@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from geotruss_planner.truss.geometry import N_NODES, N_WHEELS, FloatArray
+from geotruss_core.truss.geometry import N_NODES, N_WHEELS, FloatArray
 
 from .errors import SimError
 from .scenarios import Scenario

@@ -8,7 +8,7 @@ Scenarios live in ``geotruss_sim/config/scenarios.yaml``::
       source: {height: 0.10, description: "...", ...}
 
 Every field is optional except ``height``; an omitted physical value comes from the truss model
-(:class:`geotruss_planner.truss.TrussParams`: friction, member force limit), never from a number
+(:class:`geotruss_core.truss.TrussParams`: friction, member force limit), never from a number
 copied here.  :func:`load_scenarios` validates every value and names the file, the scenario, the
 key and the valid range in its :class:`ScenarioError`.
 
@@ -34,8 +34,8 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from geotruss_planner.truss.contact import GEOMETRIC_HEIGHT_LIMIT
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS, NODE_NAMES, TrussParams
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
+from geotruss_core.truss.geometry import DEFAULT_PARAMS, NODE_NAMES, TrussParams
 
 from .errors import ScenarioError
 

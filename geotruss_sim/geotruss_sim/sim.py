@@ -32,8 +32,9 @@ from dataclasses import dataclass, replace
 import mujoco
 import numpy as np
 
-from geotruss_planner.truss.contact import Surface, classify_phase
-from geotruss_planner.truss.geometry import (
+from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample
+from geotruss_core.truss.contact import Surface, classify_phase
+from geotruss_core.truss.geometry import (
     MEMBERS,
     N_MEMBERS,
     N_NODES,
@@ -43,7 +44,6 @@ from geotruss_planner.truss.geometry import (
     FloatArray,
     TrussParams,
 )
-from geotruss_planner.types import ActuatorCommandSample, StepPlan, TrussStateSample
 
 from . import mjcf
 from .errors import SimError, SimInstabilityError
@@ -59,7 +59,7 @@ _PRIORITY = {Surface.NONE: 0, Surface.GROUND: 1, Surface.WALL: 2, Surface.TOP: 3
 def default_start_nodes(scenario: Scenario, params: TrussParams) -> FloatArray:
     """The planner's start pose (nominal morphology, front rims just before the wall) plus the
     scenario's start offset, (9, 3) [m]."""
-    from geotruss_planner.truss.outcomes import start_nodes
+    from geotruss_core.truss.outcomes import start_nodes
 
     return offset_nodes(start_nodes(scenario.wall_x, params), scenario)
 

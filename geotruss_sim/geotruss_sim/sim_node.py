@@ -69,18 +69,19 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from geotruss_core.param_schema import ParamError
+from geotruss_core.ros_environment import apply_for_node
+from geotruss_core.step_plan import ActuatorCommandSample, StepPlan
 from geotruss_msgs.msg import ActuatorCommand, TrussState
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
-from geotruss_planner.conversions import (
+from geotruss_rclpy.msg_conversions import (
     ConversionError,
     command_from_msg,
     plan_from_msg,
     state_to_cdr,
 )
-from geotruss_planner.direct_wait import shutting_down
-from geotruss_planner.params import ParamError
-from geotruss_planner.rosenv import apply_for_node
-from geotruss_planner.types import ActuatorCommandSample, StepPlan
+from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
+from geotruss_rclpy.spin_wait import shutting_down
 
 from .errors import SimError, SimInstabilityError
 from .scenarios import Scenario
@@ -141,8 +142,8 @@ class _Taker:
 class SimNode(LifecycleNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim", **kwargs)
-        self._values = SCHEMA.declare(self)
-        self.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(self._apply))
+        self._values = declare_parameters(self, SCHEMA)
+        self.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, self._apply))
         self._world_dirty = False
         self._sim: TrussSim | None = None
         self._scenario: Scenario | None = None
@@ -532,7 +533,7 @@ class SimNode(LifecycleNode):
 
 def requested_priority(argv: list[str]) -> int:
     """``sched_priority`` of this node from its ``--ros-args``, before ``rclpy.init``."""
-    from geotruss_planner.params import requested_sched_priority
+    from geotruss_core.param_schema import requested_sched_priority
 
     return requested_sched_priority(argv, "sim")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from geotruss_planner.params import Param, Schema
-from geotruss_planner.truss.contact import GEOMETRIC_HEIGHT_LIMIT
+from geotruss_core.param_schema import Param, Schema
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
 
 from .errors import ScenarioError
 from .scenarios import DEFAULT_SCENARIO_FILE, Friction, Scenario, get_scenario

@@ -10,8 +10,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import pytest  # noqa: E402
 
 from geotruss_control.config import ControllerConfig  # noqa: E402
-from geotruss_control.testing import synthetic_plan  # noqa: E402
-from geotruss_planner.types import StepPlan  # noqa: E402
+from geotruss_control.kinematic_robot import synthetic_plan  # noqa: E402
+from geotruss_core.step_plan import StepPlan  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -25,15 +25,15 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from geotruss_control.config import default_config_path  # noqa: E402
-from geotruss_control.testing import (  # noqa: E402
+from geotruss_control.kinematic_robot import (  # noqa: E402
     KinematicTruss,
     planner_knot_counts,
     synthetic_plan,
 )
+from geotruss_core import ros_environment as rosenv  # noqa: E402
 from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState  # noqa: E402
 from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
-from geotruss_planner import rosenv  # noqa: E402
-from geotruss_planner.conversions import plan_to_msg, stamp_to_seconds, state_to_msg  # noqa: E402
+from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from geotruss_control.config import ControllerConfig
+from geotruss_control.kinematic_robot import KinematicTruss
 from geotruss_control.qp import (
     N_SLACK,
     N_SUPPORT_ROWS,
@@ -27,12 +28,11 @@ from geotruss_control.qp import (
     task_velocity_reference,
 )
 from geotruss_control.sequencer import POSITION_ROWS, ROTATION_ROWS, Sequencer, task_error
-from geotruss_control.testing import KinematicTruss
-from geotruss_planner.truss.contact import Surface
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS as P
-from geotruss_planner.truss.geometry import N_MEMBERS
-from geotruss_planner.truss.tasks import input_map, task_outputs
-from geotruss_planner.types import StepPlan
+from geotruss_core.step_plan import StepPlan
+from geotruss_core.truss.contact import Surface
+from geotruss_core.truss.geometry import DEFAULT_PARAMS as P
+from geotruss_core.truss.geometry import N_MEMBERS
+from geotruss_core.truss.tasks import input_map, task_outputs
 
 G, W, N = Surface.GROUND, Surface.WALL, Surface.NONE
 SIGMAS = [(G, G, G, G), (G, N, G, G), (N, N, G, G), (W, W, G, G), (N, N, N, N)]

@@ -11,13 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from geotruss_control.kinematic_robot import compatible_input
 from geotruss_control.sequencer import rotation_between
-from geotruss_control.testing import compatible_input
-from geotruss_planner.truss.contact import Surface, contact_frames
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS as P
-from geotruss_planner.truss.geometry import WHEEL_NODES, nominal_nodes
-from geotruss_planner.truss.kinematics import closure_jacobian, closure_residual, member_lengths
-from geotruss_planner.truss.tasks import input_map, task_outputs
+from geotruss_core.truss.contact import Surface, contact_frames
+from geotruss_core.truss.geometry import DEFAULT_PARAMS as P
+from geotruss_core.truss.geometry import WHEEL_NODES, nominal_nodes
+from geotruss_core.truss.kinematics import closure_jacobian, closure_residual, member_lengths
+from geotruss_core.truss.tasks import input_map, task_outputs
 
 G, T, N = Surface.GROUND, Surface.TOP, Surface.NONE
 

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from geotruss_control.config import ControllerConfig, default_config_path, load_config
+from geotruss_control.controller_core import ControllerCore
 from geotruss_control.errors import ConfigError
-from geotruss_control.loop import ControllerCore
+from geotruss_control.kinematic_robot import KinematicTruss
 from geotruss_control.qp import (
     MeasurementFilter,
     build_problem,
@@ -24,9 +25,8 @@ from geotruss_control.qp import (
     make_controller,
 )
 from geotruss_control.sequencer import Sequencer
-from geotruss_control.testing import KinematicTruss
-from geotruss_planner.truss.contact import Surface
-from geotruss_planner.types import StepPlan, TrussStateSample
+from geotruss_core.step_plan import StepPlan, TrussStateSample
+from geotruss_core.truss.contact import Surface
 
 G4 = (Surface.GROUND,) * 4
 FMAX = 54.0

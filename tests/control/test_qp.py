@@ -9,6 +9,7 @@ import pytest
 
 from geotruss_control.config import ControllerConfig
 from geotruss_control.errors import ControlError, SolverError
+from geotruss_control.kinematic_robot import KinematicTruss
 from geotruss_control.metrics import e_perp_ratio, primitive_projector
 from geotruss_control.qp import (
     N_SLACK,
@@ -18,11 +19,10 @@ from geotruss_control.qp import (
     make_controller,
 )
 from geotruss_control.sequencer import Sequencer
-from geotruss_control.testing import KinematicTruss
-from geotruss_planner.truss.contact import Surface
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS as P
-from geotruss_planner.truss.kinematics import forward_kinematics, member_lengths
-from geotruss_planner.types import StepPlan
+from geotruss_core.step_plan import StepPlan
+from geotruss_core.truss.contact import Surface
+from geotruss_core.truss.geometry import DEFAULT_PARAMS as P
+from geotruss_core.truss.kinematics import forward_kinematics, member_lengths
 
 G4 = (Surface.GROUND,) * 4
 LIFT_FR = (Surface.GROUND, Surface.NONE, Surface.GROUND, Surface.GROUND)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from geotruss_control.config import ControllerConfig
+from geotruss_control.controller_core import ControllerCore, Fault
 from geotruss_control.errors import PlanError
-from geotruss_control.loop import ControllerCore, Fault
+from geotruss_control.kinematic_robot import KinematicTruss
 from geotruss_control.sequencer import FINISHED_PHASE, Sequencer, SequencerMode, validate_plan
-from geotruss_control.testing import KinematicTruss
-from geotruss_planner.truss.contact import Surface
-from geotruss_planner.types import Configuration, StepPlan
+from geotruss_core.step_plan import Configuration, StepPlan
+from geotruss_core.truss.contact import Surface
 
 
 def _with_phase(plan: StepPlan, p: int, **changes) -> StepPlan:

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from geotruss_core import ros_environment as rosenv
+from geotruss_core.truss.geometry import DEFAULT_PARAMS
 from geotruss_hw.protocol import POSITION_LSB
-from geotruss_hw.recording.mcap_reader import read_recording
-from geotruss_planner import rosenv
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS
+from geotruss_recording.mcap_reader import read_recording
 
 pytest.importorskip("mujoco")
 

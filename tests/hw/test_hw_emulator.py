@@ -11,6 +11,7 @@ import can
 import numpy as np
 import pytest
 
+from geotruss_core.truss.geometry import DEFAULT_PARAMS
 from geotruss_hw.emulator import (
     EmulatedFault,
     EmulatorConfig,
@@ -37,7 +38,6 @@ from geotruss_hw.protocol import (
     WheelMode,
     WheelSetpoint,
 )
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS
 
 P = DEFAULT_PARAMS
 DT = 0.02

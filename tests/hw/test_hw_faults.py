@@ -9,6 +9,7 @@ import can
 import numpy as np
 from hw_rig import Rig, rate_command
 
+from geotruss_core.truss.geometry import DEFAULT_PARAMS
 from geotruss_hw.bridge import ActuatorCommand, FaultCode, Severity
 from geotruss_hw.emulator import EmulatedFault
 from geotruss_hw.protocol import (
@@ -23,7 +24,6 @@ from geotruss_hw.protocol import (
     WheelSetpoint,
     member_index,
 )
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS
 
 MOVE = rate_command(0.003, 1.0)
 

@@ -32,13 +32,13 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from geotruss_core import ros_environment as rosenv  # noqa: E402
+from geotruss_core.param_schema import ParamError  # noqa: E402
+from geotruss_core.truss.geometry import nominal_nodes  # noqa: E402
 from geotruss_hw.bridge_node import HwBridgeNode  # noqa: E402
 from geotruss_hw.emulator import EmulatedFault  # noqa: E402
 from geotruss_hw.protocol import MEMBER_NODE_IDS, ModuleState  # noqa: E402
 from geotruss_msgs.msg import ActuatorCommand, TrussState  # noqa: E402
-from geotruss_planner import rosenv  # noqa: E402
-from geotruss_planner.params import ParamError  # noqa: E402
-from geotruss_planner.truss.geometry import nominal_nodes  # noqa: E402
 
 
 @pytest.fixture

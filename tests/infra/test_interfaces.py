@@ -51,8 +51,8 @@ def test_venv_defaults_without_environment() -> None:
 
 def test_planner_package_does_not_import_rclpy() -> None:
     code = (
-        "import sys, geotruss_planner, geotruss_planner.params, geotruss_planner.rosenv, "
-        "geotruss_planner.launcher; print('rclpy' in sys.modules)"
+        "import sys, geotruss_planner, geotruss_core.param_schema, geotruss_core.ros_environment, "
+        "geotruss_bringup.launcher; print('rclpy' in sys.modules)"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

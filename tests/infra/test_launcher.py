@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from infra_helpers import HERE, TEST_GRAPHS, VENV_BIN, alive, processes_in_groups, wait_for
 
-from geotruss_planner import launcher
+from geotruss_bringup import launcher
 
 LAUNCH = str(VENV_BIN / "geotruss-launch")
 

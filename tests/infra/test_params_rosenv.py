@@ -1,4 +1,4 @@
-"""geotruss_planner.params (schema, files, rclpy declare / on-set callback) and .rosenv (the DDS
+"""geotruss_core.param_schema (schema, files, rclpy declare / on-set callback) and .rosenv (the DDS
 rule, the venv hook, domain-id reservation)."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from geotruss_planner import rosenv
-from geotruss_planner.params import (
+from geotruss_core import ros_environment as rosenv
+from geotruss_core.param_schema import (
     Param,
     ParamError,
     Schema,
@@ -18,6 +18,7 @@ from geotruss_planner.params import (
     params_for_node,
     read_params_file,
 )
+from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
 
 SCHEMA = Schema(
     "ctl",
@@ -89,7 +90,7 @@ def test_markdown_table() -> None:
         "geotruss_planner.planner_params",
         "geotruss_control.config",
         "geotruss_sim.sim_params",
-        "geotruss_hw.recording.config",
+        "geotruss_recording.config",
         "geotruss_hw.bridge",
     ],
 )
@@ -183,11 +184,11 @@ def test_declare_and_on_set_callback_with_rclpy(ros_env, monkeypatch) -> None:
     )
     try:
         node = rclpy.create_node("ctl", context=context)
-        values = SCHEMA.declare(node)
+        values = declare_parameters(node, SCHEMA)
         assert values["rate_hz"] == 100.0 and values["weights"] == [3.0, 4.0]
         assert values["mode"] == "pg"
         applied: list[dict] = []
-        node.add_on_set_parameters_callback(SCHEMA.on_set_parameters_callback(applied.append))
+        node.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, applied.append))
         bad = node.set_parameters([Parameter("rate_hz", value=1000.0)])[0]
         assert not bad.successful and "outside the valid range" in bad.reason
         bad = node.set_parameters([Parameter("frame", value="map")])[0]
@@ -207,7 +208,7 @@ def test_declare_and_on_set_callback_with_rclpy(ros_env, monkeypatch) -> None:
             match=r"/x/ctl\.yaml: ctl2\.ros__parameters\.horizon: "
             r"wrong type",
         ):
-            SCHEMA.declare(node2)
+            declare_parameters(node2, SCHEMA)
         node2.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)

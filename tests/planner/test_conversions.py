@@ -8,17 +8,17 @@ import dataclasses
 import numpy as np
 import pytest
 
-from geotruss_planner.conversions import (
+from geotruss_core.step_plan import Configuration, PhasePlan, StepPlan, TrussStateSample
+from geotruss_core.truss.geometry import nominal_nodes
+from geotruss_core.truss.kinematics import member_lengths
+from geotruss_core.truss.outcomes import PHASES
+from geotruss_rclpy.msg_conversions import (
     ConversionError,
     plan_from_msg,
     plan_to_msg,
     seconds_to_stamp,
     stamp_to_seconds,
 )
-from geotruss_planner.truss.geometry import nominal_nodes
-from geotruss_planner.truss.kinematics import member_lengths
-from geotruss_planner.truss.outcomes import PHASES
-from geotruss_planner.types import Configuration, PhasePlan, StepPlan, TrussStateSample
 
 
 def _plan(knots_per_phase: int) -> StepPlan:
@@ -95,7 +95,7 @@ def test_truss_state_cdr_matches_the_generic_path(frame_id: str) -> None:
     from rclpy.serialization import deserialize_message, serialize_message
 
     from geotruss_msgs.msg import TrussState
-    from geotruss_planner.conversions import (
+    from geotruss_rclpy.msg_conversions import (
         state_from_cdr,
         state_from_msg,
         state_to_cdr,
@@ -121,7 +121,7 @@ def test_truss_state_cdr_matches_the_generic_path(frame_id: str) -> None:
 def test_truss_state_cdr_rejects_like_the_generic_path() -> None:
     from rclpy.serialization import serialize_message
 
-    from geotruss_planner.conversions import state_from_cdr, state_to_msg
+    from geotruss_rclpy.msg_conversions import state_from_cdr, state_to_msg
 
     rng = np.random.default_rng(8)
     for field, idx in (("nodes", (3, 1)), ("forces", 5), ("axle_loads", 1)):

@@ -15,6 +15,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from geotruss_core.truss import outcomes
+from geotruss_core.truss.contact import Surface
+from geotruss_core.truss.geometry import (
+    DEFAULT_PARAMS,
+    MEMBERS,
+    N_MEMBERS,
+    N_NODES,
+    WHEEL_NODES,
+    FloatArray,
+    TrussModelError,
+)
+from geotruss_core.truss.statics import load_multiplier
 from geotruss_planner.planning.core import (
     PlannerError,
     PlannerOptions,
@@ -25,18 +37,6 @@ from geotruss_planner.planning.core import (
     project_plan,
     with_alternates,
 )
-from geotruss_planner.truss import outcomes
-from geotruss_planner.truss.contact import Surface
-from geotruss_planner.truss.geometry import (
-    DEFAULT_PARAMS,
-    MEMBERS,
-    N_MEMBERS,
-    N_NODES,
-    WHEEL_NODES,
-    FloatArray,
-    TrussModelError,
-)
-from geotruss_planner.truss.statics import load_multiplier
 
 SOURCE_H = 0.10
 TARGET_H = 0.075
@@ -253,7 +253,7 @@ def test_supported_wheels_do_not_slip_sideways(source: SolvedPlan, method: str) 
     ground or the top its horizontal displacement has no component along its axle (the axle
     averaged over the two configurations); on the wall it keeps its y.  Checked from the node
     positions alone, and the axles do yaw in these plans (so a fixed-y check would fail)."""
-    from geotruss_planner.truss.geometry import MEMBERS, WHEEL_AXLE_MEMBER
+    from geotruss_core.truss.geometry import MEMBERS, WHEEL_AXLE_MEMBER
 
     plan = untuned_plan(source, method, 0.085)
     prev, prev_surf = plan.start, (Surface.GROUND,) * 4
@@ -285,8 +285,8 @@ def support_distances(plan: SolvedPlan) -> tuple[float, int]:
     on the ground or the top, over every knot, from the node positions and the masses, and the
     number of such knots.  Also asserts that every ground wheel keeps GROUND_WALL_GAP from the
     wall."""
+    from geotruss_core.truss.geometry import node_masses
     from geotruss_planner.planning.core import GROUND_WALL_GAP
-    from geotruss_planner.truss.geometry import node_masses
 
     m = node_masses(plan.params)
     r = plan.params.wheel_radius
@@ -332,7 +332,7 @@ def test_three_wheel_supports_keep_the_centre_of_mass_inside(
 def test_front_and_rear_wheels_never_overlap(source: SolvedPlan, method: str) -> None:
     """Every knot keeps each front wheel a wheel diameter (plus the 2 cm gap) from each rear
     wheel, measured here from the node positions (wheels as spheres of radius r)."""
-    from geotruss_planner.truss.constraints import WHEEL_GAP
+    from geotruss_core.truss.constraints import WHEEL_GAP
 
     plan = untuned_plan(source, method, 0.085)
     r = DEFAULT_PARAMS.wheel_radius
@@ -488,9 +488,9 @@ def test_bad_heights_are_rejected_before_any_solve(source: SolvedPlan, height: f
 def test_load_caps_on_several_wheels_combine() -> None:
     """KnotSpec.load_fractions caps several wheels at once, and with ``unload`` on the same
     wheel the smaller cap wins; the cap is the fraction of the weight at beta_req."""
+    from geotruss_core.truss.outcomes import KnotSpec
+    from geotruss_core.truss.phase_solve import BETA_REQUIRED
     from geotruss_planner.planning.core import _load_cap
-    from geotruss_planner.truss.outcomes import KnotSpec
-    from geotruss_planner.truss.phase_solve import BETA_REQUIRED
 
     g = Surface.GROUND
     weight = BETA_REQUIRED * DEFAULT_PARAMS.total_mass * DEFAULT_PARAMS.gravity
@@ -505,8 +505,8 @@ def test_load_caps_on_several_wheels_combine() -> None:
 def test_p3_outcome_switches_at_its_height() -> None:
     """P3 carries MB 5 cm past the edge up to MB_STOP_HEIGHT and stops it 5 cm before the edge
     above (session 5); the knot targets follow."""
-    from geotruss_planner.truss import outcomes
-    from geotruss_planner.truss.geometry import MB
+    from geotruss_core.truss import outcomes
+    from geotruss_core.truss.geometry import MB
 
     assert outcomes.mb_beyond_edge(0.20) == pytest.approx(0.05)
     assert outcomes.mb_beyond_edge(0.25) == pytest.approx(-0.05)
@@ -521,7 +521,7 @@ def test_rear_recovery_outcome_switches_at_the_high_step_height() -> None:
     """Below HIGH_STEP_HEIGHT P4 lifts RR, then RL; from it on RL is lifted first, RR rolls
     towards the wall (soft targets, all four wheels supporting) and is lifted last.  The knot
     surfaces a plan message falls back on follow the same switch."""
-    from geotruss_planner.truss import outcomes
+    from geotruss_core.truss import outcomes
 
     start = outcomes.start_nodes(0.0)
     r = DEFAULT_PARAMS.wheel_radius
@@ -632,9 +632,9 @@ def test_a_weight_shift_is_bisected_in_load_as_well() -> None:
     """The adaptive continuation's half step puts a load cap half-way between the wheel's load
     in the current solution and the cap (a cap already met stays), as it puts point targets
     half-way between their current and their target values."""
+    from geotruss_core.truss import outcomes
+    from geotruss_core.truss.phase_solve import BETA_REQUIRED, wheel_normals
     from geotruss_planner.planning.core import _half_step
-    from geotruss_planner.truss import outcomes
-    from geotruss_planner.truss.phase_solve import BETA_REQUIRED, wheel_normals
 
     p = DEFAULT_PARAMS
     plan = plan_source(0.10, PlannerOptions())

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from geotruss_planner import rosenv
+from geotruss_core import ros_environment as rosenv
 
 CLIENT = textwrap.dedent(
     """

@@ -18,7 +18,7 @@ from recording_support import ros_test_env  # noqa: E402
 @pytest.fixture
 def ros_env() -> Iterator[dict[str, str]]:
     """A ROS environment on a domain id that no other test graph on this machine holds."""
-    from geotruss_planner import rosenv
+    from geotruss_core import ros_environment as rosenv
 
     with rosenv.reserve_domain_id() as domain_id:
         yield ros_test_env(domain_id)

@@ -12,7 +12,14 @@ import json
 import sys
 from typing import Any
 
-BLOCKED = ("geotruss_msgs", "geotruss_hw", "geotruss_planner", "rclpy", "rosidl_runtime_py")
+BLOCKED = (
+    "geotruss_msgs",
+    "geotruss_recording",
+    "geotruss_rclpy",
+    "geotruss_core",
+    "rclpy",
+    "rosidl_runtime_py",
+)
 attempts: list[str] = []
 
 

@@ -21,8 +21,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from geotruss_core.truss.geometry import nominal_nodes
 from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, StepPlan, TrussState
-from geotruss_planner.truss.geometry import nominal_nodes
 
 
 def command_for_stamp(t: float) -> tuple[list[float], list[float]]:

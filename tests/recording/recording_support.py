@@ -17,10 +17,11 @@ requires_msgs = pytest.mark.skipif(not HAVE_MSGS, reason="geotruss_msgs is not b
 
 def ros_test_env(domain_id: int) -> dict[str, str]:
     """Environment of a ROS test process: localhost-only DDS on its own domain."""
-    from geotruss_planner import rosenv
+    from geotruss_core import ros_environment as rosenv
 
     env = rosenv.ros_env(domain_id=domain_id)
-    extra = [str(REPO / p) for p in ("geotruss_hw", "geotruss_planner")] + [str(HERE)]
+    packages = ("geotruss_recording", "geotruss_rclpy", "geotruss_core")
+    extra = [str(REPO / p) for p in packages] + [str(HERE)]
     env["PYTHONPATH"] = os.pathsep.join(extra + [p for p in [env.get("PYTHONPATH", "")] if p])
     env["PYTHONUNBUFFERED"] = "1"
     return env

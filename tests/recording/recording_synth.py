@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from mcap_ros2._dynamic import serialize_dynamic
 
-from geotruss_hw.recording.mcap_writer import McapRunWriter, WriterOptions
-from geotruss_hw.recording.schema import MessageDefinitions
-from geotruss_planner.truss.geometry import nominal_nodes
+from geotruss_core.truss.geometry import nominal_nodes
+from geotruss_recording.mcap_writer import McapRunWriter, WriterOptions
+from geotruss_recording.schema import MessageDefinitions
 
 REPO = Path(__file__).resolve().parents[2]
 

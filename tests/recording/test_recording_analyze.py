@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from recording_synth import write_synthetic_run
 
-from geotruss_hw.recording.analyze import analyze_file, main
-from geotruss_hw.recording.mcap_writer import WriterOptions
+from geotruss_recording.analyze import analyze_file, main
+from geotruss_recording.mcap_writer import WriterOptions
 
 PLOTS = ("member_lengths", "member_forces", "axle_loads", "contact_timeline", "attitude",
          "tracking_error", "qp_solve_time", "e_perp", "commands")  # fmt: skip
@@ -67,7 +67,7 @@ def test_truncated_run_warns_how_much_was_read(full_run: Path, tmp_path: Path) -
         [
             sys.executable,
             "-m",
-            "geotruss_hw.recording.analyze",
+            "geotruss_recording.analyze",
             str(cut),
             "--out",
             str(tmp_path / "o"),

@@ -8,15 +8,15 @@ from pathlib import Path
 import pytest
 from recording_support import REPO
 
-from geotruss_hw.recording.config import (
+from geotruss_recording.config import (
     DEFAULT_TOPICS,
     SCHEMA,
     config_from_values,
     load_config,
 )
-from geotruss_hw.recording.errors import ConfigError
+from geotruss_recording.errors import ConfigError
 
-YAML = REPO / "geotruss_hw" / "config" / "recorder.yaml"
+YAML = REPO / "geotruss_recording" / "config" / "recorder.yaml"
 
 
 def test_shipped_yaml_matches_defaults() -> None:

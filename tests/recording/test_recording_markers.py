@@ -7,7 +7,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from geotruss_hw.recording.markers import (
+from geotruss_core.truss.geometry import MEMBERS, WHEEL_RADIUS, nominal_nodes
+from geotruss_recording.markers import (
     CONTRACT_RGBA,
     EXTEND_RGBA,
     NEUTRAL_RGBA,
@@ -16,7 +17,6 @@ from geotruss_hw.recording.markers import (
     nominal_lengths,
     z_to_direction_quaternion,
 )
-from geotruss_planner.truss.geometry import MEMBERS, WHEEL_RADIUS, nominal_nodes
 
 pytest.importorskip("visualization_msgs.msg")
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from recording_support import HERE, requires_msgs
 
-from geotruss_hw.recording.mcap_reader import read_recording
+from geotruss_recording.mcap_reader import read_recording
 
 pytestmark = requires_msgs
 
@@ -24,7 +24,7 @@ STREAMS = ("/truss_state", "/actuator_command", "/controller_status")
 
 
 def _recorder(env: dict[str, str], output: Path, *params: str) -> subprocess.Popen[str]:
-    args = [PY, "-m", "geotruss_hw.recording.recorder_node", "--ros-args",
+    args = [PY, "-m", "geotruss_recording.recorder_node", "--ros-args",
             "-p", f"output:={output}", "-p", "log_period_s:=5.0"]  # fmt: skip
     for p in params:
         args += ["-p", p]
@@ -144,7 +144,7 @@ def test_sigkill_mid_run_leaves_a_file_the_analyzer_reads(
         _stop(rec)
         _stop(pub)
     proc = subprocess.run(
-        [PY, "-m", "geotruss_hw.recording.analyze", str(out), "--out", str(tmp_path / "an")],
+        [PY, "-m", "geotruss_recording.analyze", str(out), "--out", str(tmp_path / "an")],
         env=ros_env,
         capture_output=True,
         text=True,
@@ -188,7 +188,7 @@ def test_sigterm_closes_cleanly_and_replay_reproduces_commands(
         assert ctrl.stdout is not None and ctrl.stdout.readline().strip() == "ready"
         cmp_json = tmp_path / "cmp.json"
         replay = subprocess.run(
-            [PY, "-m", "geotruss_hw.recording.replay", str(out), "--rate", "2",
+            [PY, "-m", "geotruss_recording.replay", str(out), "--rate", "2",
              "--compare", "--compare-json", str(cmp_json), "--wait-subscribers", "10"],
             env=ros_env, capture_output=True, text=True, timeout=60,
         )  # fmt: skip

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from recording_synth import write_synthetic_run
 
-from geotruss_hw.recording.errors import ConfigError
-from geotruss_hw.recording.mcap_reader import read_recording
-from geotruss_hw.recording.replay import Commands, compare_commands, main, plan_replay
+from geotruss_recording.errors import ConfigError
+from geotruss_recording.mcap_reader import read_recording
+from geotruss_recording.replay import Commands, compare_commands, main, plan_replay
 
 
 def _cmds(stamps: np.ndarray, offset: float = 0.0) -> Commands:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from recording_synth import REPO, definitions, encoder, state_dict
 
-from geotruss_hw.recording.errors import RecordingError, SchemaError
-from geotruss_hw.recording.schema import (
+from geotruss_recording.errors import RecordingError, SchemaError
+from geotruss_recording.schema import (
     SEPARATOR,
     MessageDefinitions,
     field_type_dependencies,

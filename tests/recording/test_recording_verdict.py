@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geotruss_hw.recording.verdict import (
+from geotruss_core.truss.geometry import DEFAULT_PARAMS, nominal_nodes
+from geotruss_recording.verdict import (
     VerdictInputError,
     VerdictLimits,
     body_roll_pitch,
     evaluate_run,
     true_runs,
 )
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS, nominal_nodes
 
 
 def _run(n: int = 500, dt: float = 0.02, top_from: int = 200) -> dict[str, np.ndarray]:

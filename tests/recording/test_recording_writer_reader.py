@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from recording_synth import TYPES, definitions, encoder, state_dict, write_synthetic_run
 
-from geotruss_hw.recording.errors import McapFileError, RecordingError
-from geotruss_hw.recording.mcap_reader import check_mcap_file, read_recording
-from geotruss_hw.recording.mcap_writer import McapRunWriter, WriterOptions, offered_qos_yaml
+from geotruss_recording.errors import McapFileError, RecordingError
+from geotruss_recording.mcap_reader import check_mcap_file, read_recording
+from geotruss_recording.mcap_writer import McapRunWriter, WriterOptions, offered_qos_yaml
 
 
 def test_round_trip_counts_schemas_metadata(tmp_path: Path) -> None:
@@ -127,7 +127,7 @@ _WRITER_SCRIPT = r"""
 import sys, time
 sys.path.insert(0, sys.argv[2])
 from recording_synth import TYPES, definitions, encoder, state_dict
-from geotruss_hw.recording.mcap_writer import McapRunWriter, WriterOptions
+from geotruss_recording.mcap_writer import McapRunWriter, WriterOptions
 w = McapRunWriter(sys.argv[1], options=WriterOptions(flush_period_s=0.2), definitions=definitions())
 w.add_channel("/truss_state", TYPES["/truss_state"])
 enc = encoder(TYPES["/truss_state"])
@@ -162,7 +162,7 @@ def test_sigkill_of_a_writing_process_leaves_a_readable_file(tmp_path: Path) -> 
 
 def test_cdr_header_stamp_without_deserialising() -> None:
     pytest.importorskip("rclpy")
-    from geotruss_hw.recording.recorder_node import cdr_header_stamp
+    from geotruss_recording.recorder_node import cdr_header_stamp
 
     data = encoder(TYPES["/truss_state"])(state_dict(12.34))
     assert cdr_header_stamp(data) == pytest.approx(12.34, abs=1e-9)

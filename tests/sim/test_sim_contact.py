@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geotruss_planner.truss.contact import ContactPhase, Surface
-from geotruss_planner.truss.geometry import WHEEL_NODES
-from geotruss_planner.types import ActuatorCommandSample
+from geotruss_core.step_plan import ActuatorCommandSample
+from geotruss_core.truss.contact import ContactPhase, Surface
+from geotruss_core.truss.geometry import WHEEL_NODES
 from geotruss_sim.scenarios import get_scenario
 from geotruss_sim.sim import TrussSim
 

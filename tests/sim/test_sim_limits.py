@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geotruss_planner.types import ActuatorCommandSample
+from geotruss_core.step_plan import ActuatorCommandSample
 from geotruss_sim import mjcf
 from geotruss_sim.errors import SimError, SimInstabilityError
 from geotruss_sim.scenarios import get_scenario
@@ -110,7 +110,7 @@ def _floating_sim(force_limit: float = 54.0) -> tuple[TrussSim, int]:
 def _pull(sim: TrussSim, member: int, tension: float) -> None:
     import mujoco
 
-    from geotruss_planner.truss.geometry import MEMBERS
+    from geotruss_core.truss.geometry import MEMBERS
 
     i, j = (int(v) for v in MEMBERS[member])
     p = sim.node_positions()

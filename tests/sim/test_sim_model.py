@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from geotruss_planner.truss.geometry import (
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     MEMBERS,
     N_MEMBERS,
@@ -117,7 +117,7 @@ def test_step_geometry_and_friction_follow_the_scenario() -> None:
 
 
 def test_start_pose_is_the_planner_start_plus_offset() -> None:
-    from geotruss_planner.truss.outcomes import start_nodes
+    from geotruss_core.truss.outcomes import start_nodes
 
     sc = get_scenario("perturbed")
     p = default_start_nodes(sc, sc.params())

@@ -10,7 +10,7 @@ from collections.abc import Callable
 import pytest
 from sim_helpers import NODES, VENV_BIN, Proc
 
-from geotruss_planner.truss.contact import Surface
+from geotruss_core.truss.contact import Surface
 
 pytestmark = pytest.mark.slow
 

@@ -14,7 +14,7 @@ import pytest
 SCRIPT = r"""
 import sys
 import numpy as np
-from geotruss_planner.types import ActuatorCommandSample
+from geotruss_core.step_plan import ActuatorCommandSample
 from geotruss_sim.render import render_states
 from geotruss_sim.scenarios import get_scenario
 from geotruss_sim.sim import TrussSim

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from geotruss_planner.types import ActuatorCommandSample
+from geotruss_core.step_plan import ActuatorCommandSample
 from geotruss_sim.scenarios import get_scenario
 from geotruss_sim.sim import TrussSim
 

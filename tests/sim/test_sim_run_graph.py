@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from geotruss_planner import launcher
+from geotruss_bringup import launcher
+from geotruss_experiments.sim_run import build_graph, main
 from geotruss_sim.scenarios import get_scenario
-from geotruss_sim.sim_run import build_graph, main
 
 
 def _planner_params(graph: launcher.Graph) -> dict[str, object]:

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from sim_helpers import VENV_BIN
 
-from geotruss_hw.recording.mcap_reader import read_recording
+from geotruss_recording.mcap_reader import read_recording
 
 pytestmark = pytest.mark.slow
 

@@ -22,9 +22,9 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from truss_helpers import SupportConfig  # noqa: E402
 
+from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase  # noqa: E402
+from geotruss_core.truss.kinematics import member_lengths  # noqa: E402
 from geotruss_planner.planning.core import PlannerOptions, SolvedPlan, plan_source  # noqa: E402
-from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase  # noqa: E402
-from geotruss_planner.truss.kinematics import member_lengths  # noqa: E402
 
 PLAN_HEIGHT = 0.10  # m: the paper's source height; the lowest tested step
 FRONT_WALL_HEIGHT = 0.20  # m: the front wall support is load-admissible here at mu = 0.8
@@ -48,8 +48,8 @@ def start_config(plan010: SolvedPlan) -> SupportConfig:
 @pytest.fixture(scope="session")
 def front_wall_config() -> SupportConfig:
     """FRONT_WALL solved with support_configuration_targets from the start, at 0.20 m."""
+    from geotruss_core.truss.outcomes import start_nodes
     from geotruss_planner.feasibility import solve_wall_configuration
-    from geotruss_planner.truss.outcomes import start_nodes
 
     opt = PlannerOptions()
     start = start_nodes(opt.wall_x)
@@ -105,7 +105,7 @@ def planned_configs(plan010: SolvedPlan) -> list[SupportConfig]:
 @pytest.fixture(scope="session")
 def three_point_config(planned_configs: list[SupportConfig]) -> SupportConfig:
     """A 3-point support knot (one wheel lifted) of plan010."""
-    from geotruss_planner.truss.contact import Surface
+    from geotruss_core.truss.contact import Surface
 
     for c in planned_configs:
         if sum(s != Surface.NONE for s in c.surfaces) == 3:

@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
+from geotruss_core.truss.geometry import MEMBERS, WHEEL_RADIUS
+from geotruss_core.truss.kinematics import member_lengths
 from geotruss_planner import feasibility as fz
 from geotruss_planner.planning.core import PlannerOptions
-from geotruss_planner.truss.contact import GEOMETRIC_HEIGHT_LIMIT
-from geotruss_planner.truss.geometry import MEMBERS, WHEEL_RADIUS
-from geotruss_planner.truss.kinematics import member_lengths
 
 VENV_BIN = Path(sys.executable).parent
 EXE = VENV_BIN / "geotruss-feasibility"
@@ -317,8 +317,8 @@ def test_rear_wall_support_exists_at_the_default_friction(plan010: Any) -> None:
     """At 0.10 m and friction 0.8 the rear wall support is found (session 5: with the plan's
     lateral stance it is not, so the solve frees the lateral positions and says so); the LP
     confirms the load margin the ladder asked for."""
-    from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase, Step
-    from geotruss_planner.truss.morphology import check_membership
+    from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase, Step
+    from geotruss_core.truss.morphology import check_membership
 
     opt = PlannerOptions()
     by = {ph.name: ph.endpoint.solution for ph in plan010.phases}
@@ -342,8 +342,8 @@ def test_top_support_is_re_solved_from_an_endpoint_off_its_set(plan010: Any) -> 
     so closure is off) is not the TOP answer: the TOP support is solved from it, all wheels on
     the top, and that solution passes the independent membership test (session 6: at 0.46 m a
     failed P4 left the restoration endpoint 4e-6 m off closure)."""
-    from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase, Step
-    from geotruss_planner.truss.morphology import check_membership
+    from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase, Step
+    from geotruss_core.truss.morphology import check_membership
 
     opt = PlannerOptions()
     rest = plan010.phases[-1].endpoint.solution

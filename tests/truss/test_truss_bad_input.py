@@ -7,17 +7,17 @@ import re
 import numpy as np
 import pytest
 
-from geotruss_planner.planning.core import plan_source
-from geotruss_planner.truss.contact import (
+from geotruss_core.truss.contact import (
     GEOMETRIC_HEIGHT_LIMIT,
     PHASE_SURFACES,
     ContactPhase,
     Step,
     check_height,
 )
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS, TrussModelError, nominal_nodes
-from geotruss_planner.truss.kinematics import forward_kinematics, member_lengths, validate_lengths
-from geotruss_planner.truss.morphology import check_membership
+from geotruss_core.truss.geometry import DEFAULT_PARAMS, TrussModelError, nominal_nodes
+from geotruss_core.truss.kinematics import forward_kinematics, member_lengths, validate_lengths
+from geotruss_core.truss.morphology import check_membership
+from geotruss_planner.planning.core import plan_source
 
 HEIGHT_RANGE = re.escape(f"(0, {GEOMETRIC_HEIGHT_LIMIT:.3f}]")
 STROKE_RANGE = re.escape(f"[{DEFAULT_PARAMS.length_min:.4f}, {DEFAULT_PARAMS.length_max:.4f}]")
@@ -97,7 +97,7 @@ def test_check_membership_rejects_bad_lengths_with_truss_model_error() -> None:
                                           "friction"), ({"force_limit": 0.0}, "force limit"),
                                           ({"n_facets": 2}, "facets")])  # fmt: skip
 def test_load_multiplier_rejects_bad_parameters(kwargs: dict[str, float], match: str) -> None:
-    from geotruss_planner.truss.statics import load_multiplier
+    from geotruss_core.truss.statics import load_multiplier
 
     with pytest.raises(TrussModelError, match=match):
         load_multiplier(nominal_nodes(), PHASE_SURFACES[ContactPhase.GROUND], **kwargs)  # type: ignore[arg-type]

@@ -15,9 +15,9 @@ import itertools
 import numpy as np
 import pytest
 
-from geotruss_planner.truss import contact, kinematics, tasks
-from geotruss_planner.truss.contact import PHASE_SURFACES, Surface
-from geotruss_planner.truss.geometry import (
+from geotruss_core.truss import contact, kinematics, tasks
+from geotruss_core.truss.contact import PHASE_SURFACES, Surface
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     FL,
     FR,

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from geotruss_planner.truss import geometry as geo
-from geotruss_planner.truss.kinematics import member_lengths
-from geotruss_planner.truss.morphology import stroke_reserve
+from geotruss_core.truss import geometry as geo
+from geotruss_core.truss.kinematics import member_lengths
+from geotruss_core.truss.morphology import stroke_reserve
 
 NOMINAL_MARGIN = 0.023  # m: geometry.py states every nominal member keeps >= 23 mm each side
 

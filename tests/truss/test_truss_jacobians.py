@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from truss_helpers import SupportConfig, constrained_motion, fd_jacobian, null_space
 
-from geotruss_planner.truss.contact import (
+from geotruss_core.truss.contact import (
     PHASE_SURFACES,
     ContactPhase,
     Step,
@@ -17,7 +17,7 @@ from geotruss_planner.truss.contact import (
     rolling_constraints,
     wheel_surface_gap,
 )
-from geotruss_planner.truss.geometry import (
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     MB,
     MEMBERS,
@@ -27,14 +27,14 @@ from geotruss_planner.truss.geometry import (
     WHEEL_NODES,
     nominal_nodes,
 )
-from geotruss_planner.truss.kinematics import (
+from geotruss_core.truss.kinematics import (
     closure_jacobian,
     closure_residual,
     member_lengths,
     rigid_motion_basis,
     rigidity_matrix,
 )
-from geotruss_planner.truss.tasks import input_map, task_jacobian, task_outputs
+from geotruss_core.truss.tasks import input_map, task_jacobian, task_outputs
 
 POSITION_ROWS = [0, 1, 2, 6, 7, 8, 9, 10, 11]  # task rows that are derivatives of task_outputs
 ORIENTATION_ROWS = slice(3, 6)

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from truss_helpers import SupportConfig
 
-from geotruss_planner.truss.geometry import (
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     MEMBERS,
     N_MEMBERS,
     nominal_nodes,
     retracted_nodes,
 )
-from geotruss_planner.truss.kinematics import (
+from geotruss_core.truss.kinematics import (
     forward_kinematics,
     member_lengths,
     rigid_motion_basis,
@@ -101,8 +101,8 @@ def test_forward_kinematics_steps_are_orthogonal_to_rigid_motions() -> None:
 @pytest.mark.parametrize("axis,angle", [((1, 0, 0), 0.2), ((0, 1, 0), -0.3), ((1, 1, 0), 0.5)])
 def test_place_on_ground_fixes_the_support_gauge(axis: tuple[int, int, int], angle: float) -> None:
     """A rigidly tilted and shifted truss is put back with its wheels on z = r, shape unchanged."""
-    from geotruss_planner.truss.geometry import WHEEL_NODES, WHEEL_RADIUS
-    from geotruss_planner.truss.kinematics import place_on_ground
+    from geotruss_core.truss.geometry import WHEEL_NODES, WHEEL_RADIUS
+    from geotruss_core.truss.kinematics import place_on_ground
 
     p = nominal_nodes()
     a = np.asarray(axis, float) / np.linalg.norm(axis)

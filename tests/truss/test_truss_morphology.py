@@ -6,18 +6,18 @@ import numpy as np
 import pytest
 from truss_helpers import SupportConfig
 
-from geotruss_planner.planning.core import SolvedPlan
-from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase, Step
-from geotruss_planner.truss.geometry import DEFAULT_PARAMS, FT, N_MEMBERS, nominal_nodes
-from geotruss_planner.truss.kinematics import closure_residual, member_lengths
-from geotruss_planner.truss.morphology import (
+from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase, Step
+from geotruss_core.truss.geometry import DEFAULT_PARAMS, FT, N_MEMBERS, nominal_nodes
+from geotruss_core.truss.kinematics import closure_residual, member_lengths
+from geotruss_core.truss.morphology import (
     CLOSURE_TOL,
     CONTACT_TOL,
     MembershipResult,
     check_membership,
 )
-from geotruss_planner.truss.outcomes import START_GAP
-from geotruss_planner.truss.statics import load_multiplier
+from geotruss_core.truss.outcomes import START_GAP
+from geotruss_core.truss.statics import load_multiplier
+from geotruss_planner.planning.core import SolvedPlan
 
 GROUND = PHASE_SURFACES[ContactPhase.GROUND]
 H = 0.10

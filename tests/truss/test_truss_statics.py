@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from truss_helpers import SupportConfig
 
-from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase, Surface
-from geotruss_planner.truss.geometry import N_MEMBERS, WHEEL_NODES, nominal_nodes
-from geotruss_planner.truss.kinematics import rigidity_matrix
-from geotruss_planner.truss.statics import (
+from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase, Surface
+from geotruss_core.truss.geometry import N_MEMBERS, WHEEL_NODES, nominal_nodes
+from geotruss_core.truss.kinematics import rigidity_matrix
+from geotruss_core.truss.statics import (
     BETA_CAP,
     gravity_wrench,
     load_multiplier,

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from truss_helpers import SupportConfig
 
-from geotruss_planner.truss.contact import PHASE_SURFACES, ContactPhase
-from geotruss_planner.truss.geometry import FL, FR, RL, RR, nominal_nodes
-from geotruss_planner.truss.kinematics import forward_kinematics, member_lengths, place_on_ground
-from geotruss_planner.truss.tasks import InputMode, task_achievement
+from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase
+from geotruss_core.truss.geometry import FL, FR, RL, RR, nominal_nodes
+from geotruss_core.truss.kinematics import forward_kinematics, member_lengths, place_on_ground
+from geotruss_core.truss.tasks import InputMode, task_achievement
 
 MODES = (InputMode.WHEEL, InputMode.SHAPE, InputMode.AUGMENTED)
 

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from geotruss_planner.truss.contact import ContactPhase, Surface, rolling_constraints
-from geotruss_planner.truss.kinematics import member_lengths, rigidity_matrix
+from geotruss_core.truss.contact import ContactPhase, Surface, rolling_constraints
+from geotruss_core.truss.kinematics import member_lengths, rigidity_matrix
 
 FloatArray = NDArray[np.float64]
 

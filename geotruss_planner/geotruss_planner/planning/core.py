@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from ..truss.contact import ContactPhase, Step, Surface, check_height
-from ..truss.geometry import (
+from geotruss_core.step_plan import Configuration, PhasePlan, PlanStats, StepPlan
+from geotruss_core.truss.contact import ContactPhase, Step, Surface, check_height
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     N_COORDS,
     N_MEMBERS,
@@ -32,8 +33,8 @@ from ..truss.geometry import (
     TrussModelError,
     TrussParams,
 )
-from ..truss.morphology import MembershipResult, check_membership
-from ..truss.outcomes import (
+from geotruss_core.truss.morphology import MembershipResult, check_membership
+from geotruss_core.truss.outcomes import (
     HIGH_STEP_HEIGHT,
     PHASES,
     KnotSpec,
@@ -43,7 +44,7 @@ from ..truss.outcomes import (
     phase_segments,
     start_nodes,
 )
-from ..truss.phase_solve import (
+from geotruss_core.truss.phase_solve import (
     BARRIER_STRATEGIES,
     BETA_REQUIRED,
     ConfigProblem,
@@ -53,7 +54,6 @@ from ..truss.phase_solve import (
     target_value,
     wheel_normals,
 )
-from ..types import Configuration, PhasePlan, PlanStats, StepPlan
 
 RECOMPUTE_POLICIES = ("auto", "never", "always")
 RESTORATION = len(PHASES) - 1  # index of the restoration phase (after the four primitives)
@@ -207,7 +207,7 @@ class SolvedPlan:
 
 
 def nominal_lengths_at(nodes: FloatArray) -> FloatArray:
-    from ..truss.kinematics import member_lengths
+    from geotruss_core.truss.kinematics import member_lengths
 
     return member_lengths(nodes)
 

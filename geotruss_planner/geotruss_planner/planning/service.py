@@ -15,8 +15,9 @@ import threading
 import time
 from dataclasses import asdict, dataclass, replace
 
-from ..truss.contact import GEOMETRIC_HEIGHT_LIMIT
-from ..types import StepPlan
+from geotruss_core.step_plan import StepPlan
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
+
 from .core import (
     RECOMPUTE_POLICIES,
     PlannerError,

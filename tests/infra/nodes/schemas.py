@@ -1,6 +1,6 @@
 """Parameter schemas of the infra test nodes (ROS-free: the launcher imports this file)."""
 
-from geotruss_planner.params import Param, Schema
+from geotruss_core.param_schema import Param, Schema
 
 TALKER = Schema(
     "talker",

@@ -10,7 +10,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from schemas import LISTENER  # noqa: E402
 
-from geotruss_planner.params import ParamError  # noqa: E402
+from geotruss_core.param_schema import ParamError  # noqa: E402
+from geotruss_rclpy.node_parameters import declare_parameters  # noqa: E402
 
 
 def check(msg) -> str | None:
@@ -37,7 +38,7 @@ def main() -> int:
     rc = 0
     try:
         node = rclpy.create_node("listener")
-        p = LISTENER.declare(node)
+        p = declare_parameters(node, LISTENER)
         got = {"ok": 0, "bad": 0, "other": 0}
 
         def on_msg(msg) -> None:

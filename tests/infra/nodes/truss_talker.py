@@ -12,7 +12,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from schemas import TALKER  # noqa: E402
 
-from geotruss_planner.params import ParamError  # noqa: E402
+from geotruss_core.param_schema import ParamError  # noqa: E402
+from geotruss_rclpy.node_parameters import declare_parameters  # noqa: E402
 
 
 def fill(msg, nonce: str, seq: int) -> None:
@@ -41,7 +42,7 @@ def main() -> int:
     child = None
     try:
         node = rclpy.create_node("talker")
-        p = TALKER.declare(node)
+        p = declare_parameters(node, TALKER)
         if p["stubborn"]:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)

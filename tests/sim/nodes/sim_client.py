@@ -17,16 +17,16 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from geotruss_msgs.msg import ActuatorCommand, TrussState
-from geotruss_msgs.msg import StepPlan as StepPlanMsg
-from geotruss_planner.conversions import command_to_msg, plan_to_msg, state_from_msg
-from geotruss_planner.types import (
+from geotruss_core.step_plan import (
     PHASE_ORDER,
     ActuatorCommandSample,
     Configuration,
     PhasePlan,
     StepPlan,
 )
+from geotruss_msgs.msg import ActuatorCommand, TrussState
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_rclpy.msg_conversions import command_to_msg, plan_to_msg, state_from_msg
 
 
 class Client:
@@ -146,8 +146,8 @@ def commands(c: Client) -> dict[str, Any]:
 
 
 def plan(c: Client) -> dict[str, Any]:
-    from geotruss_planner.truss.geometry import MEMBERS
-    from geotruss_planner.truss.outcomes import start_nodes
+    from geotruss_core.truss.geometry import MEMBERS
+    from geotruss_core.truss.outcomes import start_nodes
 
     out: dict[str, Any] = {}
     if not c.spin_until(lambda: len(c.states) > 0 and c.clock >= 0.0, 30.0):
@@ -159,7 +159,7 @@ def plan(c: Client) -> dict[str, Any]:
     nodes[:, 0] -= 0.3  # the plan's start pose: 0.3 m further back
     lengths = np.linalg.norm(nodes[MEMBERS[:, 0]] - nodes[MEMBERS[:, 1]], axis=1)
     cfg = Configuration(nodes, lengths)
-    from geotruss_planner.truss.outcomes import knot_surfaces_of_phase
+    from geotruss_core.truss.outcomes import knot_surfaces_of_phase
 
     phases = []
     for k, name in enumerate(PHASE_ORDER):

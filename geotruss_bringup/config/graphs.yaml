@@ -1,0 +1,61 @@
+# Node graphs started by `geotruss-launch GRAPH` (and by launch/GRAPH.launch.py in the Docker image).
+# Each node is a separate process: its console script with
+#   --ros-args --params-file <file>... [-p <name>:=<value>...]
+# `name` is the name the node gives itself (and its key in the params file); nodes are not renamed.
+# Relative params files are looked up in --params-dir, then in <package>/config/.
+# `schema: module:ATTR` names the node's geotruss_core.param_schema.Schema; the launcher checks every
+# value against it before any process starts. Package owners: add your node's schema here.
+graphs:
+  sim:
+    description: planner, controller, MuJoCo sim bridge and recorder, on simulated time (/clock)
+    stop_timeout_s: 5.0
+    nodes:
+      - name: recorder
+        package: geotruss_recording
+        executable: geotruss-recorder-node
+        params: [recorder.yaml]
+        parameters: {use_sim_time: true}
+        schema: geotruss_recording.config:SCHEMA
+      - name: sim
+        package: geotruss_sim
+        executable: geotruss-sim-node
+        params: [sim.yaml]
+        schema: geotruss_sim.sim_params:SCHEMA
+        env: {MUJOCO_GL: egl}
+      - name: planner
+        package: geotruss_planner
+        executable: geotruss-planner-node
+        params: [planner.yaml]
+        # no use_sim_time: the planner has no time-critical timer, and on sim time its executor
+        # would take every /clock message for nothing (same choice as geotruss-sim-run)
+        schema: geotruss_planner.planner_params:SCHEMA
+      - name: controller
+        package: geotruss_control
+        executable: geotruss-controller-node
+        params: [controller.yaml]
+        schema: geotruss_control.config:SCHEMA
+        parameters: {use_sim_time: true}
+  robot:
+    description: planner, controller, CAN hardware bridge and recorder, on wall-clock time
+    stop_timeout_s: 5.0
+    nodes:
+      - name: recorder
+        package: geotruss_recording
+        executable: geotruss-recorder-node
+        params: [recorder.yaml]
+        schema: geotruss_recording.config:SCHEMA
+      - name: hw_bridge
+        package: geotruss_hw
+        executable: geotruss-hw-bridge-node
+        params: [hw_bridge.yaml]
+        schema: geotruss_hw.bridge:SCHEMA
+      - name: planner
+        package: geotruss_planner
+        executable: geotruss-planner-node
+        params: [planner.yaml]
+        schema: geotruss_planner.planner_params:SCHEMA
+      - name: controller
+        package: geotruss_control
+        executable: geotruss-controller-node
+        params: [controller.yaml]
+        schema: geotruss_control.config:SCHEMA

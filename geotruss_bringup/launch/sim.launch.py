@@ -1,0 +1,15 @@
+r"""ROS 2 launch file for the 'sim' graph (Docker image / a ROS install with colcon):
+
+    ros2 launch geotruss_bringup sim.launch.py \
+        [params_dir:=DIR] [domain_id:=N] [discovery_range:=SUBNET]
+
+The nodes, executables and parameter files come from geotruss_bringup/config/graphs.yaml, the same
+table that `geotruss-launch sim` uses; parameters are checked the same way before anything starts,
+and the exit of any node shuts the whole graph down.
+"""
+
+from geotruss_bringup.launcher import generate_launch_description as _graph
+
+
+def generate_launch_description():
+    return _graph("sim")

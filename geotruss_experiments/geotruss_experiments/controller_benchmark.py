@@ -1,0 +1,608 @@
+"""``geotruss-control-benchmark``: QP solve times of PG-QP, RF-QP and PS-QP, and the 50 Hz loop.
+
+1. **Plan.** A real plan from the planner (``geotruss_planner.planning.plan_step``, source
+   ``--source-height``, target ``--height``); ``--synthetic`` (or a planner failure) uses the
+   flat-ground synthetic plan of :mod:`geotruss_control.kinematic_robot`.
+2. **Traversal.** ``--states FILE.npz`` (arrays ``nodes`` (N, 9, 3), ``lengths`` (N, 21),
+   ``wheel_surface`` (N, 4), optional ``wheel_contact`` (N, 4)) replays recorded states;
+   otherwise PG-QP drives :class:`~geotruss_control.kinematic_robot.KinematicStepTruss` through the
+   plan in closed loop (``--noise`` adds Gaussian measurement noise [m] to what the controller
+   sees).  Every cycle's (state, reference) is kept: the PG sequencer's reference.
+3. **Solve times.** The three controllers, each with its own warm-started proxsuite object and
+   its own previous command, solve the QP of every kept cycle, interleaved cycle by cycle so
+   that they see the same machine load.  ``solve`` is the proxsuite ``solve`` call, ``setup``
+   the model evaluation + QP assembly + proxsuite ``update``.
+4. **Loop timing** (skipped with ``--loop-duration 0``, or when rclpy/geotruss_msgs are
+   missing): the controller node runs as its own process for ``--loop-duration`` s (default 60)
+   on a reserved ROS domain (discovery LOCALHOST), closed over the kinematic robot by an
+   in-process rig publishing /truss_state at 50 Hz.  Periods are the differences of the
+   command header stamps (the node clock at each timer callback).
+
+Results are printed as tables (and written with ``--json``).  ``OMP_NUM_THREADS`` and
+``OPENBLAS_NUM_THREADS`` default to 1.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import gc  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from geotruss_control.config import ControllerConfig, default_config_path, load_config  # noqa: E402
+from geotruss_control.controller_core import ControllerCore  # noqa: E402
+from geotruss_control.errors import ControlError  # noqa: E402
+from geotruss_control.kinematic_robot import KinematicStepTruss, synthetic_plan  # noqa: E402
+from geotruss_control.metrics import primitive_projector, saturation_flags  # noqa: E402
+from geotruss_control.qp import build_problem, make_controller  # noqa: E402
+from geotruss_control.sequencer import Reference  # noqa: E402
+from geotruss_core.step_plan import StepPlan, TrussStateSample  # noqa: E402
+from geotruss_core.truss.contact import Surface  # noqa: E402
+
+LABELS = {"pg": "PG-QP", "rf": "RF-QP", "ps": "PS-QP"}
+FREE = (Surface.NONE,) * 4
+ORDER = ("pg", "rf", "ps")
+
+
+def _pct(a: list[float] | np.ndarray, q: float) -> float:
+    arr = np.asarray(a, dtype=float)
+    return float(np.percentile(arr, q)) if arr.size else float("nan")
+
+
+# --- plan and traversal ------------------------------------------------------------------------
+
+
+def plan_from_json(doc: dict[str, Any]) -> StepPlan:
+    """A StepPlan from the JSON document of ``geotruss-plan`` (plan_cli.plan_to_json)."""
+    from geotruss_core.step_plan import Configuration, PhasePlan, wheel_surfaces
+
+    def conf(c: dict[str, Any]) -> Configuration:
+        return Configuration(np.asarray(c["nodes"], dtype=float),
+                             np.asarray(c["lengths"], dtype=float))  # fmt: skip
+
+    phases = tuple(
+        PhasePlan(
+            name=ph["name"],
+            contact_phase=int(ph["contact_phase"]),
+            method=ph["method"],
+            reason=ph["reason"],
+            endpoint=conf(ph["endpoint"]),
+            knots=tuple(conf(k) for k in ph["knots"]),
+            knot_progress=np.array([float(k["s"]) for k in ph["knots"]]),
+            knot_surfaces=tuple(wheel_surfaces(k["surfaces"]) for k in ph["knots"]),
+            min_load_multiplier=float(ph["min_load_multiplier"]),
+            min_stroke_reserve=float(ph["min_stroke_reserve"]),
+        )  # fmt: skip
+        for ph in doc["phases"]
+    )
+    return StepPlan(
+        source_height=float(doc["source_height"]), target_height=float(doc["target_height"]),
+        step_distance=float(doc["step_distance"]),
+        member_force_limit=float(doc["member_force_limit"]), friction=float(doc["friction"]),
+        nominal=conf(doc["nominal"]), phases=phases,
+        primitives=np.asarray(doc["primitives"], dtype=float),
+    )  # fmt: skip
+
+
+def get_plan(args: argparse.Namespace) -> tuple[StepPlan, str]:
+    if args.plan_json is not None:
+        return plan_from_json(json.loads(args.plan_json.read_text())), f"plan {args.plan_json}"
+    if args.synthetic:
+        return synthetic_plan(), "synthetic flat-ground plan (geotruss_control.kinematic_robot)"
+    try:
+        from geotruss_planner.planning import PlanCache, PlanRequest, plan_step
+    except ImportError as err:  # pragma: no cover - planner missing
+        return synthetic_plan(), f"synthetic plan (planner not importable: {err})"
+    t0 = time.perf_counter()
+    res = plan_step(PlanRequest(target_height=args.height, source_height=args.source_height),
+                    PlanCache(), default_source=args.source_height)  # fmt: skip
+    if not res.success or res.plan is None:
+        return synthetic_plan(), f"synthetic plan (planner failed: {res.message})"
+    return res.plan, (
+        f"planner plan {args.source_height:.3f} -> {args.height:.3f} m "
+        f"({res.message}, {time.perf_counter() - t0:.1f} s)"
+    )
+
+
+@dataclass
+class Traversal:
+    states: list[TrussStateSample] = field(default_factory=list)
+    refs: list[Reference] = field(default_factory=list)
+    finished: bool = False
+    sim_time_s: float = 0.0
+    source: str = ""
+    knots_reached: int = 0
+    n_knots: int = 0
+    e_perp_ratio: float = float("nan")
+
+
+def closed_loop_traversal(
+    plan: StepPlan, cfg: ControllerConfig, name: str, max_time: float, noise: float,
+    seed: int = 0, keep: bool = True,
+) -> Traversal:  # fmt: skip
+    """Drive the kinematic step robot through the plan with one controller."""
+    rng = np.random.default_rng(seed)
+    core = ControllerCore(cfg.replace(controller=name))
+    core.set_plan(plan)
+    robot = KinematicStepTruss(plan.nominal.nodes, plan.target_height, plan.step_distance)
+    tr = Traversal(source=f"closed loop, {LABELS[name]} on the kinematic step robot",
+                   n_knots=core._plan.sequencer.n_knots if core._plan else 0)  # fmt: skip
+    t = 0.0
+    for _ in range(int(max_time / cfg.dt)):
+        st = robot.state()
+        if noise > 0.0:
+            st = TrussStateSample(
+                stamp=st.stamp, nodes=st.nodes + rng.normal(scale=noise, size=(9, 3)),
+                lengths=st.lengths + rng.normal(scale=noise, size=21),
+                wheel_contact=st.wheel_contact, wheel_surface=st.wheel_surface, phase=st.phase,
+            )  # fmt: skip
+        core.feed_state(st, t)
+        out = core.tick(t)
+        ref = out.reference
+        if ref is None or out.status.fault_code not in (0, 3):
+            tr.source += f" (stopped: {out.status.fault_text})"
+            break
+        tr.knots_reached = max(tr.knots_reached, ref.knot)
+        if ref.finished:
+            tr.finished = True
+            break
+        if keep:
+            tr.states.append(st)
+            tr.refs.append(ref)
+        robot.step_command(np.r_[out.command.member_rates, out.command.wheel_speeds], cfg.dt,
+                           ref.sigma)  # fmt: skip
+        t += cfg.dt
+    tr.sim_time_s = t
+    tr.e_perp_ratio = core.run.e_perp_ratio
+    return tr
+
+
+def recorded_traversal(path: Path, plan: StepPlan, cfg: ControllerConfig) -> Traversal:
+    """States from an .npz file, references from the PG sequencer fed with them."""
+    data = np.load(path)
+    n = data["lengths"].shape[0]
+    contact = data["wheel_contact"] if "wheel_contact" in data else data["wheel_surface"] != 0
+    core = ControllerCore(cfg.replace(controller="pg"))
+    core.set_plan(plan)
+    seq = core._plan.sequencer if core._plan else None
+    assert seq is not None
+    tr = Traversal(source=f"recorded states {path} ({n} samples)", n_knots=seq.n_knots)
+    for i in range(n):
+        st = TrussStateSample(
+            stamp=i * cfg.dt,
+            nodes=data["nodes"][i],
+            lengths=data["lengths"][i],
+            wheel_contact=np.asarray(contact[i], dtype=bool),
+            wheel_surface=np.asarray(data["wheel_surface"][i], dtype=np.uint8),
+        )
+        ref = seq.update(st)
+        tr.knots_reached = max(tr.knots_reached, ref.knot)
+        if ref.finished:
+            tr.finished = True
+            break
+        tr.states.append(st)
+        tr.refs.append(ref)
+    return tr
+
+
+# --- solve-time comparison ---------------------------------------------------------------------
+
+
+def time_controllers(
+    plan: StepPlan, cfg: ControllerConfig, tr: Traversal, pace: bool = False, rt_priority: int = 0
+) -> dict[str, Any]:
+    """Solve every kept cycle with the three controllers (interleaved).
+
+    ``pace``: start each cycle on a ``cfg.dt`` grid, as the node does (otherwise back to back);
+    ``rt_priority`` > 0: run this thread SCHED_FIFO meanwhile (as the node with sched_priority).
+    """
+    if rt_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+        except (PermissionError, OSError) as err:
+            print(f"  (SCHED_FIFO {rt_priority} not permitted: {err})")
+            rt_priority = 0
+    gc.collect()
+    gc.freeze()  # the kept traversal is large: keep its objects out of the collector's scans
+    try:
+        return _time_controllers(plan, cfg, tr, pace)
+    finally:
+        gc.unfreeze()
+        if rt_priority > 0:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def _time_controllers(
+    plan: StepPlan, cfg: ControllerConfig, tr: Traversal, pace: bool
+) -> dict[str, Any]:
+    proj = primitive_projector(plan.primitives)
+    ctrls = {c: make_controller(c, cfg.replace(controller=c), plan.primitives) for c in ORDER}
+    u_prev = {c: np.zeros(25) for c in ORDER}
+    rec: dict[str, dict[str, list[float]]] = {
+        c: {"solve": [], "cpu": [], "setup": [], "model": [], "iter": [], "slack": [],
+            "sat": [], "ep": [], "e": []} for c in ORDER
+    }  # fmt: skip
+    failures = {c: 0 for c in ORDER}
+    t_next = time.perf_counter()
+    for st, ref in zip(tr.states, tr.refs, strict=True):
+        if pace:
+            t_next += cfg.dt
+            time.sleep(max(0.0, t_next - time.perf_counter()))
+        for c in ORDER:
+            try:
+                prob, _ = build_problem(st.nodes, st.lengths, ref, u_prev[c], ctrls[c].config)
+                res = ctrls[c].solve(prob)
+            except ControlError:
+                failures[c] += 1
+                u_prev[c] = np.zeros(25)
+                continue
+            u_prev[c] = res.u
+            r = rec[c]
+            r["solve"].append(res.solve_ms)
+            r["cpu"].append(res.solve_cpu_ms)
+            r["setup"].append(res.setup_ms)
+            r["model"].append(prob.model_ms)
+            r["iter"].append(res.iterations)
+            r["slack"].append(res.slack_norm)
+            r["sat"].append(
+                float(saturation_flags(res.u, ctrls[c].config, prob.lo, prob.hi)[:21].any())
+            )
+            ld = res.member_rates
+            r["ep"].append(float((ld - proj @ ld) @ (ld - proj @ ld)))
+            r["e"].append(float(ld @ ld))
+    out: dict[str, Any] = {}
+    for c in ORDER:
+        r = rec[c]
+        e = float(np.sum(r["e"]))
+        out[c] = {
+            "cycles": len(r["solve"]),
+            "failures": failures[c],
+            "solve_ms_median": _pct(r["solve"], 50),
+            "solve_ms_p99": _pct(r["solve"], 99),
+            "solve_ms_max": float(np.max(r["solve"])) if r["solve"] else float("nan"),
+            "solve_cpu_ms_median": _pct(r["cpu"], 50),
+            "solve_cpu_ms_p99": _pct(r["cpu"], 99),
+            "solve_cpu_ms_max": float(np.max(r["cpu"])) if r["cpu"] else float("nan"),
+            "iterations_median": _pct(r["iter"], 50),
+            "iterations_p99": _pct(r["iter"], 99),
+            "setup_ms_median": _pct(r["setup"], 50),
+            "setup_ms_p99": _pct(r["setup"], 99),
+            "model_ms_median": _pct(r["model"], 50),
+            "slack_cycles": int(np.sum(np.asarray(r["slack"]) > 1e-6)),
+            "member_saturated_cycles": int(np.sum(r["sat"])),
+            "e_perp_ratio": float(np.sum(r["ep"]) / e) if e > 0 else 0.0,
+        }
+    return out
+
+
+def print_solve_table(res: dict[str, Any], pg_key: str = "pg") -> None:
+    hdr = (f"{'':<8} {'':>6} {'solve wall [ms]':^26} {'solve CPU [ms]':^26} {'iter':>5} "
+           f"{'setup [ms]':^15} {'model':>6} {'':>9} {'':>8} {'':>8} {'':>5}\n"
+           f"{'':<8} {'cycles':>6} {'median':>8} {'p99':>8} {'max':>8} {'median':>8} {'p99':>8} "
+           f"{'max':>8} {'med':>5} {'median':>7} {'p99':>7} {'median':>6} {'E_perp/E':>9} "
+           f"{'slack>0':>8} {'sat cyc':>8} {'fail':>5}")  # fmt: skip
+    print(hdr)
+    print("-" * len(hdr.splitlines()[-1]))
+    for c in ORDER:
+        r = res[c]
+        print(f"{LABELS[c]:<8} {r['cycles']:>6d} {r['solve_ms_median']:>8.3f} "
+              f"{r['solve_ms_p99']:>8.3f} {r['solve_ms_max']:>8.2f} "
+              f"{r['solve_cpu_ms_median']:>8.3f} {r['solve_cpu_ms_p99']:>8.3f} "
+              f"{r['solve_cpu_ms_max']:>8.2f} {r['iterations_median']:>5.0f} "
+              f"{r['setup_ms_median']:>7.3f} {r['setup_ms_p99']:>7.3f} "
+              f"{r['model_ms_median']:>6.3f} {r['e_perp_ratio']:>9.3f} {r['slack_cycles']:>8d} "
+              f"{r['member_saturated_cycles']:>8d} {r['failures']:>5d}")  # fmt: skip
+    pg = res[pg_key]
+    ratios = "  ".join(
+        f"{LABELS[c]}/PG-QP median {res[c]['solve_ms_median'] / pg['solve_ms_median']:.2f}x, "
+        f"p99 {res[c]['solve_ms_p99'] / pg['solve_ms_p99']:.2f}x"
+        for c in ORDER
+        if c != pg_key
+    )
+    print(f"solve-time ratios (wall): {ratios}")
+    cpu = "  ".join(
+        f"{LABELS[c]}/PG-QP median {res[c]['solve_cpu_ms_median'] / pg['solve_cpu_ms_median']:.2f}x"
+        f", p99 {res[c]['solve_cpu_ms_p99'] / pg['solve_cpu_ms_p99']:.2f}x"
+        for c in ORDER
+        if c != pg_key
+    )
+    print(f"solve-time ratios (CPU):  {cpu}")
+
+
+# --- loop timing with the real node --------------------------------------------------------------
+
+
+def loop_timing(
+    plan: StepPlan, duration: float, config_path: Path, sched_priority: int | None = None
+) -> dict[str, Any]:
+    """Run the controller node for ``duration`` s against a 50 Hz kinematic rig."""
+    try:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        from geotruss_core import ros_environment as rosenv
+        from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
+        from geotruss_msgs.msg import StepPlan as StepPlanMsg
+        from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg
+    except ImportError as err:
+        return {"skipped": f"ROS not available: {err}"}
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+    exe = Path(sys.executable).with_name("geotruss-controller-node")
+    if not exe.is_file():
+        return {"skipped": f"{exe} not found (run scripts/setup.sh)"}
+    cfg = load_config(config_path)
+    with rosenv.reserve_domain_id() as dom, tempfile.TemporaryDirectory() as logdir:
+        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "ROS_LOG_DIR": logdir}
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        cmd = [str(exe), "--ros-args", "--params-file", str(config_path)]
+        if sched_priority is not None:
+            cmd += ["-p", f"sched_priority:={sched_priority}"]
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, start_new_session=True)  # fmt: skip
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=dom)
+        node = rclpy.create_node("control_benchmark_rig", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        robot = KinematicStepTruss(plan.nominal.nodes, plan.target_height, plan.step_distance)
+        stamps: list[float] = []
+        arrivals: list[float] = []
+        solve_ms: list[float] = []
+        faults: dict[int, int] = {}
+        last: dict[str, Any] = {"cmd": None, "status": None}
+
+        def on_cmd(m: ActuatorCommand) -> None:
+            stamps.append(stamp_to_seconds(m.header.stamp))
+            arrivals.append(time.monotonic())
+            last["cmd"] = m
+
+        def on_status(m: ControllerStatus) -> None:
+            last["status"] = m
+            faults[int(m.fault_code)] = faults.get(int(m.fault_code), 0) + 1
+            if m.fault_code == 0 and m.qp_solve_ms > 0.0:
+                solve_ms.append(float(m.qp_solve_ms))
+
+        node.create_subscription(ActuatorCommand, "actuator_command", on_cmd, 10)
+        node.create_subscription(ControllerStatus, "controller_status", on_status, 10)
+        plan_pub = node.create_publisher(StepPlanMsg, "step_plan", latched)
+        state_pub = node.create_publisher(TrussState, "truss_state", 10)
+        period = cfg.dt
+
+        def tick() -> None:
+            m = last["cmd"]
+            if m is not None and not m.stop:  # unilateral contacts: any wheel may lift off
+                robot.step_command(np.r_[m.member_rates, m.wheel_speeds], period, FREE)
+            msg = state_to_msg(robot.state())
+            msg.header.stamp = node.get_clock().now().to_msg()
+            state_pub.publish(msg)
+
+        node.create_timer(period, tick)
+        plan_pub.publish(plan_to_msg(plan))
+        try:
+            t_end = time.monotonic() + 30.0
+            while time.monotonic() < t_end and not stamps:
+                ex.spin_once(timeout_sec=0.01)
+            ex.spin_once(timeout_sec=0.1)
+            stamps.clear()
+            arrivals.clear()
+            solve_ms.clear()
+            faults.clear()
+            t_end = time.monotonic() + duration
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.005)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
+    if len(stamps) < 10:
+        return {"skipped": "the node published no commands"}
+    p = np.diff(np.asarray(stamps)) * 1e3
+    dev = np.abs(p - period * 1e3)
+    a = np.diff(np.asarray(arrivals)) * 1e3
+    st = last["status"]
+    return {
+        "duration_s": duration, "periods": int(p.size), "mean_ms": float(p.mean()),
+        "sd_ms": float(p.std()), "min_ms": float(p.min()), "max_ms": float(p.max()),
+        "p99_abs_dev_ms": _pct(dev, 99), "p999_abs_dev_ms": _pct(dev, 99.9),
+        "over_5ms": int(np.sum(dev > 5.0)),
+        "arrival_sd_ms": float(a.std()),
+        "arrival_p99_abs_dev_ms": _pct(np.abs(a - period * 1e3), 99),
+        "node_solve_ms_median": _pct(solve_ms, 50), "node_solve_ms_p99": _pct(solve_ms, 99),
+        "fault_counts": {str(k): v for k, v in sorted(faults.items())},
+        "final_plan_phase": int(st.plan_phase) if st is not None else -1,
+        "final_progress": float(st.progress) if st is not None else float("nan"),
+    }  # fmt: skip
+
+
+def solve_benchmark(
+    args: argparse.Namespace, plan: StepPlan, cfg: ControllerConfig, report: dict[str, Any]
+) -> int:
+    """Traversal, then the three controllers' solve times over it (and closed-loop runs)."""
+    t0 = time.perf_counter()
+    if args.states is not None:
+        tr = recorded_traversal(args.states, plan, cfg)
+    else:
+        tr = closed_loop_traversal(plan, cfg, "pg", args.max_time, args.noise)
+    print(f"traversal: {tr.source}: {len(tr.states)} cycles, {tr.sim_time_s:.1f} s robot time, "
+          f"knot {tr.knots_reached}/{tr.n_knots - 1}, "
+          f"{'finished' if tr.finished else 'NOT finished'} "
+          f"({time.perf_counter() - t0:.1f} s wall)")  # fmt: skip
+    report["traversal"] = {"source": tr.source, "cycles": len(tr.states),
+                           "robot_time_s": tr.sim_time_s, "finished": tr.finished,
+                           "knots_reached": tr.knots_reached, "n_knots": tr.n_knots,
+                           "e_perp_ratio": tr.e_perp_ratio}  # fmt: skip
+    if not tr.states:
+        print("no states to time")
+        return 1
+    if args.save_states is not None:
+        np.savez_compressed(
+            args.save_states,
+            nodes=np.array([st.nodes for st in tr.states]),
+            lengths=np.array([st.lengths for st in tr.states]),
+            wheel_surface=np.array([st.wheel_surface for st in tr.states]),
+            wheel_contact=np.array([st.wheel_contact for st in tr.states]),
+        )
+        print(f"saved the traversal's states to {args.save_states}")
+    print(
+        "\nQP solve times over the traversal (same states and references, interleaved"
+        + (", paced at the control rate" if args.pace else "")
+        + (f", SCHED_FIFO {args.rt_priority}" if args.rt_priority else "")
+        + "):"
+    )
+    res = time_controllers(plan, cfg, tr, args.pace, args.rt_priority)
+    print_solve_table(res)
+    report["solve"] = res
+    if args.baselines_closed_loop:
+        print("\nclosed loop on the kinematic step robot (no wall/corner collision modelled):")
+        report["closed_loop"] = {}
+        for c in ORDER:
+            t = closed_loop_traversal(plan, cfg, c, args.max_time, args.noise, keep=False)
+            print(f"  {LABELS[c]}: {'finished' if t.finished else 'NOT finished'} in "
+                  f"{t.sim_time_s:.1f} s, last knot {t.knots_reached}/{t.n_knots - 1}, "
+                  f"E_perp/E {t.e_perp_ratio:.3f}")  # fmt: skip
+            report["closed_loop"][c] = {"finished": t.finished, "time_s": t.sim_time_s,
+                                        "knots_reached": t.knots_reached,
+                                        "e_perp_ratio": t.e_perp_ratio}  # fmt: skip
+    return 0
+
+
+# --- main ----------------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="geotruss-control-benchmark",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("--height", type=float, default=0.10, help="target step height [m]")
+    ap.add_argument("--source-height", type=float, default=0.10, help="source height [m]")
+    ap.add_argument("--synthetic", action="store_true", help="use the synthetic flat plan")
+    ap.add_argument("--plan-json", type=Path, help="plan from a geotruss-plan JSON file")
+    ap.add_argument("--save-plan-json", type=Path, help="write the plan used (geotruss-plan JSON)")
+    ap.add_argument(
+        "--states",
+        type=Path,
+        help="recorded states (.npz) instead of the closed-loop kinematic traversal",
+    )
+    ap.add_argument(
+        "--save-states", type=Path, help="write the traversal's states (.npz, --states format)"
+    )
+    ap.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        help="measurement noise [m] in the closed-loop traversal",
+    )
+    ap.add_argument(
+        "--max-time",
+        type=float,
+        default=400.0,
+        help="longest closed-loop traversal [s of robot time]",
+    )
+    ap.add_argument("--config", type=Path, default=None, help="controller.yaml")
+    ap.add_argument(
+        "--loop-duration", type=float, default=60.0, help="node loop-timing run [s]; 0 skips it"
+    )
+    ap.add_argument(
+        "--sched-priority",
+        type=int,
+        default=None,
+        help="run the node with this SCHED_FIFO priority (default: the config's)",
+    )
+    ap.add_argument(
+        "--pace",
+        action="store_true",
+        help="replay the solve-time cycles on the control-rate grid (as the node)",
+    )
+    ap.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority of the solve-time replay (0 = normal)",
+    )
+    ap.add_argument("--skip-solve", action="store_true", help="only the node loop timing")
+    ap.add_argument(
+        "--baselines-closed-loop",
+        action="store_true",
+        help="also run RF-QP and PS-QP in closed loop on the kinematic robot",
+    )
+    ap.add_argument("--json", type=Path, help="write every number to this file")
+    args = ap.parse_args(argv)
+    cfg_path = args.config or default_config_path()
+    cfg = load_config(cfg_path)
+    report: dict[str, Any] = {
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
+                    "load_avg_start": os.getloadavg()},
+    }  # fmt: skip
+    plan, plan_text = get_plan(args)
+    print(f"plan: {plan_text}")
+    if args.save_plan_json is not None:
+        from geotruss_planner.plan_cli import plan_to_json
+
+        args.save_plan_json.write_text(json.dumps(plan_to_json(plan, None, None)))
+        print(f"saved the plan to {args.save_plan_json}")
+    report["plan"] = plan_text
+    if not args.skip_solve:
+        status = solve_benchmark(args, plan, cfg, report)
+        if status:
+            return status
+    if args.loop_duration > 0:
+        prio = args.sched_priority if args.sched_priority is not None else cfg.sched_priority
+        print(
+            f"\nnode loop timing: {args.loop_duration:.0f} s of the controller node "
+            f"(separate process, sched_priority {prio}) against a 50 Hz kinematic rig ..."
+        )
+        lt = loop_timing(plan, args.loop_duration, cfg_path, args.sched_priority)
+        lt["sched_priority"] = (
+            args.sched_priority if args.sched_priority is not None else cfg.sched_priority
+        )
+        report["loop"] = lt
+        if "skipped" in lt:
+            print(f"  skipped: {lt['skipped']}")
+        else:
+            print(f"  {lt['periods']} periods: mean {lt['mean_ms']:.3f} ms, sd {lt['sd_ms']:.3f} "
+                  f"ms, min {lt['min_ms']:.2f}, max {lt['max_ms']:.2f} ms; p99 |period - 20 ms| "
+                  f"= {lt['p99_abs_dev_ms']:.3f} ms, p99.9 {lt['p999_abs_dev_ms']:.3f} ms, "
+                  f"{lt['over_5ms']} periods off by > 5 ms")  # fmt: skip
+            print(
+                f"  in-node PG solve: median {lt['node_solve_ms_median']:.3f} ms, p99 "
+                f"{lt['node_solve_ms_p99']:.3f} ms; status fault counts {lt['fault_counts']}; "
+                f"reached plan phase {lt['final_plan_phase']} s={lt['final_progress']:.2f}"
+            )
+    report["machine"]["load_avg_end"] = os.getloadavg()
+    print(
+        f"\nload average start {report['machine']['load_avg_start']}, "
+        f"end {report['machine']['load_avg_end']}"
+    )
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=2, default=float))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,484 @@
+"""``geotruss-hil-bridge-node``: the hardware bridge with its 25 modules emulated over MuJoCo.
+
+    geotruss-hil-bridge-node [--scenario NAME] [--height H] [--settle-s S] [--stats FILE]
+                             --ros-args --params-file hw_bridge.yaml -p interface:=virtual ...
+
+The node is :class:`geotruss_hw.bridge_node.HwBridgeNode` (node name ``hw_bridge``, the same
+parameters, ``emulate: true`` and ``interface: virtual`` required) whose in-process
+:class:`~geotruss_hw.emulator.ModuleEmulator` is backed by a :class:`geotruss_sim.sim.TrussSim`
+of the scenario (:class:`HilPhysics`).  Everything the controller gets about the truss's shape
+goes over the virtual CAN bus: set-point frames out, encoder/force/wheel-speed feedback frames
+in, member lengths from the encoders and node positions from the bridge's forward kinematics.
+
+What CAN cannot carry, and where it comes from here (stand-ins for sensors the prototype would
+need; nothing on the bus measures them):
+
+- **pose**: forward kinematics of member lengths gives the truss's shape, not where it stands.
+  The FK nodes are rigidly aligned (Kabsch, rotation + translation only) onto the sim's true
+  nodes, as a motion-capture / odometry+IMU localisation would place them.  The shape stays the
+  CAN-measured one; ``max_alignment_residual_m`` in the statistics says how far it is from the
+  sim's true shape.
+- **wheel contacts** (contact flags, surfaces, normal forces, axle loads, contact phase): from
+  the sim, as contact sensors would report them.
+
+Also published (for the runner's verdict, like the sim node's): ``/sim/truth`` (noise-free
+TrussState from the sim, same stamp as the matching ``/truss_state``) and ``/sim/diagnostics``
+(the sim node's layout: [sim time, stall times (21), holding-limit times (21), max member step
+penetration, bad commands]).  ``/sim/truth`` starts only once a plan has been received and the
+robot placed at the plan's start pose and settled (like the sim node's ``wait_for_plan``).
+
+Placement: a new ``/step_plan`` builds a fresh TrussSim (wall at the plan's step distance),
+places it at the plan's start pose and settles it (``--settle-s``, the sim node's ``settle_s``)
+in the executor thread, then swaps it in between two emulator ticks, so the emulated modules
+never stop answering.
+
+Timing: the ROS graph runs on the wall clock (no ``/clock``).  The emulator does not free-run in
+its thread: the bridge's 50 Hz wall-clock timer steps it in lockstep, one period per bridge
+cycle (emulator tick: take last period's set-points, step the physics 20 ms, send feedback;
+then the bridge cycle).  So the physics runs in real time (real-time factor 1 at best; a late or
+missed timer tick is not caught up, and the factor drops below 1 on a loaded machine), and the
+bridge's supervision (heartbeat, feedback and command ages) runs on the modules' robot time, so a
+descheduled process is not mistaken for silent modules.  ``/truss_state`` is stamped with the
+wall clock (the controller's clock), ``/sim/truth`` with sim time.
+
+``--stats FILE``: CAN statistics as JSON (every 5 s and at exit): frames on the bus by kind,
+bits, measured bus load at the bit rate, bridge and emulator counters, fault events.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import threading
+import time
+from collections import Counter
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import can  # noqa: E402
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.executors import ExternalShutdownException  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from geotruss_core.param_schema import ParamError  # noqa: E402
+from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample  # noqa: E402
+from geotruss_hw.bridge import ConfigError, FaultEvent, StateSample  # noqa: E402
+from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode  # noqa: E402
+from geotruss_hw.emulator import FloatArray, PhysicsSample  # noqa: E402
+from geotruss_hw.protocol import (  # noqa: E402
+    ENABLE_BASE,
+    ESTOP_ID,
+    FEEDBACK_BASE,
+    HEARTBEAT_BASE,
+    SETPOINT_BASE,
+    frame_bits,
+)
+from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
+from geotruss_msgs.msg import TrussState  # noqa: E402
+from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_msg  # noqa: E402
+
+PROG = "geotruss-hil-bridge-node"
+EXIT_UNSTABLE = 3
+STATS_EVERY_S = 5.0
+DIAG_EVERY = 10  # emulator steps between sim diagnostics (5 Hz, as the sim node)
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+
+# CAN ids by function (geotruss_hw.protocol / geotruss.dbc).
+_KINDS = (
+    (ESTOP_ID, ESTOP_ID + 1, "estop"),
+    (ENABLE_BASE, SETPOINT_BASE, "enable"),
+    (SETPOINT_BASE, FEEDBACK_BASE, "setpoint"),
+    (FEEDBACK_BASE, FEEDBACK_BASE + 0x80, "feedback"),
+    (HEARTBEAT_BASE, HEARTBEAT_BASE + 0x80, "heartbeat"),
+)
+
+
+def frame_kind(arbitration_id: int) -> str:
+    for lo, hi, name in _KINDS:
+        if lo <= arbitration_id < hi:
+            return name
+    return "other"
+
+
+def rigid_align(src: FloatArray, dst: FloatArray) -> tuple[FloatArray, float]:
+    """``src`` (N, 3) moved rigidly (rotation + translation, Kabsch) onto ``dst``; the moved
+    points and the largest remaining point distance [m]."""
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    h = (src - cs).T @ (dst - cd)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    moved = (src - cs) @ r.T + cd
+    return moved, float(np.max(np.linalg.norm(moved - dst, axis=1)))
+
+
+class HilPhysics:
+    """Emulator physics backend over a TrussSim; thread-safe swap of a re-placed sim."""
+
+    def __init__(self, scenario: Any, settle_s: float = 1.0) -> None:
+        from geotruss_sim.sim import TrussSim
+
+        self.scenario = scenario
+        self.settle_s = float(settle_s)
+        self.sim = TrussSim(scenario)
+        self.sim.reset(None, self.settle_s)
+        self._lock = threading.Lock()
+        self._pending: Any = None
+        self._truth: TrussStateSample = self.sim.state()
+        self._diag: Any = self.sim.diagnostics()
+        self.placed = False
+        self.steps = 0
+        self.error: str | None = None
+        self.plan_time = math.nan  # sim time when the placed sim took over
+
+    def prepare(self, plan: StepPlan) -> float:
+        """Build, place and settle a sim at the plan's start pose (caller's thread); it takes
+        over at the next emulator tick.  Returns the wall time spent [s]."""
+        from geotruss_sim.sim import TrussSim
+
+        t0 = time.monotonic()
+        sc = self.scenario
+        if abs(plan.step_distance - sc.wall_x) > 1e-9:
+            sc = sc.with_(wall_x=plan.step_distance)
+        sim = TrussSim(sc)
+        sim.data.time = self.sim.time
+        sim.reset_to_plan(plan, self.settle_s)
+        with self._lock:
+            self._pending = sim
+        return time.monotonic() - t0
+
+    def __call__(self, rates: FloatArray, speeds: FloatArray, dt: float) -> PhysicsSample:
+        from geotruss_sim.errors import SimError
+
+        with self._lock:
+            if self._pending is not None:
+                self.sim, self._pending = self._pending, None
+                self.placed = True
+                self.plan_time = self.sim.time
+        sim = self.sim
+        if self.error is None:
+            try:
+                sim.step(ActuatorCommandSample(sim.time, rates.copy(), speeds.copy(), False), dt)
+                st = sim.state()
+            except SimError as err:
+                self.error = str(err)
+                st = self._truth
+        else:
+            st = self._truth
+        diag = sim.diagnostics() if self.steps % DIAG_EVERY == 0 else None
+        with self._lock:
+            self._truth = st
+            self.steps += 1
+            if diag is not None:
+                self._diag = diag
+        return PhysicsSample(
+            np.asarray(st.lengths, dtype=float),
+            np.asarray(st.rates, dtype=float),
+            np.asarray(st.forces, dtype=float),
+            np.asarray(st.wheel_speeds, dtype=float),
+        )
+
+    def truth(self) -> TrussStateSample:
+        with self._lock:
+            return self._truth
+
+    def diagnostics(self) -> Any:
+        """The sim's :class:`~geotruss_sim.sim.SimDiagnostics`, taken every DIAG_EVERY steps in
+        the emulator thread (MuJoCo data must not be read while it steps)."""
+        with self._lock:
+            return self._diag
+
+    def time(self) -> float:
+        return float(self.truth().stamp)
+
+
+class HilBridgeNode(HwBridgeNode):
+    """HwBridgeNode whose emulated modules are backed by :class:`HilPhysics` (module docstring)."""
+
+    def __init__(self, physics: HilPhysics, stats_path: Path | None = None, **kwargs: Any):
+        self.hil = physics
+        self.stats_path = stats_path
+        self.events: list[dict[str, Any]] = []
+        self.event_counts: Counter[str] = Counter()
+        self.frames: Counter[str] = Counter()
+        self.bits_nominal = 0
+        self.bits_worst = 0
+        self.max_residual = 0.0
+        self.sum_residual = 0.0
+        self.n_aligned = 0
+        self.wall0 = time.monotonic()
+        self.sim0 = physics.time()
+        self._sniffer: can.BusABC | None = None
+        self._plan_key: Any = None
+        self._last_stats = 0.0
+        self.exit_code = 0
+        self._t_now = 0.0
+        super().__init__(physics=physics, **kwargs)
+        if not self._values["emulate"] or self._values["interface"] != "virtual":
+            raise ConfigError(f"{PROG} needs emulate: true and interface: virtual")
+        self._truth_pub = self.create_publisher(TrussState, "/sim/truth", QoSProfile(depth=10))
+        self._simdiag_pub = self.create_publisher(
+            Float64MultiArray, "/sim/diagnostics", QoSProfile(depth=10)
+        )
+        self.create_subscription(StepPlanMsg, "/step_plan", self._on_plan, LATCHED)
+        self.create_timer(0.2, self._slow_tick)
+
+    # -- bus sniffing (statistics) ----------------------------------------------------------
+
+    def on_configure(self, state: Any) -> Any:
+        ret = super().on_configure(state)
+        if self.emulator is not None:
+            self.emulator.stop()  # no free-running thread: stepped in lockstep by _tick
+            if self._sniffer is None:
+                self._sniffer = can.Bus(interface="virtual", channel=self._values["channel"])
+            self.wall0, self.sim0 = time.monotonic(), self.hil.time()
+        return ret
+
+    def _now(self) -> float:
+        """Bridge time: the emulated modules' (robot) time, so supervision judges the bus in
+        robot time and a stalled process does not look like silent modules."""
+        emu = self.emulator
+        if emu is not None:
+            self._t_now = max(self._t_now, float(emu.time))
+        return self._t_now
+
+    def _drain_sniffer(self) -> None:
+        bus = self._sniffer
+        if bus is None:
+            return
+        for _ in range(100000):
+            msg = bus.recv(timeout=0.0)
+            if msg is None:
+                return
+            self.frames[frame_kind(int(msg.arbitration_id))] += 1
+            self.bits_nominal += frame_bits(int(msg.dlc), False)
+            self.bits_worst += frame_bits(int(msg.dlc), True)
+
+    def _tick(self) -> None:
+        # One period of the bus: the modules take the set-points sent last period, move the
+        # physics by one period and send feedback; then the bridge cycles (receive feedback,
+        # supervise, send new set-points, publish the state).
+        if self.emulator is not None and self.bridge is not None:
+            self.emulator.step(self.bridge.config.period)
+        super()._tick()
+        self._drain_sniffer()
+
+    # -- plan: place the robot --------------------------------------------------------------
+
+    def _on_plan(self, msg: StepPlanMsg) -> None:
+        key = (msg.cache_key, msg.header.stamp.sec, msg.header.stamp.nanosec, msg.target_height)
+        if key == self._plan_key:
+            return
+        try:
+            plan = plan_from_msg(msg)
+        except ConversionError as err:
+            self.get_logger().error(f"rejected step plan: {err}")
+            return
+        self._plan_key = key
+        wall = self.hil.prepare(plan)
+        self.get_logger().info(
+            f"plan received (H={plan.target_height:.3f} m): robot placed at its start pose and "
+            f"settled for {self.hil.settle_s:g} s (took {wall:.2f} s of wall time)"
+        )
+
+    # -- state: CAN shape + external pose and contacts --------------------------------------
+
+    def _state_msg(self, s: StateSample) -> TrussState:
+        msg = super()._state_msg(s)
+        truth = self.hil.truth()
+        nodes = np.asarray(s.nodes, dtype=float)
+        if nodes.shape == truth.nodes.shape and np.all(np.isfinite(nodes)):
+            nodes, resid = rigid_align(nodes, np.asarray(truth.nodes, dtype=float))
+            if self.hil.placed:
+                self.max_residual = max(self.max_residual, resid)
+                self.sum_residual += resid
+                self.n_aligned += 1
+        measured = replace(
+            truth,
+            nodes=nodes,
+            lengths=np.asarray(s.lengths, dtype=float),
+            rates=np.asarray(s.rates, dtype=float),
+            forces=np.asarray(s.forces, dtype=float),
+            wheel_speeds=np.asarray(s.wheel_speeds, dtype=float),
+        )
+        out = state_to_msg(measured, str(self._values["frame_id"]))
+        out.header = msg.header
+        if self.hil.placed:
+            # stamped with sim (robot) time: the verdict's times are robot times, as in the
+            # sim runs, and the runner's real-time factor is sim time over wall time
+            self._truth_pub.publish(state_to_msg(truth, str(self._values["frame_id"])))
+        return out
+
+    def _handle_events(self, events: Any) -> None:
+        for ev in events:
+            self._note_event(ev)
+        super()._handle_events(events)
+
+    def _note_event(self, ev: FaultEvent) -> None:
+        self.event_counts[str(ev.code)] += 1
+        if len(self.events) < 200:
+            self.events.append({
+                "wall_s": round(time.monotonic() - self.wall0, 3), "code": str(ev.code),
+                "severity": ev.severity.name, "latched": bool(ev.latched),
+                "text": ev.describe(),
+            })  # fmt: skip
+
+    # -- slow work ---------------------------------------------------------------------------
+
+    def _slow_tick(self) -> None:
+        d = self.hil.diagnostics()
+        data = [d.time, *d.stall_time_s.tolist(), *d.hold_saturated_time_s.tolist(),
+                d.max_member_step_penetration_m, float(d.bad_commands)]  # fmt: skip
+        self._simdiag_pub.publish(Float64MultiArray(data=data))
+        if self.hil.error is not None:
+            self.get_logger().fatal(f"simulation unstable: {self.hil.error}")
+            self.exit_code = EXIT_UNSTABLE
+            self.write_stats()
+            raise SystemExit(EXIT_UNSTABLE)
+        now = time.monotonic()
+        if now - self._last_stats >= STATS_EVERY_S:
+            self._last_stats = now
+            self.write_stats()
+
+    def stats(self) -> dict[str, Any]:
+        wall = time.monotonic() - self.wall0
+        bitrate = int(self._values["bitrate"])
+        emu = self.emulator
+        bridge = self.bridge
+        sim_dt = self.hil.time() - self.sim0
+        status = bridge.status(time.monotonic()) if bridge is not None else None
+        return {
+            "wall_s": wall,
+            "sim_s": sim_dt,
+            "real_time_factor": sim_dt / wall if wall > 0 else None,
+            "physics_steps": self.hil.steps,
+            "bitrate": bitrate,
+            "frames": dict(self.frames),
+            "frames_total": int(sum(self.frames.values())),
+            "frames_per_s": sum(self.frames.values()) / wall if wall > 0 else None,
+            "bits_nominal": self.bits_nominal,
+            "bits_worst_case_stuffing": self.bits_worst,
+            "bus_load": self.bits_nominal / wall / bitrate if wall > 0 else None,
+            "bus_load_worst_case_stuffing": self.bits_worst / wall / bitrate if wall > 0 else None,
+            # per second of robot time: the load the bus carries when the loop runs in real time
+            # (the per-wall-second figures are diluted when the real-time factor is below 1)
+            "bus_load_robot_time": self.bits_nominal / sim_dt / bitrate if sim_dt > 0 else None,
+            "bus_load_robot_time_worst_case_stuffing": (
+                self.bits_worst / sim_dt / bitrate if sim_dt > 0 else None
+            ),
+            "bridge_counters": dict(bridge.counters) if bridge is not None else {},
+            "bridge_cycles": self.cycles,
+            "emulator": {}
+            if emu is None
+            else {
+                "steps": emu.steps,
+                "tx_frames": emu.tx_frames,
+                "rx_frames": emu.rx_frames,
+                "tx_errors": emu.tx_errors,
+                "rx_errors": emu.rx_errors,
+                "estop_frames": emu.estop_frames,
+            },  # fmt: skip
+            "fault_event_counts": dict(self.event_counts),
+            "fault_events": self.events,
+            "latched_now": [] if status is None else [e.describe() for e in status.latched],
+            "warnings_now": [] if status is None else [e.describe() for e in status.warnings],
+            "pose_alignment": {
+                "samples": self.n_aligned,
+                "max_residual_m": self.max_residual,
+                "mean_residual_m": self.sum_residual / self.n_aligned if self.n_aligned else None,
+            },
+            "placed": self.hil.placed,
+            "sim_error": self.hil.error,
+        }
+
+    def write_stats(self) -> None:
+        if self.stats_path is None:
+            return
+        try:
+            self._drain_sniffer()
+            text = json.dumps(self.stats(), indent=1, default=float)
+            tmp = self.stats_path.with_suffix(".tmp")
+            tmp.parent.mkdir(parents=True, exist_ok=True)
+            tmp.write_text(text + "\n")
+            tmp.replace(self.stats_path)
+        except (OSError, ValueError) as err:
+            self.get_logger().warning(f"could not write {self.stats_path}: {err}")
+
+    def shutdown_hardware(self) -> None:
+        self.write_stats()
+        super().shutdown_hardware()
+        if self._sniffer is not None:
+            self._sniffer.shutdown()
+            self._sniffer = None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    ap.add_argument("--scenario", default=None, help="scenario in geotruss_sim scenarios.yaml")
+    ap.add_argument("--height", type=float, default=None, help="step height H [m]")
+    ap.add_argument("--settle-s", type=float, default=1.0, help="settling after placement [s]")
+    ap.add_argument("--stats", type=Path, default=None, help="write CAN statistics (JSON) here")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    from geotruss_sim.errors import ScenarioError, SimError
+    from geotruss_sim.scenarios import get_scenario
+
+    raw = list(sys.argv[1:] if argv is None else argv)
+    ros_args = raw[raw.index("--ros-args") :] if "--ros-args" in raw else []
+    own = raw[: len(raw) - len(ros_args)]
+    args = build_parser().parse_args(own)
+    try:
+        scenario = get_scenario(args.scenario, args.height)
+        physics = HilPhysics(scenario, args.settle_s)
+    except (ScenarioError, SimError) as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
+        return 2
+    rclpy.init(args=[sys.argv[0], *ros_args])
+    node: HilBridgeNode | None = None
+    code = 0
+    try:
+        node = HilBridgeNode(physics, args.stats)
+        if node.start_error is not None:
+            print(f"{NODE_NAME}: {node.start_error}", file=sys.stderr)
+            code = 1
+        else:
+            node.get_logger().info(
+                f"HIL: scenario '{scenario.name}' H={scenario.height:.3f} m behind the CAN bus "
+                "(emulated modules stepping MuJoCo in real time)"
+            )
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    except (ParamError, ConfigError) as err:
+        print(f"{NODE_NAME}: bad parameter: {err}", file=sys.stderr)
+        code = 2
+    except Exception:
+        # SIGINT invalidates the context while a timer callback publishes ("publisher's context
+        # is invalid"): that is the ordinary shutdown, not a failure
+        if node is None or node.context.ok():
+            raise
+    finally:
+        if node is not None:
+            node.shutdown_hardware()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
