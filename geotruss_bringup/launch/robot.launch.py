@@ -8,7 +8,7 @@ table that `geotruss-launch robot` uses; parameters are checked the same way bef
 and the exit of any node shuts the whole graph down.
 """
 
-from geotruss_bringup.launcher import generate_launch_description as _graph
+from geotruss_bringup.launch_description import generate_launch_description as _graph
 
 
 def generate_launch_description():

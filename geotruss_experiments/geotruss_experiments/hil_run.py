@@ -47,7 +47,7 @@ import uuid  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
-from geotruss_bringup import launcher  # noqa: E402
+from geotruss_bringup import graph_table  # noqa: E402
 from geotruss_core import ros_environment as rosenv  # noqa: E402
 from geotruss_experiments import sim_run  # noqa: E402
 from geotruss_sim.errors import ScenarioError  # noqa: E402
@@ -77,7 +77,7 @@ def sim_settle_s() -> float:
     """The sim node's ``settle_s`` (geotruss_sim/config/sim.yaml), so both paths settle alike."""
     from geotruss_sim.sim_params import SCHEMA
 
-    d = launcher.package_config_dir("geotruss_sim")
+    d = graph_table.package_config_dir("geotruss_sim")
     if d is None or not (d / "sim.yaml").is_file():
         return float(SCHEMA.defaults()["settle_s"])
     return float(SCHEMA.load(d / "sim.yaml")["settle_s"])
@@ -90,18 +90,18 @@ def build_graph(
     stats: Path,
     channel: str,
     graph_file: Path | None = None,
-) -> launcher.Graph:
+) -> graph_table.Graph:
     """The ``robot`` graph with the hw_bridge replaced by the HIL bridge, and this run's
     parameters on each node."""
-    gf = graph_file or launcher.default_graph_file()
-    graphs = launcher.load_graphs(gf)
+    gf = graph_file or graph_table.default_graph_file()
+    graphs = graph_table.load_graphs(gf)
     if GRAPH not in graphs:
-        raise launcher.GraphError(f"{gf}: no '{GRAPH}' graph")
+        raise graph_table.GraphError(f"{gf}: no '{GRAPH}' graph")
     graph = graphs[GRAPH]
     names = {n.name for n in graph.nodes}
     missing = [n for n in GRAPH_NODES if n not in names]
     if missing:
-        raise launcher.GraphError(f"{gf}: graph '{GRAPH}' lacks node(s) {missing}")
+        raise graph_table.GraphError(f"{gf}: graph '{GRAPH}' lacks node(s) {missing}")
     for spec in graph.nodes:
         p = spec.parameters
         if spec.name == "hw_bridge":
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
         f"CAN path on virtual channel {channel}; run directory {out_dir}")  # fmt: skip
     try:
         graph = build_graph(scenario, args.controller, mcap, stats, channel)
-    except launcher.GraphError as err:
+    except graph_table.GraphError as err:
         log(f"error: {err}")
         return sim_run.EXIT_BAD_INPUT
     # A plain step (not in the scenario file) reaches the HIL node by height only.
@@ -204,8 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     with rosenv.reserve_domain_id() as domain_id:
         rosenv.apply(domain_id=domain_id)
         try:
-            nodes = launcher.resolve_graph(graph, None, rosenv.ros_env(domain_id=domain_id))
-        except launcher.GraphError as err:
+            nodes = graph_table.resolve_graph(graph, None, rosenv.ros_env(domain_id=domain_id))
+        except graph_table.GraphError as err:
             log(f"error: {err}")
             return sim_run.EXIT_BAD_INPUT
         log(f"starting graph '{GRAPH}' (hw_bridge = {HIL_EXECUTABLE}) on ROS_DOMAIN_ID="

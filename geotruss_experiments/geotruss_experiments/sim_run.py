@@ -42,7 +42,7 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from geotruss_bringup import launcher  # noqa: E402
+from geotruss_bringup import graph_table, process_supervisor  # noqa: E402
 from geotruss_core import ros_environment as rosenv  # noqa: E402
 from geotruss_core.param_schema import ParamError  # noqa: E402
 from geotruss_core.truss.contact import PHASE_NAMES, ContactPhase  # noqa: E402
@@ -98,10 +98,10 @@ class LiveRun:
 # --- the graph ----------------------------------------------------------------------------------
 
 
-class _Supervisor(launcher.Supervisor):
+class _Supervisor(process_supervisor.Supervisor):
     """The launcher's supervisor with each node's output sent to ``logs/<node>.log``."""
 
-    def __init__(self, graph: launcher.Graph, nodes: list[launcher.ResolvedNode], logs: Path):
+    def __init__(self, graph: graph_table.Graph, nodes: list[graph_table.ResolvedNode], logs: Path):
         super().__init__(graph, nodes)
         self.logs = logs
         self._files: list[Any] = []
@@ -112,9 +112,14 @@ class _Supervisor(launcher.Supervisor):
             f = open(self.logs / f"{rn.spec.name}.log", "wb")  # noqa: SIM115 - closed in stop()
             self._files.append(f)
             try:
-                proc = subprocess.Popen(rn.argv, env=rn.env, start_new_session=True,
-                                        stdout=f, stderr=subprocess.STDOUT,
-                                        preexec_fn=launcher._set_parent_death_signal)  # fmt: skip
+                proc = subprocess.Popen(
+                    rn.argv,
+                    env=rn.env,
+                    start_new_session=True,
+                    stdout=f,
+                    stderr=subprocess.STDOUT,
+                    preexec_fn=process_supervisor.set_parent_death_signal,
+                )
             except OSError as exc:
                 log(f"node '{rn.spec.name}' could not start: {exc}")
                 self.died = (rn.spec.name, -1)
@@ -145,18 +150,18 @@ def build_graph(
     graph_file: Path | None = None,
     pipelined: bool = True,
     support_distance: float | None = None,
-) -> launcher.Graph:
+) -> graph_table.Graph:
     """The ``sim`` graph with this run's parameters on each node (``support_distance`` [m]: the
     planner's, None for its configured one)."""
-    gf = graph_file or launcher.default_graph_file()
-    graphs = launcher.load_graphs(gf)
+    gf = graph_file or graph_table.default_graph_file()
+    graphs = graph_table.load_graphs(gf)
     if "sim" not in graphs:
-        raise launcher.GraphError(f"{gf}: no 'sim' graph")
+        raise graph_table.GraphError(f"{gf}: no 'sim' graph")
     graph = graphs["sim"]
     names = {n.name for n in graph.nodes}
     missing = [n for n in GRAPH_NODES if n not in names]
     if missing:
-        raise launcher.GraphError(f"{gf}: graph 'sim' lacks node(s) {missing}")
+        raise graph_table.GraphError(f"{gf}: graph 'sim' lacks node(s) {missing}")
     in_file = scenario.name in load_scenarios(DEFAULT_SCENARIO_FILE)
     for spec in graph.nodes:
         p = spec.parameters
@@ -178,7 +183,7 @@ def build_graph(
                         "support_distance", float(support_distance)
                     )
                 except ParamError as err:
-                    raise launcher.GraphError(f"--support-distance: {err}") from err
+                    raise graph_table.GraphError(f"--support-distance: {err}") from err
         elif spec.name == "recorder":
             p.update({
                 "output": str(mcap),
@@ -675,14 +680,14 @@ def main(argv: list[str] | None = None) -> int:
             pipelined=args.pipelined,
             support_distance=args.support_distance,
         )
-    except launcher.GraphError as err:
+    except graph_table.GraphError as err:
         log(f"error: {err}")
         return EXIT_BAD_INPUT
     with rosenv.reserve_domain_id() as domain_id:
         rosenv.apply(domain_id=domain_id)
         try:
-            nodes = launcher.resolve_graph(graph, None, rosenv.ros_env(domain_id=domain_id))
-        except launcher.GraphError as err:
+            nodes = graph_table.resolve_graph(graph, None, rosenv.ros_env(domain_id=domain_id))
+        except graph_table.GraphError as err:
             log(f"error: {err}")
             return EXIT_BAD_INPUT
         log(f"starting graph 'sim' on ROS_DOMAIN_ID={domain_id} (discovery LOCALHOST); "

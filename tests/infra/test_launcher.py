@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 from infra_helpers import HERE, TEST_GRAPHS, VENV_BIN, alive, processes_in_groups, wait_for
 
-from geotruss_bringup import launcher
+from geotruss_bringup import launch_description, launcher
+from geotruss_core.param_schema import ParamError
 
 LAUNCH = str(VENV_BIN / "geotruss-launch")
 
@@ -398,7 +399,7 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
                 schema: {HERE}/nodes/schemas.py:TALKER
         """,
     )
-    ld = launcher.generate_launch_description("g", g)
+    ld = launch_description.generate_launch_description("g", g)
     opaque = ld.args[0][-1]
     actions = opaque.kwargs["function"](None)
     env = {a.args[0]: a.args[1] for a in actions if type(a).__name__ == "SetEnvironmentVariable"}
@@ -410,5 +411,5 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
     assert node.kwargs["parameters"] == [str(cfg), {"use_sim_time": True}]
     assert type(node.kwargs["on_exit"]).__name__ == "Shutdown"
     _write(cfg, "talker:\n  ros__parameters:\n    rate_hz: 1000.0\n")
-    with pytest.raises(launcher.ParamError, match="outside the valid range"):
+    with pytest.raises(ParamError, match="outside the valid range"):
         opaque.kwargs["function"](None)

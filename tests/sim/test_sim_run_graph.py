@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from geotruss_bringup import launcher
+from geotruss_bringup import graph_table
 from geotruss_experiments.sim_run import build_graph, main
 from geotruss_sim.scenarios import get_scenario
 
 
-def _planner_params(graph: launcher.Graph) -> dict[str, object]:
+def _planner_params(graph: graph_table.Graph) -> dict[str, object]:
     return next(n.parameters for n in graph.nodes if n.name == "planner")
 
 
