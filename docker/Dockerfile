@@ -34,18 +34,24 @@ RUN python3 -c 'import numpy; print(f"numpy=={numpy.__version__}")' > /tmp/const
 
 # The workspace: ros2_ws/src holds relative symlinks to the packages at the repository top level.
 WORKDIR /opt/geotruss
+# The robot runs the packages of the `robot` graph; geotruss_sim and geotruss_experiments (MuJoCo,
+# the experiment runners) stay out of the image.
 COPY geotruss_msgs geotruss_msgs
+COPY geotruss_core geotruss_core
+COPY geotruss_rclpy geotruss_rclpy
 COPY geotruss_planner geotruss_planner
 COPY geotruss_control geotruss_control
 COPY geotruss_hw geotruss_hw
-COPY geotruss_sim geotruss_sim
+COPY geotruss_recording geotruss_recording
+COPY geotruss_bringup geotruss_bringup
 COPY ros2_ws/src ros2_ws/src
 RUN source /opt/ros/jazzy/setup.bash \
     && cd ros2_ws \
-    && colcon build --event-handlers console_direct+ --cmake-args -DBUILD_TESTING=OFF \
+    && colcon build --event-handlers console_direct+ \
+        --packages-up-to geotruss_bringup --cmake-args -DBUILD_TESTING=OFF \
     && rm -rf build log
 
 COPY docker/entrypoint.sh /entrypoint.sh
 ENTRYPOINT ["/entrypoint.sh"]
 # Widen DDS discovery explicitly with: ... geotruss discovery_range:=SUBNET
-CMD ["ros2", "launch", "geotruss_planner", "robot.launch.py"]
+CMD ["ros2", "launch", "geotruss_bringup", "robot.launch.py"]
