@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The test command: set-up (idempotent), then `ruff check`, `ruff format --check`, mypy and the
-# whole pytest suite.   scripts/test.sh [PYTEST_ARGS...]      e.g. scripts/test.sh tests/infra -x
+# whole pytest suite.   scripts/test.sh [PYTEST_ARGS...]      e.g. scripts/test.sh tests/bringup -x
 # Fails if any of them fails, and also when pytest collected no test (its exit 5).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

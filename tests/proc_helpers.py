@@ -1,4 +1,4 @@
-"""Process helpers shared by the test folders that start ROS processes (infra, sim)."""
+"""Process helpers shared by the test folders that start ROS processes (bringup, sim)."""
 
 from __future__ import annotations
 

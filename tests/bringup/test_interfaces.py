@@ -8,7 +8,7 @@ import subprocess
 import sys
 import uuid
 
-from infra_helpers import NODES, REPO
+from bringup_helpers import NODES, REPO
 
 
 def _run_with_empty_environment(code: str) -> subprocess.CompletedProcess[str]:

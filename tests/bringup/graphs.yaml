@@ -1,4 +1,4 @@
-# Test graphs for tests/infra/test_launcher.py: small real rclpy processes stand in for the nodes.
+# Test graphs for tests/bringup/test_launcher.py: small real rclpy processes stand in for the nodes.
 params_dir: config
 graphs:
   pair:

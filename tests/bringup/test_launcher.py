@@ -12,7 +12,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from infra_helpers import HERE, TEST_GRAPHS, VENV_BIN, alive, processes_in_groups, wait_for
+from bringup_helpers import HERE, TEST_GRAPHS, VENV_BIN, alive, processes_in_groups, wait_for
 
 from geotruss_bringup import launch_description, launcher
 from geotruss_core.param_schema import ParamError
