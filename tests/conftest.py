@@ -4,19 +4,13 @@ spawner)."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from proc_helpers import Proc, spawner  # tests/ is on pytest's pythonpath (pyproject.toml)
 
-_TESTS = str(Path(__file__).resolve().parent)
-if _TESTS not in sys.path:
-    sys.path.insert(0, _TESTS)
-
-from proc_helpers import Proc, spawner  # noqa: E402
-
-from geotruss_core import ros_environment as rosenv  # noqa: E402
+from geotruss_core import ros_environment as rosenv
 
 
 @pytest.fixture
