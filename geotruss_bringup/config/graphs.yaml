@@ -48,7 +48,7 @@ graphs:
         package: geotruss_hw
         executable: geotruss-hw-bridge-node
         params: [hw_bridge.yaml]
-        schema: geotruss_hw.bridge:SCHEMA
+        schema: geotruss_hw.bridge_params:SCHEMA
       - name: planner
         package: geotruss_planner
         executable: geotruss-planner-node

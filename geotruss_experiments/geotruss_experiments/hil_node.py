@@ -72,7 +72,9 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from geotruss_core.param_schema import ParamError  # noqa: E402
 from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample  # noqa: E402
-from geotruss_hw.bridge import ConfigError, FaultEvent, StateSample  # noqa: E402
+from geotruss_hw.bridge_values import StateSample  # noqa: E402
+from geotruss_hw.errors import ConfigError  # noqa: E402
+from geotruss_hw.fault_events import FaultEvent  # noqa: E402
 from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode  # noqa: E402
 from geotruss_hw.emulator import FloatArray, PhysicsSample  # noqa: E402
 from geotruss_hw.protocol import (  # noqa: E402

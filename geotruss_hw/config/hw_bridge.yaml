@@ -1,5 +1,5 @@
 # Parameters of the CAN hardware bridge (geotruss-hw-bridge-node, node name "hw_bridge").
-# Checked by geotruss_hw.bridge.SCHEMA (types and ranges; wrong values are refused with a reason).
+# Checked by geotruss_hw.bridge_params.SCHEMA (types and ranges; wrong values are refused with a reason).
 # A "period" is one cycle of rate_hz (20 ms at 50 Hz).
 hw_bridge:
   ros__parameters:

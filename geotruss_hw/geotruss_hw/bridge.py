@@ -1,4 +1,4 @@
-"""Hardware bridge core (no ROS): actuator commands to CAN frames, CAN feedback to truss state.
+"""Hardware bridge core (no ROS): module set-points to CAN frames, CAN feedback to truss state.
 
 :class:`HardwareBridge` is driven by its owner (the lifecycle node, or a test) through
 :meth:`~HardwareBridge.set_command` and one :meth:`~HardwareBridge.cycle` per 50 Hz period, with
@@ -30,27 +30,29 @@ Bus errors (python-can exceptions, error frames flagged bus-off) are wrapped int
 from __future__ import annotations
 
 import errno
-import inspect
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
-from enum import IntEnum, StrEnum
-from typing import Any, Protocol
+from dataclasses import dataclass, field
+from typing import Any
 
 import can
 import numpy as np
-from can.interfaces import VALID_INTERFACES
 from numpy.typing import NDArray
 
-from geotruss_core.param_schema import Param, ParamError, Schema
-from geotruss_core.truss.geometry import (
-    DEFAULT_PARAMS,
-    N_MEMBERS,
-    N_WHEELS,
-    TrussParams,
-    nominal_nodes,
+from geotruss_core.truss.geometry import N_MEMBERS, N_WHEELS, nominal_nodes
+from geotruss_hw.bridge_params import BridgeConfig
+from geotruss_hw.bridge_values import (
+    BridgeStatus,
+    CycleResult,
+    FloatArray,
+    ModuleReport,
+    ModuleSetpoints,
+    StateSample,
 )
+from geotruss_hw.errors import BusError, ProtocolError
+from geotruss_hw.fault_events import FaultCode, FaultEvent, Severity
+from geotruss_hw.forward_kinematics import FKFunction, load_forward_kinematics
 from geotruss_hw.protocol import (
     FEEDBACK_BASE,
     HEARTBEAT_BASE,
@@ -63,14 +65,12 @@ from geotruss_hw.protocol import (
     EStop,
     EStopCommand,
     Frame,
-    HardwareError,
     Heartbeat,
     MemberFeedback,
     MemberMode,
     MemberSetpoint,
     ModuleFault,
     ModuleState,
-    ProtocolError,
     WheelFeedback,
     WheelMode,
     WheelSetpoint,
@@ -80,402 +80,9 @@ from geotruss_hw.protocol import (
     wheel_index,
 )
 
-FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-__all__ = [
-    "ActuatorCommand",
-    "BridgeConfig",
-    "BridgeStatus",
-    "BusError",
-    "ConfigError",
-    "CycleResult",
-    "FaultCode",
-    "FaultEvent",
-    "HardwareBridge",
-    "HardwareError",
-    "ProtocolError",
-    "Severity",
-    "StateSample",
-    "SCHEMA",
-    "load_forward_kinematics",
-]
-
-
-class BusError(HardwareError):
-    """The CAN bus failed (open, send, receive, bus-off)."""
-
-
-class ConfigError(HardwareError):
-    """A bridge parameter has the wrong type or is out of range."""
-
-
-# --------------------------------------------------------------------------------------------
-# Configuration
-# --------------------------------------------------------------------------------------------
-
-VALID_BITRATES = (10_000, 20_000, 50_000, 100_000, 125_000, 250_000, 500_000, 800_000, 1_000_000)
-_P = DEFAULT_PARAMS
-
-#: Parameters of the ``hw_bridge`` node (``config/hw_bridge.yaml``).  The launcher, the node's
-#: declaration and its on-set-parameters callback, and :class:`BridgeConfig` all check with it.
-SCHEMA = Schema(
-    "hw_bridge",
-    {
-        "interface": Param(
-            str,
-            "socketcan",
-            choices=tuple(sorted(VALID_INTERFACES)),
-            description="python-can interface: socketcan on the robot, virtual in tests",
-        ),
-        "channel": Param(str, "can0", description="python-can channel (SocketCAN interface name)"),
-        "bitrate": Param(
-            int,
-            1_000_000,
-            choices=VALID_BITRATES,
-            unit="bit/s",
-            description="bus bit rate (socketcan: set on the link with `ip link`, not here)",
-        ),
-        "rate_hz": Param(float, 50.0, min=1.0, max=500.0, unit="Hz", description="cycle rate"),
-        "heartbeat_hz": Param(
-            float, 10.0, min=0.5, max=100.0, unit="Hz", description="bridge heartbeat rate"
-        ),
-        "member_rate_max": Param(
-            float,
-            _P.member_rate_max,
-            min=0.0,
-            max=_P.member_rate_unloaded,
-            min_open=True,
-            unit="m/s",
-            description="member rate commands are clamped to +-this",
-        ),
-        "wheel_speed_max": Param(
-            float,
-            _P.wheel_speed_max,
-            min=0.0,
-            max=_P.wheel_speed_max,
-            min_open=True,
-            unit="rad/s",
-            description="wheel speed commands are clamped to +-this",
-        ),
-        "length_margin": Param(
-            float,
-            0.001,  # below the planner's 2 mm stroke margin, so planned motion is never clamped
-            min=0.0,
-            max=0.25 * _P.stroke,
-            unit="m",
-            description="no outward member motion closer than this to a stroke end",
-        ),
-        "heartbeat_timeout_periods": Param(
-            int, 15, min=2, max=500, description="periods without a heartbeat: module silent"
-        ),
-        "feedback_timeout_periods": Param(
-            int, 10, min=2, max=500, description="periods without valid feedback: feedback lost"
-        ),
-        "command_timeout_periods": Param(
-            int, 3, min=1, max=500, description="periods without a command: modules told to hold"
-        ),
-        "stuck_periods": Param(
-            int, 25, min=5, max=5000, description="window of the stuck-member test [periods]"
-        ),
-        "stuck_min_rate": Param(
-            float,
-            0.001,
-            min=0.0,
-            max=_P.member_rate_max,
-            min_open=True,
-            unit="m/s",
-            description="stuck test: commanded |rate| at least this over the whole window",
-        ),
-        "stuck_fraction": Param(
-            float,
-            0.25,
-            min=0.0,
-            max=1.0,
-            description="stuck: encoder moved less than this share of the commanded travel",
-        ),
-        "overcurrent_force": Param(
-            float,
-            1.2 * _P.member_force_max,
-            min=0.0,
-            max=10.0 * _P.member_force_max,
-            min_open=True,
-            unit="N",
-            description="member force estimate above this: over-current fault",
-        ),
-        "overcurrent_torque": Param(
-            float,
-            1.2 * _P.wheel_torque_max,
-            min=0.0,
-            max=10.0 * _P.wheel_torque_max,
-            min_open=True,
-            unit="N m",
-            description="wheel torque estimate above this: over-current fault",
-        ),
-        "garbled_limit": Param(
-            int, 5, min=0, max=10_000, description="more garbled frames in 1 s: latched fault"
-        ),
-        "enable_grace_periods": Param(
-            int, 10, min=1, max=500, description="module state checks wait this long after enable"
-        ),
-        "reopen_backoff_min": Param(
-            float, 0.1, min=0.001, max=60.0, unit="s", description="first bus reopen delay"
-        ),
-        "reopen_backoff_max": Param(
-            float, 2.0, min=0.001, max=600.0, unit="s", description="longest bus reopen delay"
-        ),
-        # Node-only parameters (not in BridgeConfig).
-        "autostart": Param(
-            bool, True, description="configure and activate at start (no lifecycle manager)"
-        ),
-        "emulate": Param(
-            bool,
-            False,
-            description="host the 25 emulated modules in-process on the same bus (tests, HIL)",
-        ),
-        "physics": Param(
-            str,
-            "",
-            description=(
-                "with emulate: 'module:factory' of a zero-argument callable returning the "
-                "emulator's PhysicsBackend (hardware-in-the-loop); empty: ideal lead screws"
-            ),
-        ),
-        "frame_id": Param(str, "world", description="frame_id of /truss_state"),
-        "diagnostics_rate_hz": Param(
-            float, 2.0, min=0.1, max=50.0, unit="Hz", description="periodic /diagnostics rate"
-        ),
-    },
-)
-
-NODE_ONLY_PARAMS = ("autostart", "emulate", "physics", "frame_id", "diagnostics_rate_hz")
-
-
-@dataclass(frozen=True)
-class BridgeConfig:
-    """Bridge parameters (the node's ROS parameters of the same names, checked by SCHEMA)."""
-
-    interface: str = "socketcan"  # python-can interface: socketcan on the robot, virtual in tests
-    channel: str = "can0"
-    bitrate: int = 1_000_000  # bit/s (socketcan ignores it: set with `ip link`)
-    rate_hz: float = 50.0  # set-point / supervision rate
-    heartbeat_hz: float = 10.0  # bridge heartbeat rate
-    member_rate_max: float = DEFAULT_PARAMS.member_rate_max  # m/s, command clamp
-    wheel_speed_max: float = DEFAULT_PARAMS.wheel_speed_max  # rad/s, command clamp
-    length_margin: float = 0.001  # m, no outward motion closer than this to a stroke end
-    heartbeat_timeout_periods: int = 15  # > this many periods without a heartbeat: silent
-    feedback_timeout_periods: int = 10  # > this many periods without valid feedback: lost
-    command_timeout_periods: int = 3  # > this many periods without a command: HOLD
-    stuck_periods: int = 25  # window of the stuck-member test
-    stuck_min_rate: float = 0.001  # m/s, commanded |rate| the stuck test needs
-    stuck_fraction: float = 0.25  # stuck: moved less than this share of the commanded travel
-    overcurrent_force: float = 1.2 * DEFAULT_PARAMS.member_force_max  # N
-    overcurrent_torque: float = 1.2 * DEFAULT_PARAMS.wheel_torque_max  # N m
-    garbled_limit: int = 5  # more garbled frames than this within 1 s: latched fault
-    enable_grace_periods: int = 10  # after enable/reset, module state checks wait this long
-    reopen_backoff_min: float = 0.1  # s
-    reopen_backoff_max: float = 2.0  # s
-    params: TrussParams = DEFAULT_PARAMS
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.name == "params":
-                continue
-            value = getattr(self, f.name)
-            if SCHEMA.params[f.name].base == "float" and type(value) is int:
-                object.__setattr__(self, f.name, float(value))  # 1 -> 1.0 for Python callers
-            try:
-                SCHEMA.check_value(f.name, getattr(self, f.name), f"BridgeConfig.{f.name}")
-            except ParamError as err:
-                raise ConfigError(str(err)) from err
-        if self.reopen_backoff_max < self.reopen_backoff_min:
-            raise ConfigError(
-                f"reopen_backoff_max ({self.reopen_backoff_max} s) must be >= "
-                f"reopen_backoff_min ({self.reopen_backoff_min} s)"
-            )
-
-    @property
-    def period(self) -> float:
-        return 1.0 / self.rate_hz
-
-    def with_(self, **changes: Any) -> BridgeConfig:
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
-        values.update(changes)
-        return BridgeConfig(**values)
-
-    @classmethod
-    def from_params(
-        cls, values: dict[str, Any], params: TrussParams = DEFAULT_PARAMS
-    ) -> BridgeConfig:
-        """From checked parameter values (node-only parameters are ignored)."""
-        names = {f.name for f in fields(cls)} - {"params"}
-        return cls(**{k: v for k, v in values.items() if k in names}, params=params)
-
-
-# --------------------------------------------------------------------------------------------
-# Values
-# --------------------------------------------------------------------------------------------
-
-
-class Severity(IntEnum):
-    """Same numbers as diagnostic_msgs/DiagnosticStatus levels."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
-
-
-class FaultCode(StrEnum):
-    ESTOP = "estop"
-    MODULE_SILENT = "module_silent"
-    FEEDBACK_LOST = "feedback_lost"
-    STUCK = "stuck_member"
-    OVER_CURRENT = "over_current"
-    MODULE_FAULT = "module_fault"
-    MODULE_DISABLED = "module_disabled"
-    GARBLED_FRAME = "garbled_frame"
-    GARBLED_BURST = "garbled_burst"
-    BUS_ERROR = "bus_error"
-    BUS_OFF = "bus_off"
-    BUS_RECOVERED = "bus_recovered"
-    TX_OVERFLOW = "tx_overflow"
-    COMMAND_CLAMPED = "command_clamped"
-    COMMAND_INVALID = "command_invalid"
-    COMMAND_TIMEOUT = "command_timeout"
-    FK_FAILED = "fk_failed"
-    RESET = "reset"
-
-
-@dataclass(frozen=True)
-class FaultEvent:
-    stamp: float  # bridge time [s]
-    code: FaultCode
-    severity: Severity
-    message: str
-    node_id: int | None = None
-    latched: bool = False  # motion stays stopped until reset()
-
-    def describe(self) -> str:
-        where = f" [{module_name(self.node_id)}]" if self.node_id is not None else ""
-        return f"{self.code}{where}: {self.message}"
-
-
-@dataclass(frozen=True, eq=False)
-class ActuatorCommand:
-    member_rates: FloatArray  # (21,) m/s
-    wheel_speeds: FloatArray  # (4,) rad/s
-    stop: bool = False
-    length_targets: FloatArray | None = None  # (21,) pin-to-pin m: POSITION mode instead
-
-
-@dataclass(frozen=True, eq=False)
-class StateSample:
-    stamp: float  # bridge time of the cycle [s]
-    lengths: FloatArray  # (21,) pin-to-pin [m]
-    rates: FloatArray  # (21,) [m/s]
-    forces: FloatArray  # (21,) [N], + tension
-    wheel_speeds: FloatArray  # (4,) [rad/s]
-    wheel_torques: FloatArray  # (4,) [N m]
-    nodes: FloatArray  # (9, 3) [m]
-    fk_success: bool
-    fk_residual: float
-    fk_message: str
-    motion_allowed: bool
-
-
-@dataclass(frozen=True)
-class ModuleReport:
-    node_id: int
-    name: str
-    state: ModuleState | None  # None: never heard from
-    faults: ModuleFault
-    heartbeat_age: float  # s since the last heartbeat (inf: never)
-    feedback_age: float  # s since the last valid feedback (inf: never)
-    garbled: int
-    sequence_errors: int
-    position: float  # member extension [m] / wheel angle [rad] (nan: none yet)
-    velocity: float
-
-
-@dataclass(frozen=True)
-class BridgeStatus:
-    stamp: float
-    bus_open: bool
-    motion_allowed: bool
-    estop: bool
-    command_fresh: bool
-    latched: tuple[FaultEvent, ...]
-    warnings: tuple[FaultEvent, ...]
-    modules: tuple[ModuleReport, ...]
-    counters: dict[str, int]
-
-
-@dataclass(frozen=True, eq=False)
-class CycleResult:
-    sample: StateSample | None
-    events: tuple[FaultEvent, ...]
-    frames_sent: int
-    holding: bool  # every module was told to hold this cycle
-
-
-class FKLike(Protocol):
-    """What the bridge reads from a forward-kinematics result (FKResult, GuessFK)."""
-
-    @property
-    def nodes(self) -> Any: ...
-
-    @property
-    def residual(self) -> float: ...
-
-    @property
-    def success(self) -> bool: ...
-
-    @property
-    def message(self) -> str: ...
-
-
-FKFunction = Callable[[FloatArray, FloatArray], FKLike]
-
-
-@dataclass(frozen=True)
-class GuessFK:
-    """Stand-in FK result: the guess itself (used when the truss FK is not available)."""
-
-    nodes: FloatArray
-    residual: float = math.nan
-    iterations: int = 0
-    success: bool = False
-    message: str = "forward kinematics unavailable: guess returned"
-
-
-def guess_only_fk(lengths: FloatArray, guess_nodes: FloatArray) -> GuessFK:
-    return GuessFK(np.array(guess_nodes, dtype=float))
-
-
-def load_forward_kinematics() -> FKFunction:
-    """``geotruss_core.truss.kinematics.forward_kinematics``, or :func:`guess_only_fk`.
-
-    Measured lengths may lie a little outside the nominal stroke (encoder at an end-stop, soft
-    limits in simulation), so the stroke check is switched off where the FK offers it.
-    """
-    try:
-        from geotruss_core.truss.kinematics import forward_kinematics
-    except ImportError:
-        return guess_only_fk
-    if "check_stroke" not in inspect.signature(forward_kinematics).parameters:
-        fk: FKFunction = forward_kinematics
-        return fk
-
-    def measured_fk(lengths: FloatArray, guess_nodes: FloatArray) -> FKLike:
-        result: FKLike = forward_kinematics(lengths, guess_nodes, check_stroke=False)
-        return result
-
-    return measured_fk
-
-
-# --------------------------------------------------------------------------------------------
-# Bridge
-# --------------------------------------------------------------------------------------------
+__all__ = ["BusFactory", "HardwareBridge"]
 
 
 @dataclass
@@ -533,7 +140,7 @@ class HardwareBridge:
         self._estop = False
         self._enabled = False
         self._grace_until = -math.inf
-        self._command: ActuatorCommand | None = None
+        self._command: ModuleSetpoints | None = None
         self._command_time = -math.inf
         self._clamped_channels: frozenset[int] = frozenset()
         self._nodes = nominal_nodes(p)
@@ -741,7 +348,7 @@ class HardwareBridge:
     def motion_allowed(self) -> bool:
         return self.bus is not None and self._enabled and not self._estop and not self._latched
 
-    def set_command(self, cmd: ActuatorCommand, now: float) -> ActuatorCommand:
+    def set_command(self, cmd: ModuleSetpoints, now: float) -> ModuleSetpoints:
         """Validate and clamp a command; returns the command as it will be applied."""
         self._now = now
         self.counters["commands"] += 1
@@ -767,7 +374,7 @@ class HardwareBridge:
                 Severity.WARN,
                 "command rejected (" + "; ".join(problems) + "): modules held",
             )
-            held = ActuatorCommand(np.zeros(N_MEMBERS), np.zeros(N_WHEELS), stop=True)
+            held = ModuleSetpoints(np.zeros(N_MEMBERS), np.zeros(N_WHEELS), stop=True)
             self._command, self._command_time = held, now
             return held
         clamped_rates = np.clip(rates, -c.member_rate_max, c.member_rate_max)
@@ -778,7 +385,7 @@ class HardwareBridge:
             clamped_targets = np.clip(targets, lo, hi)
             mask[:N_MEMBERS] |= clamped_targets != targets
             targets = clamped_targets
-        applied = ActuatorCommand(clamped_rates, clamped_speeds, bool(cmd.stop), targets)
+        applied = ModuleSetpoints(clamped_rates, clamped_speeds, bool(cmd.stop), targets)
         self._note_clamp(mask, rates, speeds)
         self._command, self._command_time = applied, now
         return applied
@@ -1062,7 +669,7 @@ class HardwareBridge:
         self.last_sent_speeds = np.zeros(N_WHEELS)
         return sent
 
-    def _send_command(self, cmd: ActuatorCommand) -> int:
+    def _send_command(self, cmd: ModuleSetpoints) -> int:
         c, p = self.config, self.config.params
         rates = np.array(cmd.member_rates, dtype=float)
         # No outward motion within length_margin of a stroke end (measured length).

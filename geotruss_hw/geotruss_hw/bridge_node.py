@@ -15,10 +15,10 @@ Interfaces::
     srv  /emergency_stop     std_srvs/Trigger  latch e-stop, broadcast the e-stop frame
     srv  ~/reset             std_srvs/Trigger  clear latched faults / release the e-stop
 
-Parameters: :data:`geotruss_hw.bridge.SCHEMA` (checked at start and on every change; a value of
-the wrong type or out of range is refused with the reason).  Limits and watchdog parameters take
-effect at once; ``interface``, ``channel``, ``bitrate``, ``rate_hz``, ``emulate`` and
-``diagnostics_rate_hz`` at the next configure.
+Parameters: :data:`geotruss_hw.bridge_params.SCHEMA` (checked at start and on every change; a
+value of the wrong type or out of range is refused with the reason).  Limits and watchdog
+parameters take effect at once; ``interface``, ``channel``, ``bitrate``, ``rate_hz``,
+``emulate`` and ``diagnostics_rate_hz`` at the next configure.
 
 Run: ``geotruss-hw-bridge-node --ros-args --params-file geotruss_hw/config/hw_bridge.yaml``.
 """
@@ -26,50 +26,34 @@ Run: ``geotruss-hw-bridge-node --ros-args --params-file geotruss_hw/config/hw_br
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 import time
 from collections.abc import Sequence
 from typing import Any
 
-# The PyPI ROS wheels need the RMW named before rclpy is imported; discovery stays on localhost
-# unless the caller widened it explicitly (the launcher does that with --discovery-range).
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import can
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.qos import QoSProfile
+from std_srvs.srv import Trigger
 
-import can  # noqa: E402
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
-from geometry_msgs.msg import Point  # noqa: E402
-from rcl_interfaces.msg import SetParametersResult  # noqa: E402
-from rclpy.executors import ExternalShutdownException  # noqa: E402
-from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn  # noqa: E402
-from rclpy.qos import QoSProfile  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_hw.bridge import (  # noqa: E402
-    NODE_ONLY_PARAMS,
-    SCHEMA,
-    ActuatorCommand,
-    BridgeConfig,
-    BridgeStatus,
-    BusError,
-    BusFactory,
-    ConfigError,
-    FaultEvent,
-    HardwareBridge,
-    HardwareError,
-    Severity,
-    StateSample,
-)
-from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend  # noqa: E402
-from geotruss_hw.protocol import module_name  # noqa: E402
-from geotruss_msgs.msg import ActuatorCommand as ActuatorCommandMsg  # noqa: E402
-from geotruss_msgs.msg import TrussState  # noqa: E402
-from geotruss_rclpy.node_parameters import declare_parameters  # noqa: E402
-from geotruss_rclpy.spin_wait import shutting_down  # noqa: E402
+from geotruss_core.param_schema import ParamError
+from geotruss_hw.bridge import BusFactory, HardwareBridge
+from geotruss_hw.bridge_params import NODE_ONLY_PARAMS, SCHEMA, BridgeConfig
+from geotruss_hw.bridge_values import BridgeStatus, ModuleSetpoints, StateSample
+from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend
+from geotruss_hw.errors import BusError, ConfigError, HardwareError
+from geotruss_hw.fault_events import FaultEvent, Severity
+from geotruss_hw.protocol import module_name
+from geotruss_msgs.msg import ActuatorCommand as ActuatorCommandMsg
+from geotruss_msgs.msg import TrussState
+from geotruss_rclpy.node_parameters import declare_parameters
+from geotruss_rclpy.spin_wait import shutting_down
 
 NODE_NAME = SCHEMA.node_name  # "hw_bridge"
 
@@ -316,7 +300,7 @@ class HwBridgeNode(LifecycleNode):
     def _on_command(self, msg: ActuatorCommandMsg) -> None:
         if self.bridge is None:
             return
-        cmd = ActuatorCommand(
+        cmd = ModuleSetpoints(
             np.asarray(msg.member_rates, dtype=float),
             np.asarray(msg.wheel_speeds, dtype=float),
             bool(msg.stop),

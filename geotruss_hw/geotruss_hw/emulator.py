@@ -42,6 +42,7 @@ from geotruss_core.truss.geometry import (
     TrussParams,
     nominal_nodes,
 )
+from geotruss_hw.errors import HardwareError, ProtocolError
 from geotruss_hw.protocol import (
     MEMBER_NODE_IDS,
     MODULE_NODE_IDS,
@@ -52,7 +53,6 @@ from geotruss_hw.protocol import (
     Enable,
     EStop,
     EStopCommand,
-    HardwareError,
     Heartbeat,
     MemberFeedback,
     MemberMode,
@@ -60,7 +60,6 @@ from geotruss_hw.protocol import (
     ModuleFault,
     ModuleState,
     ModuleStatusBits,
-    ProtocolError,
     WheelFeedback,
     WheelMode,
     WheelSetpoint,

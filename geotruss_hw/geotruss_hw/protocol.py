@@ -40,17 +40,8 @@ import cantools
 import cantools.database
 from cantools.database.can import Database
 
-from geotruss_core.errors import GeoTrussError
 from geotruss_core.truss.geometry import MEMBERS, N_MEMBERS, N_WHEELS, NODE_NAMES, WHEEL_NAMES
-
-
-class HardwareError(GeoTrussError):
-    """Root of every error raised by geotruss_hw (protocol, bus, configuration)."""
-
-
-class ProtocolError(HardwareError):
-    """A frame that does not match the DBC: unknown id, wrong length, invalid field value."""
-
+from geotruss_hw.errors import ProtocolError
 
 # --------------------------------------------------------------------------------------------
 # Numbering

@@ -91,7 +91,7 @@ def test_markdown_table() -> None:
         "geotruss_control.config",
         "geotruss_sim.sim_params",
         "geotruss_recording.config",
-        "geotruss_hw.bridge",
+        "geotruss_hw.bridge_params",
     ],
 )
 def test_readme_parameter_tables_are_the_schemas(module: str) -> None:

@@ -15,15 +15,11 @@ import can
 import numpy as np
 from numpy.typing import NDArray
 
-from geotruss_hw.bridge import (
-    ActuatorCommand,
-    BridgeConfig,
-    CycleResult,
-    FaultCode,
-    FaultEvent,
-    HardwareBridge,
-)
+from geotruss_hw.bridge import HardwareBridge
+from geotruss_hw.bridge_params import BridgeConfig
+from geotruss_hw.bridge_values import CycleResult, ModuleSetpoints
 from geotruss_hw.emulator import BusFaultSwitch, EmulatorConfig, ModuleEmulator, PhysicsBackend
+from geotruss_hw.fault_events import FaultCode, FaultEvent
 from geotruss_hw.protocol import (
     MEMBER_NODE_IDS,
     MODULE_NODE_IDS,
@@ -33,11 +29,11 @@ from geotruss_hw.protocol import (
     WheelSetpoint,
 )
 
-CommandSource = ActuatorCommand | Callable[[float], ActuatorCommand | None] | None
+CommandSource = ModuleSetpoints | Callable[[float], ModuleSetpoints | None] | None
 
 
-def rate_command(rate: float = 0.003, wheel: float = 1.0, stop: bool = False) -> ActuatorCommand:
-    return ActuatorCommand(np.full(21, rate), np.full(4, wheel), stop)
+def rate_command(rate: float = 0.003, wheel: float = 1.0, stop: bool = False) -> ModuleSetpoints:
+    return ModuleSetpoints(np.full(21, rate), np.full(4, wheel), stop)
 
 
 @dataclass

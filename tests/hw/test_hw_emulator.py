@@ -19,6 +19,7 @@ from geotruss_hw.emulator import (
     PhysicsSample,
     nominal_lengths,
 )
+from geotruss_hw.errors import ProtocolError
 from geotruss_hw.protocol import (
     MEMBER_NODE_IDS,
     MODULE_NODE_IDS,
@@ -33,7 +34,6 @@ from geotruss_hw.protocol import (
     MemberMode,
     MemberSetpoint,
     ModuleState,
-    ProtocolError,
     WheelFeedback,
     WheelMode,
     WheelSetpoint,

@@ -10,8 +10,9 @@ import numpy as np
 from hw_rig import Rig, rate_command
 
 from geotruss_core.truss.geometry import DEFAULT_PARAMS
-from geotruss_hw.bridge import ActuatorCommand, FaultCode, Severity
+from geotruss_hw.bridge_values import ModuleSetpoints
 from geotruss_hw.emulator import EmulatedFault
+from geotruss_hw.fault_events import FaultCode, Severity
 from geotruss_hw.protocol import (
     FEEDBACK_BASE,
     MEMBER_NODE_IDS,
@@ -35,7 +36,7 @@ def _start_moving(rig: Rig, cycles: int = 20) -> None:
     assert all(rig.emulator.moving(n) for n in MEMBER_NODE_IDS)
 
 
-def _still_alive(rig: Rig, cmd: ActuatorCommand | None = MOVE) -> None:
+def _still_alive(rig: Rig, cmd: ModuleSetpoints | None = MOVE) -> None:
     before = rig.bridge.counters["cycles"]
     rig.run(10, cmd)
     assert rig.bridge.counters["cycles"] == before + 10
@@ -213,7 +214,7 @@ def test_out_of_range_command(rig: Rig) -> None:
     rates[0] = 0.05  # 7.7x the limit
     rates[1] = -0.02
     wheels = np.array([10.0, 1.0, -9.0, 1.0])
-    cmd = ActuatorCommand(rates, wheels)
+    cmd = ModuleSetpoints(rates, wheels)
     rig.run(30, cmd)
     assert rig.has_event(FaultCode.COMMAND_CLAMPED, latched=False)
     ev = next(e for e in rig.events if e.code == FaultCode.COMMAND_CLAMPED)
@@ -226,12 +227,12 @@ def test_out_of_range_command(rig: Rig) -> None:
     assert isinstance(wsp, WheelSetpoint) and wsp.speed == DEFAULT_PARAMS.wheel_speed_max
     assert rig.bridge.counters["commands_clamped"] == 30
     # Non-finite command: rejected, modules held, reported.
-    bad = ActuatorCommand(np.full(21, np.nan), np.zeros(4))
+    bad = ModuleSetpoints(np.full(21, np.nan), np.zeros(4))
     rig.run(2, bad)
     assert rig.has_event(FaultCode.COMMAND_INVALID)
     assert rig.results[-1].holding
     # Wrong shape: also rejected.
-    rig.run(1, ActuatorCommand(np.zeros(20), np.zeros(4)))
+    rig.run(1, ModuleSetpoints(np.zeros(20), np.zeros(4)))
     assert rig.bridge.counters["commands_invalid"] == 3
     rig.assert_told_to_stop()
     # Valid commands again: moves again, then commands stop -> hold after 3 periods.
@@ -302,13 +303,9 @@ def test_emergency_stop(rig: Rig) -> None:
 def test_open_failure_is_wrapped() -> None:
     import pytest
 
-    from geotruss_hw.bridge import (
-        BridgeConfig,
-        BusError,
-        ConfigError,
-        HardwareBridge,
-        HardwareError,
-    )
+    from geotruss_hw.bridge import HardwareBridge
+    from geotruss_hw.bridge_params import BridgeConfig
+    from geotruss_hw.errors import BusError, ConfigError, HardwareError
 
     with pytest.raises(ConfigError, match="interface"):
         BridgeConfig(interface="no_such_interface")

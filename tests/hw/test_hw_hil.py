@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from hw_rig import Rig, rate_command
 
-from geotruss_hw.bridge import FaultCode, Severity
 from geotruss_hw.emulator import physics_from_sim
+from geotruss_hw.fault_events import FaultCode, Severity
 
 pytest.importorskip("mujoco")
 sim_mod = pytest.importorskip("geotruss_sim.sim")

@@ -14,8 +14,9 @@ import pytest
 from hw_rig import Rig, rate_command
 
 from geotruss_hw import protocol
-from geotruss_hw.bridge import ActuatorCommand
+from geotruss_hw.bridge_values import ModuleSetpoints
 from geotruss_hw.emulator import EmulatedFault
+from geotruss_hw.errors import ProtocolError
 from geotruss_hw.protocol import (
     MEMBER_NODE_IDS,
     MODULE_NODE_IDS,
@@ -31,7 +32,6 @@ from geotruss_hw.protocol import (
     ModuleFault,
     ModuleState,
     ModuleStatusBits,
-    ProtocolError,
     WheelFeedback,
     WheelMode,
     WheelSetpoint,
@@ -202,7 +202,7 @@ def test_recorded_frames_decode_identically(make_rig: Callable[..., Rig]) -> Non
     rig = make_rig()
     ramp = np.linspace(-0.006, 0.006, 21)
     rig.run(60, lambda t: rate_command(0.0, 2.0 * math.sin(t)) if t < 0.5 else None)
-    rig.run(60, ActuatorCommand(ramp, np.array([1.0, -1.0, 2.0, -2.0])))
+    rig.run(60, ModuleSetpoints(ramp, np.array([1.0, -1.0, 2.0, -2.0])))
     rig.emulator.inject(12, EmulatedFault.OVER_CURRENT)
     rig.run(5)
     rig.bridge.emergency_stop(rig.t)
