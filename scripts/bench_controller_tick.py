@@ -12,7 +12,7 @@ wrappers around
 
 - ``filter``: ``MeasurementFilter.update``;
 - ``sequencer``: ``Sequencer.update`` (progress, reference, contacts);
-- ``build_problem``: ``qp.build_problem`` (input map, support rows, task error, input box);
+- ``build_problem``: ``qp_problem.build_problem`` (input map, support rows, task error, input box);
 - ``solve``: ``QPController.solve`` (formulation, proxsuite update and warm-started solve);
 - ``metrics+rest``: the remainder of the tick (the measured task outputs shared by the sequencer
   and the QP, E_perp/E, saturation flags, run metrics, status).

@@ -2,8 +2,11 @@
 
 ROS-free core (tested with pytest alone):
 
+- :mod:`.qp_problem` -- the physical QP of one cycle (input box, load guard, task reference);
+- :mod:`.support_constraints` -- the support inequalities, one labelled row each;
 - :mod:`.qp` -- eq. (qp) as inspectable data (:class:`~.qp.QPData`) and its three formulations
   PG-QP / PS-QP / RF-QP, each with one warm-started proxsuite dense QP object;
+- :mod:`.measurement_filter` -- the command-predicted length filter all three share;
 - :mod:`.sequencer` -- plan validation, contact-phase state machine, progress s, l_ref(s, H);
 - :mod:`.metrics` -- E_perp/E, saturation, per-run accumulators;
 - :mod:`.controller_core` -- :class:`~.controller_core.ControllerCore`: watchdog, plan handling,

@@ -18,13 +18,13 @@ Weights of eq. (qp), in the normalised form used here (all cost terms in (m/s)^2
 
 Shared by the three formulations (same state, same limits; see :mod:`geotruss_control.qp`):
 
-- ``state_filter_time_constant``: the member lengths and forces the controller uses are filtered
-  (:class:`geotruss_control.qp.MeasurementFilter`), so that length noise does not reach the
-  one-step (deadbeat) primitive correction at 1/dt;
+- ``state_filter_time_constant``: the member lengths and forces the controller uses are
+  filtered (:class:`geotruss_control.measurement_filter.MeasurementFilter`), so that length noise
+  does not reach the one-step (deadbeat) primitive correction at 1/dt;
 - ``force_guard_start`` / ``force_guard_full`` (fractions of F_max, the plan's
   ``member_force_limit`` or else ``member_force_limit``): load guard of the input box, the rate
   of a member in the direction that raises its |force| ramps from the rate limit to zero
-  between the two (:func:`geotruss_control.qp.input_box`).
+  between the two (:func:`geotruss_control.qp_problem.input_box`).
 """
 
 from __future__ import annotations
@@ -193,7 +193,7 @@ SCHEMA = Schema(
             unit="m",
             description="keep-out distance from each stroke end",
         ),
-        # --- load-aware member-rate limit (shared by pg, ps, rf; see qp.input_box) ---
+        # --- load-aware member-rate limit (shared by pg, ps, rf; see qp_problem.input_box) ---
         "member_force_limit": Param(
             float,
             54.0,
@@ -219,7 +219,7 @@ SCHEMA = Schema(
             description="fraction of F_max from which that rate is zero "
             "(must exceed force_guard_start)",
         ),
-        # --- measurement filter (shared; see qp.MeasurementFilter) ---
+        # --- measurement filter (shared; see measurement_filter) ---
         "state_filter_time_constant": Param(
             float,
             0.2,

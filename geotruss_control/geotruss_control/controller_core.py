@@ -38,6 +38,7 @@ from geotruss_core.truss.tasks import task_outputs
 
 from .config import ControllerConfig
 from .errors import ControlError, PlanError, StateError
+from .measurement_filter import MeasurementFilter
 from .metrics import (
     CycleMetrics,
     RunMetrics,
@@ -46,7 +47,8 @@ from .metrics import (
     primitive_projector,
     saturation_flags,
 )
-from .qp import MeasurementFilter, QPController, QPResult, build_problem, make_controller
+from .qp import QPController, QPResult, make_controller
+from .qp_problem import build_problem
 from .sequencer import (
     POSITION_ROWS,
     ROTATION_ROWS,
@@ -304,7 +306,7 @@ class ControllerCore:
             if self._plan_error:
                 return self._stop(now, Fault.BAD_PLAN, self._plan_error)
             return self._stop(now, Fault.NO_PLAN, "no plan received yet")
-        # filtered lengths and forces (qp.MeasurementFilter), predicted with the last command
+        # filtered lengths and forces (MeasurementFilter), predicted with the last command
         state = self._filter.update(self._state, self._u_prev[:N_MEMBERS])
         pl = self._plan
         # the measured task outputs, shared by the sequencer and the QP (check_state: finite)

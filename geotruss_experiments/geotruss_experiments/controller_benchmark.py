@@ -49,7 +49,8 @@ from geotruss_control.controller_core import ControllerCore  # noqa: E402
 from geotruss_control.errors import ControlError  # noqa: E402
 from geotruss_control.kinematic_robot import KinematicStepTruss, synthetic_plan  # noqa: E402
 from geotruss_control.metrics import primitive_projector, saturation_flags  # noqa: E402
-from geotruss_control.qp import build_problem, make_controller  # noqa: E402
+from geotruss_control.qp import make_controller  # noqa: E402
+from geotruss_control.qp_problem import build_problem  # noqa: E402
 from geotruss_control.sequencer import Reference  # noqa: E402
 from geotruss_core.step_plan import StepPlan, TrussStateSample  # noqa: E402
 from geotruss_core.truss.contact import Surface  # noqa: E402

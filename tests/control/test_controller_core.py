@@ -20,7 +20,8 @@ from geotruss_control.metrics import (
     primitive_projector,
     saturation_flags,
 )
-from geotruss_control.qp import build_problem, make_controller
+from geotruss_control.qp import make_controller
+from geotruss_control.qp_problem import build_problem
 from geotruss_control.sequencer import Sequencer, SequencerMode
 from geotruss_core.step_plan import StepPlan
 

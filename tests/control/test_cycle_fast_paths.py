@@ -17,17 +17,15 @@ import pytest
 
 from geotruss_control.config import ControllerConfig
 from geotruss_control.kinematic_robot import KinematicTruss
-from geotruss_control.qp import (
-    N_SLACK,
-    N_SUPPORT_ROWS,
+from geotruss_control.qp import make_controller
+from geotruss_control.qp_problem import (
     build_problem,
-    build_support,
     input_box,
     load_guard_scale,
-    make_controller,
     task_velocity_reference,
 )
 from geotruss_control.sequencer import POSITION_ROWS, ROTATION_ROWS, Sequencer, task_error
+from geotruss_control.support_constraints import N_SLACK, N_SUPPORT_ROWS, build_support
 from geotruss_core.step_plan import StepPlan
 from geotruss_core.truss.contact import Surface
 from geotruss_core.truss.geometry import DEFAULT_PARAMS as P

@@ -17,13 +17,9 @@ from geotruss_control.config import ControllerConfig, default_config_path, load_
 from geotruss_control.controller_core import ControllerCore
 from geotruss_control.errors import ConfigError
 from geotruss_control.kinematic_robot import KinematicTruss
-from geotruss_control.qp import (
-    MeasurementFilter,
-    build_problem,
-    input_box,
-    load_guard_scale,
-    make_controller,
-)
+from geotruss_control.measurement_filter import MeasurementFilter
+from geotruss_control.qp import make_controller
+from geotruss_control.qp_problem import build_problem, input_box, load_guard_scale
 from geotruss_control.sequencer import Sequencer
 from geotruss_core.step_plan import StepPlan, TrussStateSample
 from geotruss_core.truss.contact import Surface

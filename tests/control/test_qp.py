@@ -11,14 +11,10 @@ from geotruss_control.config import ControllerConfig
 from geotruss_control.errors import ControlError, SolverError
 from geotruss_control.kinematic_robot import KinematicTruss
 from geotruss_control.metrics import e_perp_ratio, primitive_projector
-from geotruss_control.qp import (
-    N_SLACK,
-    N_SUPPORT_ROWS,
-    QPController,
-    build_problem,
-    make_controller,
-)
+from geotruss_control.qp import QPController, make_controller
+from geotruss_control.qp_problem import build_problem
 from geotruss_control.sequencer import Sequencer
+from geotruss_control.support_constraints import N_SLACK, N_SUPPORT_ROWS
 from geotruss_core.step_plan import StepPlan
 from geotruss_core.truss.contact import Surface
 from geotruss_core.truss.geometry import DEFAULT_PARAMS as P
