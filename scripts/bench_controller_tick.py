@@ -4,11 +4,10 @@
     .venv/bin/python scripts/bench_controller_tick.py [--plan-json PLAN.json] [--duration 60]
 
 The three controllers (pg, ps, rf), each with its own :class:`ControllerCore` and its own
-:class:`~geotruss_control.kinematic_robot.KinematicStepTruss`, drive through the planner's plan in
-closed
-loop, interleaved cycle by cycle so that they see the same machine load.  Only the ``tick`` call
-is timed (the kinematic robot's step is not); inside it the components are timed by thin
-wrappers around
+:class:`~geotruss_control.kinematic_robot.KinematicStepTruss`, drive through the planner's plan
+in closed loop, interleaved cycle by cycle so that they see the same machine load.  Only the
+``tick`` call is timed (the kinematic robot's step is not); inside it the components are timed
+by thin wrappers around
 
 - ``filter``: ``MeasurementFilter.update``;
 - ``sequencer``: ``Sequencer.update`` (progress, reference, contacts);
@@ -24,36 +23,32 @@ written by ``geotruss-plan --json`` skips that.  ``--profile N`` runs the same t
 cProfile afterwards and prints its N most expensive functions (internal time).
 
 The machine's other load shows up in p99: compare runs made back to back, or better, old and new
-code interleaved in one process.  ``OMP_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` default to 1.
+code interleaved in one process.  BLAS is single-threaded (``OMP_NUM_THREADS`` and
+``OPENBLAS_NUM_THREADS`` default to 1 in the venv's start-up hook,
+:func:`geotruss_core.ros_environment.pth_line`).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
+import cProfile
+import gc
+import json
+import pstats
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+import numpy as np
 
-import cProfile  # noqa: E402
-import gc  # noqa: E402
-import json  # noqa: E402
-import pstats  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable, Sequence  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from geotruss_control import loop  # noqa: E402
-from geotruss_control.config import ControllerConfig  # noqa: E402
-from geotruss_control.controller_core import ControllerCore  # noqa: E402
-from geotruss_control.kinematic_robot import KinematicStepTruss  # noqa: E402
-from geotruss_core.step_plan import StepPlan, TrussStateSample  # noqa: E402
-from geotruss_experiments.controller_benchmark import LABELS, plan_from_json  # noqa: E402
+from geotruss_control import controller_core
+from geotruss_control.config import ControllerConfig
+from geotruss_control.controller_core import ControllerCore
+from geotruss_control.kinematic_robot import KinematicStepTruss
+from geotruss_core.step_plan import StepPlan, TrussStateSample
+from geotruss_experiments.controller_benchmark import LABELS, plan_from_json
 
 COMPONENTS = ("filter", "sequencer", "build_problem", "solve")
 COLUMNS = (*COMPONENTS, "metrics+rest", "tick")
@@ -124,10 +119,13 @@ class _Run:
         st = self.robot.state()
         if noise > 0.0:
             st = TrussStateSample(
-                stamp=st.stamp, nodes=st.nodes + self.rng.normal(scale=noise, size=(9, 3)),
+                stamp=st.stamp,
+                nodes=st.nodes + self.rng.normal(scale=noise, size=(9, 3)),
                 lengths=st.lengths + self.rng.normal(scale=noise, size=21),
-                wheel_contact=st.wheel_contact, wheel_surface=st.wheel_surface, phase=st.phase,
-            )  # fmt: skip
+                wheel_contact=st.wheel_contact,
+                wheel_surface=st.wheel_surface,
+                phase=st.phase,
+            )
         self.core.feed_state(st, self.t)
         for k in self.acc:
             self.acc[k] = 0.0
@@ -151,13 +149,18 @@ class _Run:
 
 
 def run(
-    plan: StepPlan, cfg: ControllerConfig, names: Sequence[str], duration: float, noise: float,
-    seed: int, timed: bool = True,
-) -> list[_Run]:  # fmt: skip
+    plan: StepPlan,
+    cfg: ControllerConfig,
+    names: Sequence[str],
+    duration: float,
+    noise: float,
+    seed: int,
+    timed: bool = True,
+) -> list[_Run]:
     """The closed-loop traversals of ``names``, interleaved cycle by cycle."""
     runs = [_Run(n, plan, cfg, seed) for n in names]
     current: list[_Run] = []
-    original = loop.build_problem
+    original = controller_core.build_problem
 
     def build_problem(*args: Any, **kwargs: Any) -> Any:
         acc = current[0].acc
@@ -170,7 +173,7 @@ def run(
     if timed:
         for r in runs:
             r.wrap()
-        loop.build_problem = build_problem  # type: ignore[assignment]
+        controller_core.build_problem = build_problem  # type: ignore[assignment]
     gc.collect()
     try:
         for _ in range(int(round(duration / cfg.dt))):
@@ -181,7 +184,7 @@ def run(
                 current[:] = [r]
                 r.step(noise, timed)
     finally:
-        loop.build_problem = original
+        controller_core.build_problem = original
     return runs
 
 
@@ -266,8 +269,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     plan, source = get_plan(args)
     cfg = ControllerConfig()
-    print(f"{source}; {args.duration:g} s per controller at {cfg.rate_hz:g} Hz, "
-          f"noise {args.noise:g} m", file=sys.stderr)  # fmt: skip
+    print(
+        f"{source}; {args.duration:g} s per controller at {cfg.rate_hz:g} Hz, "
+        f"noise {args.noise:g} m",
+        file=sys.stderr,
+    )
     runs = run(plan, cfg, args.controllers, args.duration, args.noise, args.seed)
     res = print_table(runs)
     if args.profile > 0:

@@ -36,7 +36,7 @@ from typing import Any
 
 from geotruss_core.param_schema import Param, ParamError, Schema
 from geotruss_core.truss.geometry import DEFAULT_PARAMS
-from geotruss_core.truss.tasks import N_TASK
+from geotruss_core.truss.tasks import N_TASK, TASK_NAMES
 
 from .errors import ConfigError
 
@@ -49,9 +49,21 @@ CONTROLLERS: tuple[str, ...] = ("pg", "ps", "rf")
 #: straight wall, and with no lateral slip the robot can move sideways or turn only by reshaping
 #: against the primitive reference (on the 0.10 m planner plan, weight 1 there held PG-QP at a
 #: knot with a 4 mm length error while the lateral drift grew to 35 mm).
-DEFAULT_TASK_WEIGHTS: tuple[float, ...] = (
-    1.0, 0.0, 0.2, 0.05, 0.05, 0.01, 1.0, 0.2, 1.0, 0.2, 0.1, 0.1,
-)  # fmt: skip
+_DEFAULT_TASK_WEIGHT_OF = {
+    "com_x": 1.0,
+    "com_y": 0.0,
+    "com_z": 0.2,
+    "omega_x": 0.05,
+    "omega_y": 0.05,
+    "omega_z": 0.01,
+    "front_axle_x": 1.0,
+    "front_axle_z": 0.2,
+    "rear_axle_x": 1.0,
+    "rear_axle_z": 0.2,
+    "front_span": 0.1,
+    "rear_span": 0.1,
+}
+DEFAULT_TASK_WEIGHTS: tuple[float, ...] = tuple(_DEFAULT_TASK_WEIGHT_OF[n] for n in TASK_NAMES)
 
 _P = DEFAULT_PARAMS
 

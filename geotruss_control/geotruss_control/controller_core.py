@@ -325,9 +325,16 @@ class ControllerCore:
         ctrl = self.controller()
         try:
             prob, _ = build_problem(
-                state.nodes, state.lengths, ref, self._u_prev, self.config, self.params,
-                state.forces, pl.plan.member_force_limit, y_meas,
-            )  # fmt: skip
+                state.nodes,
+                state.lengths,
+                ref,
+                self._u_prev,
+                self.config,
+                self.params,
+                state.forces,
+                pl.plan.member_force_limit,
+                y_meas,
+            )
             res = ctrl.solve(prob)
         except ControlError as err:
             return self._stop(now, Fault.QP, str(err), ref)

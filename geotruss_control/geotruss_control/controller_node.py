@@ -19,38 +19,35 @@ Message <-> core conversions are :mod:`geotruss_rclpy.msg_conversions`.  The nod
 wait (:meth:`ControllerNode.busy_entities`), parameters, services and plans through the executor
 every 50 ms of wall time.
 
-BLAS runs single-threaded in this process unless ``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS``
-say otherwise (set before numpy loads): the cycle's matrices are at most 41 x 41, and an
-OpenBLAS worker thread only spins, measured at 2 ms of CPU per cycle on the 2-core machine,
-taken from the simulation it runs in lockstep with.
+BLAS runs single-threaded (``OMP_NUM_THREADS`` = ``OPENBLAS_NUM_THREADS`` = 1, the process
+defaults of the venv's start-up hook, :func:`geotruss_core.ros_environment.pth_line`; they must
+be set before numpy loads): the cycle's matrices are at most 41 x 41, and an OpenBLAS worker
+thread only spins, measured at 2 ms of CPU per cycle on the 2-core machine, taken from the
+simulation it runs in lockstep with.
 """
 
 from __future__ import annotations
 
+import gc
 import os
+import sys
+import time
+from collections import deque
+from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import numpy as np
+import rclpy
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-import gc  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from collections import deque  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks  # noqa: E402
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-
-from geotruss_core import ros_environment as rosenv  # noqa: E402
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState  # noqa: E402
-from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
-from geotruss_rclpy import spin_wait  # noqa: E402
-from geotruss_rclpy.msg_conversions import (  # noqa: E402
+from geotruss_core import ros_environment as rosenv
+from geotruss_core.param_schema import ParamError
+from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_rclpy import spin_wait
+from geotruss_rclpy.msg_conversions import (
     ConversionError,
     command_to_msg,
     plan_from_msg,
@@ -58,14 +55,15 @@ from geotruss_rclpy.msg_conversions import (  # noqa: E402
     state_from_cdr,
     state_from_msg,
 )
-from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback  # noqa: E402
+from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
 
-from .config import SCHEMA, ControllerConfig  # noqa: E402
-from .controller_core import ControllerCore, CycleOutput, Fault, StatusSample  # noqa: E402
-from .errors import ConfigError, ControlError, PlanError  # noqa: E402
+from .config import SCHEMA, ControllerConfig
+from .controller_core import ControllerCore, CycleOutput, Fault, StatusSample
+from .errors import ConfigError, ControlError, PlanError
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: The 50 Hz streams (state in, command and status out) have no QoS-event handlers: rclpy's
 #: default ones (incompatible QoS / type warnings) are two waitables per publisher and
@@ -118,9 +116,13 @@ class ControllerNode(Node):
         )
         # raw: the CDR bytes are read straight into a TrussStateSample (conversions.state_from_cdr)
         self._state_sub = self.create_subscription(
-            TrussState, "truss_state", self._on_state, STREAM, event_callbacks=NO_EVENTS_SUB,
+            TrussState,
+            "truss_state",
+            self._on_state,
+            STREAM,
+            event_callbacks=NO_EVENTS_SUB,
             raw=True,
-        )  # fmt: skip
+        )
         self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
         self._timer = self.create_timer(self.config.dt, self._on_timer)  # node clock
         self._set_priority(self.config.sched_priority)

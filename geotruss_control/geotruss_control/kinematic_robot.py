@@ -139,16 +139,29 @@ def synthetic_plan(
         else:
             g = int(Surface.GROUND)
             surf = tuple((g, g, g, g) for _ in knots)
-        phases.append(PhasePlan(
-            name=name, contact_phase=int(ContactPhase.GROUND), method="source", reason="",
-            endpoint=knots[-1], knots=tuple(knots),
-            knot_progress=np.arange(1, nk + 1, dtype=float) / nk, knot_surfaces=surf,
-        ))  # fmt: skip
+        phases.append(
+            PhasePlan(
+                name=name,
+                contact_phase=int(ContactPhase.GROUND),
+                method="source",
+                reason="",
+                endpoint=knots[-1],
+                knots=tuple(knots),
+                knot_progress=np.arange(1, nk + 1, dtype=float) / nk,
+                knot_surfaces=surf,
+            )
+        )
     b = np.column_stack([endpoints[k + 1] - endpoints[k] for k in range(4)])
     return StepPlan(
-        source_height=0.10, target_height=0.10, step_distance=5.0, member_force_limit=54.0,
-        friction=0.8, nominal=Configuration(q0, l0), phases=tuple(phases), primitives=b,
-    )  # fmt: skip
+        source_height=0.10,
+        target_height=0.10,
+        step_distance=5.0,
+        member_force_limit=54.0,
+        friction=0.8,
+        nominal=Configuration(q0, l0),
+        phases=tuple(phases),
+        primitives=b,
+    )
 
 
 @dataclass
@@ -181,10 +194,13 @@ class KinematicTruss:
         surf = np.array([int(s) for s in self.surfaces], dtype=np.uint8)
         ph = classify_phase(self.surfaces)
         return TrussStateSample(
-            stamp=self.t, nodes=nodes, lengths=lengths,
-            wheel_contact=surf != 0, wheel_surface=surf,
+            stamp=self.t,
+            nodes=nodes,
+            lengths=lengths,
+            wheel_contact=surf != 0,
+            wheel_surface=surf,
             phase=255 if ph is None else int(ph),
-        )  # fmt: skip
+        )
 
 
 class KinematicStepTruss:
@@ -200,10 +216,14 @@ class KinematicStepTruss:
     """
 
     def __init__(
-        self, nodes: FloatArray, step_height: float, wall_x: float,
-        params: TrussParams = DEFAULT_PARAMS, contact_tol: float = 1e-3,
+        self,
+        nodes: FloatArray,
+        step_height: float,
+        wall_x: float,
+        params: TrussParams = DEFAULT_PARAMS,
+        contact_tol: float = 1e-3,
         release_speed: float = 1e-4,
-    ) -> None:  # fmt: skip
+    ) -> None:
         from geotruss_core.truss.contact import Step
 
         self.params = params
@@ -285,7 +305,10 @@ class KinematicStepTruss:
         surf = np.array([int(s) for s in self.surfaces], dtype=np.uint8)
         ph = classify_phase(tuple(self.surfaces))
         return TrussStateSample(
-            stamp=self.t, nodes=self.nodes.copy(), lengths=self.lengths.copy(),
-            wheel_contact=surf != 0, wheel_surface=surf,
+            stamp=self.t,
+            nodes=self.nodes.copy(),
+            lengths=self.lengths.copy(),
+            wheel_contact=surf != 0,
+            wheel_surface=surf,
             phase=255 if ph is None else int(ph),
-        )  # fmt: skip
+        )

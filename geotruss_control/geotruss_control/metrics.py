@@ -74,8 +74,9 @@ def saturation_flags(
     over one step), an input pinned at a stroke-derived bound also counts.
     """
     x = np.asarray(u, dtype=float)
-    lim, tol = _limits(config.member_rate_limit, config.wheel_speed_limit,
-                       config.saturation_tolerance)  # fmt: skip
+    lim, tol = _limits(
+        config.member_rate_limit, config.wheel_speed_limit, config.saturation_tolerance
+    )
     flags = np.abs(x) >= lim - tol
     if lo is not None and hi is not None:
         at_lo = (x <= lo + tol) & (lo < 0.0)

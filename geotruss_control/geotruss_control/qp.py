@@ -288,10 +288,21 @@ class QPController:
         u_box = np.full(n, _INF)
         u_box[:N_INPUTS] = p.hi
         return QPData(
-            H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c, l=_NO_LOWER, u=sup.b.copy(),
-            l_box=l_box, u_box=u_box, T=_EYE_U, slack=slice(N_INPUTS, n), scale=jacobi_scale(h),
-            names=_PG_NAMES, row_names=sup.labels,
-        )  # fmt: skip
+            H=h,
+            g=g,
+            A=np.zeros((0, n)),
+            b=np.zeros(0),
+            C=c,
+            l=_NO_LOWER,
+            u=sup.b.copy(),
+            l_box=l_box,
+            u_box=u_box,
+            T=_EYE_U,
+            slack=slice(N_INPUTS, n),
+            scale=jacobi_scale(h),
+            names=_PG_NAMES,
+            row_names=sup.labels,
+        )
 
     # -- solve ----------------------------------------------------------------------------------
 
@@ -368,11 +379,18 @@ class QPController:
         u = np.minimum(np.maximum(u, p.lo), p.hi)
         xi = np.maximum(x[d.slack], 0.0)
         return QPResult(
-            u=u, xi=xi, slack_norm=math.sqrt(float(xi @ xi)), status=status.name,
-            iterations=int(info.iter), setup_ms=(t1 - t0) * 1e3 + p.model_ms,
-            solve_ms=(t2 - t1) * 1e3, objective=d.objective(x), data=d, x=x,
+            u=u,
+            xi=xi,
+            slack_norm=math.sqrt(float(xi @ xi)),
+            status=status.name,
+            iterations=int(info.iter),
+            setup_ms=(t1 - t0) * 1e3 + p.model_ms,
+            solve_ms=(t2 - t1) * 1e3,
+            objective=d.objective(x),
+            data=d,
+            x=x,
             solve_cpu_ms=(c2 - c1) * 1e3,
-        )  # fmt: skip
+        )
 
 
 class PGQP(QPController):
@@ -460,10 +478,21 @@ class PSQP(QPController):
         u_box = np.full(n, _INF)
         u_box[4:nd] = p.hi[N_MEMBERS:]
         return QPData(
-            H=h, g=g, A=np.zeros((0, n)), b=np.zeros(0), C=c, l=lo, u=hi,
-            l_box=l_box, u_box=u_box, T=t, slack=slice(nd, n), scale=jacobi_scale(h),
-            names=_PS_NAMES, row_names=sup.labels + _BOX_ROW_NAMES,
-        )  # fmt: skip
+            H=h,
+            g=g,
+            A=np.zeros((0, n)),
+            b=np.zeros(0),
+            C=c,
+            l=lo,
+            u=hi,
+            l_box=l_box,
+            u_box=u_box,
+            T=t,
+            slack=slice(nd, n),
+            scale=jacobi_scale(h),
+            names=_PS_NAMES,
+            row_names=sup.labels + _BOX_ROW_NAMES,
+        )
 
 
 def make_controller(

@@ -18,42 +18,39 @@
    in-process rig publishing /truss_state at 50 Hz.  Periods are the differences of the
    command header stamps (the node clock at each timer callback).
 
-Results are printed as tables (and written with ``--json``).  ``OMP_NUM_THREADS`` and
-``OPENBLAS_NUM_THREADS`` default to 1.
+Results are printed as tables (and written with ``--json``).  BLAS is single-threaded
+(``OMP_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` default to 1 in the venv's start-up hook,
+:func:`geotruss_core.ros_environment.pth_line`).
 """
 
 from __future__ import annotations
 
+import argparse
+import gc
+import json
 import os
+import platform
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import numpy as np
 
-import argparse  # noqa: E402
-import gc  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from dataclasses import dataclass, field  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from geotruss_control.config import ControllerConfig, default_config_path, load_config  # noqa: E402
-from geotruss_control.controller_core import ControllerCore  # noqa: E402
-from geotruss_control.errors import ControlError  # noqa: E402
-from geotruss_control.kinematic_robot import KinematicStepTruss, synthetic_plan  # noqa: E402
-from geotruss_control.metrics import primitive_projector, saturation_flags  # noqa: E402
-from geotruss_control.qp import make_controller  # noqa: E402
-from geotruss_control.qp_problem import build_problem  # noqa: E402
-from geotruss_control.sequencer import Reference  # noqa: E402
-from geotruss_core.step_plan import StepPlan, TrussStateSample  # noqa: E402
-from geotruss_core.truss.contact import Surface  # noqa: E402
+from geotruss_control.config import ControllerConfig, default_config_path, load_config
+from geotruss_control.controller_core import ControllerCore
+from geotruss_control.errors import ControlError
+from geotruss_control.kinematic_robot import KinematicStepTruss, synthetic_plan
+from geotruss_control.metrics import primitive_projector, saturation_flags
+from geotruss_control.qp import make_controller
+from geotruss_control.qp_problem import build_problem
+from geotruss_control.sequencer import Reference
+from geotruss_core.step_plan import StepPlan, TrussStateSample
+from geotruss_core.truss.contact import Surface
 
 LABELS = {"pg": "PG-QP", "rf": "RF-QP", "ps": "PS-QP"}
 FREE = (Surface.NONE,) * 4
@@ -73,8 +70,9 @@ def plan_from_json(doc: dict[str, Any]) -> StepPlan:
     from geotruss_core.step_plan import Configuration, PhasePlan, wheel_surfaces
 
     def conf(c: dict[str, Any]) -> Configuration:
-        return Configuration(np.asarray(c["nodes"], dtype=float),
-                             np.asarray(c["lengths"], dtype=float))  # fmt: skip
+        return Configuration(
+            np.asarray(c["nodes"], dtype=float), np.asarray(c["lengths"], dtype=float)
+        )
 
     phases = tuple(
         PhasePlan(
@@ -88,16 +86,19 @@ def plan_from_json(doc: dict[str, Any]) -> StepPlan:
             knot_surfaces=tuple(wheel_surfaces(k["surfaces"]) for k in ph["knots"]),
             min_load_multiplier=float(ph["min_load_multiplier"]),
             min_stroke_reserve=float(ph["min_stroke_reserve"]),
-        )  # fmt: skip
+        )
         for ph in doc["phases"]
     )
     return StepPlan(
-        source_height=float(doc["source_height"]), target_height=float(doc["target_height"]),
+        source_height=float(doc["source_height"]),
+        target_height=float(doc["target_height"]),
         step_distance=float(doc["step_distance"]),
-        member_force_limit=float(doc["member_force_limit"]), friction=float(doc["friction"]),
-        nominal=conf(doc["nominal"]), phases=phases,
+        member_force_limit=float(doc["member_force_limit"]),
+        friction=float(doc["friction"]),
+        nominal=conf(doc["nominal"]),
+        phases=phases,
         primitives=np.asarray(doc["primitives"], dtype=float),
-    )  # fmt: skip
+    )
 
 
 def get_plan(args: argparse.Namespace) -> tuple[StepPlan, str]:
@@ -110,8 +111,11 @@ def get_plan(args: argparse.Namespace) -> tuple[StepPlan, str]:
     except ImportError as err:  # pragma: no cover - planner missing
         return synthetic_plan(), f"synthetic plan (planner not importable: {err})"
     t0 = time.perf_counter()
-    res = plan_step(PlanRequest(target_height=args.height, source_height=args.source_height),
-                    PlanCache(), default_source=args.source_height)  # fmt: skip
+    res = plan_step(
+        PlanRequest(target_height=args.height, source_height=args.source_height),
+        PlanCache(),
+        default_source=args.source_height,
+    )
     if not res.success or res.plan is None:
         return synthetic_plan(), f"synthetic plan (planner failed: {res.message})"
     return res.plan, (
@@ -133,25 +137,35 @@ class Traversal:
 
 
 def closed_loop_traversal(
-    plan: StepPlan, cfg: ControllerConfig, name: str, max_time: float, noise: float,
-    seed: int = 0, keep: bool = True,
-) -> Traversal:  # fmt: skip
+    plan: StepPlan,
+    cfg: ControllerConfig,
+    name: str,
+    max_time: float,
+    noise: float,
+    seed: int = 0,
+    keep: bool = True,
+) -> Traversal:
     """Drive the kinematic step robot through the plan with one controller."""
     rng = np.random.default_rng(seed)
     core = ControllerCore(cfg.replace(controller=name))
     core.set_plan(plan)
     robot = KinematicStepTruss(plan.nominal.nodes, plan.target_height, plan.step_distance)
-    tr = Traversal(source=f"closed loop, {LABELS[name]} on the kinematic step robot",
-                   n_knots=core._plan.sequencer.n_knots if core._plan else 0)  # fmt: skip
+    tr = Traversal(
+        source=f"closed loop, {LABELS[name]} on the kinematic step robot",
+        n_knots=core._plan.sequencer.n_knots if core._plan else 0,
+    )
     t = 0.0
     for _ in range(int(max_time / cfg.dt)):
         st = robot.state()
         if noise > 0.0:
             st = TrussStateSample(
-                stamp=st.stamp, nodes=st.nodes + rng.normal(scale=noise, size=(9, 3)),
+                stamp=st.stamp,
+                nodes=st.nodes + rng.normal(scale=noise, size=(9, 3)),
                 lengths=st.lengths + rng.normal(scale=noise, size=21),
-                wheel_contact=st.wheel_contact, wheel_surface=st.wheel_surface, phase=st.phase,
-            )  # fmt: skip
+                wheel_contact=st.wheel_contact,
+                wheel_surface=st.wheel_surface,
+                phase=st.phase,
+            )
         core.feed_state(st, t)
         out = core.tick(t)
         ref = out.reference
@@ -165,8 +179,9 @@ def closed_loop_traversal(
         if keep:
             tr.states.append(st)
             tr.refs.append(ref)
-        robot.step_command(np.r_[out.command.member_rates, out.command.wheel_speeds], cfg.dt,
-                           ref.sigma)  # fmt: skip
+        robot.step_command(
+            np.r_[out.command.member_rates, out.command.wheel_speeds], cfg.dt, ref.sigma
+        )
         t += cfg.dt
     tr.sim_time_s = t
     tr.e_perp_ratio = core.run.e_perp_ratio
@@ -235,9 +250,19 @@ def _time_controllers(
     ctrls = {c: make_controller(c, cfg.replace(controller=c), plan.primitives) for c in ORDER}
     u_prev = {c: np.zeros(25) for c in ORDER}
     rec: dict[str, dict[str, list[float]]] = {
-        c: {"solve": [], "cpu": [], "setup": [], "model": [], "iter": [], "slack": [],
-            "sat": [], "ep": [], "e": []} for c in ORDER
-    }  # fmt: skip
+        c: {
+            "solve": [],
+            "cpu": [],
+            "setup": [],
+            "model": [],
+            "iter": [],
+            "slack": [],
+            "sat": [],
+            "ep": [],
+            "e": [],
+        }
+        for c in ORDER
+    }
     failures = {c: 0 for c in ORDER}
     t_next = time.perf_counter()
     for st, ref in zip(tr.states, tr.refs, strict=True):
@@ -292,22 +317,26 @@ def _time_controllers(
 
 
 def print_solve_table(res: dict[str, Any], pg_key: str = "pg") -> None:
-    hdr = (f"{'':<8} {'':>6} {'solve wall [ms]':^26} {'solve CPU [ms]':^26} {'iter':>5} "
-           f"{'setup [ms]':^15} {'model':>6} {'':>9} {'':>8} {'':>8} {'':>5}\n"
-           f"{'':<8} {'cycles':>6} {'median':>8} {'p99':>8} {'max':>8} {'median':>8} {'p99':>8} "
-           f"{'max':>8} {'med':>5} {'median':>7} {'p99':>7} {'median':>6} {'E_perp/E':>9} "
-           f"{'slack>0':>8} {'sat cyc':>8} {'fail':>5}")  # fmt: skip
+    hdr = (
+        f"{'':<8} {'':>6} {'solve wall [ms]':^26} {'solve CPU [ms]':^26} {'iter':>5} "
+        f"{'setup [ms]':^15} {'model':>6} {'':>9} {'':>8} {'':>8} {'':>5}\n"
+        f"{'':<8} {'cycles':>6} {'median':>8} {'p99':>8} {'max':>8} {'median':>8} {'p99':>8} "
+        f"{'max':>8} {'med':>5} {'median':>7} {'p99':>7} {'median':>6} {'E_perp/E':>9} "
+        f"{'slack>0':>8} {'sat cyc':>8} {'fail':>5}"
+    )
     print(hdr)
     print("-" * len(hdr.splitlines()[-1]))
     for c in ORDER:
         r = res[c]
-        print(f"{LABELS[c]:<8} {r['cycles']:>6d} {r['solve_ms_median']:>8.3f} "
-              f"{r['solve_ms_p99']:>8.3f} {r['solve_ms_max']:>8.2f} "
-              f"{r['solve_cpu_ms_median']:>8.3f} {r['solve_cpu_ms_p99']:>8.3f} "
-              f"{r['solve_cpu_ms_max']:>8.2f} {r['iterations_median']:>5.0f} "
-              f"{r['setup_ms_median']:>7.3f} {r['setup_ms_p99']:>7.3f} "
-              f"{r['model_ms_median']:>6.3f} {r['e_perp_ratio']:>9.3f} {r['slack_cycles']:>8d} "
-              f"{r['member_saturated_cycles']:>8d} {r['failures']:>5d}")  # fmt: skip
+        print(
+            f"{LABELS[c]:<8} {r['cycles']:>6d} {r['solve_ms_median']:>8.3f} "
+            f"{r['solve_ms_p99']:>8.3f} {r['solve_ms_max']:>8.2f} "
+            f"{r['solve_cpu_ms_median']:>8.3f} {r['solve_cpu_ms_p99']:>8.3f} "
+            f"{r['solve_cpu_ms_max']:>8.2f} {r['iterations_median']:>5.0f} "
+            f"{r['setup_ms_median']:>7.3f} {r['setup_ms_p99']:>7.3f} "
+            f"{r['model_ms_median']:>6.3f} {r['e_perp_ratio']:>9.3f} {r['slack_cycles']:>8d} "
+            f"{r['member_saturated_cycles']:>8d} {r['failures']:>5d}"
+        )
     pg = res[pg_key]
     ratios = "  ".join(
         f"{LABELS[c]}/PG-QP median {res[c]['solve_ms_median'] / pg['solve_ms_median']:.2f}x, "
@@ -343,8 +372,9 @@ def loop_timing(
         from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg
     except ImportError as err:
         return {"skipped": f"ROS not available: {err}"}
-    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+    latched = QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+    )
     exe = Path(sys.executable).with_name("geotruss-controller-node")
     if not exe.is_file():
         return {"skipped": f"{exe} not found (run scripts/setup.sh)"}
@@ -355,8 +385,14 @@ def loop_timing(
         cmd = [str(exe), "--ros-args", "--params-file", str(config_path)]
         if sched_priority is not None:
             cmd += ["-p", f"sched_priority:={sched_priority}"]
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, start_new_session=True)  # fmt: skip
+        proc = subprocess.Popen(
+            cmd,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=dom)
         node = rclpy.create_node("control_benchmark_rig", context=ctx)
@@ -424,17 +460,23 @@ def loop_timing(
     a = np.diff(np.asarray(arrivals)) * 1e3
     st = last["status"]
     return {
-        "duration_s": duration, "periods": int(p.size), "mean_ms": float(p.mean()),
-        "sd_ms": float(p.std()), "min_ms": float(p.min()), "max_ms": float(p.max()),
-        "p99_abs_dev_ms": _pct(dev, 99), "p999_abs_dev_ms": _pct(dev, 99.9),
+        "duration_s": duration,
+        "periods": int(p.size),
+        "mean_ms": float(p.mean()),
+        "sd_ms": float(p.std()),
+        "min_ms": float(p.min()),
+        "max_ms": float(p.max()),
+        "p99_abs_dev_ms": _pct(dev, 99),
+        "p999_abs_dev_ms": _pct(dev, 99.9),
         "over_5ms": int(np.sum(dev > 5.0)),
         "arrival_sd_ms": float(a.std()),
         "arrival_p99_abs_dev_ms": _pct(np.abs(a - period * 1e3), 99),
-        "node_solve_ms_median": _pct(solve_ms, 50), "node_solve_ms_p99": _pct(solve_ms, 99),
+        "node_solve_ms_median": _pct(solve_ms, 50),
+        "node_solve_ms_p99": _pct(solve_ms, 99),
         "fault_counts": {str(k): v for k, v in sorted(faults.items())},
         "final_plan_phase": int(st.plan_phase) if st is not None else -1,
         "final_progress": float(st.progress) if st is not None else float("nan"),
-    }  # fmt: skip
+    }
 
 
 def solve_benchmark(
@@ -446,14 +488,21 @@ def solve_benchmark(
         tr = recorded_traversal(args.states, plan, cfg)
     else:
         tr = closed_loop_traversal(plan, cfg, "pg", args.max_time, args.noise)
-    print(f"traversal: {tr.source}: {len(tr.states)} cycles, {tr.sim_time_s:.1f} s robot time, "
-          f"knot {tr.knots_reached}/{tr.n_knots - 1}, "
-          f"{'finished' if tr.finished else 'NOT finished'} "
-          f"({time.perf_counter() - t0:.1f} s wall)")  # fmt: skip
-    report["traversal"] = {"source": tr.source, "cycles": len(tr.states),
-                           "robot_time_s": tr.sim_time_s, "finished": tr.finished,
-                           "knots_reached": tr.knots_reached, "n_knots": tr.n_knots,
-                           "e_perp_ratio": tr.e_perp_ratio}  # fmt: skip
+    print(
+        f"traversal: {tr.source}: {len(tr.states)} cycles, {tr.sim_time_s:.1f} s robot time, "
+        f"knot {tr.knots_reached}/{tr.n_knots - 1}, "
+        f"{'finished' if tr.finished else 'NOT finished'} "
+        f"({time.perf_counter() - t0:.1f} s wall)"
+    )
+    report["traversal"] = {
+        "source": tr.source,
+        "cycles": len(tr.states),
+        "robot_time_s": tr.sim_time_s,
+        "finished": tr.finished,
+        "knots_reached": tr.knots_reached,
+        "n_knots": tr.n_knots,
+        "e_perp_ratio": tr.e_perp_ratio,
+    }
     if not tr.states:
         print("no states to time")
         return 1
@@ -480,12 +529,17 @@ def solve_benchmark(
         report["closed_loop"] = {}
         for c in ORDER:
             t = closed_loop_traversal(plan, cfg, c, args.max_time, args.noise, keep=False)
-            print(f"  {LABELS[c]}: {'finished' if t.finished else 'NOT finished'} in "
-                  f"{t.sim_time_s:.1f} s, last knot {t.knots_reached}/{t.n_knots - 1}, "
-                  f"E_perp/E {t.e_perp_ratio:.3f}")  # fmt: skip
-            report["closed_loop"][c] = {"finished": t.finished, "time_s": t.sim_time_s,
-                                        "knots_reached": t.knots_reached,
-                                        "e_perp_ratio": t.e_perp_ratio}  # fmt: skip
+            print(
+                f"  {LABELS[c]}: {'finished' if t.finished else 'NOT finished'} in "
+                f"{t.sim_time_s:.1f} s, last knot {t.knots_reached}/{t.n_knots - 1}, "
+                f"E_perp/E {t.e_perp_ratio:.3f}"
+            )
+            report["closed_loop"][c] = {
+                "finished": t.finished,
+                "time_s": t.sim_time_s,
+                "knots_reached": t.knots_reached,
+                "e_perp_ratio": t.e_perp_ratio,
+            }
     return 0
 
 
@@ -555,10 +609,13 @@ def main(argv: list[str] | None = None) -> int:
     cfg_path = args.config or default_config_path()
     cfg = load_config(cfg_path)
     report: dict[str, Any] = {
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
-                    "load_avg_start": os.getloadavg()},
-    }  # fmt: skip
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
+            "load_avg_start": os.getloadavg(),
+        },
+    }
     plan, plan_text = get_plan(args)
     print(f"plan: {plan_text}")
     if args.save_plan_json is not None:
@@ -585,10 +642,12 @@ def main(argv: list[str] | None = None) -> int:
         if "skipped" in lt:
             print(f"  skipped: {lt['skipped']}")
         else:
-            print(f"  {lt['periods']} periods: mean {lt['mean_ms']:.3f} ms, sd {lt['sd_ms']:.3f} "
-                  f"ms, min {lt['min_ms']:.2f}, max {lt['max_ms']:.2f} ms; p99 |period - 20 ms| "
-                  f"= {lt['p99_abs_dev_ms']:.3f} ms, p99.9 {lt['p999_abs_dev_ms']:.3f} ms, "
-                  f"{lt['over_5ms']} periods off by > 5 ms")  # fmt: skip
+            print(
+                f"  {lt['periods']} periods: mean {lt['mean_ms']:.3f} ms, sd {lt['sd_ms']:.3f} "
+                f"ms, min {lt['min_ms']:.2f}, max {lt['max_ms']:.2f} ms; p99 |period - 20 ms| "
+                f"= {lt['p99_abs_dev_ms']:.3f} ms, p99.9 {lt['p999_abs_dev_ms']:.3f} ms, "
+                f"{lt['over_5ms']} periods off by > 5 ms"
+            )
             print(
                 f"  in-node PG solve: median {lt['node_solve_ms_median']:.3f} ms, p99 "
                 f"{lt['node_solve_ms_p99']:.3f} ms; status fault counts {lt['fault_counts']}; "

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
-import os
+import importlib.util
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import pytest
 
-import pytest  # noqa: E402
+from geotruss_control.config import ControllerConfig
+from geotruss_control.kinematic_robot import synthetic_plan
+from geotruss_core.step_plan import StepPlan
 
-from geotruss_control.config import ControllerConfig  # noqa: E402
-from geotruss_control.kinematic_robot import synthetic_plan  # noqa: E402
-from geotruss_core.step_plan import StepPlan  # noqa: E402
+#: Left out where the ROS wheels or the built messages are missing (the rest needs neither).
+collect_ignore = (
+    []
+    if all(importlib.util.find_spec(m) is not None for m in ("rclpy", "geotruss_msgs"))
+    else ["test_controller_node.py"]
+)
 
 
 @pytest.fixture(scope="session")

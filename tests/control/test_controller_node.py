@@ -15,28 +15,26 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-rclpy = pytest.importorskip("rclpy")
-pytest.importorskip("geotruss_msgs.msg")
-
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-
-from geotruss_control.config import default_config_path  # noqa: E402
-from geotruss_control.kinematic_robot import (  # noqa: E402
+from geotruss_control.config import default_config_path
+from geotruss_control.kinematic_robot import (
     KinematicTruss,
     planner_knot_counts,
     synthetic_plan,
 )
-from geotruss_core import ros_environment as rosenv  # noqa: E402
-from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState  # noqa: E402
-from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
-from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg  # noqa: E402
+from geotruss_core import ros_environment as rosenv
+from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 PERIOD = 0.02
 
 
@@ -102,15 +100,22 @@ class Rig:
 def test_controller_node(tmp_path: Path) -> None:
     plan = synthetic_plan(seed=0, knots_per_phase=planner_knot_counts(), planner_surfaces=True)
     with rosenv.reserve_domain_id() as dom:
-        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "OMP_NUM_THREADS": "1",
-               "ROS_LOG_DIR": str(tmp_path / "log")}  # fmt: skip
+        env = {
+            **os.environ,
+            **rosenv.ros_env(domain_id=dom),
+            "OMP_NUM_THREADS": "1",
+            "ROS_LOG_DIR": str(tmp_path / "log"),
+        }
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         exe = Path(sys.executable).with_name("geotruss-controller-node")
         proc = subprocess.Popen(
             [str(exe), "--ros-args", "--params-file", str(default_config_path())],
-            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
             start_new_session=True,
-        )  # fmt: skip
+        )
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=dom)
         rig = None
@@ -214,8 +219,13 @@ def test_node_rejects_bad_parameter_file(tmp_path: Path) -> None:
     with rosenv.reserve_domain_id() as dom:
         env = {**os.environ, **rosenv.ros_env(domain_id=dom), "ROS_LOG_DIR": str(tmp_path)}
         exe = Path(sys.executable).with_name("geotruss-controller-node")
-        res = subprocess.run([str(exe), "--ros-args", "--params-file", str(bad)], env=env,
-                             capture_output=True, text=True, timeout=50)  # fmt: skip
+        res = subprocess.run(
+            [str(exe), "--ros-args", "--params-file", str(bad)],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=50,
+        )
     assert res.returncode == 2, res.stdout + res.stderr
     assert "'mpc' is not valid" in res.stdout and "controller.yaml" in res.stdout
 
@@ -228,15 +238,28 @@ def test_node_follows_sim_time(tmp_path: Path) -> None:
 
     plan = synthetic_plan(seed=0, knots_per_phase=planner_knot_counts(), planner_surfaces=True)
     with rosenv.reserve_domain_id() as dom:
-        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "OMP_NUM_THREADS": "1",
-               "ROS_LOG_DIR": str(tmp_path / "log")}  # fmt: skip
+        env = {
+            **os.environ,
+            **rosenv.ros_env(domain_id=dom),
+            "OMP_NUM_THREADS": "1",
+            "ROS_LOG_DIR": str(tmp_path / "log"),
+        }
         exe = Path(sys.executable).with_name("geotruss-controller-node")
         proc = subprocess.Popen(
-            [str(exe), "--ros-args", "--params-file", str(default_config_path()),
-             "-p", "use_sim_time:=true"],
-            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            [
+                str(exe),
+                "--ros-args",
+                "--params-file",
+                str(default_config_path()),
+                "-p",
+                "use_sim_time:=true",
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
             start_new_session=True,
-        )  # fmt: skip
+        )
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=dom)
         node = rclpy.create_node("sim_time_rig", context=ctx)

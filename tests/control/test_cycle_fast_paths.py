@@ -1,10 +1,10 @@
-"""The per-cycle shortcuts of the control loop against the computations they replaced.
+"""The per-cycle shortcuts of the control loop against the direct computations they stand for.
 
 - the measured task outputs computed once per cycle and handed to the sequencer and the QP give
   the same reference and QP as each computing them itself;
 - the sequencer's reuse of the last reference's task outputs for the next lag check;
-- the support rows' no-separation rows taken from the residual's normal rows (the einsum
-  n_w^T K[w] before);
+- the support rows' no-separation rows taken from the residual's normal rows (against the einsum
+  n_w^T K[w]);
 - the input box, the task-velocity saturation and the slack block with np.clip / slack_matrix.
 """
 
@@ -60,8 +60,9 @@ def test_shared_measured_outputs_change_nothing(plan: StepPlan, config: Controll
                 assert np.array_equal(getattr(ra, f), getattr(rb, f))
             u_prev = rng.normal(scale=1e-3, size=25)
             pa, _ = build_problem(st.nodes, st.lengths, ra, u_prev, config)
-            pb, _ = build_problem(st.nodes, st.lengths, rb, u_prev, config, P, None, 0.0,
-                                  task_outputs(st.nodes))  # fmt: skip
+            pb, _ = build_problem(
+                st.nodes, st.lengths, rb, u_prev, config, P, None, 0.0, task_outputs(st.nodes)
+            )
             assert np.array_equal(pa.task_error, pb.task_error)
             assert np.array_equal(pa.ydot_star, pb.ydot_star)
         y = task_outputs(st.nodes)
@@ -108,8 +109,9 @@ def test_support_rows_match_the_einsum_formulation(
             np.testing.assert_array_equal(sup.A[sep], rows.frames[k, 0] @ kmat[rows.nodes[k]])
         # the slack block of the QP is -E of the support rows
         ctrl = make_controller("pg", config, plan.primitives)
-        prob, _ = build_problem(st.nodes, st.lengths, _ref_with(plan, config, st, sigma),
-                                np.zeros(25), config)  # fmt: skip
+        prob, _ = build_problem(
+            st.nodes, st.lengths, _ref_with(plan, config, st, sigma), np.zeros(25), config
+        )
         d = ctrl.formulate(prob)
         np.testing.assert_array_equal(d.C[:, 25:], -prob.support.slack_matrix())
         assert d.C.shape == (N_SUPPORT_ROWS, 25 + N_SLACK)

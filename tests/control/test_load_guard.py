@@ -1,4 +1,4 @@
-"""Load guard of the input box and the measurement filter (issue 6: shared by pg, ps, rf).
+"""Load guard of the input box and the measurement filter (shared by pg, ps, rf).
 
 Physics checked: a member near F_max is never commanded in the direction in which its actuator
 does work against the load (extending under compression, shortening under tension), it may
@@ -128,9 +128,11 @@ def test_random_loads_every_formulation_feasible_and_guarded(plan: StepPlan, nam
     for _ in range(20):
         ref = seq.reference_at(int(rng.integers(seq.n_knots)), float(rng.uniform()), robot.state())
         ref = dataclasses.replace(
-            ref, sigma=G4, approach=(Surface.NONE,) * 4,
+            ref,
+            sigma=G4,
+            approach=(Surface.NONE,) * 4,
             l_ref=lengths + rng.normal(scale=0.005, size=21),
-        )  # fmt: skip
+        )
         f = rng.uniform(-0.8, 0.8, 21) * FMAX
         hot = rng.choice(21, size=5, replace=False)
         f[hot] = rng.choice([-1.0, 1.0], size=5) * rng.uniform(0.95, 1.1, 5) * FMAX
@@ -153,8 +155,12 @@ def test_filter_passes_commanded_motion_and_attenuates_noise() -> None:
     for k in range(2000):
         true = l0 + k * cfg.dt * rate
         meas = true + rng.normal(scale=sigma, size=21)
-        s = TrussStateSample(stamp=k * cfg.dt, nodes=np.zeros((9, 3)), lengths=meas,
-                             forces=np.full(21, -40.0) + rng.normal(size=21))  # fmt: skip
+        s = TrussStateSample(
+            stamp=k * cfg.dt,
+            nodes=np.zeros((9, 3)),
+            lengths=meas,
+            forces=np.full(21, -40.0) + rng.normal(size=21),
+        )
         out = filt.update(s, rate)
         if k > 200:
             errs.append(out.lengths - true)

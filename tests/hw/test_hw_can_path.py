@@ -26,23 +26,51 @@ from geotruss_recording.mcap_reader import read_recording
 pytest.importorskip("mujoco")
 
 VENV_BIN = Path(sys.executable).parent
-FIELDS = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
-          "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",
-          "qp_solve_ms", "mcap", "can")  # fmt: skip
+FIELDS = (
+    "height",
+    "scenario",
+    "controller",
+    "passed",
+    "reason",
+    "time_to_traverse_s",
+    "real_time_factor",
+    "peak_member_force_N",
+    "min_stroke_reserve_m",
+    "E_perp_over_E",
+    "qp_solve_ms",
+    "mcap",
+    "can",
+)
 
 
 @pytest.mark.timeout(200)
 def test_can_path_runs_the_plan_without_faults(tmp_path: Path) -> None:
     out = tmp_path / "run"
     js = tmp_path / "result.json"
-    cmd = [str(VENV_BIN / "geotruss-hil-run"), "--height", "0.10", "--duration", "15",
-           "--out", str(out), "--json", str(js), "--timeout", "180"]  # fmt: skip
+    cmd = [
+        str(VENV_BIN / "geotruss-hil-run"),
+        "--height",
+        "0.10",
+        "--duration",
+        "15",
+        "--out",
+        str(out),
+        "--json",
+        str(js),
+        "--timeout",
+        "180",
+    ]
     env = rosenv.ros_env()
     env.pop("ROS_DOMAIN_ID", None)  # the runner reserves its own
-    env.update({"ROS_LOG_DIR": str(tmp_path / "ros_log"), "PYTHONUNBUFFERED": "1",
-                "MUJOCO_GL": "egl", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})  # fmt: skip
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=195,
-                          cwd=tmp_path)  # fmt: skip
+    env.update(
+        {
+            "ROS_LOG_DIR": str(tmp_path / "ros_log"),
+            "PYTHONUNBUFFERED": "1",
+            "MUJOCO_GL": "egl",
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        }
+    )
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=195, cwd=tmp_path)
     text = proc.stdout + proc.stderr
     assert proc.returncode in (0, 1), text
     r = json.loads(js.read_text())
@@ -66,8 +94,14 @@ def test_can_path_runs_the_plan_without_faults(tmp_path: Path) -> None:
     assert can["placed"] and can["sim_error"] is None
     # the controller's truss state came over CAN: lengths are encoder counts, and match the sim
     rec = read_recording(r["mcap"])
-    for topic in ("/truss_state", "/sim/truth", "/actuator_command", "/controller_status",
-                  "/step_plan", "/diagnostics"):  # fmt: skip
+    for topic in (
+        "/truss_state",
+        "/sim/truth",
+        "/actuator_command",
+        "/controller_status",
+        "/step_plan",
+        "/diagnostics",
+    ):
         assert rec.count(topic) > 0, (topic, dict(rec.counts))
     states = [m for _, m in rec.decoded("/truss_state")][-200:]
     ext = np.array([list(m.lengths) for m in states]) - DEFAULT_PARAMS.length_min

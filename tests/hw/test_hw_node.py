@@ -6,7 +6,6 @@ DDS stays on localhost with a reserved domain id per test.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -17,28 +16,21 @@ from typing import Any
 
 import numpy as np
 import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
 
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
-pytest.importorskip("rclpy")
-pytest.importorskip("geotruss_msgs.msg")
-
-import rclpy  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-
-from geotruss_core import ros_environment as rosenv  # noqa: E402
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_core.truss.geometry import nominal_nodes  # noqa: E402
-from geotruss_hw.bridge_node import HwBridgeNode  # noqa: E402
-from geotruss_hw.emulator import EmulatedFault  # noqa: E402
-from geotruss_hw.protocol import MEMBER_NODE_IDS, ModuleState  # noqa: E402
-from geotruss_msgs.msg import ActuatorCommand, TrussState  # noqa: E402
+from geotruss_core import ros_environment as rosenv
+from geotruss_core.param_schema import ParamError
+from geotruss_core.truss.geometry import nominal_nodes
+from geotruss_hw.bridge_node import HwBridgeNode
+from geotruss_hw.emulator import EmulatedFault
+from geotruss_hw.protocol import MEMBER_NODE_IDS, ModuleState
+from geotruss_msgs.msg import ActuatorCommand, TrussState
 
 
 @pytest.fixture
