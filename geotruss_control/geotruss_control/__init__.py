@@ -7,7 +7,9 @@ ROS-free core (tested with pytest alone):
 - :mod:`.qp` -- eq. (qp) as inspectable data (:class:`~.qp.QPData`) and its three formulations
   PG-QP / PS-QP / RF-QP, each with one warm-started proxsuite dense QP object;
 - :mod:`.measurement_filter` -- the command-predicted length filter all three share;
-- :mod:`.sequencer` -- plan validation, contact-phase state machine, progress s, l_ref(s, H);
+- :mod:`.plan_checks` -- plan validation and the surface under each wheel of a knot;
+- :mod:`.task_error` -- reference minus measured task outputs (rotation rows a rotation vector);
+- :mod:`.sequencer` -- contact-phase state machine, progress s, l_ref(s, H);
 - :mod:`.metrics` -- E_perp/E, saturation, per-run accumulators;
 - :mod:`.controller_core` -- :class:`~.controller_core.ControllerCore`: watchdog, plan handling,
   one cycle;

@@ -49,13 +49,8 @@ from .metrics import (
 )
 from .qp import QPController, QPResult, make_controller
 from .qp_problem import build_problem
-from .sequencer import (
-    POSITION_ROWS,
-    ROTATION_ROWS,
-    Reference,
-    Sequencer,
-    SequencerMode,
-)
+from .sequencer import Reference, Sequencer, SequencerMode
+from .task_error import POSITION_ROWS, ROTATION_ROWS
 
 
 class Fault(IntEnum):

@@ -42,8 +42,9 @@ from geotruss_core.truss.tasks import N_TASK, InputMap, input_map
 
 from .config import ControllerConfig
 from .errors import ControlError
-from .sequencer import ROTATION_ROWS, Reference, task_error
+from .sequencer import Reference
 from .support_constraints import SupportConstraints, build_support
+from .task_error import ROTATION_ROWS, task_error
 
 __all__ = [
     "QPProblem",

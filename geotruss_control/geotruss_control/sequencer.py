@@ -61,52 +61,36 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from scipy.linalg.lapack import dgesdd
 
-from geotruss_core.step_plan import PHASE_ORDER, StepPlan, TrussStateSample
+from geotruss_core.step_plan import StepPlan, TrussStateSample
 from geotruss_core.truss.contact import (
     PHASE_SURFACES,
     ContactPhase,
-    Step,
     Surface,
     classify_phase,
-    wheel_surface_gap,
 )
 from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
-    MB,
-    ML,
-    MR,
     N_MEMBERS,
     N_NODES,
     N_WHEELS,
     WHEEL_NAMES,
-    WHEEL_NODES,
     FloatArray,
-    TrussModelError,
     TrussParams,
 )
-from geotruss_core.truss.kinematics import member_lengths
 from geotruss_core.truss.tasks import N_TASK, task_outputs
 
 from .config import ControllerConfig
-from .errors import PlanError, StateError
+from .errors import StateError
+from .plan_checks import N_PHASES, plan_knot_surfaces, validate_plan
+from .task_error import POSITION_ROWS, ROTATION_ROWS, rotation_between, task_error
 
-#: Task rows that are positions or spans [m] and rows that are body angular velocity [rad/s].
-POSITION_ROWS = np.array([0, 1, 2, 6, 7, 8, 9, 10, 11], dtype=np.int64)
-ROTATION_ROWS = np.array([3, 4, 5], dtype=np.int64)
 #: Rows checked against knot_task_tolerance / lag_task_max: every position and span row except
 #: the lateral CoM position (the step is a straight wall: lateral offset is checked separately).
 ARRIVAL_ROWS = np.array([0, 2, 6, 7, 8, 9, 10, 11], dtype=np.int64)
 _COM_Y = 1
 _ROLL_PITCH = slice(int(ROTATION_ROWS[0]), int(ROTATION_ROWS[2]))  # rows 3, 4
 _YAW = int(ROTATION_ROWS[2])
-_BODY = (ML, MR, MB)  # the middle triangle is the body frame of the task outputs
-#: Plan consistency: max |member_lengths(nodes) - lengths| of a knot [m].
-PLAN_CLOSURE_TOL = 0.002
-#: Plan stroke tolerance: lengths may exceed the stroke by at most this [m].
-PLAN_STROKE_TOL = 0.001
-N_PHASES = len(PHASE_ORDER)
 FINISHED_PHASE = N_PHASES  # ControllerStatus.plan_phase when finished
 
 
@@ -116,189 +100,6 @@ class SequencerMode(IntEnum):
     TRACKING = 0  # reference moving (or waiting for the robot to catch up)
     HOLDING = 1  # a required contact is missing: progress stopped, approach requested
     FINISHED = 2  # restoration phase completed
-
-
-# --- task-space helpers ------------------------------------------------------------------------
-
-
-_BODY_IDX = np.array(_BODY, dtype=np.int64)
-_FLIP = np.array([1.0, 1.0, -1.0])
-
-
-def rotation_between(nodes_from: FloatArray, nodes_to: FloatArray) -> FloatArray:
-    """Rotation vector (3,) [rad, world frame] of the rotation taking the middle triangle of
-    ``nodes_from`` onto that of ``nodes_to`` (Kabsch fit)."""
-    a = np.asarray(nodes_from, dtype=float).reshape(N_NODES, 3)[_BODY_IDX]
-    b = np.asarray(nodes_to, dtype=float).reshape(N_NODES, 3)[_BODY_IDX]
-    a = a - a.sum(axis=0) / 3.0  # centroid (the same sums as mean(axis=0))
-    b = b - b.sum(axis=0) / 3.0
-    u, vt = _svd3(a.T @ b)
-    # det(V U^T) = det(V) det(U) = +-1: a reflection is flipped out of the fit
-    rot = (vt.T * _FLIP if _det3(vt) * _det3(u) < 0.0 else vt.T) @ u.T
-    v0 = 0.5 * float(rot[2, 1] - rot[1, 2])
-    v1 = 0.5 * float(rot[0, 2] - rot[2, 0])
-    v2 = 0.5 * float(rot[1, 0] - rot[0, 1])
-    s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    v = np.array([v0, v1, v2])
-    if s < 1e-12:
-        return v
-    c = 0.5 * (float(rot[0, 0] + rot[1, 1] + rot[2, 2]) - 1.0)
-    return v * (math.atan2(s, c) / s)
-
-
-def _svd3(m: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """(U, V^T) of the SVD of a 3x3 matrix: LAPACK dgesdd (what np.linalg.svd calls) without
-    numpy's wrapper overhead; np.linalg.svd when LAPACK reports a failure."""
-    u, _, vt, info = dgesdd(m)
-    if info != 0:
-        u, _, vt = np.linalg.svd(m)
-    return u, vt
-
-
-def _det3(m: FloatArray) -> float:
-    """Determinant of a 3x3 matrix (cofactor expansion)."""
-    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
-    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-
-
-def task_error(
-    nodes: FloatArray,
-    y_ref: FloatArray,
-    nodes_ref: FloatArray,
-    params: TrussParams = DEFAULT_PARAMS,
-    measured: FloatArray | None = None,
-) -> FloatArray:
-    """Reference minus measured task outputs (12,): position/span rows [m], rows 3-5 the rotation
-    vector from the measured to the reference body orientation [rad].
-
-    ``measured`` may pass ``task_outputs(nodes, params)`` when the caller has it (else computed).
-    """
-    y = task_outputs(nodes, params) if measured is None else measured
-    e = np.asarray(y_ref, dtype=float) - y
-    e[ROTATION_ROWS] = rotation_between(nodes, nodes_ref)
-    return e
-
-
-# --- plan checks and knot surfaces -------------------------------------------------------------
-
-
-def classify_wheel(
-    nodes: FloatArray, wheel: int, step: Step, threshold: float, params: TrussParams
-) -> Surface:
-    """Surface a wheel of a configuration touches (rim gap below ``threshold``), else NONE."""
-    c = np.asarray(nodes, dtype=float).reshape(N_NODES, 3)[WHEEL_NODES[wheel]]
-    r = params.wheel_radius
-    best, gap_best = Surface.NONE, threshold
-    candidates = []
-    if c[0] <= step.wall_x:
-        candidates.append(Surface.GROUND)
-    if c[0] >= step.wall_x - r * 0.5:
-        candidates.append(Surface.TOP)
-    if c[2] - r < step.height and c[0] <= step.wall_x:
-        candidates.append(Surface.WALL)
-    for s in candidates:
-        gap = abs(wheel_surface_gap(nodes, wheel, s, step, params))
-        if gap < gap_best:
-            best, gap_best = s, gap
-    return best
-
-
-def plan_knot_surfaces(
-    plan: StepPlan, threshold: float, params: TrussParams = DEFAULT_PARAMS
-) -> list[tuple[Surface, ...]]:
-    """Per flattened knot the surface under each wheel: the plan's knot_surfaces when given,
-    else classified from the knot geometry and the plan's step (rim gap < ``threshold``)."""
-    out: list[tuple[Surface, ...]] = []
-    step = None
-    for ph in plan.phases:
-        if ph.knot_surfaces:
-            out.extend(tuple(Surface(int(v)) for v in ks) for ks in ph.knot_surfaces)
-            continue
-        if step is None:
-            try:
-                step = Step(plan.target_height, plan.step_distance)
-            except TrussModelError as err:
-                raise PlanError(f"plan step is invalid: {err}") from err
-        for k in ph.knots:
-            out.append(
-                tuple(classify_wheel(k.nodes, w, step, threshold, params) for w in range(N_WHEELS))
-            )
-    return out
-
-
-def validate_plan(plan: StepPlan, params: TrussParams = DEFAULT_PARAMS) -> None:
-    """Raise :class:`PlanError` naming the first reason a plan cannot be tracked.
-
-    Checks: five phases in PHASE_ORDER; every phase has >= 1 knot, as many knot_progress values,
-    finite and strictly increasing in (0, 1]; knot_surfaces empty or one 4-tuple of valid Surface
-    values per knot; every configuration (nominal, endpoints, knots) finite, (9, 3)/(21,), within
-    the stroke (+-1 mm) and closed (|member_lengths(nodes) - lengths| <= 2 mm); primitives
-    (21, 4) finite.
-    """
-    if not isinstance(plan, StepPlan):
-        raise PlanError(f"expected a StepPlan, got {type(plan).__name__}")
-    b = np.asarray(plan.primitives)
-    if b.shape != (N_MEMBERS, 4) or not np.all(np.isfinite(b)):
-        raise PlanError(f"primitives must be a finite (21, 4) array, got shape {b.shape}")
-    if len(plan.phases) != N_PHASES:
-        raise PlanError(
-            f"plan must have {N_PHASES} phases ({', '.join(PHASE_ORDER)}), got {len(plan.phases)}"
-        )
-    lo, hi = params.length_min - PLAN_STROKE_TOL, params.length_max + PLAN_STROKE_TOL
-
-    def check_config(where: str, nodes: FloatArray, lengths: FloatArray) -> None:
-        n = np.asarray(nodes, dtype=float)
-        ln = np.asarray(lengths, dtype=float)
-        if n.shape != (N_NODES, 3) or ln.shape != (N_MEMBERS,):
-            raise PlanError(
-                f"{where}: nodes/lengths must have shapes (9, 3)/(21,), got {n.shape}/{ln.shape}"
-            )
-        if not (np.all(np.isfinite(n)) and np.all(np.isfinite(ln))):
-            raise PlanError(f"{where}: non-finite node positions or lengths")
-        bad = np.flatnonzero((ln < lo) | (ln > hi))
-        if bad.size:
-            i = int(bad[0])
-            raise PlanError(
-                f"{where}: member {i} length {ln[i]:.4f} m outside the stroke "
-                f"[{params.length_min:.4f}, {params.length_max:.4f}] m"
-            )
-        gap = float(np.max(np.abs(member_lengths(n) - ln)))
-        if gap > PLAN_CLOSURE_TOL:
-            raise PlanError(
-                f"{where}: lengths do not match the node positions "
-                f"(max mismatch {gap * 1e3:.1f} mm > {PLAN_CLOSURE_TOL * 1e3:.0f} mm)"
-            )
-
-    check_config("nominal", plan.nominal.nodes, plan.nominal.lengths)
-    for p, ph in enumerate(plan.phases):
-        where = f"phase {p} ({ph.name})"
-        if ph.name != PHASE_ORDER[p]:
-            raise PlanError(f"{where}: expected phase name {PHASE_ORDER[p]!r}")
-        nk = len(ph.knots)
-        if nk == 0:
-            raise PlanError(f"{where}: no knots")
-        s = np.asarray(ph.knot_progress, dtype=float)
-        if s.shape != (nk,):
-            raise PlanError(f"{where}: {nk} knots but knot_progress has shape {s.shape}")
-        if (
-            not np.all(np.isfinite(s))
-            or s[0] <= 0.0
-            or s[-1] > 1.0 + 1e-9
-            or np.any(np.diff(s) <= 0.0)
-        ):
-            raise PlanError(
-                f"{where}: knot_progress must be finite, strictly increasing, "
-                f"in (0, 1]; got {np.round(s, 4).tolist()}"
-            )
-        if ph.knot_surfaces:
-            if len(ph.knot_surfaces) != nk:
-                raise PlanError(f"{where}: {nk} knots but {len(ph.knot_surfaces)} knot_surfaces")
-            for i, ks in enumerate(ph.knot_surfaces):
-                if len(ks) != N_WHEELS or any(int(v) not in (0, 1, 2, 3) for v in ks):
-                    raise PlanError(f"{where}: knot {i} surfaces {ks!r} are not 4 Surface values")
-        check_config(f"{where} endpoint", ph.endpoint.nodes, ph.endpoint.lengths)
-        for i, k in enumerate(ph.knots):
-            check_config(f"{where} knot {i}", k.nodes, k.lengths)
 
 
 # --- the sequencer ------------------------------------------------------------------------------
@@ -699,15 +500,4 @@ class Sequencer:
         )
 
 
-__all__ = [
-    "FINISHED_PHASE",
-    "POSITION_ROWS",
-    "ROTATION_ROWS",
-    "Reference",
-    "Sequencer",
-    "SequencerMode",
-    "plan_knot_surfaces",
-    "rotation_between",
-    "task_error",
-    "validate_plan",
-]
+__all__ = ["FINISHED_PHASE", "Reference", "Sequencer", "SequencerMode"]

@@ -24,8 +24,9 @@ from geotruss_control.qp_problem import (
     load_guard_scale,
     task_velocity_reference,
 )
-from geotruss_control.sequencer import POSITION_ROWS, ROTATION_ROWS, Sequencer, task_error
+from geotruss_control.sequencer import Sequencer
 from geotruss_control.support_constraints import N_SLACK, N_SUPPORT_ROWS, build_support
+from geotruss_control.task_error import POSITION_ROWS, ROTATION_ROWS, task_error
 from geotruss_core.step_plan import StepPlan
 from geotruss_core.truss.contact import Surface
 from geotruss_core.truss.geometry import DEFAULT_PARAMS as P

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from geotruss_control.kinematic_robot import compatible_input
-from geotruss_control.sequencer import rotation_between
+from geotruss_control.task_error import rotation_between
 from geotruss_core.truss.contact import Surface, contact_frames
 from geotruss_core.truss.geometry import DEFAULT_PARAMS as P
 from geotruss_core.truss.geometry import WHEEL_NODES, nominal_nodes

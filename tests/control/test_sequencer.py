@@ -11,7 +11,8 @@ from geotruss_control.config import ControllerConfig
 from geotruss_control.controller_core import ControllerCore, Fault
 from geotruss_control.errors import PlanError
 from geotruss_control.kinematic_robot import KinematicTruss
-from geotruss_control.sequencer import FINISHED_PHASE, Sequencer, SequencerMode, validate_plan
+from geotruss_control.plan_checks import validate_plan
+from geotruss_control.sequencer import FINISHED_PHASE, Sequencer, SequencerMode
 from geotruss_core.step_plan import Configuration, StepPlan
 from geotruss_core.truss.contact import Surface
 
