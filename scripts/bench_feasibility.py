@@ -21,22 +21,25 @@ import resource
 import sys
 import time
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from geotruss_planner import feasibility as fz  # noqa: E402
-from geotruss_planner.planning.core import PlannerOptions  # noqa: E402
+from geotruss_planner import feasibility as fz
+from geotruss_planner.planning.core import PlannerOptions
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--heights", type=fz._height_arg, nargs="+", default=list(fz.DEFAULT_HEIGHTS),
-                    metavar="H", help="step heights [m] (default: the paper's five)")  # fmt: skip
+    ap.add_argument(
+        "--heights",
+        type=fz.height_arg,
+        nargs="+",
+        default=list(fz.DEFAULT_HEIGHTS),
+        metavar="H",
+        help="step heights [m] (default: the paper's five)",
+    )
     ap.add_argument("--target-s", type=float, default=60.0, help="total time target [s]")
     ap.add_argument("--strict", action="store_true", help="exit 1 when over the target")
     ap.add_argument(
         "--jobs",
-        type=fz._jobs_arg,
+        type=fz.jobs_arg,
         default=None,
         metavar="N",
         help="worker processes, as geotruss-feasibility --jobs (default: the cores)",
@@ -48,11 +51,15 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - t0
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = time.process_time() - c0 + kids.ru_utime + kids.ru_stime
-    print(f"feasibility sweep benchmark: {len(rep.results)} heights, "
-          f"{fz.available_cores()} core(s) available, {jobs} job(s), "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}")  # fmt: skip
-    print(f"{'height':>7s} {'phase':11s} {'plan/5':>7s} {'solve':>7s} {'eval':>7s} {'total':>7s}"
-          f"  in M")  # fmt: skip
+    print(
+        f"feasibility sweep benchmark: {len(rep.results)} heights, "
+        f"{fz.available_cores()} core(s) available, {jobs} job(s), "
+        f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}"
+    )
+    print(
+        f"{'height':>7s} {'phase':11s} {'plan/5':>7s} {'solve':>7s} {'eval':>7s} {'total':>7s}"
+        f"  in M"
+    )
     per_conf: list[float] = []
     for r in rep.results:
         share = r.plan.time_s / max(1, len(r.configurations))
@@ -64,14 +71,18 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r.height:7.3f} {c.phase.name:11s} {share:7.3f} {solve:7.3f} "
                 f"{c.eval_time_s:7.3f} {t:7.3f}  {'yes' if c.in_morphology_set else 'no'}"
             )
-        print(f"{r.height:7.3f} {'(height)':11s} plan {r.plan.time_s:.2f} s "
-              f"({r.plan.n_knots} knots), height total {r.time_s:.2f} s")  # fmt: skip
+        print(
+            f"{r.height:7.3f} {'(height)':11s} plan {r.plan.time_s:.2f} s "
+            f"({r.plan.n_knots} knots), height total {r.time_s:.2f} s"
+        )
     n = len(per_conf)
     print(f"configurations: {n}, mean {sum(per_conf) / n:.3f} s, max {max(per_conf):.3f} s")
     ok = total < a.target_s
-    print(f"total: {total:.2f} s wall for the sweep (target < {a.target_s:.0f} s): "
-          f"{'OK' if ok else 'OVER TARGET'}; {cpu:.2f} s CPU in this process and its workers "
-          f"(single-threaded solvers: wall > CPU / jobs means the machine was shared)")  # fmt: skip
+    print(
+        f"total: {total:.2f} s wall for the sweep (target < {a.target_s:.0f} s): "
+        f"{'OK' if ok else 'OVER TARGET'}; {cpu:.2f} s CPU in this process and its workers "
+        f"(single-threaded solvers: wall > CPU / jobs means the machine was shared)"
+    )
     return 1 if a.strict and not ok else 0
 
 

@@ -7,24 +7,38 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
-from geotruss_core.truss.geometry import MEMBERS, WHEEL_RADIUS
+from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT, ContactPhase
+from geotruss_core.truss.geometry import MEMBERS, WHEEL_RADIUS, TrussModelError
 from geotruss_core.truss.kinematics import member_lengths
 from geotruss_planner import feasibility as fz
+from geotruss_planner.feasibility import bisection, configurations, plan_check, sweep
+from geotruss_planner.paper_reference import load_feasibility_reference
 from geotruss_planner.planning.core import PlannerOptions
 
 VENV_BIN = Path(sys.executable).parent
+PAPER_FILE = Path(__file__).resolve().parents[2] / "docs" / "paper" / "paper_results.json"
 EXE = VENV_BIN / "geotruss-feasibility"
 RANGE = f"(0, {GEOMETRIC_HEIGHT_LIMIT:.3f}]"
 PHASES = ("GROUND", "FRONT_WALL", "FRONT_TOP", "REAR_WALL", "TOP")
-CONFIG_FIELDS = ("height", "phase", "alpha", "beta", "stroke_reserve", "rank",
-                 "closure_residual", "nodes", "lengths", "in_morphology_set")  # fmt: skip
+CONFIG_FIELDS = (
+    "height",
+    "phase",
+    "alpha",
+    "beta",
+    "stroke_reserve",
+    "rank",
+    "closure_residual",
+    "nodes",
+    "lengths",
+    "in_morphology_set",
+)
 
 
 def _cmd() -> list[str]:
@@ -41,11 +55,12 @@ def _env() -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def one_height(tmp_path_factory: pytest.TempPathFactory) -> tuple[subprocess.CompletedProcess[str],
-                                                                  dict[str, Any]]:  # fmt: skip
+def one_height(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> tuple[subprocess.CompletedProcess[str], dict[str, Any]]:
     out = tmp_path_factory.mktemp("feas") / "sub" / "f.json"
-    proc = subprocess.run([*_cmd(), "--heights", "0.10", "--no-bisect", "--json", str(out)],
-                          capture_output=True, text=True, env=_env(), timeout=240)  # fmt: skip
+    args = ["--heights", "0.10", "--no-bisect", "--json", str(out), "--paper", str(PAPER_FILE)]
+    proc = subprocess.run([*_cmd(), *args], capture_output=True, text=True, env=_env(), timeout=240)
     assert proc.returncode in (0, 1), proc.stderr
     return proc, json.loads(out.read_text())
 
@@ -62,8 +77,10 @@ def test_json_document(one_height: tuple[subprocess.CompletedProcess[str], dict[
     assert set(doc["table"]) == set(PHASES)
     for row in doc["table"].values():
         assert set(row["ours"]) == set(row["paper"]) == {"wheel", "shape", "augmented"}
-    assert doc["table"]["FRONT_WALL"]["paper"] == {"wheel": 0.53, "shape": 0.049,
-                                                   "augmented": 0.82}  # fmt: skip
+    paper = load_feasibility_reference(PAPER_FILE)
+    for phase, row in doc["table"].items():  # the paper's columns are read from the data file
+        assert row["paper"] == paper.task_achievement[phase]
+    assert doc["summary"]["paper"]["min_beta"] == paper.min_beta
     confs = doc["configurations"]
     assert [c["phase"] for c in confs] == list(PHASES)
     for c in confs:
@@ -80,8 +97,9 @@ def test_json_document(one_height: tuple[subprocess.CompletedProcess[str], dict[
             assert c["reason"] == ""
             assert c["rank"] == 21 and c["beta"] >= 1.0 and c["closure_residual"] < 1e-6
             assert all(0.0 <= v <= 1.0 for v in c["alpha"].values())
-            np.testing.assert_allclose(member_lengths(np.asarray(c["nodes"])), c["lengths"],
-                                       atol=1e-6)  # fmt: skip
+            np.testing.assert_allclose(
+                member_lengths(np.asarray(c["nodes"])), c["lengths"], atol=1e-6
+            )
         else:
             assert c["reason"], "a configuration outside M must say why"
     ground = confs[0]
@@ -92,23 +110,36 @@ def test_json_document(one_height: tuple[subprocess.CompletedProcess[str], dict[
         assert h["plan"]["failing_phase"] and h["plan"]["reason"]
 
 
-def test_report_and_progress(one_height: tuple[subprocess.CompletedProcess[str],
-                                               dict[str, Any]]) -> None:  # fmt: skip
+def test_report_and_progress(
+    one_height: tuple[subprocess.CompletedProcess[str], dict[str, Any]],
+) -> None:
     proc, doc = one_height
     assert "[feasibility] H=0.100 m" in proc.stderr  # progress per height on stderr
     for label in ("all wheels on ground", "front wheels on wall", "rear wheels on wall"):
         assert label in proc.stdout
-    assert "0.82" in proc.stdout and "0.049" in proc.stdout  # the paper's values beside ours
-    assert "min beta*" in proc.stdout and "(paper 1.72)" in proc.stdout
+    paper = load_feasibility_reference(PAPER_FILE)
+    front_wall = paper.task_achievement[ContactPhase.FRONT_WALL.name]
+    for v in front_wall.values():  # the paper's values from the data file, beside ours
+        assert f"{v:6.3g}" in proc.stdout
+    assert "min beta*" in proc.stdout and f"(paper {paper.min_beta})" in proc.stdout
     all_ok = all(c["in_morphology_set"] for c in doc["configurations"])
     assert proc.returncode == (0 if all_ok and doc["heights"][0]["plan"]["feasible"] else 1)
 
 
-@pytest.mark.parametrize("args", [["--heights", "0"], ["--heights", "-0.1"],
-                                  ["--heights", "nan"], ["--heights", "0.71"],
-                                  ["--bisect-range", "0.3", "0.2"], ["--friction", "0"],
-                                  ["--force-limit", "-5"], ["--tol", "nan"],
-                                  ["--heights", "abc"]])  # fmt: skip
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--heights", "0"],
+        ["--heights", "-0.1"],
+        ["--heights", "nan"],
+        ["--heights", "0.71"],
+        ["--bisect-range", "0.3", "0.2"],
+        ["--friction", "0"],
+        ["--force-limit", "-5"],
+        ["--tol", "nan"],
+        ["--heights", "abc"],
+    ],
+)
 def test_bad_input_exits_2_naming_the_range(
     args: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -148,20 +179,26 @@ def test_parallel_sweep_equals_the_sequential_one() -> None:
     assert [h["height"] for h in par["heights"]] == list(hs)
     for key in ("table", "summary", "configurations"):
         assert _untimed(par[key]) == _untimed(seq[key]), key
-    with pytest.raises(fz.TrussModelError, match=">= 1"):
+    with pytest.raises(TrussModelError, match=">= 1"):
         fz.run(hs, PlannerOptions(), bisect=False, jobs=0)
 
 
 def test_bad_height_exits_nonzero_as_a_process() -> None:
-    proc = subprocess.run([*_cmd(), "--heights", "0.10", "1.5"], capture_output=True, text=True,
-                          env=_env(), timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [*_cmd(), "--heights", "0.10", "1.5"],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=120,
+    )
     assert proc.returncode == 2
     assert RANGE in proc.stderr and "1.5" in proc.stderr
 
 
 def test_help() -> None:
-    proc = subprocess.run([*_cmd(), "--help"], capture_output=True, text=True, env=_env(),
-                          timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [*_cmd(), "--help"], capture_output=True, text=True, env=_env(), timeout=120
+    )
     assert proc.returncode == 0
     for opt in (
         "--heights",
@@ -182,16 +219,26 @@ def _fake_checks(feasible: Any, calls: list[float]) -> Any:
     def fake(height: float, options: Any, params: Any = None, plans: Any = None) -> fz.PlanCheck:
         calls.append(height)
         ok = bool(feasible(height))
-        return fz.PlanCheck(height, ok, None if ok else "P4_rear_recovery", None if ok else 3,
-                            None if ok else 0.42, "" if ok else "closure short by 0.01 m",
-                            1.5, 0.002, 32, 0, 0.0)  # fmt: skip
+        return fz.PlanCheck(
+            height,
+            ok,
+            None if ok else "P4_rear_recovery",
+            None if ok else 3,
+            None if ok else 0.42,
+            "" if ok else "closure short by 0.01 m",
+            1.5,
+            0.002,
+            32,
+            0,
+            0.0,
+        )
 
     return fake
 
 
 def test_bisection_brackets_the_transition(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[float] = []
-    monkeypatch.setattr(fz, "plan_check_at", _fake_checks(lambda h: h <= 0.3141, calls))
+    monkeypatch.setattr(bisection, "plan_check_at", _fake_checks(lambda h: h <= 0.3141, calls))
     b = fz.bisect_max_height(0.10, 0.70, 0.002, PlannerOptions())
     lo, hi = b.bracket
     assert lo is not None and hi is not None
@@ -205,11 +252,11 @@ def test_bisection_brackets_the_transition(monkeypatch: pytest.MonkeyPatch) -> N
 
 def test_bisection_end_cases(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[float] = []
-    monkeypatch.setattr(fz, "plan_check_at", _fake_checks(lambda h: False, calls))
+    monkeypatch.setattr(bisection, "plan_check_at", _fake_checks(lambda h: False, calls))
     b = fz.bisect_max_height(0.10, 0.70, 0.005, PlannerOptions())
     assert b.max_feasible_height is None and b.bracket == (None, 0.10) and calls == [0.10]
     calls.clear()
-    monkeypatch.setattr(fz, "plan_check_at", _fake_checks(lambda h: True, calls))
+    monkeypatch.setattr(bisection, "plan_check_at", _fake_checks(lambda h: True, calls))
     b = fz.bisect_max_height(0.10, 0.70, 0.005, PlannerOptions())
     assert b.max_feasible_height == 0.70 and b.bracket == (0.70, None)
     assert "lower bound" in b.note
@@ -221,8 +268,9 @@ def test_bisection_reports_one_transition_of_a_non_monotone_map(
     """Feasible on [0.10, 0.20] and again on [0.40, 0.70]: bisection finds some transition and
     says it is not a proof of monotonicity."""
     calls: list[float] = []
-    monkeypatch.setattr(fz, "plan_check_at",
-                        _fake_checks(lambda h: h <= 0.2 or h >= 0.4, calls))  # fmt: skip
+    monkeypatch.setattr(
+        bisection, "plan_check_at", _fake_checks(lambda h: h <= 0.2 or h >= 0.4, calls)
+    )
     b = fz.bisect_max_height(0.10, 0.39, 0.005, PlannerOptions())
     lo, hi = b.bracket
     assert lo is not None and hi is not None and lo <= 0.2 < hi
@@ -230,11 +278,11 @@ def test_bisection_reports_one_transition_of_a_non_monotone_map(
 
 
 def test_bisection_rejects_bad_ranges() -> None:
-    with pytest.raises(fz.TrussModelError, match=r"lo < hi"):
+    with pytest.raises(TrussModelError, match=r"lo < hi"):
         fz.bisect_max_height(0.3, 0.2, 0.01, PlannerOptions())
-    with pytest.raises(fz.TrussModelError, match=RANGE.replace("(", r"\(").replace("]", r"\]")):
+    with pytest.raises(TrussModelError, match=RANGE.replace("(", r"\(").replace("]", r"\]")):
         fz.bisect_max_height(0.1, 0.9, 0.01, PlannerOptions())
-    with pytest.raises(fz.TrussModelError, match="tolerance"):
+    with pytest.raises(TrussModelError, match="tolerance"):
         fz.bisect_max_height(0.1, 0.2, 0.0, PlannerOptions())
 
 
@@ -243,10 +291,10 @@ def test_solver_errors_are_reported_not_raised(monkeypatch: pytest.MonkeyPatch) 
     reason; the configurations that need no plan are still evaluated; the JSON stays valid."""
 
     def broken(*_: Any, **__: Any) -> Any:
-        raise fz.TrussModelError("IPOPT failed to run: simulated")
+        raise TrussModelError("IPOPT failed to run: simulated")
 
-    monkeypatch.setattr(fz, "plan_source", broken)
-    monkeypatch.setattr(fz, "solve_wall_configuration", broken)
+    monkeypatch.setattr(plan_check, "plan_source", broken)
+    monkeypatch.setattr(configurations, "solve_wall_configuration", broken)
     rep = fz.run([0.12], PlannerOptions(), bisect=True, bisect_range=(0.10, 0.20), tol=0.05)
     (r,) = rep.results
     assert not r.plan.feasible and "simulated" in r.plan.reason
@@ -270,11 +318,12 @@ def _fake_results(feasible: Any, calls: list[float]) -> Any:
         confs = tuple(
             fz.failed_evaluation(ph, height, "rear wall: closure short by 0.01 m")
             if ph.name == "REAR_WALL" and not ok
-            else fz.replace(fz.failed_evaluation(ph, height, ""), in_morphology_set=True)
+            else replace(fz.failed_evaluation(ph, height, ""), in_morphology_set=True)
             for ph in fz.PHASE_ORDER
         )
-        plan = fz.PlanCheck(height, False, "P4_rear_recovery", 3, 0.42, "closure short", 1.5,
-                            0.002, 32, 1, 0.0)  # fmt: skip
+        plan = fz.PlanCheck(
+            height, False, "P4_rear_recovery", 3, 0.42, "closure short", 1.5, 0.002, 32, 1, 0.0
+        )
         return fz.HeightResult(height, plan, confs, 0.0)
 
     return fake
@@ -285,7 +334,7 @@ def test_support_bisection_uses_the_support_criterion(monkeypatch: pytest.Monkey
     failing plan does not make a height infeasible for it, and every probe is cached for the
     plan bisection that follows."""
     calls: list[float] = []
-    monkeypatch.setattr(fz, "evaluate_height", _fake_results(lambda h: h <= 0.4718, calls))
+    monkeypatch.setattr(bisection, "evaluate_height", _fake_results(lambda h: h <= 0.4718, calls))
     cache: dict[float, Any] = {}
     b = fz.bisect_max_support_height(0.10, 0.70, 0.002, PlannerOptions(), results=cache)
     lo, hi = b.bracket
@@ -300,10 +349,11 @@ def test_support_bisection_uses_the_support_criterion(monkeypatch: pytest.Monkey
 
 def test_run_reports_both_heights(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[float] = []
-    monkeypatch.setattr(fz, "evaluate_height", _fake_results(lambda h: h <= 0.3, calls))
-    monkeypatch.setattr(fz, "plan_check_at", _fake_checks(lambda h: h <= 0.15, []))
-    rep = fz.run([0.12], PlannerOptions(), bisect=True, bisect_range=(0.10, 0.40), tol=0.01,
-                 jobs=1)  # fmt: skip
+    fake_results = _fake_results(lambda h: h <= 0.3, calls)
+    monkeypatch.setattr(sweep, "evaluate_height", fake_results)
+    monkeypatch.setattr(bisection, "evaluate_height", fake_results)
+    monkeypatch.setattr(bisection, "plan_check_at", _fake_checks(lambda h: h <= 0.15, []))
+    rep = fz.run([0.12], PlannerOptions(), bisect=True, bisect_range=(0.10, 0.40), tol=0.01, jobs=1)
     doc = rep.to_json()
     assert doc["max_feasible_height"] <= 0.3 < doc["bisection"]["bracket"][1]
     assert doc["max_plannable_height"] <= 0.15 < doc["plan_bisection"]["bracket"][1]
@@ -314,25 +364,35 @@ def test_run_reports_both_heights(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_rear_wall_support_exists_at_the_default_friction(plan010: Any) -> None:
-    """At 0.10 m and friction 0.8 the rear wall support is found (session 5: with the plan's
-    lateral stance it is not, so the solve frees the lateral positions and says so); the LP
-    confirms the load margin the ladder asked for."""
-    from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase, Step
+    """At 0.10 m and friction 0.8 the rear wall support is found (when the plan's lateral
+    stance admits none, the solve frees the lateral positions and says so); the LP confirms the
+    load margin the ladder asked for."""
+    from geotruss_core.truss.contact import PHASE_SURFACES, Step
     from geotruss_core.truss.morphology import check_membership
 
     opt = PlannerOptions()
     by = {ph.name: ph.endpoint.solution for ph in plan010.phases}
     p3, p2 = by["P3_edge_clearance"], by["P2_front_left_seating"]
     sol, info = fz.solve_wall_configuration(
-        fz.ContactPhase.REAR_WALL, plan010.height, p3.nodes, p3.lengths,
-        member_lengths(plan010.start), opt, alternatives=[("P2", p2.nodes, p2.lengths)],
-    )  # fmt: skip
+        ContactPhase.REAR_WALL,
+        plan010.height,
+        p3.nodes,
+        p3.lengths,
+        member_lengths(plan010.start),
+        opt,
+        alternatives=[("P2", p2.nodes, p2.lengths)],
+    )
     assert info.success, info.attempts
     assert info.attempts[0].startswith("hard-target") and info.attempts[1].startswith("soft")
     if info.lateral == "free":  # the two fixed-stance attempts failed first
         assert not any(a.endswith("Solve_Succeeded") for a in info.attempts[:2])
-    mem = check_membership(sol.nodes, sol.lengths, PHASE_SURFACES[ContactPhase.REAR_WALL],
-                           Step(plan010.height, opt.wall_x), friction=opt.friction)  # fmt: skip
+    mem = check_membership(
+        sol.nodes,
+        sol.lengths,
+        PHASE_SURFACES[ContactPhase.REAR_WALL],
+        Step(plan010.height, opt.wall_x),
+        friction=opt.friction,
+    )
     assert mem.ok, mem.summary()
     assert info.beta_req >= 1.05 and mem.beta >= info.beta_req - 1e-4
 
@@ -340,9 +400,9 @@ def test_rear_wall_support_exists_at_the_default_friction(plan010: Any) -> None:
 def test_top_support_is_re_solved_from_an_endpoint_off_its_set(plan010: Any) -> None:
     """A restoration endpoint that is not in M (here: the 0.10 m one with its nodes moved 1 mm,
     so closure is off) is not the TOP answer: the TOP support is solved from it, all wheels on
-    the top, and that solution passes the independent membership test (session 6: at 0.46 m a
-    failed P4 left the restoration endpoint 4e-6 m off closure)."""
-    from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase, Step
+    the top, and that solution passes the independent membership test (a plan that fails in
+    P4 can leave its restoration endpoint a few micrometres off closure)."""
+    from geotruss_core.truss.contact import PHASE_SURFACES, Step
     from geotruss_core.truss.morphology import check_membership
 
     opt = PlannerOptions()
@@ -351,9 +411,24 @@ def test_top_support_is_re_solved_from_an_endpoint_off_its_set(plan010: Any) -> 
     off = rest.nodes + rng.uniform(-1e-3, 1e-3, rest.nodes.shape)
     step, surf = Step(plan010.height, opt.wall_x), PHASE_SURFACES[ContactPhase.TOP]
     assert not check_membership(off, rest.lengths, surf, step, friction=opt.friction).ok
-    sol, info = fz.solve_top_configuration(plan010.height, off, rest.lengths,
-                                           member_lengths(plan010.start), opt)  # fmt: skip
+    sol, info = fz.solve_top_configuration(
+        plan010.height, off, rest.lengths, member_lengths(plan010.start), opt
+    )
     assert info.success and info.mode == "top re-solve", info.attempts
     mem = check_membership(sol.nodes, sol.lengths, surf, step, friction=opt.friction)
     assert mem.ok, mem.summary()
     assert np.max(np.abs(sol.nodes - rest.nodes)) < 0.05  # near the endpoint it started from
+
+
+def test_paper_columns_only_with_the_data_file(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The product reports our numbers; the paper's appear only when read from the data file."""
+    monkeypatch.setattr(sweep, "evaluate_height", _fake_results(lambda h: True, []))
+    ours = fz.run([0.12], PlannerOptions(), bisect=False)
+    doc, text = ours.to_json(), fz.format_report(ours)
+    assert all("paper" not in row for row in doc["table"].values())
+    assert "paper" not in doc["summary"] and "(paper " not in text and "| paper" not in text
+    paper = load_feasibility_reference(PAPER_FILE)
+    both = fz.run([0.12], PlannerOptions(), bisect=False, paper=paper)
+    doc, text = both.to_json(), fz.format_report(both)
+    assert doc["table"]["REAR_WALL"]["paper"] == paper.task_achievement["REAR_WALL"]
+    assert f"(paper {paper.min_beta})" in text and "| paper Table theory" in text
