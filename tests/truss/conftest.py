@@ -7,28 +7,17 @@ file.
 
 from __future__ import annotations
 
-import os
-import sys
-from pathlib import Path
+import numpy as np
+import pytest
+from truss_helpers import SupportConfig
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-HERE = Path(__file__).resolve().parent
-if str(HERE) not in sys.path:
-    sys.path.insert(0, str(HERE))
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from truss_helpers import SupportConfig  # noqa: E402
-
-from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase  # noqa: E402
-from geotruss_core.truss.kinematics import member_lengths  # noqa: E402
-from geotruss_planner.planning.core import PlannerOptions, SolvedPlan, plan_source  # noqa: E402
+from geotruss_core.truss.contact import PHASE_SURFACES, ContactPhase
+from geotruss_core.truss.kinematics import member_lengths
+from geotruss_planner.planning.core import PlannerOptions, SolvedPlan, plan_source
 
 PLAN_HEIGHT = 0.10  # m: the paper's source height; the lowest tested step
 FRONT_WALL_HEIGHT = 0.20  # m: the front wall support is load-admissible here at mu = 0.8
-REAR_WALL_FRICTION = 1.5  # the rear wall support needs more friction than 0.8 (see RESULTS)
+REAR_WALL_FRICTION = 1.5  # the rear wall support solved from the P3 endpoint needs mu > 0.8
 
 
 @pytest.fixture(scope="session")
@@ -41,8 +30,14 @@ def plan010() -> SolvedPlan:
 def start_config(plan010: SolvedPlan) -> SupportConfig:
     """GROUND: the start (nominal at the wall), all wheels on the ground."""
     p = plan010.start
-    return SupportConfig("GROUND start", p, member_lengths(p), PHASE_SURFACES[ContactPhase.GROUND],
-                         PLAN_HEIGHT, ContactPhase.GROUND)  # fmt: skip
+    return SupportConfig(
+        "GROUND start",
+        p,
+        member_lengths(p),
+        PHASE_SURFACES[ContactPhase.GROUND],
+        PLAN_HEIGHT,
+        ContactPhase.GROUND,
+    )
 
 
 @pytest.fixture(scope="session")
@@ -54,13 +49,20 @@ def front_wall_config() -> SupportConfig:
     opt = PlannerOptions()
     start = start_nodes(opt.wall_x)
     l_nom = member_lengths(start)
-    sol, info = solve_wall_configuration(ContactPhase.FRONT_WALL, FRONT_WALL_HEIGHT, start, l_nom,
-                                         l_nom, opt)  # fmt: skip
+    sol, info = solve_wall_configuration(
+        ContactPhase.FRONT_WALL, FRONT_WALL_HEIGHT, start, l_nom, l_nom, opt
+    )
     if not info.success:
         pytest.fail(f"front wall support solve failed at {FRONT_WALL_HEIGHT} m: {info.attempts}")
-    return SupportConfig("FRONT_WALL", sol.nodes, sol.lengths,
-                         PHASE_SURFACES[ContactPhase.FRONT_WALL], FRONT_WALL_HEIGHT,
-                         ContactPhase.FRONT_WALL, friction=opt.friction)  # fmt: skip
+    return SupportConfig(
+        "FRONT_WALL",
+        sol.nodes,
+        sol.lengths,
+        PHASE_SURFACES[ContactPhase.FRONT_WALL],
+        FRONT_WALL_HEIGHT,
+        ContactPhase.FRONT_WALL,
+        friction=opt.friction,
+    )
 
 
 @pytest.fixture(scope="session")
@@ -71,13 +73,20 @@ def rear_wall_config(plan010: SolvedPlan) -> SupportConfig:
     opt = PlannerOptions(friction=REAR_WALL_FRICTION)
     p3 = plan010.phases[2].endpoint.solution
     l_nom = member_lengths(plan010.start)
-    sol, info = solve_wall_configuration(ContactPhase.REAR_WALL, PLAN_HEIGHT, p3.nodes,
-                                         p3.lengths, l_nom, opt)  # fmt: skip
+    sol, info = solve_wall_configuration(
+        ContactPhase.REAR_WALL, PLAN_HEIGHT, p3.nodes, p3.lengths, l_nom, opt
+    )
     if not info.success:
         pytest.fail(f"rear wall support solve failed at {PLAN_HEIGHT} m: {info.attempts}")
-    return SupportConfig("REAR_WALL", sol.nodes, sol.lengths,
-                         PHASE_SURFACES[ContactPhase.REAR_WALL], PLAN_HEIGHT,
-                         ContactPhase.REAR_WALL, friction=REAR_WALL_FRICTION)  # fmt: skip
+    return SupportConfig(
+        "REAR_WALL",
+        sol.nodes,
+        sol.lengths,
+        PHASE_SURFACES[ContactPhase.REAR_WALL],
+        PLAN_HEIGHT,
+        ContactPhase.REAR_WALL,
+        friction=REAR_WALL_FRICTION,
+    )
 
 
 @pytest.fixture(scope="session")

@@ -89,13 +89,20 @@ def test_bad_node_arrays() -> None:
 
 def test_check_membership_rejects_bad_lengths_with_truss_model_error() -> None:
     with pytest.raises(TrussModelError, match=re.escape("(21,)")):
-        check_membership(nominal_nodes(), np.ones(20), PHASE_SURFACES[ContactPhase.GROUND],
-                         Step(0.1))  # fmt: skip
+        check_membership(
+            nominal_nodes(), np.ones(20), PHASE_SURFACES[ContactPhase.GROUND], Step(0.1)
+        )
 
 
-@pytest.mark.parametrize("kwargs,match", [({"mu": -0.1}, "friction"), ({"mu": float("nan")},
-                                          "friction"), ({"force_limit": 0.0}, "force limit"),
-                                          ({"n_facets": 2}, "facets")])  # fmt: skip
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"mu": -0.1}, "friction"),
+        ({"mu": float("nan")}, "friction"),
+        ({"force_limit": 0.0}, "force limit"),
+        ({"n_facets": 2}, "facets"),
+    ],
+)
 def test_load_multiplier_rejects_bad_parameters(kwargs: dict[str, float], match: str) -> None:
     from geotruss_core.truss.statics import load_multiplier
 

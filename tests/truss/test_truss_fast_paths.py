@@ -46,10 +46,18 @@ G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
 #: can rotate about that axle), three wheels, single wheels, none
 SUPPORTS: list[tuple[Surface, ...]] = [
     *PHASE_SURFACES.values(),
-    (N, N, G, G), (G, G, N, N), (T, T, N, N), (N, N, W, W),
-    (G, N, G, G), (T, T, G, N), (W, N, G, G), (T, N, W, G),
-    (G, N, N, N), (N, N, N, T), (N, N, N, N),
-]  # fmt: skip
+    (N, N, G, G),
+    (G, G, N, N),
+    (T, T, N, N),
+    (N, N, W, W),
+    (G, N, G, G),
+    (T, T, G, N),
+    (W, N, G, G),
+    (T, N, W, G),
+    (G, N, N, N),
+    (N, N, N, T),
+    (N, N, N, N),
+]
 
 
 def random_nodes(rng: np.random.Generator, sd: float = 0.02) -> np.ndarray:
@@ -164,8 +172,9 @@ def configs() -> list[np.ndarray]:
 
 def test_rigidity_matrix_matches_reference(configs: list[np.ndarray]) -> None:
     for p in configs:
-        np.testing.assert_allclose(kinematics.rigidity_matrix(p), ref_rigidity_matrix(p),
-                                   rtol=0, atol=TOL)  # fmt: skip
+        np.testing.assert_allclose(
+            kinematics.rigidity_matrix(p), ref_rigidity_matrix(p), rtol=0, atol=TOL
+        )
         d = kinematics.member_vectors(p)
         ref = np.zeros((N_MEMBERS, N_COORDS))
         for e, (i, j) in enumerate(MEMBERS):
@@ -177,8 +186,9 @@ def test_task_outputs_and_jacobian_match_reference(configs: list[np.ndarray]) ->
     for p in configs:
         np.testing.assert_allclose(tasks.task_outputs(p), ref_task_outputs(p), rtol=0, atol=TOL)
         np.testing.assert_allclose(tasks.task_jacobian(p), ref_task_jacobian(p), rtol=0, atol=TOL)
-        np.testing.assert_allclose(tasks.task_jacobian(p.reshape(-1)), ref_task_jacobian(p),
-                                   rtol=0, atol=TOL)  # fmt: skip
+        np.testing.assert_allclose(
+            tasks.task_jacobian(p.reshape(-1)), ref_task_jacobian(p), rtol=0, atol=TOL
+        )
 
 
 @pytest.mark.parametrize("surfaces", SUPPORTS, ids=lambda s: "".join(x.name[0] for x in s))
@@ -202,8 +212,9 @@ def test_contact_rows_match_reference_and_contact_module(
         assert np.array_equal(rows.B, cb)
         for k, fr in enumerate(contact.contact_frames(p, surfaces)):
             assert fr.wheel == rows.wheels[k] and fr.surface == rows.surfaces[k]
-            np.testing.assert_allclose(np.array([fr.normal, fr.rolling, fr.lateral]),
-                                       rows.frames[k], rtol=0, atol=TOL)  # fmt: skip
+            np.testing.assert_allclose(
+                np.array([fr.normal, fr.rolling, fr.lateral]), rows.frames[k], rtol=0, atol=TOL
+            )
 
 
 @pytest.mark.parametrize("surfaces", SUPPORTS, ids=lambda s: "".join(x.name[0] for x in s))
@@ -267,8 +278,8 @@ def test_surfaces_may_be_plain_ints(configs: list[np.ndarray]) -> None:
 
 
 def _pinv_fit(r: np.ndarray) -> np.ndarray:
-    """The rigid-fit blocks (3, node, 3) from the pseudo-inverse of the stacked -[r_n]x (the
-    formulation task_jacobian used before the closed form)."""
+    """The rigid-fit blocks (3, node, 3) from the pseudo-inverse of the stacked -[r_n]x: the
+    general formulation the closed form of task_jacobian must reproduce."""
 
     def skew(v: np.ndarray) -> np.ndarray:
         return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])

@@ -61,9 +61,15 @@ def test_masses_sum_to_the_total() -> None:
     assert par.total_mass == pytest.approx(21 * 0.40 + 9 * 0.12 + 4 * 0.70)
 
 
-@pytest.mark.parametrize("field,value", [("wheel_radius", 0.0), ("friction", -1.0),
-                                         ("member_force_max", float("nan")),
-                                         ("extension_ratio", 0.9)])  # fmt: skip
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("wheel_radius", 0.0),
+        ("friction", -1.0),
+        ("member_force_max", float("nan")),
+        ("extension_ratio", 0.9),
+    ],
+)
 def test_bad_parameters_are_rejected(field: str, value: float) -> None:
     with pytest.raises(geo.TrussModelError, match=field):
         geo.DEFAULT_PARAMS.with_(**{field: value})

@@ -41,9 +41,11 @@ ORIENTATION_ROWS = slice(3, 6)
 
 
 def _configs(request: pytest.FixtureRequest) -> list[SupportConfig]:
-    out: list[SupportConfig] = [request.getfixturevalue("start_config"),
-                                request.getfixturevalue("front_wall_config"),
-                                request.getfixturevalue("rear_wall_config")]  # fmt: skip
+    out: list[SupportConfig] = [
+        request.getfixturevalue("start_config"),
+        request.getfixturevalue("front_wall_config"),
+        request.getfixturevalue("rear_wall_config"),
+    ]
     planned = request.getfixturevalue("planned_configs")
     out += planned[:: max(1, len(planned) // 6)]
     return out
@@ -84,8 +86,9 @@ def test_task_jacobian_position_rows_match_finite_differences(
     for c in _configs(request):
         q = c.nodes.reshape(-1)
         fd = fd_jacobian(task_outputs, q)
-        np.testing.assert_allclose(task_jacobian(q)[POSITION_ROWS], fd[POSITION_ROWS], atol=1e-8,
-                                   err_msg=c.name)  # fmt: skip
+        np.testing.assert_allclose(
+            task_jacobian(q)[POSITION_ROWS], fd[POSITION_ROWS], atol=1e-8, err_msg=c.name
+        )
         np.testing.assert_array_equal(task_outputs(q)[ORIENTATION_ROWS], 0.0)
 
 
@@ -106,8 +109,9 @@ def test_task_jacobian_orientation_rows_are_the_rigid_fit(rng: np.random.Generat
         vel = qdot.reshape(9, 3)[tri]
         rel = vel - vel.mean(axis=0)
         # independent least squares: rel_n = w x (p_n - ct)
-        a = np.vstack([-np.array([[0, -d[2], d[1]], [d[2], 0, -d[0]], [-d[1], d[0], 0]])
-                       for d in p[tri] - ct])  # fmt: skip
+        a = np.vstack(
+            [-np.array([[0, -d[2], d[1]], [d[2], 0, -d[0]], [-d[1], d[0], 0]]) for d in p[tri] - ct]
+        )
         w_ls = np.linalg.lstsq(a, rel.reshape(-1), rcond=None)[0]
         np.testing.assert_allclose(jy @ qdot, w_ls, atol=1e-10)
 
@@ -161,8 +165,9 @@ def test_rolling_direction_is_forward_on_ground_and_up_the_wall(
 def test_lifted_wheel_has_no_contact_rows(three_point_config: SupportConfig) -> None:
     jc = contact_jacobian(three_point_config.nodes, three_point_config.surfaces)
     assert jc.shape == (9, 27)
-    lifted = [WHEEL_NODES[w] for w, s in enumerate(three_point_config.surfaces)
-              if s == Surface.NONE]  # fmt: skip
+    lifted = [
+        WHEEL_NODES[w] for w, s in enumerate(three_point_config.surfaces) if s == Surface.NONE
+    ]
     assert len(lifted) == 1
     np.testing.assert_array_equal(jc.reshape(9, 9, 3)[:, lifted[0]], 0.0)
 
@@ -215,7 +220,8 @@ def test_input_map_matches_forward_kinematics_under_rolling(
         scale = np.max(np.abs(qdot_fd))
         np.testing.assert_allclose(im.K @ u, qdot_fd, atol=1e-6 * scale, err_msg=c.name)
         ydot_fd = (task_outputs(qp) - task_outputs(qm)) / (2 * eps)
-        np.testing.assert_allclose((im.G @ u)[POSITION_ROWS], ydot_fd[POSITION_ROWS],
-                                   atol=1e-6 * scale, err_msg=c.name)  # fmt: skip
+        np.testing.assert_allclose(
+            (im.G @ u)[POSITION_ROWS], ydot_fd[POSITION_ROWS], atol=1e-6 * scale, err_msg=c.name
+        )
         # the motion realises the commanded member rates exactly (to first order)
         np.testing.assert_allclose(rigidity_matrix(q0) @ (im.K @ u), u[:N_MEMBERS], atol=1e-10)

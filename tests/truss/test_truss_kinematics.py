@@ -35,9 +35,10 @@ def test_rank_21_at_nominal_and_retracted() -> None:
 
 
 def test_rank_21_at_every_planned_configuration(
-    planned_configs: list[SupportConfig], front_wall_config: SupportConfig,
+    planned_configs: list[SupportConfig],
+    front_wall_config: SupportConfig,
     rear_wall_config: SupportConfig,
-) -> None:  # fmt: skip
+) -> None:
     for c in [*planned_configs, front_wall_config, rear_wall_config]:
         assert rigidity_rank(c.nodes) == N_MEMBERS, c.name
         assert _smallest_singular(c.nodes) > RANK_SV_MIN, c.name

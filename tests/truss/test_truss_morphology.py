@@ -41,8 +41,9 @@ def test_start_configuration_is_in_m(start_config: SupportConfig) -> None:
 def test_every_planned_knot_result_matches_a_fresh_check(plan010: SolvedPlan) -> None:
     for ph in plan010.phases:
         for k in ph.knots:
-            fresh = check_membership(k.solution.nodes, k.solution.lengths, k.spec.surfaces,
-                                     Step(plan010.height))  # fmt: skip
+            fresh = check_membership(
+                k.solution.nodes, k.solution.lengths, k.spec.surfaces, Step(plan010.height)
+            )
             assert fresh.ok == k.membership.ok
             assert fresh.beta == pytest.approx(k.membership.beta, rel=1e-9)
 
@@ -50,8 +51,9 @@ def test_every_planned_knot_result_matches_a_fresh_check(plan010: SolvedPlan) ->
 def test_closure_violation(start_config: SupportConfig) -> None:
     nodes = start_config.nodes.copy()
     nodes[FT, 2] += 0.002  # top node off its members: lengths no longer close
-    expect = float(np.max(np.abs(closure_residual(nodes, start_config.lengths))
-                          / start_config.lengths))  # fmt: skip
+    expect = float(
+        np.max(np.abs(closure_residual(nodes, start_config.lengths)) / start_config.lengths)
+    )
     res = check_membership(nodes, start_config.lengths, GROUND, Step(H))
     (margin,) = _only(res, "closure")
     assert margin == pytest.approx(CLOSURE_TOL - expect, rel=1e-9)
@@ -97,8 +99,9 @@ def test_clearance_violation(start_config: SupportConfig) -> None:
 def test_load_violation(start_config: SupportConfig) -> None:
     beta = load_multiplier(start_config.nodes, GROUND).beta
     fl = 54.0 * 0.5 / beta  # force limit at which beta* = 0.5 exactly (beta* is linear in F)
-    res = check_membership(start_config.nodes, start_config.lengths, GROUND, Step(H),
-                           force_limit=fl)  # fmt: skip
+    res = check_membership(
+        start_config.nodes, start_config.lengths, GROUND, Step(H), force_limit=fl
+    )
     (margin,) = _only(res, "load")
     assert margin == pytest.approx(0.5 - 1.0, rel=1e-6)
     assert res.beta == pytest.approx(0.5, rel=1e-6)

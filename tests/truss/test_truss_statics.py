@@ -63,8 +63,11 @@ def test_optimum_is_an_admissible_equilibrium(request: pytest.FixtureRequest) ->
             assert _equilibrium_residual(c, mu) < 1e-6 * F_MAX, c.name
             assert np.all(np.abs(res.tension) <= F_MAX * (1 + 1e-9))
             for w, f in zip(res.wheels, res.contact_forces, strict=True):
-                n = np.array([0.0, 0.0, 1.0]) if c.surfaces[w] != Surface.WALL else \
-                    np.array([-1.0, 0.0, 0.0])  # fmt: skip
+                n = (
+                    np.array([0.0, 0.0, 1.0])
+                    if c.surfaces[w] != Surface.WALL
+                    else np.array([-1.0, 0.0, 0.0])
+                )
                 fn = f @ n
                 assert fn >= -1e-7
                 assert np.linalg.norm(f - fn * n) <= mu * fn + 1e-6, (c.name, w)
@@ -91,8 +94,9 @@ def test_ground_and_top_phases_keep_beta_without_friction(
     approach stance from 6.1 to 2.3, so only beta* >= 1 and monotonicity are asserted."""
     top = planned_configs[-1]
     assert top.surfaces == PHASE_SURFACES[ContactPhase.TOP]
-    front_top = next(c for c in planned_configs
-                     if c.surfaces == PHASE_SURFACES[ContactPhase.FRONT_TOP])  # fmt: skip
+    front_top = next(
+        c for c in planned_configs if c.surfaces == PHASE_SURFACES[ContactPhase.FRONT_TOP]
+    )
     for c in (start_config, front_top, top):
         b_nom = load_multiplier(c.nodes, c.surfaces, mu=0.8).beta
         b_low = load_multiplier(c.nodes, c.surfaces, mu=1e-3).beta

@@ -21,8 +21,10 @@ def _alphas(nodes: np.ndarray, phase: ContactPhase) -> dict[InputMode, float]:
 def test_alpha_bounds_and_augmented_dominates(request: pytest.FixtureRequest) -> None:
     """alpha* in [0, 1]; the augmented inputs contain both single-mode input sets, so their
     alpha* is at least either one's."""
-    configs = [request.getfixturevalue(n) for n in
-               ("start_config", "front_wall_config", "rear_wall_config")]  # fmt: skip
+    configs = [
+        request.getfixturevalue(n)
+        for n in ("start_config", "front_wall_config", "rear_wall_config")
+    ]
     planned: list[SupportConfig] = request.getfixturevalue("planned_configs")
     configs.append(planned[-1])  # TOP (restoration endpoint)
     for c in configs:
@@ -48,7 +50,7 @@ def test_at_the_wall_only_the_augmented_input_does_the_task(
     (alpha* = 0).  Wheel only: a rigid truss with attitude held (within tasks.HOLD_BAND) can only
     translate, and the ground (or top) contacts forbid vertical translation, so only the
     attitude band is left (alpha* = HOLD_BAND-sized, < 0.1).  Together: alpha* > 0.5.
-    (The paper reports 0.53/0.049/0.82 front and 0.41/0.049/0.74 rear; see RESULTS.)"""
+    (The paper's Table theory values are in docs/paper/paper_results.json.)"""
     c: SupportConfig = request.getfixturevalue(which)
     a = _alphas(c.nodes, c.phase)
     assert a[InputMode.SHAPE] == pytest.approx(0.0, abs=1e-9)
@@ -66,8 +68,9 @@ def _yawed_front_axle(dl: float) -> tuple[np.ndarray, float]:
     assert fk.success
     q = place_on_ground(fk.nodes, (FL, FR, RL, RR), float(p[FL, 2]))
     af, ar = q[FL] - q[FR], q[RL] - q[RR]
-    ang = float(np.arccos(np.clip(af[:2] @ ar[:2] / np.linalg.norm(af[:2]) /
-                                  np.linalg.norm(ar[:2]), -1, 1)))  # fmt: skip
+    ang = float(
+        np.arccos(np.clip(af[:2] @ ar[:2] / np.linalg.norm(af[:2]) / np.linalg.norm(ar[:2]), -1, 1))
+    )
     return q, ang
 
 
@@ -87,6 +90,7 @@ def test_wheel_alpha_continuous_under_tiny_axle_misalignment() -> None:
 def test_ground_surfaces_default_to_the_phase() -> None:
     p = nominal_nodes()
     for m in MODES:
-        explicit = task_achievement(p, ContactPhase.GROUND, m,
-                                    surfaces=PHASE_SURFACES[ContactPhase.GROUND])  # fmt: skip
+        explicit = task_achievement(
+            p, ContactPhase.GROUND, m, surfaces=PHASE_SURFACES[ContactPhase.GROUND]
+        )
         assert task_achievement(p, ContactPhase.GROUND, m) == pytest.approx(explicit)

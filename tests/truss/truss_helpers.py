@@ -50,8 +50,9 @@ def null_space(a: FloatArray, rtol: float = 1e-10) -> FloatArray:
     return vt[rank:].T
 
 
-def constrained_motion(q0: FloatArray, surfaces: tuple[Surface, ...], u: FloatArray,
-                       eps: float) -> FloatArray:  # fmt: skip
+def constrained_motion(
+    q0: FloatArray, surfaces: tuple[Surface, ...], u: FloatArray, eps: float
+) -> FloatArray:
     """Configuration reached from q0 by the input u = [ldot (21), omega (4)] applied for time eps,
     by solving the finite (not linearised) truss closure with the rolling constraints of q0:
 

@@ -93,9 +93,13 @@ def shape_inequalities(pos: Any, r: float) -> list[tuple[str, Any]]:
 
 
 def clearance_inequalities(
-    pos: Any, surfaces: tuple[Surface, ...], height: Any, wall_x: Any, r: float,
+    pos: Any,
+    surfaces: tuple[Surface, ...],
+    height: Any,
+    wall_x: Any,
+    r: float,
     fmax: Callable[[Any, Any], Any],
-) -> list[tuple[str, Any]]:  # fmt: skip
+) -> list[tuple[str, Any]]:
     """Nodes, wheels and member sample points outside the step block and above the ground.
 
     The block is {x >= wall_x, z <= H}; a point of radius rho is clear of it when
@@ -111,8 +115,12 @@ def clearance_inequalities(
     for n in range(N_NODES):
         rad = r if n in wheel_nodes else NODE_CLEARANCE
         if n not in on_block:
-            out.append((f"node {n} clear of step",
-                        fmax(wall_x - pos[n, 0] - rad, pos[n, 2] - height - rad)))  # fmt: skip
+            out.append(
+                (
+                    f"node {n} clear of step",
+                    fmax(wall_x - pos[n, 0] - rad, pos[n, 2] - height - rad),
+                )
+            )
         out.append((f"node {n} above ground", pos[n, 2] - rad))
     for e, (i, j) in enumerate(MEMBERS):
         for f in MEMBER_SAMPLES:

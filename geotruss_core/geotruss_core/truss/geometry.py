@@ -30,10 +30,10 @@ The table's extension ratio 1.46 is read as the *member's* ratio, pin to pin: l_
 l_min = 0.6801 m, a stroke of 0.2143 m (the actuator body alone then extends 0.342 -> 0.556 m).
 Reasons: the extension ratio of a VGT member is the ratio of its joint-to-joint lengths, the
 number that sets the truss's workspace; and the prototype climbs 0.195 m (2.11 wheel radii,
-Section 4.5), which the other reading cannot reproduce.  Session 4 measured both: with the
-ratio applied to the actuator body alone (l_max = 0.342 * 1.46 + 2 * 0.0619 = 0.6231 m, a
-pin-to-pin ratio of only 1.34) no rear recovery above 0.114 m exists in our gait, because the
-middle bottom node MB is boxed in by its six members (docs/RESULTS.md, "Feasible range").
+Section 4.5), which the other reading cannot reproduce: with the ratio applied to the
+actuator body alone (l_max = 0.342 * 1.46 + 2 * 0.0619 = 0.6231 m, a pin-to-pin ratio of only
+1.34) no rear recovery above 0.114 m exists in our gait, because the middle bottom node MB is
+boxed in by its six members.
 
 Wheels
 ------
@@ -83,14 +83,30 @@ FL, FR, FT, ML, MR, MB, RL, RR, RT = range(9)
 #: Member (edge) list: pairs of node indices.  Order is part of the public interface.
 MEMBERS: NDArray[np.int64] = np.array(
     [
-        (FL, FR), (FL, FT), (FR, FT),  # 0-2   front triangle
-        (ML, MR), (ML, MB), (MR, MB),  # 3-5   middle triangle (shared)
-        (RL, RR), (RL, RT), (RR, RT),  # 6-8   rear triangle
-        (FL, ML), (FL, MB), (FR, MR), (FR, MB), (FT, ML), (FT, MR),  # 9-14  front cell laterals
-        (RL, ML), (RL, MB), (RR, MR), (RR, MB), (RT, ML), (RT, MR),  # 15-20 rear cell laterals
+        (FL, FR),
+        (FL, FT),
+        (FR, FT),  # 0-2   front triangle
+        (ML, MR),
+        (ML, MB),
+        (MR, MB),  # 3-5   middle triangle (shared)
+        (RL, RR),
+        (RL, RT),
+        (RR, RT),  # 6-8   rear triangle
+        (FL, ML),
+        (FL, MB),
+        (FR, MR),
+        (FR, MB),
+        (FT, ML),
+        (FT, MR),  # 9-14  front cell laterals
+        (RL, ML),
+        (RL, MB),
+        (RR, MR),
+        (RR, MB),
+        (RT, ML),
+        (RT, MR),  # 15-20 rear cell laterals
     ],
     dtype=np.int64,
-)  # fmt: skip
+)
 
 MEMBER_NAMES: tuple[str, ...] = tuple(f"{NODE_NAMES[i]}-{NODE_NAMES[j]}" for i, j in MEMBERS)
 
@@ -201,11 +217,17 @@ def nominal_nodes(params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
     x, w, h, hm, ym, hb = _NOMINAL_X, _NOMINAL_W, _NOMINAL_H, _NOMINAL_HM, _NOMINAL_YM, _NOMINAL_HB
     return np.array(
         [
-            [x, w, r], [x, -w, r], [x, 0.0, r + h],
-            [0.0, ym, r + hm], [0.0, -ym, r + hm], [0.0, 0.0, r + hb],
-            [-x, w, r], [-x, -w, r], [-x, 0.0, r + h],
+            [x, w, r],
+            [x, -w, r],
+            [x, 0.0, r + h],
+            [0.0, ym, r + hm],
+            [0.0, -ym, r + hm],
+            [0.0, 0.0, r + hb],
+            [-x, w, r],
+            [-x, -w, r],
+            [-x, 0.0, r + h],
         ]
-    )  # fmt: skip
+    )
 
 
 def retracted_nodes(params: TrussParams = DEFAULT_PARAMS) -> FloatArray:

@@ -169,8 +169,9 @@ def forward_kinematics(
         g = closure_residual(q, lengths)
         res = float(np.max(np.abs(g) / lengths))
         if res < tol:
-            return FKResult(q.reshape(N_NODES, 3), res, it - 1, True, "converged",
-                            time.perf_counter() - t0)  # fmt: skip
+            return FKResult(
+                q.reshape(N_NODES, 3), res, it - 1, True, "converged", time.perf_counter() - t0
+            )
         jac = closure_jacobian(q)
         step, *_ = np.linalg.lstsq(jac, -g, rcond=None)
         q = q + step

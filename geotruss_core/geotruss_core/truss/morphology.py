@@ -58,8 +58,9 @@ class MembershipResult:
         """One line: 'in M' or the failed conditions with their margins."""
         if self.ok:
             return "in M"
-        return "; ".join(f"{v.condition} short by {-v.margin:.3g} {v.unit} ({v.detail})"
-                         for v in self.violations)  # fmt: skip
+        return "; ".join(
+            f"{v.condition} short by {-v.margin:.3g} {v.unit} ({v.detail})" for v in self.violations
+        )
 
 
 def stroke_reserve(lengths: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> float:

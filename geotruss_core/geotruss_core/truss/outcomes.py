@@ -12,7 +12,7 @@ Sequence:
          ``REAR_OFFSET`` sideways (the truss between solved, :func:`start_nodes`), front wheel
          rims ``START_GAP`` from the wall, all on the ground.
   P1     front-right seating: FR lifted over the edge and set on the top.
-  P2     front-left seating: FL likewise; now both front wheels are on the top.
+  P2     front-left seating: FL likewise; both front wheels are then on the top.
   P3     edge-clearance elevation: raise the middle bottom node MB above the step top and
          roll forward until it reaches the edge (:func:`mb_beyond_edge`: 5 cm past it up to
          0.20 m, 5 cm before it above; segment 1); then, from there, roll on towards
@@ -45,7 +45,7 @@ from .geometry import (
 from .phase_solve import PointTarget
 
 #: Seat distance of the rear wheels, in wheel radii past the edge.  Seating them further
-#: (1.0-2.5 r) was tried: it did not extend the feasible range (the lift over the edge fails).
+#: (1.0-2.5 r) does not extend the feasible range (the lift over the edge fails).
 REAR_SEAT = 0.6
 UNLOAD_FRACTIONS = (0.15, 0.08, 0.03)  # load caps (fraction of the weight) before a lift
 START_GAP = 0.015  # m, front wheel rims to the wall at the start (> planner GROUND_WALL_GAP)
@@ -55,23 +55,21 @@ SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the e
 REAR_APPROACH_GAP = 0.015  # m, rear wheel rims to the wall at the end of P3 (> the same)
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 #: m past the edge the middle bottom node reaches at the end of P3 (negative: it stops before
-#: the edge), for steps of MB_STOP_HEIGHT and above; below it, MB_BEYOND_EDGE_LOW.  Session 5:
-#: carried past the edge (+0.05, sessions 1-4), P3 failed at 0.15, 0.19, 0.21, 0.22, 0.24 and
-#: 0.25 m and P4 at 0.17 and 0.18 m; after P3 at 0.20 m MB's members to FL and FR sit at their
-#: minimum length (measured in the rear-wall diagnostic), so the front axle cannot roll back
-#: under MB while the rear recovers.  Stopped 5 cm
-#: before the edge, MB is still MB_ELEVATION above the step top, and the sequence plans 0.05-0.16,
-#: 0.18-0.22, 0.24 and 0.25 m (``scripts/diag_rear_recovery.py --variant lift
-#: --mb-beyond-edge``; 0, -0.10 and -0.15 gave the same verdicts at 0.10-0.30 m).
+#: the edge), for steps of MB_STOP_HEIGHT and above; below it, MB_BEYOND_EDGE_LOW.  Why: carried
+#: past the edge (+0.05), P3 fails at 0.15, 0.19, 0.21, 0.22, 0.24 and 0.25 m and P4 at 0.17 and
+#: 0.18 m; after P3 at 0.20 m MB's members to FL and FR sit at their minimum length (measured in
+#: the rear-wall diagnostic), so the front axle cannot roll back under MB while the rear
+#: recovers.  Stopped 5 cm before the edge, MB is still MB_ELEVATION above the step top, and the
+#: sequence plans 0.05-0.16, 0.18-0.22, 0.24 and 0.25 m (``scripts/diag_rear_recovery.py
+#: --variant lift --mb-beyond-edge``; 0, -0.10 and -0.15 give the same verdicts at 0.10-0.30 m).
 MB_BEYOND_EDGE = -0.05
-#: Up to MB_STOP_HEIGHT the outcome of sessions 1-4 is kept.  It plans 0.05-0.14, 0.16, 0.195
-#: and 0.20 m, it is what the sim, the CAN run and the execution table executed, and changing it
-#: there costs: with -0.05 at every height the 0.195 m plan is feasible but slower, and the sim
-#: ran out of its 600 s before the rear was up (session 5); the 0.10 -> 0.075 m transfer then
-#: saves 63.0 % of the evaluations instead of 65.5 %.  (-0.05 would also plan 0.15, 0.18 and
-#: 0.19 m, where +0.05 fails: docs/RESULTS.md, "Session 5".)
+#: Below MB_STOP_HEIGHT MB is carried 5 cm past the edge.  That outcome plans 0.05-0.14, 0.16,
+#: 0.195 and 0.20 m and is the one the sim, the CAN run and the execution table execute; -0.05
+#: there costs: the 0.195 m plan is feasible but slower, and the sim runs out of its 600 s before
+#: the rear is up; the 0.10 -> 0.075 m transfer saves 63.0 % of the evaluations instead of
+#: 65.5 %.  (-0.05 would also plan 0.15, 0.18 and 0.19 m, where +0.05 fails.)
 MB_BEYOND_EDGE_LOW = 0.05
-MB_STOP_HEIGHT = 0.205  # m: above the highest step the sessions-1-4 outcome plans (0.20 m)
+MB_STOP_HEIGHT = 0.205  # m: above the highest step the MB_BEYOND_EDGE_LOW outcome plans (0.20 m)
 
 
 def mb_beyond_edge(height: float) -> float:
@@ -81,7 +79,7 @@ def mb_beyond_edge(height: float) -> float:
 
 #: knots over which P3 carries the raised MB forward past the edge.  The whole truss rolls
 #: forward there; with rolling without lateral slip a yawed axle drifts sideways as it rolls,
-#: and 2 knots (the earlier choice) left the continuation too long a step at 0.11-0.21 m.
+#: and 2 knots leave the continuation too long a step at 0.11-0.21 m.
 MB_CARRY_KNOTS = 4
 
 G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
@@ -117,11 +115,10 @@ class KnotSpec:
 #: the rear wheels' lateral positions are set by the stance they approach in, and lifting RR
 #: over a 0.15-0.20 m edge with RL on the ground needs the rear axle shifted beside the front
 #: one (with the rear wheels straight behind the front ones no RR-seated configuration exists
-#: there: docs/RESULTS.md, "Feasible range").  The robot takes this stance on the flat before
-#: the step (a lane change of the rear axle); the plan and the sim start in it.  Measured
-#: (session 4, source solve, 1 cm grid): 0 plans 0.05-0.14 m; -0.21 plans 0.05-0.14, 0.16,
-#: 0.195 and 0.20 m (the final grid is in docs/RESULTS.md, "Session 4"); -0.10 and -0.15 plan
-#: fewer heights.
+#: there).  The robot takes this stance on the flat before the step (a lane change of the rear
+#: axle); the plan and the sim start in it.  Measured with the source solve on a 1 cm grid: 0
+#: plans 0.05-0.14 m; -0.21 plans 0.05-0.14, 0.16, 0.195 and 0.20 m; -0.10 and -0.15 plan fewer
+#: heights.
 REAR_OFFSET = -0.21
 
 
@@ -155,10 +152,15 @@ def _approach_stance(wall_x: float, params: TrussParams) -> FloatArray:
         for a in (0, 1)
     )
     prob = ConfigProblem(
-        surfaces=(G, G, G, G), targets=targets, height=1.0, wall_x=wall_x,
-        q_ref=guess.reshape(-1), l_ref=member_lengths(p), fixed_y=np.full(4, np.nan),
+        surfaces=(G, G, G, G),
+        targets=targets,
+        height=1.0,
+        wall_x=wall_x,
+        q_ref=guess.reshape(-1),
+        l_ref=member_lengths(p),
+        fixed_y=np.full(4, np.nan),
         eps_y=1e-6,
-    )  # fmt: skip
+    )
     sol = solve_configuration(prob, (guess, member_lengths(guess)), params=params, local=True)
     if not sol.success:
         raise TrussModelError(
@@ -185,13 +187,20 @@ def unload_knots(
 
 
 def _lift(
-    wheel: int, p: FloatArray, base: tuple[Surface, ...], height: float, wall_x: float,
-    params: TrussParams, s0: float, s1: float, seat: float = 0.0,
-) -> list[KnotSpec]:  # fmt: skip
+    wheel: int,
+    p: FloatArray,
+    base: tuple[Surface, ...],
+    height: float,
+    wall_x: float,
+    params: TrussParams,
+    s0: float,
+    s1: float,
+    seat: float = 0.0,
+) -> list[KnotSpec]:
     """Knots that lift one wheel from where it stands in ``p`` (9, 3) over the edge onto the top.
 
-    (Soft centre-of-mass lean targets towards the three-wheel support were tried here and
-    removed: they broke P2 seating and made the rear lifts worse, see docs/RESULTS.md.)"""
+    No soft centre-of-mass lean targets towards the three-wheel support: they break P2 seating
+    and make the rear lifts worse."""
     r = params.wheel_radius
     node = WHEEL_NODES[wheel]
     start = p[node]
@@ -229,16 +238,16 @@ def _lift(
 #: have a three-segment P4 (:func:`phase_segments`).
 PHASE_SEGMENTS: tuple[int, ...] = (1, 1, 2, 2, 1)
 PHASE_SEGMENTS_HIGH: tuple[int, ...] = (1, 1, 2, 3, 1)
-#: Rear recovery on high steps (session 6): RL is lifted first, then RR rolls to the wall
-#: (REAR_APPROACH_GAP, a soft target: as close as the shape allows) in HIGH_ROLL_KNOTS knots,
-#: and is lifted last.  Why: with RR lifted first (the order up to 0.20 m) RL's weight shift at
-#: 0.30 m fails at the 8 % cap with 12 of the 21 members at a stroke limit, a reach limit.
-#: With RL first and RR left where P3 put it (its centre 0.253 m before the wall), RR unloads to
-#: 3 % but its lift-off fails: the centre of mass cannot get SUPPORT_DISTANCE inside the other
-#: three wheels with a wheel that far back on the ground.  Rolled towards the wall first (it
-#: gets to 0.225 m: closer, the rear axle member RL-RR would cut the step corner), RR lifts off
-#: with the centre of mass 2.2 and 1.5 cm inside the support triangle, so 0.30 m plans with a
-#: support distance of 1.5 cm, not 3.5 cm (measured at 0.30 m, docs/RESULTS.md "Session 6").
+#: Rear recovery on high steps: RL is lifted first, then RR rolls to the wall (REAR_APPROACH_GAP, a
+#: soft target: as close as the shape allows) in HIGH_ROLL_KNOTS knots, and is lifted last.  Why:
+#: with RR lifted first (the order below HIGH_STEP_HEIGHT) RL's weight shift at 0.30 m fails at the
+#: 8 % cap with 12 of the 21 members at a stroke limit, a reach limit.  With RL first and RR left
+#: where P3 put it (its centre 0.253 m before the wall), RR unloads to 3 % but its lift-off fails:
+#: the centre of mass cannot get SUPPORT_DISTANCE inside the other three wheels with a wheel that
+#: far back on the ground.  Rolled towards the wall first (it gets to 0.225 m: closer, the rear axle
+#: member RL-RR would cut the step corner), RR lifts off with the centre of mass 2.2 and 1.5 cm
+#: inside the support triangle, so 0.30 m plans with a support distance of 1.5 cm, not 3.5 cm
+#: (measured at 0.30 m).
 HIGH_STEP_HEIGHT = MB_STOP_HEIGHT  # m: one switch for the P3 and the P4 outcome
 HIGH_ROLL_KNOTS = 4
 
@@ -258,9 +267,14 @@ def phase_segments(phase: int, height: float, high_step: bool | None = None) -> 
 
 
 def phase_knots(
-    phase: int, prev_nodes: FloatArray, height: float, wall_x: float,
-    params: TrussParams = DEFAULT_PARAMS, segment: int = 0, high_step: bool | None = None,
-) -> list[KnotSpec]:  # fmt: skip
+    phase: int,
+    prev_nodes: FloatArray,
+    height: float,
+    wall_x: float,
+    params: TrussParams = DEFAULT_PARAMS,
+    segment: int = 0,
+    high_step: bool | None = None,
+) -> list[KnotSpec]:
     """Knot specifications of ``segment`` of phase ``phase`` (0..4), starting from the
     configuration ``prev_nodes`` (9, 3) reached before it (``high_step``: the rear-recovery
     outcome, by default the one of ``height``; see :func:`is_high_step`)."""
@@ -287,7 +301,7 @@ def phase_knots(
                 for s, (x, z) in zip(np.linspace(0.0, 0.6, len(way) + 1)[1:], way, strict=True)
             ]
         # then roll on from where the rear wheels are until they reach the wall: the centre of
-        # mass is now over the top, where the three-wheel supports of P4 can hold it
+        # mass is then over the top, where the three-wheel supports of P4 can hold it
         xr0 = 0.5 * (p[RL, 0] + p[RR, 0])
         xr1 = wall_x - r - REAR_APPROACH_GAP
         out = []

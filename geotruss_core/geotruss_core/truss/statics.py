@@ -37,8 +37,9 @@ def gravity_wrench(params: TrussParams = DEFAULT_PARAMS) -> FloatArray:
     return w.reshape(-1)
 
 
-def cone_generators(frame_normal: FloatArray, t: FloatArray, lat: FloatArray, mu: float,
-                    n_facets: int) -> FloatArray:  # fmt: skip
+def cone_generators(
+    frame_normal: FloatArray, t: FloatArray, lat: FloatArray, mu: float, n_facets: int
+) -> FloatArray:
     """Generators of the linearised friction cone, shape (3, n_facets), world frame."""
     th = 2.0 * np.pi * np.arange(n_facets) / n_facets
     return frame_normal[:, None] + mu * (np.outer(t, np.cos(th)) + np.outer(lat, np.sin(th)))
@@ -65,9 +66,14 @@ class LoadResult:
 _Bounds = list[tuple[float | None, float | None]]
 
 
-def _lp_data(nodes: FloatArray, surfaces: tuple[Surface, ...], params: TrussParams,
-             force_limit: float, mu: float, n_facets: int,
-             ) -> tuple[list[Any], list[FloatArray], Any, _Bounds, Any]:  # fmt: skip
+def _lp_data(
+    nodes: FloatArray,
+    surfaces: tuple[Surface, ...],
+    params: TrussParams,
+    force_limit: float,
+    mu: float,
+    n_facets: int,
+) -> tuple[list[Any], list[FloatArray], Any, _Bounds, Any]:
     if n_facets < 3:
         raise TrussModelError(f"friction cone needs at least 3 facets, got {n_facets}")
     if not (np.isfinite(mu) and mu >= 0):
@@ -114,15 +120,27 @@ def load_multiplier(
     frames, gens, a_eq, bounds, cost = _lp_data(nodes, surfaces, params, fl, m, n_facets)
     res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(N_COORDS), bounds=bounds, method="highs")
     if res.status != 0:
-        return LoadResult(0.0, np.zeros(N_MEMBERS), np.zeros((len(frames), 3)),
-                          tuple(f.wheel for f in frames), False, f"HiGHS: {res.message}",
-                          time.perf_counter() - t0)  # fmt: skip
+        return LoadResult(
+            0.0,
+            np.zeros(N_MEMBERS),
+            np.zeros((len(frames), 3)),
+            tuple(f.wheel for f in frames),
+            False,
+            f"HiGHS: {res.message}",
+            time.perf_counter() - t0,
+        )
     x = res.x
     c = x[N_MEMBERS:-1].reshape(len(frames), n_facets)
     forces = np.array([g @ ck for g, ck in zip(gens, c, strict=True)]).reshape(len(frames), 3)
-    return LoadResult(float(x[-1]), x[:N_MEMBERS].copy(), forces,
-                      tuple(f.wheel for f in frames), True, "optimal",
-                      time.perf_counter() - t0)  # fmt: skip
+    return LoadResult(
+        float(x[-1]),
+        x[:N_MEMBERS].copy(),
+        forces,
+        tuple(f.wheel for f in frames),
+        True,
+        "optimal",
+        time.perf_counter() - t0,
+    )
 
 
 def load_multiplier_dual(
