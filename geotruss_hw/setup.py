@@ -21,12 +21,12 @@ setup(
     zip_safe=False,
     maintainer="GeoTrussRover maintainers",
     maintainer_email="geotruss@example.com",
-    description="GeoTrussRover CAN bridge, MCAP recorder, analysis and replay",
+    description="GeoTrussRover CAN protocol, module emulator and hardware bridge node",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "geotruss-hw-bridge-node = geotruss_hw.bridge_node:main",
-            "geotruss-hw-protocol = geotruss_hw.protocol:main",
+            "geotruss-hw-protocol = geotruss_hw.protocol_cli:main",
         ],
     },
 )

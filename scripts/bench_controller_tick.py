@@ -48,7 +48,7 @@ from geotruss_control.config import ControllerConfig
 from geotruss_control.controller_core import ControllerCore
 from geotruss_control.kinematic_robot import KinematicStepTruss
 from geotruss_core.step_plan import StepPlan, TrussStateSample
-from geotruss_experiments.controller_benchmark import LABELS, plan_from_json
+from geotruss_experiments.benchmark_traversal import LABELS, plan_from_json
 
 COMPONENTS = ("filter", "sequencer", "build_problem", "solve")
 COLUMNS = (*COMPONENTS, "metrics+rest", "tick")

@@ -18,9 +18,10 @@
    in-process rig publishing /truss_state at 50 Hz.  Periods are the differences of the
    command header stamps (the node clock at each timer callback).
 
-Results are printed as tables (and written with ``--json``).  BLAS is single-threaded
-(``OMP_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` default to 1 in the venv's start-up hook,
-:func:`geotruss_core.ros_environment.pth_line`).
+Steps 1-2 are :mod:`.benchmark_traversal`, step 4 :mod:`.controller_loop_timing`; this module
+times the solves and holds the command line.  Results are printed as tables (and written with
+``--json``).  BLAS is single-threaded (``OMP_NUM_THREADS`` and ``OPENBLAS_NUM_THREADS`` default
+to 1 in the venv's start-up hook, :func:`geotruss_core.ros_environment.pth_line`).
 """
 
 from __future__ import annotations
@@ -30,193 +31,33 @@ import gc
 import json
 import os
 import platform
-import signal
-import subprocess
-import sys
-import tempfile
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from geotruss_control.config import ControllerConfig, default_config_path, load_config
-from geotruss_control.controller_core import ControllerCore
 from geotruss_control.errors import ControlError
-from geotruss_control.kinematic_robot import KinematicStepTruss, synthetic_plan
 from geotruss_control.metrics import primitive_projector, saturation_flags
 from geotruss_control.qp import make_controller
 from geotruss_control.qp_problem import build_problem
-from geotruss_control.sequencer import Reference
-from geotruss_core.step_plan import StepPlan, TrussStateSample
-from geotruss_core.truss.contact import Surface
+from geotruss_core.step_plan import StepPlan
 
-LABELS = {"pg": "PG-QP", "rf": "RF-QP", "ps": "PS-QP"}
-FREE = (Surface.NONE,) * 4
-ORDER = ("pg", "rf", "ps")
+from .benchmark_traversal import (
+    LABELS,
+    ORDER,
+    Traversal,
+    closed_loop_traversal,
+    get_plan,
+    recorded_traversal,
+)
+from .controller_loop_timing import loop_timing
 
 
 def _pct(a: list[float] | np.ndarray, q: float) -> float:
     arr = np.asarray(a, dtype=float)
     return float(np.percentile(arr, q)) if arr.size else float("nan")
-
-
-# --- plan and traversal ------------------------------------------------------------------------
-
-
-def plan_from_json(doc: dict[str, Any]) -> StepPlan:
-    """A StepPlan from the JSON document of ``geotruss-plan`` (plan_cli.plan_to_json)."""
-    from geotruss_core.step_plan import Configuration, PhasePlan, wheel_surfaces
-
-    def conf(c: dict[str, Any]) -> Configuration:
-        return Configuration(
-            np.asarray(c["nodes"], dtype=float), np.asarray(c["lengths"], dtype=float)
-        )
-
-    phases = tuple(
-        PhasePlan(
-            name=ph["name"],
-            contact_phase=int(ph["contact_phase"]),
-            method=ph["method"],
-            reason=ph["reason"],
-            endpoint=conf(ph["endpoint"]),
-            knots=tuple(conf(k) for k in ph["knots"]),
-            knot_progress=np.array([float(k["s"]) for k in ph["knots"]]),
-            knot_surfaces=tuple(wheel_surfaces(k["surfaces"]) for k in ph["knots"]),
-            min_load_multiplier=float(ph["min_load_multiplier"]),
-            min_stroke_reserve=float(ph["min_stroke_reserve"]),
-        )
-        for ph in doc["phases"]
-    )
-    return StepPlan(
-        source_height=float(doc["source_height"]),
-        target_height=float(doc["target_height"]),
-        step_distance=float(doc["step_distance"]),
-        member_force_limit=float(doc["member_force_limit"]),
-        friction=float(doc["friction"]),
-        nominal=conf(doc["nominal"]),
-        phases=phases,
-        primitives=np.asarray(doc["primitives"], dtype=float),
-    )
-
-
-def get_plan(args: argparse.Namespace) -> tuple[StepPlan, str]:
-    if args.plan_json is not None:
-        return plan_from_json(json.loads(args.plan_json.read_text())), f"plan {args.plan_json}"
-    if args.synthetic:
-        return synthetic_plan(), "synthetic flat-ground plan (geotruss_control.kinematic_robot)"
-    try:
-        from geotruss_planner.planning import PlanCache, PlanRequest, plan_step
-    except ImportError as err:  # pragma: no cover - planner missing
-        return synthetic_plan(), f"synthetic plan (planner not importable: {err})"
-    t0 = time.perf_counter()
-    res = plan_step(
-        PlanRequest(target_height=args.height, source_height=args.source_height),
-        PlanCache(),
-        default_source=args.source_height,
-    )
-    if not res.success or res.plan is None:
-        return synthetic_plan(), f"synthetic plan (planner failed: {res.message})"
-    return res.plan, (
-        f"planner plan {args.source_height:.3f} -> {args.height:.3f} m "
-        f"({res.message}, {time.perf_counter() - t0:.1f} s)"
-    )
-
-
-@dataclass
-class Traversal:
-    states: list[TrussStateSample] = field(default_factory=list)
-    refs: list[Reference] = field(default_factory=list)
-    finished: bool = False
-    sim_time_s: float = 0.0
-    source: str = ""
-    knots_reached: int = 0
-    n_knots: int = 0
-    e_perp_ratio: float = float("nan")
-
-
-def closed_loop_traversal(
-    plan: StepPlan,
-    cfg: ControllerConfig,
-    name: str,
-    max_time: float,
-    noise: float,
-    seed: int = 0,
-    keep: bool = True,
-) -> Traversal:
-    """Drive the kinematic step robot through the plan with one controller."""
-    rng = np.random.default_rng(seed)
-    core = ControllerCore(cfg.replace(controller=name))
-    core.set_plan(plan)
-    robot = KinematicStepTruss(plan.nominal.nodes, plan.target_height, plan.step_distance)
-    tr = Traversal(
-        source=f"closed loop, {LABELS[name]} on the kinematic step robot",
-        n_knots=core._plan.sequencer.n_knots if core._plan else 0,
-    )
-    t = 0.0
-    for _ in range(int(max_time / cfg.dt)):
-        st = robot.state()
-        if noise > 0.0:
-            st = TrussStateSample(
-                stamp=st.stamp,
-                nodes=st.nodes + rng.normal(scale=noise, size=(9, 3)),
-                lengths=st.lengths + rng.normal(scale=noise, size=21),
-                wheel_contact=st.wheel_contact,
-                wheel_surface=st.wheel_surface,
-                phase=st.phase,
-            )
-        core.feed_state(st, t)
-        out = core.tick(t)
-        ref = out.reference
-        if ref is None or out.status.fault_code not in (0, 3):
-            tr.source += f" (stopped: {out.status.fault_text})"
-            break
-        tr.knots_reached = max(tr.knots_reached, ref.knot)
-        if ref.finished:
-            tr.finished = True
-            break
-        if keep:
-            tr.states.append(st)
-            tr.refs.append(ref)
-        robot.step_command(
-            np.r_[out.command.member_rates, out.command.wheel_speeds], cfg.dt, ref.sigma
-        )
-        t += cfg.dt
-    tr.sim_time_s = t
-    tr.e_perp_ratio = core.run.e_perp_ratio
-    return tr
-
-
-def recorded_traversal(path: Path, plan: StepPlan, cfg: ControllerConfig) -> Traversal:
-    """States from an .npz file, references from the PG sequencer fed with them."""
-    data = np.load(path)
-    n = data["lengths"].shape[0]
-    contact = data["wheel_contact"] if "wheel_contact" in data else data["wheel_surface"] != 0
-    core = ControllerCore(cfg.replace(controller="pg"))
-    core.set_plan(plan)
-    seq = core._plan.sequencer if core._plan else None
-    assert seq is not None
-    tr = Traversal(source=f"recorded states {path} ({n} samples)", n_knots=seq.n_knots)
-    for i in range(n):
-        st = TrussStateSample(
-            stamp=i * cfg.dt,
-            nodes=data["nodes"][i],
-            lengths=data["lengths"][i],
-            wheel_contact=np.asarray(contact[i], dtype=bool),
-            wheel_surface=np.asarray(data["wheel_surface"][i], dtype=np.uint8),
-        )
-        ref = seq.update(st)
-        tr.knots_reached = max(tr.knots_reached, ref.knot)
-        if ref.finished:
-            tr.finished = True
-            break
-        tr.states.append(st)
-        tr.refs.append(ref)
-    return tr
-
-
-# --- solve-time comparison ---------------------------------------------------------------------
 
 
 def time_controllers(
@@ -352,131 +193,6 @@ def print_solve_table(res: dict[str, Any], pg_key: str = "pg") -> None:
         if c != pg_key
     )
     print(f"solve-time ratios (CPU):  {cpu}")
-
-
-# --- loop timing with the real node --------------------------------------------------------------
-
-
-def loop_timing(
-    plan: StepPlan, duration: float, config_path: Path, sched_priority: int | None = None
-) -> dict[str, Any]:
-    """Run the controller node for ``duration`` s against a 50 Hz kinematic rig."""
-    try:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-        from geotruss_core import ros_environment as rosenv
-        from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
-        from geotruss_msgs.msg import StepPlan as StepPlanMsg
-        from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg
-    except ImportError as err:
-        return {"skipped": f"ROS not available: {err}"}
-    latched = QoSProfile(
-        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-    )
-    exe = Path(sys.executable).with_name("geotruss-controller-node")
-    if not exe.is_file():
-        return {"skipped": f"{exe} not found (run scripts/setup.sh)"}
-    cfg = load_config(config_path)
-    with rosenv.reserve_domain_id() as dom, tempfile.TemporaryDirectory() as logdir:
-        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "ROS_LOG_DIR": logdir}
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        cmd = [str(exe), "--ros-args", "--params-file", str(config_path)]
-        if sched_priority is not None:
-            cmd += ["-p", f"sched_priority:={sched_priority}"]
-        proc = subprocess.Popen(
-            cmd,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
-        )
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=dom)
-        node = rclpy.create_node("control_benchmark_rig", context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        robot = KinematicStepTruss(plan.nominal.nodes, plan.target_height, plan.step_distance)
-        stamps: list[float] = []
-        arrivals: list[float] = []
-        solve_ms: list[float] = []
-        faults: dict[int, int] = {}
-        last: dict[str, Any] = {"cmd": None, "status": None}
-
-        def on_cmd(m: ActuatorCommand) -> None:
-            stamps.append(stamp_to_seconds(m.header.stamp))
-            arrivals.append(time.monotonic())
-            last["cmd"] = m
-
-        def on_status(m: ControllerStatus) -> None:
-            last["status"] = m
-            faults[int(m.fault_code)] = faults.get(int(m.fault_code), 0) + 1
-            if m.fault_code == 0 and m.qp_solve_ms > 0.0:
-                solve_ms.append(float(m.qp_solve_ms))
-
-        node.create_subscription(ActuatorCommand, "actuator_command", on_cmd, 10)
-        node.create_subscription(ControllerStatus, "controller_status", on_status, 10)
-        plan_pub = node.create_publisher(StepPlanMsg, "step_plan", latched)
-        state_pub = node.create_publisher(TrussState, "truss_state", 10)
-        period = cfg.dt
-
-        def tick() -> None:
-            m = last["cmd"]
-            if m is not None and not m.stop:  # unilateral contacts: any wheel may lift off
-                robot.step_command(np.r_[m.member_rates, m.wheel_speeds], period, FREE)
-            msg = state_to_msg(robot.state())
-            msg.header.stamp = node.get_clock().now().to_msg()
-            state_pub.publish(msg)
-
-        node.create_timer(period, tick)
-        plan_pub.publish(plan_to_msg(plan))
-        try:
-            t_end = time.monotonic() + 30.0
-            while time.monotonic() < t_end and not stamps:
-                ex.spin_once(timeout_sec=0.01)
-            ex.spin_once(timeout_sec=0.1)
-            stamps.clear()
-            arrivals.clear()
-            solve_ms.clear()
-            faults.clear()
-            t_end = time.monotonic() + duration
-            while time.monotonic() < t_end:
-                ex.spin_once(timeout_sec=0.005)
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown(context=ctx)
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, signal.SIGKILL)
-    if len(stamps) < 10:
-        return {"skipped": "the node published no commands"}
-    p = np.diff(np.asarray(stamps)) * 1e3
-    dev = np.abs(p - period * 1e3)
-    a = np.diff(np.asarray(arrivals)) * 1e3
-    st = last["status"]
-    return {
-        "duration_s": duration,
-        "periods": int(p.size),
-        "mean_ms": float(p.mean()),
-        "sd_ms": float(p.std()),
-        "min_ms": float(p.min()),
-        "max_ms": float(p.max()),
-        "p99_abs_dev_ms": _pct(dev, 99),
-        "p999_abs_dev_ms": _pct(dev, 99.9),
-        "over_5ms": int(np.sum(dev > 5.0)),
-        "arrival_sd_ms": float(a.std()),
-        "arrival_p99_abs_dev_ms": _pct(np.abs(a - period * 1e3), 99),
-        "node_solve_ms_median": _pct(solve_ms, 50),
-        "node_solve_ms_p99": _pct(solve_ms, 99),
-        "fault_counts": {str(k): v for k, v in sorted(faults.items())},
-        "final_plan_phase": int(st.plan_phase) if st is not None else -1,
-        "final_progress": float(st.progress) if st is not None else float("nan"),
-    }
 
 
 def solve_benchmark(

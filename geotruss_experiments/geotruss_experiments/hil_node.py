@@ -72,18 +72,18 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from geotruss_core.param_schema import ParamError  # noqa: E402
 from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample  # noqa: E402
+from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode  # noqa: E402
 from geotruss_hw.bridge_values import StateSample  # noqa: E402
+from geotruss_hw.bus_load import frame_bits  # noqa: E402
+from geotruss_hw.emulator import FloatArray, PhysicsSample  # noqa: E402
 from geotruss_hw.errors import ConfigError  # noqa: E402
 from geotruss_hw.fault_events import FaultEvent  # noqa: E402
-from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode  # noqa: E402
-from geotruss_hw.emulator import FloatArray, PhysicsSample  # noqa: E402
 from geotruss_hw.protocol import (  # noqa: E402
     ENABLE_BASE,
     ESTOP_ID,
     FEEDBACK_BASE,
     HEARTBEAT_BASE,
     SETPOINT_BASE,
-    frame_bits,
 )
 from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
 from geotruss_msgs.msg import TrussState  # noqa: E402

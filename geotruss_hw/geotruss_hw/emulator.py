@@ -13,14 +13,12 @@ It runs in its own thread at a fixed rate (:meth:`ModuleEmulator.start`), or is 
 deterministically with :meth:`ModuleEmulator.step` (tests).  python-can's ``virtual`` interface
 only connects buses of one process, so the emulator lives in the bridge's process.
 
-:class:`FaultInjectionBus` wraps the bridge's side of the bus to produce bus-off: an error frame
-flagged bus-off, then ``CanOperationError`` on send and receive, and ``CanInitializationError``
-on reopening, until the condition is cleared.
+Bus faults on the bridge's side (bus-off, full transmit queue) are
+:mod:`geotruss_hw.fault_injection_bus`.
 """
 
 from __future__ import annotations
 
-import errno
 import math
 import threading
 import time
@@ -69,9 +67,6 @@ from geotruss_hw.protocol import (
 )
 
 FloatArray = NDArray[np.float64]
-
-#: Linux SocketCAN error class of a bus-off error frame (linux/can/error.h CAN_ERR_BUSOFF).
-CAN_ERR_BUSOFF = 0x40
 
 
 class EmulatedFault(StrEnum):
@@ -500,82 +495,9 @@ class ModuleEmulator:
                 self._send(m, self.codec.encode(Heartbeat(m.node_id, m.state, m.hb_counter)))
 
 
-# ------------------------------------------------------------------------------------------
-# Bus-off emulation on the bridge's side of the bus
-# ------------------------------------------------------------------------------------------
-
-
-@dataclass
-class BusFaultSwitch:
-    """Shared bus-off condition for :class:`FaultInjectionBus` instances (thread-safe enough:
-    a bool and an int written by the test, read by the bridge)."""
-
-    bus_off: bool = False
-    tx_full: bool = False  # sends fail with ENOBUFS (transmit queue full), the bus stays up
-    pending_error_frames: int = 0
-    open_attempts: int = 0
-    failed_opens: int = 0
-
-    def set_bus_off(self, on: bool = True) -> None:
-        """Enter (one bus-off error frame is delivered first) or leave the bus-off condition."""
-        if on and not self.bus_off:
-            self.pending_error_frames += 1
-        self.bus_off = on
-
-    def factory(self, channel: str, **kwargs: Any) -> Callable[[], can.BusABC]:
-        """Bus factory for the bridge: a virtual bus on ``channel`` wrapped with this switch."""
-
-        def make() -> can.BusABC:
-            self.open_attempts += 1
-            if self.bus_off:
-                self.failed_opens += 1
-                raise can.CanInitializationError(f"{channel}: controller is bus-off")
-            return FaultInjectionBus(can.Bus(interface="virtual", channel=channel, **kwargs), self)
-
-        return make
-
-
-class FaultInjectionBus(can.BusABC):
-    """A bus wrapper that fails like a bus-off SocketCAN interface while its switch is set."""
-
-    def __init__(self, inner: can.BusABC, switch: BusFaultSwitch) -> None:
-        self.inner = inner
-        self.switch = switch
-        super().__init__(channel=getattr(inner, "channel_info", "virtual"))
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        if self.switch.bus_off:
-            raise can.CanOperationError("Network is down (bus-off)", error_code=errno.ENETDOWN)
-        if self.switch.tx_full:
-            raise can.CanOperationError(
-                "Failed to transmit: No buffer space available", error_code=errno.ENOBUFS
-            )
-        self.inner.send(msg, timeout)
-
-    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        if self.switch.pending_error_frames > 0:
-            self.switch.pending_error_frames -= 1
-            err = can.Message(
-                arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True, is_extended_id=False, dlc=8
-            )
-            return err, False
-        if self.switch.bus_off:
-            raise can.CanOperationError("Network is down (bus-off)", error_code=errno.ENETDOWN)
-        return self.inner.recv(timeout), False
-
-    def shutdown(self) -> None:
-        try:
-            self.inner.shutdown()
-        finally:
-            super().shutdown()
-
-
 __all__ = [
-    "CAN_ERR_BUSOFF",
-    "BusFaultSwitch",
     "EmulatedFault",
     "EmulatorConfig",
-    "FaultInjectionBus",
     "ModuleEmulator",
     "PhysicsBackend",
     "PhysicsSample",

@@ -18,8 +18,9 @@ from numpy.typing import NDArray
 from geotruss_hw.bridge import HardwareBridge
 from geotruss_hw.bridge_params import BridgeConfig
 from geotruss_hw.bridge_values import CycleResult, ModuleSetpoints
-from geotruss_hw.emulator import BusFaultSwitch, EmulatorConfig, ModuleEmulator, PhysicsBackend
+from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend
 from geotruss_hw.fault_events import FaultCode, FaultEvent
+from geotruss_hw.fault_injection_bus import BusFaultSwitch
 from geotruss_hw.protocol import (
     MEMBER_NODE_IDS,
     MODULE_NODE_IDS,

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from hw_rig import Rig, rate_command
 
-from geotruss_hw import protocol
+from geotruss_hw import protocol, protocol_cli
 from geotruss_hw.bridge_values import ModuleSetpoints
+from geotruss_hw.bus_load import bus_load, frame_bits, measured_load
 from geotruss_hw.emulator import EmulatedFault
 from geotruss_hw.errors import ProtocolError
 from geotruss_hw.protocol import (
@@ -115,7 +116,7 @@ def decode_independent(db: dict[int, Msg], frame_id: int, data: bytes) -> dict[s
 
 def test_shipped_dbc_is_the_rendered_protocol() -> None:
     shipped = protocol.dbc_text()
-    assert shipped == protocol.render_dbc(), "regenerate: python -m geotruss_hw.protocol dbc"
+    assert shipped == protocol.render_dbc(), "regenerate: geotruss-hw-protocol dbc"
     on_disk = (REPO / "geotruss_hw" / "geotruss_hw" / "geotruss.dbc").read_text()
     assert on_disk == shipped
 
@@ -239,16 +240,16 @@ def test_recorded_frames_decode_identically(make_rig: Callable[..., Rig]) -> Non
 
 def test_frame_bits() -> None:
     # Classic CAN 2.0A: 47 + 8n bits, worst-case stuffing floor((34 + 8n - 1) / 4).
-    assert [protocol.frame_bits(n, False) for n in (0, 8)] == [47, 111]
-    assert [protocol.frame_bits(n) for n in (0, 1, 2, 4, 6, 8)] == [55, 65, 75, 95, 115, 135]
+    assert [frame_bits(n, False) for n in (0, 8)] == [47, 111]
+    assert [frame_bits(n) for n in (0, 1, 2, 4, 6, 8)] == [55, 65, 75, 95, 115, 135]
 
 
 def test_bus_load_budget_below_half() -> None:
-    load = protocol.bus_load(50.0, 10.0, 1_000_000)
+    load = bus_load(50.0, 10.0, 1_000_000)
     assert load.load < 0.5
     assert load.bits_per_s == pytest.approx(331_750)
     assert "**33.2 %**" in load.table()
-    assert protocol.main(["busload"]) == 0
+    assert protocol_cli.main(["busload"]) == 0
 
 
 def test_measured_bus_load_at_50hz(make_rig: Callable[..., Rig]) -> None:
@@ -259,8 +260,8 @@ def test_measured_bus_load_at_50hz(make_rig: Callable[..., Rig]) -> None:
     rig.recorded.clear()
     rig.run(100, rate_command(0.003, 1.0))
     rig.sniff()
-    measured = protocol.measured_load(rig.recorded, 100 * rig.dt)
-    budget = protocol.bus_load(estop_repeat=False).load
+    measured = measured_load(rig.recorded, 100 * rig.dt)
+    budget = bus_load(estop_repeat=False).load
     assert measured < 0.5
     assert measured == pytest.approx(budget, rel=0.01)
 
@@ -269,4 +270,4 @@ def test_readme_bus_load_table() -> None:
     readme = REPO / "README.md"
     if not readme.exists() or "## CAN bus load" not in readme.read_text():
         pytest.skip("README has no CAN bus load section yet")
-    assert protocol.bus_load().table() in readme.read_text()
+    assert bus_load().table() in readme.read_text()
