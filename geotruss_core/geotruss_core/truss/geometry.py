@@ -48,9 +48,9 @@ A regular double octahedron puts the middle bottom node a third of a triangle he
 the wheel axles, i.e. underground.  The nominal morphology is therefore irregular: the middle
 triangle is raised so that MB sits 40 mm above the axle line, and every member keeps at least
 23 mm from its retracted end (and 90 mm from its extended end; see :func:`nominal_nodes`).
-Numbers were picked (for the shorter stroke of the actuator-ratio reading above) by minimising
-the spread of lengths about mid-stroke subject to MB clearance, then rounded to 5 mm; the longer
-stroke leaves them in range and they were kept.
+The numbers minimise the spread of lengths about mid-stroke subject to MB clearance for the
+shorter stroke of the actuator-ratio reading above, rounded to 5 mm; they lie inside the longer
+stroke too, so one nominal morphology serves both readings.
 
 Masses
 ------

@@ -85,22 +85,17 @@ def _pca3(x: FloatArray, fit: np.ndarray) -> tuple[FloatArray, FloatArray]:
     return scores, out_ratio
 
 
-def plot_morphology_family(
-    plans: Sequence[SolvedPlan], path: Path, method_note: str
-) -> dict[str, Any]:
-    """Fig. morphology_family: (a) PCA of all configurations, (b) min stroke reserve heatmap."""
-    plans = sorted(plans, key=lambda p: p.height)
-    series = [configurations(p) for p in plans]
-    x = np.array([c.lengths for ser in series for c in ser])
-    ok = np.array([c.ok for ser in series for c in ser])
-    feas_rows = np.concatenate(
-        [[p.feasible] * len(ser) for p, ser in zip(plans, series, strict=True)]
-    )
-    scores, ratio = _pca3(x, ok & feas_rows)
+def _draw_family_pca(
+    fig: Any,
+    plans: Sequence[SolvedPlan],
+    series: Sequence[Sequence[ConfigPoint]],
+    scores: FloatArray,
+    ratio: FloatArray,
+) -> list[Line2D]:
+    """Panel (a): one polyline per height through its configurations' principal coordinates;
+    the legend handles of the heights."""
     hnorm = Normalize(min(p.height for p in plans), max(p.height for p in plans))
     hcmap = plt.get_cmap("viridis")
-
-    fig = plt.figure(figsize=(17.0, 7.0))
     ax = cast(Axes3D, fig.add_axes((0.13, 0.04, 0.40, 0.84), projection="3d"))
     i0 = 0
     height_handles: list[Line2D] = []
@@ -167,6 +162,11 @@ def plot_morphology_family(
         "(PCA fitted on the feasible configurations)",
         fontsize=10,
     )
+    return height_handles
+
+
+def _draw_family_legends(fig: Any, height_handles: list[Line2D]) -> None:
+    """The phase-marker legend and the step-height legend of panel (a)."""
     phase_handles: list[Any] = (
         [
             Line2D(
@@ -202,7 +202,11 @@ def plot_morphology_family(
         bbox_to_anchor=(0.005, 0.08),
     )
 
-    # (b) heatmap of the minimum stroke reserve
+
+def _draw_stroke_heatmap(
+    fig: Any, plans: Sequence[SolvedPlan], series: Sequence[Sequence[ConfigPoint]]
+) -> FloatArray:
+    """Panel (b): minimum stroke reserve [mm] per height (row) and knot (column); the grid."""
     axb = fig.add_axes((0.60, 0.1, 0.33, 0.76))
     ncol = max(len(s) for s in series)
     grid = np.full((len(plans), ncol), np.nan)
@@ -255,6 +259,26 @@ def plot_morphology_family(
             lab.set_color("crimson")
     axb.set_ylabel("step height H [m]")
     axb.set_title("(b) minimum stroke reserve vs height and semantic progress", fontsize=10)
+    return grid
+
+
+def plot_morphology_family(
+    plans: Sequence[SolvedPlan], path: Path, method_note: str
+) -> dict[str, Any]:
+    """Fig. morphology_family: (a) PCA of all configurations, (b) min stroke reserve heatmap."""
+    plans = sorted(plans, key=lambda p: p.height)
+    series = [configurations(p) for p in plans]
+    x = np.array([c.lengths for ser in series for c in ser])
+    ok = np.array([c.ok for ser in series for c in ser])
+    feas_rows = np.concatenate(
+        [[p.feasible] * len(ser) for p, ser in zip(plans, series, strict=True)]
+    )
+    scores, ratio = _pca3(x, ok & feas_rows)
+
+    fig = plt.figure(figsize=(17.0, 7.0))
+    height_handles = _draw_family_pca(fig, plans, series, scores, ratio)
+    _draw_family_legends(fig, height_handles)
+    grid = _draw_stroke_heatmap(fig, plans, series)
     fig.suptitle(
         f"Height-conditioned morphology family and stroke reserve ({method_note})", fontsize=12
     )

@@ -5,6 +5,7 @@ members coloured by their signed length change from the preceding configuration.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
@@ -38,6 +39,82 @@ def _step_polys(height: float, wall_x: float, x_end: float, y_half: float) -> li
     return [wall, top, side]
 
 
+@dataclass(frozen=True)
+class _PanelFrame:
+    """What every panel of the figure shares: the step, the wheel radius and the axis limits
+    [m], so that the panels compare at one scale."""
+
+    height: float
+    wall_x: float
+    r: float
+    xlo: float
+    xhi: float
+    yh: float
+    zhi: float
+
+
+def _draw_truss_panel(
+    fig: Any,
+    rect: tuple[float, float, float, float],
+    nodes: FloatArray,
+    colours: Sequence[Any],
+    f: _PanelFrame,
+    label: str,
+) -> None:
+    """One panel: the step, the truss ``nodes`` (9, 3) with members in ``colours``, the wheels."""
+    th = np.linspace(0, 2 * np.pi, 40)
+    ax = cast(Axes3D, fig.add_axes(rect, projection="3d"))
+    ax.add_collection3d(
+        Poly3DCollection(
+            _step_polys(f.height, f.wall_x, f.xhi, f.yh),
+            facecolor="#c8b48c",
+            edgecolor="#6a5a3a",
+            alpha=0.45,
+            lw=0.8,
+        )
+    )
+    for yy in (-f.yh, f.yh):
+        ax.plot([f.xlo, f.wall_x], [yy, yy], [0, 0], color="#6a5a3a", lw=0.8)
+    segs = np.array([[nodes[a], nodes[b]] for a, b in MEMBERS])
+    ax.add_collection3d(Line3DCollection(segs, colors=colours, linewidths=3.2))
+    ax.scatter(nodes[:, 0], nodes[:, 1], nodes[:, 2], c="k", s=9, depthshade=False)
+    for n in WHEEL_NODES:
+        c = nodes[n]
+        ax.plot(
+            c[0] + f.r * np.cos(th),
+            np.full_like(th, c[1]),
+            c[2] + f.r * np.sin(th),
+            color="#333333",
+            lw=1.0,
+        )
+    ax.set_xlim(f.xlo, f.xhi)
+    ax.set_ylim(-f.yh, f.yh)
+    ax.set_zlim(0.0, f.zhi)
+    ax.set_box_aspect((f.xhi - f.xlo, 2 * f.yh, f.zhi), zoom=1.08)
+    ax.view_init(elev=18, azim=-64)
+    ax.set_yticks([-0.3, 0.0, 0.3])
+    ax.set_zticks([0.0, 0.2, 0.4, 0.6])
+    ax.set_xlabel("x [m]", fontsize=8, labelpad=-3)
+    ax.set_ylabel("y [m]", fontsize=8, labelpad=-5)
+    ax.set_zlabel("z [m]", fontsize=8, labelpad=-6)
+    ax.tick_params(labelsize=6, pad=-1)
+    ax.text2D(0.5, 0.93, label, transform=ax.transAxes, ha="center", va="top", fontsize=10)
+
+
+def _draw_colorbar(fig: Any, norm: SymLogNorm, cmap: Any, dmax: float) -> None:
+    """The shared colour bar of the length changes, ticks up to ``dmax`` [mm]."""
+    cax = fig.add_axes((0.915, 0.15, 0.013, 0.65))
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    cb = fig.colorbar(sm, cax=cax)
+    ticks = [t for t in (1, 2, 5, 10, 20, 50, 100) if t <= dmax]
+    cb.set_ticks([-t for t in reversed(ticks)] + [0] + ticks)
+    cb.set_ticklabels([f"{t:g}" for t in [-t for t in reversed(ticks)] + [0] + ticks])
+    cb.set_label(
+        "signed length change from the preceding configuration [mm]\n"
+        "(blue: contract, red: extend; symmetric log scale)"
+    )
+
+
 def plot_primitives(plan: SolvedPlan, path: Path, title: str) -> dict[str, Any]:
     """Fig. primitives: the truss at the start and the five phase endpoints, members coloured by
     the signed length change from the preceding configuration, the step drawn."""
@@ -58,67 +135,21 @@ def plot_primitives(plan: SolvedPlan, path: Path, title: str) -> dict[str, Any]:
     xlo, xhi = float(allx.min()) - r - 0.03, float(allx.max()) + r + 0.03
     zhi = float(max(c[0][:, 2].max() for c in confs)) + 0.04
     yh = 0.42
-    th = np.linspace(0, 2 * np.pi, 40)
 
     fig = plt.figure(figsize=(16, 8.6))
     names = ["start (nominal morphology)"] + [
         f"{t}  (b{k + 1})" if k < 4 else t for k, t in enumerate(PHASE_TITLES)
     ]
+    frame = _PanelFrame(plan.height, wall_x, r, xlo, xhi, yh, zhi)
     for i, ((nodes, _lengths), d) in enumerate(zip(confs, deltas, strict=True)):
         row, col = divmod(i, 3)
         rect = (0.005 + 0.295 * col, 0.47 - 0.45 * row, 0.30, 0.43)
-        ax = cast(Axes3D, fig.add_axes(rect, projection="3d"))
-        ax.add_collection3d(
-            Poly3DCollection(
-                _step_polys(plan.height, wall_x, xhi, yh),
-                facecolor="#c8b48c",
-                edgecolor="#6a5a3a",
-                alpha=0.45,
-                lw=0.8,
-            )
-        )
-        for yy in (-yh, yh):
-            ax.plot([xlo, wall_x], [yy, yy], [0, 0], color="#6a5a3a", lw=0.8)
-        segs = np.array([[nodes[a], nodes[b]] for a, b in MEMBERS])
         colours = ["#888888"] * len(MEMBERS) if i == 0 else [cmap(norm(1e3 * v)) for v in d]
-        ax.add_collection3d(Line3DCollection(segs, colors=colours, linewidths=3.2))
-        ax.scatter(nodes[:, 0], nodes[:, 1], nodes[:, 2], c="k", s=9, depthshade=False)
-        for n in WHEEL_NODES:
-            c = nodes[n]
-            ax.plot(
-                c[0] + r * np.cos(th),
-                np.full_like(th, c[1]),
-                c[2] + r * np.sin(th),
-                color="#333333",
-                lw=1.0,
-            )
-        ax.set_xlim(xlo, xhi)
-        ax.set_ylim(-yh, yh)
-        ax.set_zlim(0.0, zhi)
-        ax.set_box_aspect((xhi - xlo, 2 * yh, zhi), zoom=1.08)
-        ax.view_init(elev=18, azim=-64)
-        ax.set_yticks([-0.3, 0.0, 0.3])
-        ax.set_zticks([0.0, 0.2, 0.4, 0.6])
-        ax.set_xlabel("x [m]", fontsize=8, labelpad=-3)
-        ax.set_ylabel("y [m]", fontsize=8, labelpad=-5)
-        ax.set_zlabel("z [m]", fontsize=8, labelpad=-6)
-        ax.tick_params(labelsize=6, pad=-1)
         sub = "" if i == 0 else f"\nmax |Δl| = {1e3 * float(np.max(np.abs(d))):.1f} mm"
         if i > 0 and not plan.phases[i - 1].feasible:
             sub += "  (phase INFEASIBLE)"
-        ax.text2D(
-            0.5, 0.93, names[i] + sub, transform=ax.transAxes, ha="center", va="top", fontsize=10
-        )
-    cax = fig.add_axes((0.915, 0.15, 0.013, 0.65))
-    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    cb = fig.colorbar(sm, cax=cax)
-    ticks = [t for t in (1, 2, 5, 10, 20, 50, 100) if t <= dmax]
-    cb.set_ticks([-t for t in reversed(ticks)] + [0] + ticks)
-    cb.set_ticklabels([f"{t:g}" for t in [-t for t in reversed(ticks)] + [0] + ticks])
-    cb.set_label(
-        "signed length change from the preceding configuration [mm]\n"
-        "(blue: contract, red: extend; symmetric log scale)"
-    )
+        _draw_truss_panel(fig, rect, nodes, colours, frame, names[i] + sub)
+    _draw_colorbar(fig, norm, cmap, dmax)
     fig.suptitle(title, fontsize=13, y=0.995)
     fig.savefig(path, dpi=150)
     plt.close(fig)
