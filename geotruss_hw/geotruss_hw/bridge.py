@@ -31,14 +31,11 @@ from __future__ import annotations
 
 import errno
 import math
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import can
 import numpy as np
-from numpy.typing import NDArray
 
 from geotruss_core.truss.geometry import N_MEMBERS, N_WHEELS, nominal_nodes
 from geotruss_hw.bridge_params import BridgeConfig
@@ -46,13 +43,18 @@ from geotruss_hw.bridge_values import (
     BridgeStatus,
     CycleResult,
     FloatArray,
-    ModuleReport,
     ModuleSetpoints,
     StateSample,
 )
 from geotruss_hw.errors import BusError, ProtocolError
 from geotruss_hw.fault_events import FaultCode, FaultEvent, Severity
 from geotruss_hw.forward_kinematics import FKFunction, load_forward_kinematics
+from geotruss_hw.module_supervision import (
+    ModuleTrack,
+    module_findings,
+    module_report,
+    stuck_findings,
+)
 from geotruss_hw.protocol import (
     FEEDBACK_BASE,
     HEARTBEAT_BASE,
@@ -69,7 +71,6 @@ from geotruss_hw.protocol import (
     MemberFeedback,
     MemberMode,
     MemberSetpoint,
-    ModuleFault,
     ModuleState,
     WheelFeedback,
     WheelMode,
@@ -79,28 +80,9 @@ from geotruss_hw.protocol import (
     module_name,
     wheel_index,
 )
-
-BoolArray = NDArray[np.bool_]
+from geotruss_hw.setpoint_limits import BoolArray, limit_setpoints
 
 __all__ = ["BusFactory", "HardwareBridge"]
-
-
-@dataclass
-class _Track:
-    """Bridge-side bookkeeping of one module (internal, mutable)."""
-
-    node_id: int
-    last_heartbeat: float = -math.inf
-    last_feedback: float = -math.inf
-    heartbeat_seen: bool = False
-    feedback: MemberFeedback | WheelFeedback | None = None
-    state: ModuleState | None = None
-    counter: int | None = None
-    garbled: int = 0
-    garbled_times: deque[float] = field(default_factory=deque)
-    last_garbled_report: float = -math.inf
-    sequence_errors: int = 0
-    stuck_window: deque[tuple[float, float]] = field(default_factory=deque)  # (cmd rate, pos)
 
 
 BusFactory = Callable[[], can.BusABC]
@@ -133,7 +115,7 @@ class HardwareBridge:
         p = config.params
         self._ext_max = p.length_max - p.length_min
         self.bus: can.BusABC | None = None
-        self._tracks = {n: _Track(n) for n in MODULE_NODE_IDS}
+        self._tracks = {n: ModuleTrack(n) for n in MODULE_NODE_IDS}
         self._latched: dict[tuple[FaultCode, int | None], FaultEvent] = {}
         self._warnings: dict[tuple[FaultCode, int | None], FaultEvent] = {}
         self._events: list[FaultEvent] = []
@@ -349,46 +331,22 @@ class HardwareBridge:
         return self.bus is not None and self._enabled and not self._estop and not self._latched
 
     def set_command(self, cmd: ModuleSetpoints, now: float) -> ModuleSetpoints:
-        """Validate and clamp a command; returns the command as it will be applied."""
+        """Validate and clamp a command (:func:`limit_setpoints`); returns it as it will be
+        applied (HOLD for every module when it was rejected)."""
         self._now = now
         self.counters["commands"] += 1
-        p, c = self.config.params, self.config
-        rates = np.asarray(cmd.member_rates, dtype=float)
-        speeds = np.asarray(cmd.wheel_speeds, dtype=float)
-        targets = None if cmd.length_targets is None else np.asarray(cmd.length_targets, float)
-        problems = []
-        if rates.shape != (N_MEMBERS,):
-            problems.append(f"member_rates shape {rates.shape} != (21,)")
-        if speeds.shape != (N_WHEELS,):
-            problems.append(f"wheel_speeds shape {speeds.shape} != (4,)")
-        if targets is not None and targets.shape != (N_MEMBERS,):
-            problems.append(f"length_targets shape {targets.shape} != (21,)")
-        if not problems:
-            arrays = [rates, speeds] + ([] if targets is None else [targets])
-            if not all(np.all(np.isfinite(a)) for a in arrays):
-                problems.append("non-finite values")
-        if problems:
+        check = limit_setpoints(cmd, self.config)
+        if check.problems:
             self.counters["commands_invalid"] += 1
             self._emit(
                 FaultCode.COMMAND_INVALID,
                 Severity.WARN,
-                "command rejected (" + "; ".join(problems) + "): modules held",
+                "command rejected (" + "; ".join(check.problems) + "): modules held",
             )
-            held = ModuleSetpoints(np.zeros(N_MEMBERS), np.zeros(N_WHEELS), stop=True)
-            self._command, self._command_time = held, now
-            return held
-        clamped_rates = np.clip(rates, -c.member_rate_max, c.member_rate_max)
-        clamped_speeds = np.clip(speeds, -c.wheel_speed_max, c.wheel_speed_max)
-        mask = np.concatenate([clamped_rates != rates, clamped_speeds != speeds])
-        if targets is not None:
-            lo, hi = p.length_min + c.length_margin, p.length_max - c.length_margin
-            clamped_targets = np.clip(targets, lo, hi)
-            mask[:N_MEMBERS] |= clamped_targets != targets
-            targets = clamped_targets
-        applied = ModuleSetpoints(clamped_rates, clamped_speeds, bool(cmd.stop), targets)
-        self._note_clamp(mask, rates, speeds)
-        self._command, self._command_time = applied, now
-        return applied
+        else:
+            self._note_clamp(check.clamped, check.rates, check.speeds)
+        self._command, self._command_time = check.applied, now
+        return check.applied
 
     def _note_clamp(self, mask: BoolArray, rates: FloatArray, speeds: FloatArray) -> None:
         channels = frozenset(int(i) for i in np.flatnonzero(mask))
@@ -569,89 +527,14 @@ class HardwareBridge:
     # -- supervision -----------------------------------------------------------------------------
 
     def _supervise(self, now: float) -> None:
-        c = self.config
-        hb_limit = c.heartbeat_timeout_periods * c.period + 1e-9
-        fb_limit = c.feedback_timeout_periods * c.period + 1e-9
-        in_grace = now < self._grace_until
-        for n, t in self._tracks.items():
-            if now - t.last_heartbeat > hb_limit:
-                self._latch(
-                    FaultCode.MODULE_SILENT,
-                    n,
-                    f"no heartbeat for {now - t.last_heartbeat:.3f} s "
-                    f"(> {c.heartbeat_timeout_periods} periods): all motion stopped",
-                )
-            if now - t.last_feedback > fb_limit:
-                self._latch(
-                    FaultCode.FEEDBACK_LOST,
-                    n,
-                    f"no valid feedback for {now - t.last_feedback:.3f} s "
-                    f"(> {c.feedback_timeout_periods} periods): all motion stopped",
-                )
-            fb = t.feedback
-            if fb is None:
-                continue
-            faults = fb.status.faults
-            load = fb.force if isinstance(fb, MemberFeedback) else fb.torque
-            limit = c.overcurrent_force if isinstance(fb, MemberFeedback) else c.overcurrent_torque
-            if faults & ModuleFault.OVER_CURRENT or abs(load) > limit:
-                unit = "N" if isinstance(fb, MemberFeedback) else "N m"
-                self._latch(
-                    FaultCode.OVER_CURRENT,
-                    n,
-                    f"load estimate {load:+.2f} {unit} (limit {limit:.2f}), module fault bits "
-                    f"{faults!r}: all motion stopped",
-                )
-            other = faults & ~ModuleFault.OVER_CURRENT
-            if other or fb.status.state == ModuleState.FAULT:
-                self._latch(
-                    FaultCode.MODULE_FAULT,
-                    n,
-                    f"module state {fb.status.state.name}, fault bits {faults!r}",
-                )
-            if (
-                not in_grace
-                and self._enabled
-                and not self._estop
-                and fb.status.state in (ModuleState.DISABLED, ModuleState.BOOT, ModuleState.ESTOP)
-            ):
-                self._latch(
-                    FaultCode.MODULE_DISABLED,
-                    n,
-                    f"module reports {fb.status.state.name} while enabled (rebooted or "
-                    "e-stopped locally)",
-                )
+        check_states = now >= self._grace_until and self._enabled and not self._estop
+        for f in module_findings(self._tracks.values(), self.config, now, check_states):
+            self._latch(f.code, f.node_id, f.message)
 
     def _check_stuck(self, rates_sent: FloatArray) -> None:
-        """Window of (rate sent last period, encoder now); the rate drives the next entry."""
-        c = self.config
-        for n in MEMBER_NODE_IDS:
-            t = self._tracks[n]
-            fb = t.feedback
-            i = member_index(n)
-            if not isinstance(fb, MemberFeedback):
-                t.stuck_window.clear()
-                continue
-            t.stuck_window.append((float(rates_sent[i]), fb.position))
-            while len(t.stuck_window) > c.stuck_periods:
-                t.stuck_window.popleft()
-            if len(t.stuck_window) < c.stuck_periods:
-                continue
-            cmds = [r for r, _ in t.stuck_window]
-            if not (
-                all(r >= c.stuck_min_rate for r in cmds)
-                or all(r <= -c.stuck_min_rate for r in cmds)
-            ):
-                continue
-            expected = sum(abs(r) for r in cmds[1:]) * c.period
-            moved = abs(t.stuck_window[-1][1] - t.stuck_window[0][1])
-            if moved < c.stuck_fraction * expected:
-                self._latch(
-                    FaultCode.STUCK,
-                    n,
-                    f"commanded {expected * 1e3:.2f} mm over {c.stuck_periods} periods, encoder "
-                    f"moved {moved * 1e3:.3f} mm: all motion stopped",
-                )
+        """Last period's command against this period's encoders (see :func:`stuck_findings`)."""
+        for f in stuck_findings(self._tracks, rates_sent, self.config):
+            self._latch(f.code, f.node_id, f.message)
 
     # -- set-points -------------------------------------------------------------------------------
 
@@ -830,35 +713,7 @@ class HardwareBridge:
 
     def status(self, now: float) -> BridgeStatus:
         c = self.config
-        modules = []
-        for n, t in self._tracks.items():
-            fb = t.feedback
-            modules.append(
-                ModuleReport(
-                    node_id=n,
-                    name=module_name(n),
-                    state=t.state,
-                    faults=fb.status.faults if fb is not None else ModuleFault.NONE,
-                    heartbeat_age=now - t.last_heartbeat if t.heartbeat_seen else math.inf,
-                    feedback_age=now - t.last_feedback if fb is not None else math.inf,
-                    garbled=t.garbled,
-                    sequence_errors=t.sequence_errors,
-                    position=(
-                        math.nan
-                        if fb is None
-                        else fb.position
-                        if isinstance(fb, MemberFeedback)
-                        else fb.angle
-                    ),
-                    velocity=(
-                        math.nan
-                        if fb is None
-                        else fb.velocity
-                        if isinstance(fb, MemberFeedback)
-                        else fb.speed
-                    ),
-                )
-            )
+        modules = tuple(module_report(t, now) for t in self._tracks.values())
         fresh = now - self._command_time <= c.command_timeout_periods * c.period + 1e-9
         return BridgeStatus(
             stamp=now,
@@ -868,6 +723,6 @@ class HardwareBridge:
             command_fresh=fresh,
             latched=tuple(self._latched.values()),
             warnings=tuple(self._warnings.values()),
-            modules=tuple(modules),
+            modules=modules,
             counters=dict(self.counters),
         )
