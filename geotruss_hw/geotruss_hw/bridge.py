@@ -25,6 +25,9 @@ garbled frame, command timeout (HOLD until commands return), FK failure.
 
 Bus errors (python-can exceptions, error frames flagged bus-off) are wrapped into
 :class:`BusError`, reported, the bus is closed and reopened with exponential backoff.
+
+The module checks are :mod:`geotruss_hw.module_supervision`, the command limits
+:mod:`geotruss_hw.setpoint_limits`; this class owns the bus, the fault state and the cycle.
 """
 
 from __future__ import annotations
@@ -597,68 +600,110 @@ class HardwareBridge:
         self._now = now
         self._cycle_count += 1
         self.counters["cycles"] += 1
-        c = self.config
         tx0 = self.counters["frames_tx"]
         if self.bus is None:
             self._try_reopen(now)
         if self.bus is None:
             return CycleResult(None, self.drain_events(), 0, True)
         if now - self._bus_ok_since > 5.0:
-            self._backoff = c.reopen_backoff_min
+            self._backoff = self.config.reopen_backoff_min
         self._receive()
         if self.bus is not None:
             self._supervise(now)
             self._check_stuck(self.last_sent_rates)  # last period's command vs. this feedback
+        fresh = self._watch_command_timeout(now)
+        hold = not self.motion_allowed or self._command is None or not fresh or self._command.stop
+        if self.bus is not None:
+            self._send_outputs(hold)
+        self._watch_tx_overflow()
+        sample = self._sample(now) if self.bus is not None else None
+        return CycleResult(sample, self.drain_events(), self.counters["frames_tx"] - tx0, hold)
 
-        fresh = now - self._command_time <= c.command_timeout_periods * c.period + 1e-9
+    def _command_fresh(self, now: float) -> bool:
+        c = self.config
+        return now - self._command_time <= c.command_timeout_periods * c.period + 1e-9
+
+    def _watch_command_timeout(self, now: float) -> bool:
+        """Warn once when commands stop (modules hold), clear it when they resume; returns
+        whether the last command is fresh."""
+        fresh = self._command_fresh(now)
         if self._command is not None and not fresh:
             if (FaultCode.COMMAND_TIMEOUT, None) not in self._warnings:
                 self.counters["command_timeouts"] += 1
             self._warn(
                 FaultCode.COMMAND_TIMEOUT,
                 None,
-                f"no command for > {c.command_timeout_periods} periods: modules told to hold",
+                f"no command for > {self.config.command_timeout_periods} periods: "
+                "modules told to hold",
             )
         elif fresh:
             self._unwarn(FaultCode.COMMAND_TIMEOUT, None, "commands resumed")
+        return fresh
 
-        hold = not self.motion_allowed or self._command is None or not fresh or self._command.stop
-        if self.bus is not None:
-            if self._estop:
-                self._send_estop()
-            if hold:
-                self._send_hold_all()
-            else:
-                assert self._command is not None
-                self._send_command(self._command)
-            every = max(1, round(c.rate_hz / c.heartbeat_hz))
-            if self._cycle_count % every == 0:
-                self._hb_counter = (self._hb_counter + 1) & 0xFF
-                state = (
-                    ModuleState.ENABLED
-                    if self.motion_allowed
-                    else (
-                        ModuleState.ESTOP
-                        if self._estop
-                        else ModuleState.FAULT
-                        if self._latched
-                        else ModuleState.DISABLED
-                    )
-                )
-                self._send(Heartbeat(0, state, self._hb_counter))
+    def _send_outputs(self, hold: bool) -> None:
+        """The e-stop frame while latched, one set-point per module, the heartbeat when due."""
+        if self._estop:
+            self._send_estop()
+        if hold:
+            self._send_hold_all()
+        else:
+            assert self._command is not None
+            self._send_command(self._command)
+        every = max(1, round(self.config.rate_hz / self.config.heartbeat_hz))
+        if self._cycle_count % every == 0:
+            self._hb_counter = (self._hb_counter + 1) & 0xFF
+            self._send(Heartbeat(0, self._heartbeat_state(), self._hb_counter))
+
+    def _heartbeat_state(self) -> ModuleState:
+        """What the bridge's heartbeat tells the modules about it."""
+        if self.motion_allowed:
+            return ModuleState.ENABLED
+        if self._estop:
+            return ModuleState.ESTOP
+        return ModuleState.FAULT if self._latched else ModuleState.DISABLED
+
+    def _watch_tx_overflow(self) -> None:
+        """A transmit queue full for longer than a module waits for a heartbeat is a bus error
+        (frames are not acknowledged), not a passing overflow."""
+        limit = self.config.heartbeat_timeout_periods
         self._overflow_streak = self._overflow_streak + 1 if self._overflow_in_cycle else 0
         self._overflow_in_cycle = False
-        if self.bus is not None and self._overflow_streak > c.heartbeat_timeout_periods:
+        if self.bus is not None and self._overflow_streak > limit:
             self._overflow_streak = 0
             self._bus_failure(
                 FaultCode.BUS_ERROR,
-                f"transmit queue full for more than {c.heartbeat_timeout_periods} periods "
+                f"transmit queue full for more than {limit} periods "
                 "(no acknowledgement on the bus?)",
             )
-        sample = self._sample(now) if self.bus is not None else None
-        return CycleResult(sample, self.drain_events(), self.counters["frames_tx"] - tx0, hold)
 
     def _sample(self, now: float) -> StateSample | None:
+        """The truss state of this cycle, or None while any module's feedback is missing or
+        stale."""
+        arrays = self._feedback_arrays(now)
+        if arrays is None:
+            return None
+        lengths, rates, forces, speeds, torques = arrays
+        nodes, ok, residual, message = self._forward_kinematics(lengths)
+        self.counters["samples"] += 1
+        return StateSample(
+            now,
+            lengths,
+            rates,
+            forces,
+            speeds,
+            torques,
+            nodes.copy(),
+            ok,
+            residual,
+            message,
+            self.motion_allowed,
+        )
+
+    def _feedback_arrays(
+        self, now: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray] | None:
+        """(lengths, rates, forces) (21,) and (wheel speeds, torques) (4,) from the last valid
+        feedback of every module; None when one is missing or older than the feedback timeout."""
         c, p = self.config, self.config.params
         fb_limit = c.feedback_timeout_periods * c.period + 1e-9
         lengths = np.empty(N_MEMBERS)
@@ -679,6 +724,11 @@ class HardwareBridge:
                 k = wheel_index(n)
                 speeds[k] = fb.speed
                 torques[k] = fb.torque
+        return lengths, rates, forces, speeds, torques
+
+    def _forward_kinematics(self, lengths: FloatArray) -> tuple[FloatArray, bool, float, str]:
+        """(nodes (9, 3), success, residual, message); on failure the previous nodes, a warning
+        until it converges again."""
         try:
             res = self._fk(lengths, self._nodes)
             nodes = np.asarray(res.nodes, dtype=float).reshape(-1, 3)
@@ -694,27 +744,13 @@ class HardwareBridge:
             self.counters["fk_failures"] += 1
             self._warn(FaultCode.FK_FAILED, None, f"{message}; previous nodes kept")
             nodes = self._nodes
-        self.counters["samples"] += 1
-        return StateSample(
-            now,
-            lengths,
-            rates,
-            forces,
-            speeds,
-            torques,
-            nodes.copy(),
-            ok,
-            residual,
-            message,
-            self.motion_allowed,
-        )
+        return nodes, ok, residual, message
 
     # -- status --------------------------------------------------------------------------------
 
     def status(self, now: float) -> BridgeStatus:
-        c = self.config
         modules = tuple(module_report(t, now) for t in self._tracks.values())
-        fresh = now - self._command_time <= c.command_timeout_periods * c.period + 1e-9
+        fresh = self._command_fresh(now)
         return BridgeStatus(
             stamp=now,
             bus_open=self.bus is not None,
