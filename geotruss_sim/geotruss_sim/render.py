@@ -90,8 +90,8 @@ def render_frames(
         ) from err
     try:
         for k in range(p.shape[0]):
-            d.qpos[:] = 0.0
-            d.qpos[sim._node_qadr.ravel()] = (p[k] - sim.start_nodes).ravel()
+            d.qpos[:] = sim.model.qpos0
+            sim.set_pose_qpos(d.qpos, p[k])
             if angles is not None:
                 d.qpos[wadr] = angles[k]
             mujoco.mj_forward(m, d)

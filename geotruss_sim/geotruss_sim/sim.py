@@ -34,6 +34,8 @@ import numpy as np
 
 from geotruss_planner.truss.contact import Surface, classify_phase
 from geotruss_planner.truss.geometry import (
+    ACTUATOR_OUTER_DIAMETER,
+    MEMBER_NAMES,
     MEMBERS,
     N_MEMBERS,
     N_NODES,
@@ -86,7 +88,11 @@ class SimDiagnostics:
     at the holding-force limit (the screw slipping); member_step_penetration_m: deepest member
     bar axis inside the step or ground now (0 = clear), max_member_step_penetration_m: the
     deepest over the diagnostics taken since the reset; hub_contacts: names of hubs touching
-    the world now; bad_commands: non-finite command entries replaced by 0 so far.
+    the world now; bad_commands: non-finite command entries replaced by 0 so far;
+    wheel_slip_m (4,) m: each wheel's sideways slip along its axle since the reset (path length
+    of its contact point's velocity along the axle, integrated every substep);
+    max_contact_penetration_m: deepest solver contact of a hub or member capsule with the world
+    since the reset (the soft contacts' give; the geoms themselves stop at the surface).
     """
 
     time: float
@@ -98,6 +104,54 @@ class SimDiagnostics:
     max_member_step_penetration_m: float
     hub_contacts: tuple[str, ...]
     bad_commands: int
+    wheel_slip_m: FloatArray
+    max_contact_penetration_m: float
+
+
+class _PoseMap:
+    """Joint positions of the model for given node positions (9, 3) m.
+
+    Translation-only nodes: slide offsets from their build positions; each axle: free-joint
+    position and orientation (:func:`.mjcf.axle_frame`), the bottom member's slide, the torque
+    arm's hinge angle and length (its tip on the top node); each sleeve: the ball joint turning
+    the tube onto the member and the rod's slide (the tip on the far node).
+    """
+
+    def __init__(self, m: mujoco.MjModel, build_nodes: FloatArray) -> None:
+        jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
+        q = lambda n: int(m.jnt_qposadr[jid(n)])  # noqa: E731
+        self.p0 = np.array(build_nodes, dtype=float)
+        self.free = [(i, [q(f"{NODE_NAMES[i]}_{a}") for a in "xyz"]) for i in mjcf.FREE_NODES]
+        self.axles = []
+        for name, a, o, top in mjcf.AXLES:
+            body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(o))
+            self.axles.append((a, o, top, q(mjcf.axle_free_joint(name)),
+                               q(mjcf.axle_slide_joint(name)), float(m.body_pos[body][0]),
+                               q(mjcf.arm_hinge_joint(name)), q(mjcf.arm_slide_joint(name))))  # fmt: skip
+        self.sleeves = []
+        for e in mjcf.SLEEVE_MEMBERS:
+            i, j = mjcf._sleeve_parent(e)
+            self.sleeves.append((i, j, q(mjcf.sleeve_ball_joint(e)), q(mjcf.sleeve_slide_joint(e))))
+        self.frame = {}  # node -> rotation of its body (axles; identity elsewhere)
+
+    def set_qpos(self, qpos: np.ndarray, p: FloatArray) -> None:
+        rot: dict[int, FloatArray] = {}
+        for i, adr in self.free:
+            qpos[adr] = p[i] - self.p0[i]
+        for a, o, top, fadr, sadr, l0, hadr, tadr in self.axles:
+            r = mjcf.axle_frame(p, a, top, o)
+            rot[a] = rot[o] = r
+            qpos[fadr : fadr + 3] = p[a]
+            qpos[fadr + 3 : fadr + 7] = mjcf.mat_to_quat(r)
+            qpos[sadr] = float(np.linalg.norm(p[o] - p[a])) - l0
+            t = r.T @ (p[top] - p[a])  # top node in the axle frame: (tx, 0, tz)
+            qpos[hadr] = math.atan2(t[0], t[2])
+            qpos[tadr] = math.hypot(t[0], t[2])
+        for i, j, badr, sadr in self.sleeves:
+            r = rot.get(i, np.eye(3))
+            u = r.T @ (p[j] - p[i])
+            qpos[badr : badr + 4] = mjcf.quat_x_to(u)
+            qpos[sadr] = float(np.linalg.norm(u))
 
 
 class TrussSim:
@@ -129,14 +183,18 @@ class TrussSim:
         name = mujoco.mj_name2id
         obj = mujoco.mjtObj
         self._body_pos0 = self.start_nodes.copy()
-        self._node_qadr = np.array(
-            [[m.jnt_qposadr[name(m, obj.mjOBJ_JOINT, f"{NODE_NAMES[i]}_{a}")] for a in "xyz"]
-             for i in range(N_NODES)], dtype=np.int64)  # fmt: skip
-        self._node_vadr = np.array(
-            [[m.jnt_dofadr[name(m, obj.mjOBJ_JOINT, f"{NODE_NAMES[i]}_{a}")] for a in "xyz"]
-             for i in range(N_NODES)], dtype=np.int64)  # fmt: skip
+        self._pose = _PoseMap(m, self.start_nodes)
+        self._node_site = np.array(
+            [name(m, obj.mjOBJ_SITE, mjcf.node_site(i)) for i in range(N_NODES)], dtype=np.int64
+        )
         self._wheel_vadr = np.array(
             [m.jnt_dofadr[name(m, obj.mjOBJ_JOINT, mjcf.wheel_joint(w))] for w in range(N_WHEELS)]
+        )
+        self._wheel_body = np.array(
+            [name(m, obj.mjOBJ_BODY, mjcf.wheel_body(w)) for w in range(N_WHEELS)], dtype=np.int64
+        )
+        self._wheel_axle_body = np.array(
+            [m.body_parentid[b] for b in self._wheel_body], dtype=np.int64
         )
         self._member_act = np.array(
             [name(m, obj.mjOBJ_ACTUATOR, mjcf.member_actuator(e)) for e in range(N_MEMBERS)]
@@ -152,6 +210,13 @@ class TrussSim:
             int(name(m, obj.mjOBJ_GEOM, mjcf.hub_geom(i))): NODE_NAMES[i]
             for i in range(N_NODES) if i not in WHEEL_NODES
         }  # fmt: skip
+        self._member_geom = {
+            int(name(m, obj.mjOBJ_GEOM, g)): MEMBER_NAMES[e]
+            for e in mjcf.COLLIDING_MEMBERS for g in mjcf.member_geoms(e)
+        }  # fmt: skip
+        # robot geoms whose penetration of the world is measured from the solver's contacts
+        self._body_geom = np.zeros(m.ngeom, dtype=bool)
+        self._body_geom[list(self._hub_geom) + list(self._member_geom)] = True
         self._ground = int(name(m, obj.mjOBJ_GEOM, mjcf.GROUND_GEOM))
         self._gravity = np.array(m.opt.gravity)
         self._dt = float(m.opt.timestep)
@@ -183,6 +248,9 @@ class TrussSim:
             self._geom_wheel[g] = w
         self._bad_commands = 0
         self._max_pen = 0.0
+        self._max_contact_pen = 0.0
+        self._slip = np.zeros(N_WHEELS)
+        self._vel6 = np.zeros(6)
         self._warn0 = 0
         self.reset(settle_s=0.0)
 
@@ -211,7 +279,7 @@ class TrussSim:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.time = t
-        d.qpos[self._node_qadr.ravel()] = (p - self._body_pos0).ravel()
+        self._pose.set_qpos(d.qpos, p)
         mujoco.mj_forward(m, d)
         d.act[self._member_actadr] = np.clip(
             d.ten_length, lo + self.options.end_stop_margin, hi - self.options.end_stop_margin
@@ -247,6 +315,8 @@ class TrussSim:
         self._hold_time[:] = 0.0
         self._bad_commands = 0
         self._max_pen = 0.0
+        self._max_contact_pen = 0.0
+        self._slip[:] = 0.0
         if settle_s > 0.0:
             self.settle(settle_s)
         return self.state()
@@ -309,6 +379,7 @@ class TrussSim:
             self._stalled = stalled
             mujoco.mj_step(m, d, nstep=k)
             kdt = k * self._dt
+            self._accumulate_slip(kdt)
             if stalled.any():
                 self._stall_time += stalled * kdt
             held = np.abs(d.actuator_force[ma]) >= hold
@@ -316,6 +387,48 @@ class TrussSim:
                 self._hold_time += held * kdt
             done += k
         self._check()
+        self._track_contact_penetration()
+
+    def _accumulate_slip(self, dt: float) -> None:
+        """Add each wheel's sideways slip over ``dt``: the speed of the wheel's material point at
+        each of its contacts along the axle direction projected into the contact plane."""
+        m, d = self.model, self.data
+        ncon = d.ncon
+        if not ncon:
+            return
+        con = d.contact
+        g1 = self._geom_wheel[con.geom1[:ncon]]
+        g2 = self._geom_wheel[con.geom2[:ncon]]
+        wheel = np.where(g1 >= 0, g1, g2)
+        idx = np.flatnonzero(wheel >= 0)
+        if idx.size == 0:
+            return
+        xmat = d.xmat
+        for i in idx.tolist():
+            w = int(wheel[i])
+            b = int(self._wheel_body[w])
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, self._vel6, 0)
+            pos = con.pos[i]
+            v = self._vel6[3:] + np.cross(self._vel6[:3], pos - d.xpos[b])
+            n = con.frame[i, :3]
+            ax = xmat[self._wheel_axle_body[w]].reshape(3, 3)[:, 0]
+            at = ax - (ax @ n) * n
+            na = np.linalg.norm(at)
+            if na > 1e-6:
+                self._slip[w] += abs(float(v @ at)) / na * dt
+
+    def _track_contact_penetration(self) -> None:
+        """Deepest penetration of a hub or member capsule into the world, from the contacts."""
+        d = self.data
+        ncon = d.ncon
+        if not ncon:
+            return
+        con = d.contact
+        mask = self._body_geom[con.geom1[:ncon]] | self._body_geom[con.geom2[:ncon]]
+        if mask.any():
+            pen = float(-con.dist[:ncon][mask].min())
+            if pen > self._max_contact_pen:
+                self._max_contact_pen = pen
 
     def _warnings(self) -> int:
         w = self.data.warning
@@ -337,18 +450,27 @@ class TrussSim:
     # --- state ----------------------------------------------------------------------------
 
     def node_positions(self) -> FloatArray:
-        """Node centres (9, 3) [m] (exact, from qpos)."""
-        return self._body_pos0 + self.data.qpos[self._node_qadr]
+        """Node centres (9, 3) [m] (exact: forward kinematics of the current qpos)."""
+        mujoco.mj_kinematics(self.model, self.data)
+        return np.array(self.data.site_xpos[self._node_site])
+
+    def axle_directions(self) -> FloatArray:
+        """Unit axle directions (4, 3) of the wheels (FL->FR front, RL->RR rear)."""
+        mujoco.mj_kinematics(self.model, self.data)
+        return np.array(self.data.xmat[self._wheel_axle_body].reshape(N_WHEELS, 3, 3)[:, :, 0])
+
+    def set_pose_qpos(self, qpos: FloatArray, nodes: FloatArray) -> None:
+        """Write the joint positions that put the nodes at ``nodes`` (9, 3) m into ``qpos``
+        (wheel angles untouched)."""
+        self._pose.set_qpos(qpos, np.asarray(nodes, dtype=float))
 
     def state(self) -> TrussStateSample:
         """The noise-free truss state now."""
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)  # consistent forces and contacts at the current qpos
-        p = self.node_positions()
-        v = d.qvel[self._node_vadr]
-        dv = p[_I] - p[_J]
-        lengths = np.linalg.norm(dv, axis=1)
-        rates = np.einsum("ij,ij->i", dv, v[_I] - v[_J]) / lengths
+        p = np.array(d.site_xpos[self._node_site])
+        lengths = np.linalg.norm(p[_I] - p[_J], axis=1)
+        rates = np.array(d.ten_velocity)
         forces = -np.array(d.actuator_force[self._ma])  # tension +
         normal = np.zeros(N_WHEELS)
         ncon = d.ncon
@@ -408,7 +530,8 @@ class TrussSim:
                 if g in self._hub_geom:
                     hubs.append(self._hub_geom[g])
         pen = member_step_penetration(
-            self.node_positions(), self.scenario.height, self.scenario.wall_x
+            self.node_positions(), self.scenario.height, self.scenario.wall_x,
+            exclude=mjcf.COLLIDING_MEMBERS,
         )
         self._max_pen = max(self._max_pen, pen)
         return SimDiagnostics(
@@ -421,23 +544,40 @@ class TrussSim:
             max_member_step_penetration_m=self._max_pen,
             hub_contacts=tuple(sorted(set(hubs))),
             bad_commands=self._bad_commands,
+            wheel_slip_m=self._slip.copy(),
+            max_contact_penetration_m=self._max_contact_pen,
         )
 
 
 def member_step_penetration(
-    nodes: FloatArray, height: float, wall_x: float, samples: int = 21
+    nodes: FloatArray,
+    height: float,
+    wall_x: float,
+    samples: int = 41,
+    radius: float = 0.5 * ACTUATOR_OUTER_DIAMETER,
+    exclude: tuple[int, ...] = (),
 ) -> float:
-    """Deepest point of any member axis inside the step block or below the ground [m] (0: clear).
+    """Deepest point of any member's surface (a cylinder of ``radius`` about the pin-to-pin
+    axis) inside the step block or below the ground [m] (0: clear), members in ``exclude`` left
+    out (those that collide in the sim).  The step is the quarter-space x > wall_x, z < height.
 
-    Tendons do not collide in the sim; this measures how far a bar would have cut into the step.
+    Members without collision geometry pass through the step in the sim; this measures how far
+    such a bar would have cut into it.
     """
     p = np.asarray(nodes, dtype=float).reshape(N_NODES, 3)
+    keep = np.array([e for e in range(N_MEMBERS) if e not in set(exclude)], dtype=np.int64)
+    if keep.size == 0:
+        return 0.0
     s = np.linspace(0.0, 1.0, samples)[None, :, None]
-    pts = p[_I][:, None, :] * (1.0 - s) + p[_J][:, None, :] * s  # (21, samples, 3)
+    pts = p[_I[keep]][:, None, :] * (1.0 - s) + p[_J[keep]][:, None, :] * s  # (k, samples, 3)
     x, z = pts[..., 0], pts[..., 2]
-    inside = (x > wall_x) & (z < height)
-    depth_step = np.where(inside, np.minimum(x - wall_x, height - z), 0.0)
-    depth_ground = np.maximum(-z, 0.0)
+    # signed distance of an axis point to the step quarter-space (negative inside)
+    dx, dz = wall_x - x, z - height
+    outside = np.hypot(np.maximum(dx, 0.0), np.maximum(dz, 0.0))
+    inside = np.minimum(np.maximum(dx, dz), 0.0)
+    sd_step = outside + inside
+    depth_step = np.maximum(radius - sd_step, 0.0)
+    depth_ground = np.maximum(radius - z, 0.0)
     return float(max(depth_step.max(), depth_ground.max()))
 
 

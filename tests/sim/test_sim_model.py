@@ -71,12 +71,17 @@ def test_wheels_have_model_radius_speed_and_torque_limits(sim: TrussSim) -> None
 
 
 def test_masses_come_from_the_model(sim: TrussSim) -> None:
+    """Each node's body, its wheel rotor and the sleeve / torque-arm bodies taken from it add up
+    to the node's model mass; the whole model weighs the robot's mass."""
     m = sim.model
+    o = mjcf.DEFAULT_OPTIONS
     nm = node_masses(P)
+    ends = [int(k) for e in mjcf.SLEEVE_MEMBERS for k in MEMBERS[e]]
+    arm_nodes = [n for _, a, _, top in mjcf.AXLES for n in (a, top)]
     for i, name in enumerate(NODE_NAMES):
         b = _id(m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(i))
-        total = m.body_mass[b] + sum(m.body_mass[c] for c in range(m.nbody)
-                                     if m.body_parentid[c] == b and c != b)  # fmt: skip
+        total = m.body_mass[b] + (o.wheel_rotor_mass if i in WHEEL_NODES else 0.0)
+        total += o.sleeve_mass * ends.count(i) + o.arm_mass * arm_nodes.count(i)
         assert total == pytest.approx(nm[i]), name
     assert float(np.sum(m.body_mass)) == pytest.approx(P.total_mass)
 

@@ -105,6 +105,10 @@ EXTENSION_RATIO = 1.46  # -, table
 HUB_OFFSET = 0.0619  # m per member end, fitted to the table's retracted height (see above)
 WHEEL_RADIUS = 0.185 / 2.0  # m, table
 RETRACTED_HEIGHT = 0.496  # m, table (reproduced by the numbers above; tested)
+#: Outer diameter of a member's actuator housing [m].  Not in the paper: a dual-shaft motor and
+#: two 8 mm lead screws in a tube, read from the proportions of the paper's actuator figure.
+#: Used by the simulator's collision capsules and the verdict's member clearance.
+ACTUATOR_OUTER_DIAMETER = 0.040
 
 _NOMINAL_X = 0.40  # m, half wheelbase
 _NOMINAL_W = 0.28  # m, half track (wheel node y)
