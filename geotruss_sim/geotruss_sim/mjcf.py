@@ -81,7 +81,11 @@ Collisions
     node), so self-collision would lock the truss; member-member clearance is a planning
     matter (spherical hubs and the stroke keep adjacent members apart).  Ground plane, step wall
     block and a thin top slab carry the scenario's friction (``priority`` so their friction is
-    used); ``condim=3``; pyramidal cones; no contact margin (MuJoCo 4.0.1 adds the margins of
+    used); ``condim=3``; elliptic friction cones with ``impratio`` 10 and two no-slip iterations:
+    with MuJoCo's default pyramidal cone and ``impratio=1`` the soft contact let a wheel creep
+    sideways at 1.2 mm/s under a steady push of half its friction limit (0.1 mm/s elliptic with
+    ``impratio`` 10; 0.007 mm/s adding the no-slip pass), which would be counted as slip; no
+    contact margin (MuJoCo 4.0.1 adds the margins of
     both geoms and ignores ``gap``, so a margin lifts the robot off the surface).  Contact
     *flags* are geometric: :mod:`.sim` flags a wheel within ``contact_tolerance`` (1 mm) of a
     surface, so the flags do not flicker with sub-millimetre stick-slip chatter; normal forces
@@ -159,6 +163,8 @@ class SimOptions:
     top_slab: float = 0.005  # m, thickness of the top-surface slab
     contact_tolerance: float = 0.001  # m, a wheel within this of a surface touches it
     solref: tuple[float, float] = (0.005, 1.0)  # contact / limit / equality reference
+    impratio: float = 10.0  # -, friction-to-normal impedance ratio (elliptic cones)
+    noslip_iterations: int = 2  # -, post-solve friction iterations (no creep under static load)
     substep: int = 2  # physics steps between stall checks in sim.TrussSim
     camera_distance: float = 2.4  # m, fixed side camera distance from the y = 0 plane
     render_width: int = 480  # px
@@ -167,7 +173,7 @@ class SimOptions:
     def __post_init__(self) -> None:
         for name in ("timestep", "member_kp", "member_dampratio", "hold_force_ratio",
                      "wheel_kv", "wheel_rotor_mass", "hub_radius", "capsule_gap", "sleeve_mass",
-                     "arm_mass", "link_armature", "step_depth", "step_halfwidth", "top_slab",
+                     "arm_mass", "link_armature", "impratio", "step_depth", "step_halfwidth", "top_slab",
                      "camera_distance"):  # fmt: skip
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
@@ -371,8 +377,9 @@ def build_mjcf(
     a('  <compiler angle="radian" autolimits="true"/>')
     a(
         f'  <option timestep="{options.timestep:.9g}" integrator="implicitfast" solver="Newton" '
-        f'cone="pyramidal" impratio="1" gravity="0 0 {-p.gravity:.9g}" iterations="50" '
-        'ls_iterations="20"/>'
+        f'cone="elliptic" impratio="{options.impratio:.9g}" '
+        f'noslip_iterations="{options.noslip_iterations:d}" gravity="0 0 {-p.gravity:.9g}" '
+        'iterations="50" ls_iterations="20"/>'
     )
     a('  <size memory="16M"/>')
     a("  <visual>")

@@ -112,7 +112,7 @@ def test_step_geometry_and_friction_follow_the_scenario() -> None:
     # model-level numerics of ENVIRONMENT.md
     assert m.opt.timestep == pytest.approx(0.001)
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    assert m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC  # no sideways creep (mjcf docstring)
     assert m.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     # self-collision off: robot geoms collide only with the world
     robot = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0 and m.geom_contype[g]]
