@@ -403,19 +403,30 @@ class TrussSim:
         idx = np.flatnonzero(wheel >= 0)
         if idx.size == 0:
             return
-        xmat = d.xmat
+        xmat, xpos, v6, pos_all, frame = d.xmat, d.xpos, self._vel6, con.pos, con.frame
+        seen = -1
+        wx = wy = wz = vx = vy = vz = cx = cy = cz = 0.0
         for i in idx.tolist():
             w = int(wheel[i])
             b = int(self._wheel_body[w])
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, self._vel6, 0)
-            pos = con.pos[i]
-            v = self._vel6[3:] + np.cross(self._vel6[:3], pos - d.xpos[b])
-            n = con.frame[i, :3]
-            ax = xmat[self._wheel_axle_body[w]].reshape(3, 3)[:, 0]
-            at = ax - (ax @ n) * n
-            na = np.linalg.norm(at)
-            if na > 1e-6:
-                self._slip[w] += abs(float(v @ at)) / na * dt
+            if w != seen:
+                mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, v6, 0)
+                wx, wy, wz, vx, vy, vz = v6.tolist()
+                cx, cy, cz = xpos[b].tolist()
+                seen = w
+            px, py, pz = pos_all[i].tolist()
+            rx, ry, rz = px - cx, py - cy, pz - cz
+            ux = vx + wy * rz - wz * ry  # v + omega x r: the wheel's material point
+            uy = vy + wz * rx - wx * rz
+            uz = vz + wx * ry - wy * rx
+            nx, ny, nz = frame[i, :3].tolist()
+            mat = xmat[self._wheel_axle_body[w]]
+            ax, ay, az = float(mat[0]), float(mat[3]), float(mat[6])  # axle direction (column x)
+            an = ax * nx + ay * ny + az * nz
+            tx, ty, tz = ax - an * nx, ay - an * ny, az - an * nz  # axle in the contact plane
+            tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if tn > 1e-6:
+                self._slip[w] += abs(ux * tx + uy * ty + uz * tz) / tn * dt
 
     def _track_contact_penetration(self) -> None:
         """Deepest penetration of a hub or member capsule into the world, from the contacts."""
