@@ -23,8 +23,7 @@ need; nothing on the bus measures them):
 
 Also published (for the runner's verdict, like the sim node's): ``/sim/truth`` (noise-free
 TrussState from the sim, same stamp as the matching ``/truss_state``) and ``/sim/diagnostics``
-(the sim node's layout: [sim time, stall times (21), holding-limit times (21), max member step
-penetration, bad commands]).  ``/sim/truth`` starts only once a plan has been received and the
+(the sim node's layout, :func:`geotruss_sim.sim.diagnostics_vector`).  ``/sim/truth`` starts only once a plan has been received and the
 robot placed at the plan's start pose and settled (like the sim node's ``wait_for_plan``).
 
 Placement: a new ``/step_plan`` builds a fresh TrussSim (wall at the plan's step distance),
@@ -338,8 +337,9 @@ class HilBridgeNode(HwBridgeNode):
 
     def _slow_tick(self) -> None:
         d = self.hil.diagnostics()
-        data = [d.time, *d.stall_time_s.tolist(), *d.hold_saturated_time_s.tolist(),
-                d.max_member_step_penetration_m, float(d.bad_commands)]  # fmt: skip
+        from geotruss_sim.sim import diagnostics_vector
+
+        data = diagnostics_vector(d)
         self._simdiag_pub.publish(Float64MultiArray(data=data))
         if self.hil.error is not None:
             self.get_logger().fatal(f"simulation unstable: {self.hil.error}")

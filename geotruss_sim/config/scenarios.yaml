@@ -27,17 +27,18 @@ scenarios:
 
   perturbed:
     description: >
-      The projected 0.075 m task with four perturbations the planner does not know about:
-      the robot starts 20 mm further from the wall and 10 mm to the left of the plan's start
-      pose; a 0.5 kg payload sits on the middle upper-left node ML (an off-centre load,
+      The projected 0.075 m task with perturbations the planner does not know about:
+      the robot starts 20 mm further from the wall, 20 mm to the left of the plan's start
+      pose and turned 3 degrees to the left (about the vertical through its wheel centroid:
+      the wheel axles start yawed, so the front wheels meet the wall 29 mm apart); a 0.5 kg payload sits on the middle upper-left node ML (an off-centre load,
       +4 % of the robot's mass); every surface has friction 0.7 instead of the planner's 0.8;
       and the published state carries Gaussian measurement noise (1 mm on node positions,
       0.2 mm on member lengths, 0.5 mm/s on member rates, 1 N on member forces, 0.05 rad/s on
       wheel speeds, 2 N on normal forces; seeded). The pass rule is applied to the noise-free
-      state (/sim/truth). Yaw is not perturbed: the sim's wheel axles stay parallel to the
-      world y axis (see geotruss_sim.mjcf), so a yawed start cannot be represented.
+      state (/sim/truth).
     height: 0.075
-    start_offset: [-0.02, 0.01]
+    start_offset: [-0.02, 0.02]
+    start_yaw_deg: 3.0
     payload: {ML: 0.5}
     friction: {ground: 0.7, wall: 0.7, top: 0.7}
     noise:

@@ -20,6 +20,8 @@ friction {ground, wall, top} [-]   Coulomb coefficients of the three surfaces (w
 member_force_limit [N]     thrust limit of every member (F_max), also sent to the planner
 payload {NODE: kg}         extra point mass on nodes (NODE_NAMES), unknown to the planner
 start_offset [dx, dy] [m]  offset of the start pose from the plan's nominal (x toward the wall)
+start_yaw_deg [deg]        yaw of the start pose about the vertical through the wheel centroid
+                           (+ turns the robot's nose to the left)
 noise {...}                Gaussian noise (standard deviations) on the *published* state only
 plan {source_height, recompute_policy, compare_full}   the /plan_step request
 top_dwell_s [s]            all four wheels on top this long to pass
@@ -45,6 +47,7 @@ RECOMPUTE_POLICIES = ("", "auto", "never", "always")
 MAX_FRICTION = 3.0
 MAX_PAYLOAD_KG = 20.0
 MAX_START_OFFSET_M = 0.5
+MAX_START_YAW_DEG = 30.0
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,7 @@ class Scenario:
     member_force_limit: float = DEFAULT_PARAMS.member_force_max
     payload: tuple[tuple[int, float], ...] = ()  # (node index, kg)
     start_offset: tuple[float, float] = (0.0, 0.0)  # m: dx (toward the wall +), dy
+    start_yaw_deg: float = 0.0  # deg, about the vertical through the wheel centroid
     noise: Noise = field(default_factory=Noise)
     plan: PlanRequest = field(default_factory=PlanRequest)
     top_dwell_s: float = 3.0
@@ -167,6 +171,11 @@ class Scenario:
                 f"{self.name}.start_offset: {self.start_offset!r} must be [dx, dy] with "
                 f"|value| <= {MAX_START_OFFSET_M} m"
             )
+        if not (math.isfinite(self.start_yaw_deg) and abs(self.start_yaw_deg) <= MAX_START_YAW_DEG):
+            raise ScenarioError(
+                f"{self.name}.start_yaw_deg: {self.start_yaw_deg!r} is outside "
+                f"[-{MAX_START_YAW_DEG}, {MAX_START_YAW_DEG}] deg"
+            )
         if not (math.isfinite(self.top_dwell_s) and 0.0 < self.top_dwell_s <= 60.0):
             raise ScenarioError(f"{self.name}.top_dwell_s: {self.top_dwell_s!r} not in (0, 60] s")
         if not (math.isfinite(self.timeout_s) and 1.0 <= self.timeout_s <= 7200.0):
@@ -198,6 +207,7 @@ class Scenario:
             "member_force_limit": self.member_force_limit,
             "payload": {NODE_NAMES[n]: kg for n, kg in self.payload},
             "start_offset": list(self.start_offset),
+            "start_yaw_deg": self.start_yaw_deg,
             "noise": {f.name: getattr(self.noise, f.name) for f in fields(self.noise)},
             "plan": {"source_height": self.plan.source_height,
                      "recompute_policy": self.plan.recompute_policy,
@@ -297,6 +307,8 @@ def scenario_from_dict(name: str, raw: Mapping[str, Any], where: str = "") -> Sc
         if not isinstance(so, (list, tuple)) or len(so) != 2:
             raise ScenarioError(f"{w}.start_offset: expected [dx, dy] in m, got {so!r}")
         kw["start_offset"] = tuple(_number(v, f"{w}.start_offset") for v in so)
+    if "start_yaw_deg" in raw:
+        kw["start_yaw_deg"] = _number(raw["start_yaw_deg"], f"{w}.start_yaw_deg")
     try:
         return Scenario(**kw)
     except ScenarioError as err:

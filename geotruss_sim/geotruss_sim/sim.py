@@ -67,8 +67,14 @@ def default_start_nodes(scenario: Scenario, params: TrussParams) -> FloatArray:
 
 
 def offset_nodes(nodes: FloatArray, scenario: Scenario) -> FloatArray:
-    """Nodes (9, 3) shifted by the scenario's start offset (dx, dy)."""
+    """Nodes (9, 3) turned by the scenario's start yaw about the vertical through the wheel
+    centroid, then shifted by its start offset (dx, dy)."""
     p = np.array(nodes, dtype=float).reshape(N_NODES, 3)
+    if scenario.start_yaw_deg != 0.0:
+        c = p[list(WHEEL_NODES)].mean(axis=0)
+        a = math.radians(scenario.start_yaw_deg)
+        rz = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        p[:, :2] = (p[:, :2] - c[:2]) @ rz.T + c[:2]
     p[:, 0] += scenario.start_offset[0]
     p[:, 1] += scenario.start_offset[1]
     return p
@@ -558,6 +564,22 @@ class TrussSim:
             wheel_slip_m=self._slip.copy(),
             max_contact_penetration_m=self._max_contact_pen,
         )
+
+
+def diagnostics_vector(d: SimDiagnostics, extra_bad_commands: int = 0) -> list[float]:
+    """The ``/sim/diagnostics`` row (50 values): [time s, stall time (21) s, time at the holding
+    limit (21) s, deepest geometric penetration of a member without collision geometry m, bad
+    command entries, sideways slip per wheel FL FR RL RR (4) m, deepest hub / member-capsule
+    contact penetration m] (layout read by geotruss_hw.recording.execution)."""
+    return [
+        d.time,
+        *d.stall_time_s.tolist(),
+        *d.hold_saturated_time_s.tolist(),
+        d.max_member_step_penetration_m,
+        float(d.bad_commands + extra_bad_commands),
+        *d.wheel_slip_m.tolist(),
+        d.max_contact_penetration_m,
+    ]
 
 
 def member_step_penetration(

@@ -13,8 +13,8 @@ publishes  ``/clock`` (rosgraph_msgs/Clock), ``/truss_state`` (geotruss_msgs/Tru
            scenario's measurement noise), ``/sim/truth`` (noise-free TrussState, only when the
            scenario has noise), at ``publish_rate_hz`` of sim time (50 Hz);
            ``/sim/diagnostics`` (std_msgs/Float64MultiArray, every ``DIAG_EVERY`` periods):
-           [t, member stall time (21) s, member time at the holding limit (21) s,
-           max member_step_penetration m, bad command entries] (see :class:`.sim.SimDiagnostics`).
+           :func:`.sim.diagnostics_vector` (50 values: stall and holding-limit times, member
+           penetration, bad command entries, sideways slip per wheel, contact penetration).
 subscribes ``/actuator_command`` (geotruss_msgs/ActuatorCommand); a command older than
            ``command_timeout_s`` of sim time, a missing one and a malformed one (NaN, wrong
            size) all mean: hold every member, stop every wheel.
@@ -84,7 +84,7 @@ from geotruss_planner.types import ActuatorCommandSample, StepPlan
 
 from .errors import SimError, SimInstabilityError
 from .scenarios import Scenario
-from .sim import TrussSim, add_noise
+from .sim import TrussSim, add_noise, diagnostics_vector
 from .sim_params import SCHEMA, WORLD_PARAMS, scenario_from_values
 
 EXIT_UNSTABLE = 3
@@ -381,14 +381,7 @@ class SimNode(LifecycleNode):
         self._clock_pub.publish(Clock(clock=stamp))
 
     def _publish_diagnostics(self, sim: TrussSim) -> None:
-        d = sim.diagnostics()
-        data = [
-            d.time,
-            *d.stall_time_s.tolist(),
-            *d.hold_saturated_time_s.tolist(),
-            d.max_member_step_penetration_m,
-            float(d.bad_commands + self._bad_commands),
-        ]
+        data = diagnostics_vector(sim.diagnostics(), self._bad_commands)
         self._diag_pub.publish(Float64MultiArray(data=data))
 
     def _command_now(self, sim: TrussSim) -> ActuatorCommandSample:

@@ -10,8 +10,8 @@
 2. Requests the plan through ``/plan_step`` (height, source height, recompute policy and member
    force limit of the scenario; the planner keeps its own friction: perturbations are not told),
    waits until the sim has put the robot at the plan's start pose and the controller tracks it.
-3. Runs until a verdict is reached: all four wheels on the top for the scenario's dwell (+0.5 s),
-   a tip-over, the controller finished without it, the scenario's sim-time limit, ``--timeout``
+3. Runs until a verdict is reached: all four wheels on the top for the scenario's dwell (+0.5 s)
+   with the controller's restoration finished, a tip-over, the controller finished without it, the scenario's sim-time limit, ``--timeout``
    of wall time, or a node dying.  Then stops every process (the recorder closes the MCAP).
 4. Applies the pass rule (:func:`geotruss_hw.recording.verdict.evaluate_run`) to the recorded,
    noise-free state (``/sim/truth`` when the scenario adds measurement noise, else
@@ -364,9 +364,10 @@ def drive(
                 continue
             t, msg = st["last"]
             since = st["top_since"]
-            if since is not None and t - since >= scenario.top_dwell_s + DWELL_MARGIN_S:
+            if (since is not None and t - since >= scenario.top_dwell_s + DWELL_MARGIN_S
+                    and finished_at is not None):  # fmt: skip
                 live.stop_reason = (f"all four wheels on the top for "
-                                    f"{t - st['top_since']:.1f} s")  # fmt: skip
+                                    f"{t - st['top_since']:.1f} s, restoration finished")  # fmt: skip
                 break
             nodes = np.array([[p.x, p.y, p.z] for p in msg.nodes])
             tipped, why = _body_tipped(nodes)
@@ -431,13 +432,13 @@ def _where(live: LiveRun) -> str:
 def _stalls(rec: Any) -> dict[str, Any]:
     """Sim-side limits from the last /sim/diagnostics: members that stalled at their thrust
     limit (force limit saturated while moving) or slipped at the holding limit, for how long."""
-    from geotruss_planner.truss.geometry import MEMBER_NAMES
+    from geotruss_planner.truss.geometry import MEMBER_NAMES, WHEEL_NAMES
 
     msgs = rec.decoded("/sim/diagnostics")
     if not msgs:
         return {}
     d = list(msgs[-1][1].data)
-    if len(d) != 45:
+    if len(d) != 50:
         return {"error": f"unexpected /sim/diagnostics layout ({len(d)} values)"}
     stall, hold = d[1:22], d[22:43]
     return {
@@ -445,6 +446,8 @@ def _stalls(rec: Any) -> dict[str, Any]:
         "holding_limit_s": {MEMBER_NAMES[e]: round(v, 2) for e, v in enumerate(hold) if v > 0.0},
         "max_member_step_penetration_m": d[43],
         "bad_command_entries": int(d[44]),
+        "wheel_slip_total_m": dict(zip(WHEEL_NAMES, d[45:49], strict=True)),
+        "max_contact_penetration_m": d[49],
     }
 
 
@@ -535,14 +538,23 @@ def evaluate(
     limits = VerdictLimits.from_params(scenario.params(), force_limit=scenario.member_force_limit,
                                        top_dwell_s=scenario.top_dwell_s)  # fmt: skip
     v = evaluate_run(t, nodes, lengths, forces, surf, limits)
+    ex, pve = _execution(rec, data, scenario, live, t, nodes, msgs)
     reason = v.reason
+    passed = v.passed and bool(ex["passed"])
+    if v.passed and not ex["passed"]:
+        reason = "; ".join(ex["failures"])
+    elif not v.passed and not ex["passed"]:
+        reason = f"{reason}; {'; '.join(ex['failures'])}"
+    elif passed:
+        reason = (f"{reason}; restoration finished; sideways slip <= "
+                  f"{1e3 * ex['max_sideways_slip_per_phase_m']:.2f} mm per wheel per phase")  # fmt: skip
     if live.died:
         reason = f"{live.died}; {reason}"
-    elif not v.passed:
+    elif not passed:
         reason = f"{reason} (run stopped: {live.stop_reason}; {_where(live)})"
     qp = summary.get("qp_solve_ms") or {}
     out.update({
-        "passed": bool(v.passed and not live.died),
+        "passed": bool(passed and not live.died),
         "reason": reason,
         "time_to_traverse_s": v.time_to_traverse_s,
         "peak_member_force_N": v.peak_member_force_n,
@@ -563,8 +575,46 @@ def evaluate(
         "member_stall": _stalls(rec),
         "last_plan_phase": live.last_plan_phase,
         "last_contact_phase": live.last_contact_phase,
+        "execution": ex,
+        "plan_vs_executed": pve,
+        "force_margin_N": float(scenario.member_force_limit - v.peak_member_force_n),
     })  # fmt: skip
     return out
+
+
+def _execution(
+    rec: Any, data: Any, scenario: Scenario, live: LiveRun, t: np.ndarray, nodes: np.ndarray,
+    msgs: list[Any],
+) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """The execution checks (slip, penetration, holding limit, restoration) and the plan
+    against the execution (geotruss_hw.recording.execution)."""
+    from geotruss_hw.recording import analyze, execution
+
+    diag_msgs = rec.decoded("/sim/diagnostics")
+    diag = np.array([list(m.data) for _, m in diag_msgs]) if diag_msgs else None
+    if diag is not None and diag.ndim != 2:
+        diag = None
+    ss = data.status
+    states = rec.decoded(analyze.STATE_TOPIC)
+    stamp0 = (states[0][1].header.stamp.sec + 1e-9 * states[0][1].header.stamp.nanosec
+              if states else 0.0)  # fmt: skip
+    st = ss.t + stamp0 if ss is not None else np.zeros(0)  # absolute sim time, as t and diag
+    ph = ss.plan_phase if ss is not None else np.zeros(0, dtype=np.int64)
+    ex = execution.execution_checks(diag=diag, status_t=st, plan_phase=ph, t_start=live.t_start)
+    pve = None
+    if data.plan is not None and ss is not None:
+        from geotruss_planner.conversions import plan_from_msg
+
+        normals = np.array([list(m.wheel_normal_forces) for m in msgs])
+        try:
+            pve = execution.plan_vs_executed(
+                plan_from_msg(data.plan), status_t=st, plan_phase=ph, progress=ss.progress,
+                state_t=t, state_nodes=nodes, state_normals=normals, height=scenario.height,
+                params=scenario.params(),
+            )  # fmt: skip
+        except Exception as err:  # noqa: BLE001 - the comparison must not lose the verdict
+            pve = {"error": f"{type(err).__name__}: {err}"}
+    return ex, pve
 
 
 def _render(scenario: Scenario, mcap: Path, path: Path, t_start: float, fps: float) -> str:

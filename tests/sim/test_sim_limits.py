@@ -84,8 +84,9 @@ def test_driving_every_member_into_both_end_stops() -> None:
 
 
 def test_actuator_speed_is_the_rated_speed_when_unloaded() -> None:
-    sim = TrussSim(get_scenario("source"))
-    sim.reset()
+    # lifted off the ground: on it, widening the track slides the wheels along their axles
+    # against friction (stick-slip), which is a load
+    sim, _ = _floating_sim()
     p = sim.params
     r = np.zeros(21)
     r[0] = r[6] = 1.0  # both bottom members (track width), far above the rated speed

@@ -125,9 +125,19 @@ def test_start_pose_is_the_planner_start_plus_offset() -> None:
     from geotruss_planner.truss.outcomes import start_nodes
 
     sc = get_scenario("perturbed")
+    assert sc.start_yaw_deg != 0.0
     p = default_start_nodes(sc, sc.params())
-    offset = np.tile([sc.start_offset[0], sc.start_offset[1], 0.0], (9, 1))
-    np.testing.assert_allclose(p - start_nodes(sc.wall_x, sc.params()), offset)
+    p0 = start_nodes(sc.wall_x, sc.params())
+    # a rigid motion: lengths kept, wheel centroid moved by the offset, axles turned by the yaw
+    np.testing.assert_allclose(np.linalg.norm(p[MEMBERS[:, 0]] - p[MEMBERS[:, 1]], axis=1),
+                               np.linalg.norm(p0[MEMBERS[:, 0]] - p0[MEMBERS[:, 1]], axis=1))  # fmt: skip
+    w = list(WHEEL_NODES)
+    np.testing.assert_allclose(p[w].mean(axis=0) - p0[w].mean(axis=0),
+                               [sc.start_offset[0], sc.start_offset[1], 0.0], atol=1e-12)  # fmt: skip
+    for a, b in ((0, 1), (6, 7)):
+        d, d0 = p[b] - p[a], p0[b] - p0[a]
+        yaw = np.degrees(np.arctan2(d[0], -d[1]) - np.arctan2(d0[0], -d0[1]))
+        assert yaw == pytest.approx(-sc.start_yaw_deg) or yaw == pytest.approx(sc.start_yaw_deg)
 
 
 def test_all_shipped_scenarios_load_and_have_the_issue_heights() -> None:
