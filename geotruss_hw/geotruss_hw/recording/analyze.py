@@ -381,7 +381,29 @@ def summarize(
                 for ph in p.phases
             ],
         }
+        if st is not None and ss is not None:
+            s["plan_vs_executed"] = _plan_vs_executed(data)
     return s, verdict
+
+
+def _plan_vs_executed(data: RunData) -> dict[str, Any]:
+    """Planned knots against the recorded state when the controller reached them
+    (:func:`.execution.plan_vs_executed`; times relative to the first state, as the series)."""
+    from geotruss_planner.conversions import plan_from_msg
+
+    from .execution import plan_vs_executed
+
+    st, ss = data.state, data.status
+    assert st is not None and ss is not None
+    try:
+        plan = plan_from_msg(data.plan)
+        return plan_vs_executed(
+            plan, status_t=ss.t, plan_phase=ss.plan_phase, progress=ss.progress, state_t=st.t,
+            state_nodes=st.nodes, state_normals=st.wheel_normal_forces,
+            height=float(plan.target_height),
+        )  # fmt: skip
+    except Exception as err:  # noqa: BLE001 - a bad plan message must not lose the summary
+        return {"error": f"{type(err).__name__}: {err}"}
 
 
 # --- plots ---------------------------------------------------------------------------------------
@@ -497,6 +519,29 @@ def _plot_funcs(data: RunData, summary: dict[str, Any]) -> dict[str, Callable[[A
     for name, fn in (("tracking_error", tracking), ("qp_solve_time", qp), ("e_perp", eperp)):
         out[name] = fn if ss is not None else no_status
     out["commands"] = commands if cmd is not None else f"no {COMMAND_TOPIC} recorded"
+    pve = summary.get("plan_vs_executed") or {}
+    knots = [k for k in pve.get("knots", []) if k.get("reached")]
+
+    def plan_exec(fig: Any) -> None:
+        t = np.array([k["t"] for k in knots])
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        py = np.array([k["planned_axle_yaw_deg"] for k in knots])
+        ey = np.array([k["executed_axle_yaw_deg"] for k in knots])
+        for j, (name, c) in enumerate((("front", "tab:blue"), ("rear", "tab:orange"))):
+            ax1.plot(t, py[:, j], "o--", color=c, ms=3, label=f"{name} planned")
+            ax1.plot(t, ey[:, j], "x-", color=c, ms=4, label=f"{name} executed")
+        ax1.set(ylabel="axle yaw [deg]", title="Plan against execution at each knot")
+        ax1.legend(fontsize=7, ncol=2)
+        pl = np.array([k["planned_wheel_loads_N"] for k in knots], dtype=float)
+        el = np.array([k["executed_wheel_loads_N"] for k in knots], dtype=float)
+        for w, c in enumerate(("tab:blue", "tab:green", "tab:orange", "tab:red")):
+            ax2.plot(t, pl[:, w], "o--", color=c, ms=3, label=f"{WHEEL_NAMES[w]} planned")
+            ax2.plot(t, el[:, w], "x-", color=c, ms=4, label=f"{WHEEL_NAMES[w]} executed")
+        ax2.set(xlabel="t [s]", ylabel="wheel normal load [N]")
+        ax2.legend(fontsize=7, ncol=4)
+
+    out["plan_vs_executed"] = (plan_exec if knots else
+                               f"no planned knot reached ({pve.get('error', 'no plan or status')})")  # fmt: skip
     return out
 
 
