@@ -19,8 +19,8 @@ CASES = [("0.10", "source"), ("0.075", "projected"), ("0.075", "perturbed")]
 CONTROLLERS = ["ps", "rf", "pg"]
 
 
-def run(height: str, scenario: str, ctrl: str, out: Path, extra: list[str]) -> dict:
-    d = out / f"{scenario}_{ctrl}"
+def run(height: str, scenario: str, ctrl: str, k: int, out: Path, extra: list[str]) -> dict:
+    d = out / f"{scenario}_{ctrl}_{k}"
     d.mkdir(parents=True, exist_ok=True)
     cmd = [str(ROOT / ".venv/bin/geotruss-sim-run"), "--height", height, "--scenario", scenario,
            "--controller", ctrl, "--out", str(d), "--json", str(d / "result.json"),
@@ -32,7 +32,7 @@ def run(height: str, scenario: str, ctrl: str, out: Path, extra: list[str]) -> d
     except (OSError, json.JSONDecodeError):
         res = {"passed": False, "reason": f"no result (exit {proc.returncode}): "
                + proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else ""}  # fmt: skip
-    res.update(height=float(height), scenario=scenario, controller=ctrl)
+    res.update(height=float(height), scenario=scenario, controller=ctrl, repeat=k)
     print(f"[table] {scenario} {ctrl}: {'PASS' if res.get('passed') else 'FAIL'}: "
           f"{res.get('reason', '')[:160]}", file=sys.stderr, flush=True)  # fmt: skip
     return res
@@ -48,6 +48,7 @@ def main() -> int:
         "two graphs share the cores and the real-time factor falls below 5)",
     )
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "table")
+    ap.add_argument("--repeats", type=int, default=1, help="runs of each (controller, case)")
     ap.add_argument("--json", type=Path,
                     default=ROOT / "docs" / "data" / "primitive_execution.json")  # fmt: skip
     ap.add_argument(
@@ -57,14 +58,15 @@ def main() -> int:
     )
     a = ap.parse_args()
     extra = ["--pipelined"] if a.pipelined else []
-    jobs = [(h, s, c) for c in CONTROLLERS for h, s in CASES]
+    jobs = [(h, s, c, k) for c in CONTROLLERS for h, s in CASES for k in range(a.repeats)]
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
         results = list(pool.map(lambda j: run(*j, a.out, extra), jobs))
     a.json.parent.mkdir(parents=True, exist_ok=True)
     keep = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
             "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",
             "qp_solve_ms", "axle_loads_N", "saturation_by_plan_phase", "last_plan_phase",
-            "stop_reason", "controller_faults", "mcap")  # fmt: skip
+            "stop_reason", "controller_faults", "mcap", "execution", "force_margin_N",
+            "plan_vs_executed", "repeat")  # fmt: skip
     a.json.write_text(json.dumps([{k: r.get(k) for k in keep} for r in results], indent=1))
     names = {"ps": "PS-QP, hard subspace", "rf": "RF-QP, no primitive",
              "pg": "PG-QP, soft guidance"}  # fmt: skip
@@ -72,7 +74,11 @@ def main() -> int:
     print("|---|---|---|---|---|---|")
     for c in CONTROLLERS:
         row = [r for r in results if r["controller"] == c]
-        cells = ["Pass" if r.get("passed") else "Fail" for r in row]
+        cells = []
+        for h, sc in CASES:
+            rs = [r for r in row if r.get("height") == float(h) and r.get("scenario") == sc]
+            n = sum(bool(r.get("passed")) for r in rs)
+            cells.append(f"Pass {n}/{len(rs)}" if n else f"Fail 0/{len(rs)}")
         ep = ", ".join(f"{r['E_perp_over_E']:.2f}" if isinstance(r.get("E_perp_over_E"), float)
                        else "n/a" for r in row)  # fmt: skip
         rtf = ", ".join(
