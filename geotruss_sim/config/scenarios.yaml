@@ -50,6 +50,24 @@ scenarios:
       normal_force_n: 2.0
       seed: 7
 
+  perturbed_no_yaw:
+    description: >
+      Control case of "perturbed" for attributing its failures: the same payload, friction,
+      noise and 20 mm further from the wall, but 10 mm to the left and no start yaw (the
+      perturbation the sim could represent before its wheels turned with their axles).
+    height: 0.075
+    start_offset: [-0.02, 0.01]
+    payload: {ML: 0.5}
+    friction: {ground: 0.7, wall: 0.7, top: 0.7}
+    noise:
+      node_position_m: 0.001
+      length_m: 0.0002
+      rate_mps: 0.0005
+      force_n: 1.0
+      wheel_speed_rps: 0.05
+      normal_force_n: 2.0
+      seed: 7
+
   enhanced:
     description: >
       The paper's enhanced condition: a 0.30 m step with the member force limit raised to

@@ -143,8 +143,9 @@ def test_start_pose_is_the_planner_start_plus_offset() -> None:
 def test_all_shipped_scenarios_load_and_have_the_issue_heights() -> None:
     sc = load_scenarios()
     heights = {k: v.height for k, v in sc.items()}
-    assert heights == {"source": 0.10, "projected": 0.075, "perturbed": 0.075, "enhanced": 0.30,
-                       "h046": 0.46, "prototype": 0.195}  # fmt: skip
+    assert heights == {"source": 0.10, "projected": 0.075, "perturbed": 0.075,
+                       "perturbed_no_yaw": 0.075, "enhanced": 0.30, "h046": 0.46,
+                       "prototype": 0.195}  # fmt: skip
     assert sc["enhanced"].member_force_limit == 250.0
     assert sc["source"].member_force_limit == P.member_force_max
     assert sc["source"].friction.ground == P.friction

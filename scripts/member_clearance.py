@@ -1,0 +1,64 @@
+"""Smallest distance between the axes of members that share no node, over every knot of the
+recorded plans (the reason the sim models no robot-robot contact; see geotruss_sim.mjcf).
+
+    .venv/bin/python scripts/member_clearance.py RUN.mcap [RUN.mcap ...] --json OUT.json
+
+A member is a capsule of ACTUATOR_OUTER_DIAMETER: two members touch when their axes come
+closer than that diameter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from geotruss_hw.recording.mcap_reader import read_recording
+from geotruss_planner.conversions import plan_from_msg
+from geotruss_planner.truss.geometry import ACTUATOR_OUTER_DIAMETER, MEMBER_NAMES, MEMBERS
+
+
+def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
+    """Closest distance between segments p0-p1 and q0-q1 (dense sampling of one, exact on the
+    other)."""
+    s = np.linspace(0.0, 1.0, 201)[:, None]
+    pts = p0 * (1 - s) + p1 * s
+    d = q1 - q0
+    t = np.clip(((pts - q0) @ d) / (d @ d), 0.0, 1.0)[:, None]
+    return float(np.min(np.linalg.norm(pts - (q0 + t * d), axis=1)))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("mcap", nargs="+", type=Path)
+    ap.add_argument("--json", type=Path, required=True)
+    a = ap.parse_args()
+    pairs = [(e, f) for e in range(21) for f in range(e + 1, 21)
+             if not set(MEMBERS[e].tolist()) & set(MEMBERS[f].tolist())]  # fmt: skip
+    out = []
+    for path in a.mcap:
+        msgs = read_recording(path, topics=["/step_plan"]).decoded("/step_plan")
+        plan = plan_from_msg(msgs[-1][1])
+        best = (np.inf, "", "", -1)
+        for ph in plan.phases:
+            for k, knot in enumerate(ph.knots):
+                p = np.asarray(knot.nodes)
+                for e, f in pairs:
+                    d = segment_distance(p[MEMBERS[e, 0]], p[MEMBERS[e, 1]],
+                                         p[MEMBERS[f, 0]], p[MEMBERS[f, 1]])  # fmt: skip
+                    if d < best[0]:
+                        best = (d, f"{MEMBER_NAMES[e]} / {MEMBER_NAMES[f]}", ph.name, k)
+        row = {"mcap": str(path), "target_height": plan.target_height,
+               "min_axis_distance_m": best[0], "pair": best[1], "phase": best[2], "knot": best[3],
+               "diameter_m": ACTUATOR_OUTER_DIAMETER,
+               "surface_gap_m": best[0] - ACTUATOR_OUTER_DIAMETER}  # fmt: skip
+        print(json.dumps(row))
+        out.append(row)
+    a.json.write_text(json.dumps(out, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
