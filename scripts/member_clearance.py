@@ -1,5 +1,6 @@
-"""Smallest distance between the axes of members that share no node, over every knot of the
-recorded plans (the reason the sim models no robot-robot contact; see geotruss_sim.mjcf).
+"""Member clearances over every knot of the recorded plans: the smallest distance between the
+axes of members that share no node (the reason the sim models no robot-robot contact; see
+geotruss_sim.mjcf), and per phase the member whose axis comes closest to the step edge.
 
     .venv/bin/python scripts/member_clearance.py RUN.mcap [RUN.mcap ...] --json OUT.json
 
@@ -30,6 +31,16 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndar
     return float(np.min(np.linalg.norm(pts - (q0 + t * d), axis=1)))
 
 
+def edge_distance(p: np.ndarray, e: int, height: float, wall_x: float) -> float:
+    """Distance of member e's axis from the step edge (the line x = wall_x, z = height) [m],
+    negative when the axis is inside the step."""
+    s = np.linspace(0.0, 1.0, 801)[:, None]
+    pts = p[MEMBERS[e, 0]] * (1 - s) + p[MEMBERS[e, 1]] * s
+    dx, dz = wall_x - pts[:, 0], pts[:, 2] - height
+    sd = np.hypot(np.maximum(dx, 0.0), np.maximum(dz, 0.0)) + np.minimum(np.maximum(dx, dz), 0.0)
+    return float(sd.min())
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("mcap", nargs="+", type=Path)
@@ -42,6 +53,15 @@ def main() -> int:
         msgs = read_recording(path, topics=["/step_plan"]).decoded("/step_plan")
         plan = plan_from_msg(msgs[-1][1])
         best = (np.inf, "", "", -1)
+        edge = {}
+        for ph in plan.phases:
+            for k, knot in enumerate(ph.knots):
+                p = np.asarray(knot.nodes)
+                for e in range(21):
+                    d = edge_distance(p, e, plan.target_height, plan.step_distance)
+                    if d < edge.get(ph.name, {"axis_to_edge_m": np.inf})["axis_to_edge_m"]:
+                        edge[ph.name] = {"axis_to_edge_m": d, "member": MEMBER_NAMES[e],
+                                         "knot": k}  # fmt: skip
         for ph in plan.phases:
             for k, knot in enumerate(ph.knots):
                 p = np.asarray(knot.nodes)
@@ -53,7 +73,8 @@ def main() -> int:
         row = {"mcap": str(path), "target_height": plan.target_height,
                "min_axis_distance_m": best[0], "pair": best[1], "phase": best[2], "knot": best[3],
                "diameter_m": ACTUATOR_OUTER_DIAMETER,
-               "surface_gap_m": best[0] - ACTUATOR_OUTER_DIAMETER}  # fmt: skip
+               "surface_gap_m": best[0] - ACTUATOR_OUTER_DIAMETER,
+               "closest_member_to_step_edge_by_phase": edge}  # fmt: skip
         print(json.dumps(row))
         out.append(row)
     a.json.write_text(json.dumps(out, indent=1) + "\n")

@@ -82,10 +82,10 @@ Collisions
     matter (spherical hubs and the stroke keep adjacent members apart).  Ground plane, step wall
     block and a thin top slab carry the scenario's friction (``priority`` so their friction is
     used); ``condim=3``; elliptic friction cones with ``impratio`` 10 and two no-slip iterations:
-    with MuJoCo's default pyramidal cone and ``impratio=1`` the soft contact let a wheel creep
-    sideways at 1.2 mm/s under a steady push of half its friction limit (0.1 mm/s elliptic with
-    ``impratio`` 10; 0.007 mm/s adding the no-slip pass), which would be counted as slip; no
-    contact margin (MuJoCo 4.0.1 adds the margins of
+    with MuJoCo's default pyramidal cone and ``impratio=1`` the soft contact let a braked wheel
+    creep sideways at 1.2 mm/s under a steady push of half its friction limit (0.11 mm/s elliptic
+    with ``impratio`` 10; 0.018 mm/s adding the no-slip pass; scripts/wheel_physics_check.py),
+    which would be counted as slip; no contact margin (MuJoCo 4.0.1 adds the margins of
     both geoms and ignores ``gap``, so a margin lifts the robot off the surface).  Contact
     *flags* are geometric: :mod:`.sim` flags a wheel within ``contact_tolerance`` (1 mm) of a
     surface, so the flags do not flicker with sub-millimetre stick-slip chatter; normal forces
@@ -163,6 +163,7 @@ class SimOptions:
     top_slab: float = 0.005  # m, thickness of the top-surface slab
     contact_tolerance: float = 0.001  # m, a wheel within this of a surface touches it
     solref: tuple[float, float] = (0.005, 1.0)  # contact / limit / equality reference
+    cone: str = "elliptic"  # friction cone ("elliptic" or "pyramidal")
     impratio: float = 10.0  # -, friction-to-normal impedance ratio (elliptic cones)
     noslip_iterations: int = 2  # -, post-solve friction iterations (no creep under static load)
     substep: int = 2  # physics steps between stall checks in sim.TrussSim
@@ -182,6 +183,8 @@ class SimOptions:
             raise SimError(f"SimOptions.timestep {self.timestep} s: the member servo needs <= 2 ms")
         if self.hold_force_ratio < 1.0:
             raise SimError("SimOptions.hold_force_ratio must be >= 1 (holding >= thrust)")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise SimError(f"SimOptions.cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
         if self.substep < 1 or self.substep > 20:
             raise SimError(f"SimOptions.substep must be in [1, 20], got {self.substep}")
 
@@ -377,7 +380,7 @@ def build_mjcf(
     a('  <compiler angle="radian" autolimits="true"/>')
     a(
         f'  <option timestep="{options.timestep:.9g}" integrator="implicitfast" solver="Newton" '
-        f'cone="elliptic" impratio="{options.impratio:.9g}" '
+        f'cone="{options.cone}" impratio="{options.impratio:.9g}" '
         f'noslip_iterations="{options.noslip_iterations:d}" gravity="0 0 {-p.gravity:.9g}" '
         'iterations="50" ls_iterations="20"/>'
     )

@@ -8,10 +8,10 @@ Execution checks (:func:`execution_checks`), each reported in every run's JSON:
   requires every wheel, every phase, under ``slip_bound_m`` (5 mm).  Why 5 mm: the planner treats
   a wheel as holding laterally, so every millimetre of sideways slide moves a support point the
   plan did not move; the planner keeps the weight ``support_distance`` (35 mm) inside the support
-  polygon, and 5 mm is a seventh of that margin.  It is far above the model's own floor: under a
-  steady sideways push of half the friction limit a braked wheel creeps 0.007 mm/s (about 1 mm
-  over a 150 s phase; tests/sim/test_sim_wheel_physics.py), and a wheel driven along a yawed axle
-  slips under 0.2 mm in 3 s.
+  polygon, and 5 mm is a seventh of that margin.  It is above the model's own floor: a wheel
+  driven 0.55 m along a 30 or 45 degree axle slips 0.08 mm, and under a steady sideways push of
+  half the friction limit a braked wheel creeps 0.018 mm/s (2.7 mm over a 150 s phase, a load
+  no plan holds that long; scripts/wheel_physics_check.py).
 - ``penetration``: the deepest a hub or member capsule went into the world in the solver's
   contacts (soft-contact give; limit ``contact_penetration_m``, 5 mm) and the deepest the surface
   of a member without collision geometry cut into the step or the ground (geometric; limit
