@@ -46,8 +46,12 @@ def main() -> int:
     ap.add_argument("mcap", nargs="+", type=Path)
     ap.add_argument("--json", type=Path, required=True)
     a = ap.parse_args()
-    pairs = [(e, f) for e in range(21) for f in range(e + 1, 21)
-             if not set(MEMBERS[e].tolist()) & set(MEMBERS[f].tolist())]  # fmt: skip
+    pairs = [
+        (e, f)
+        for e in range(21)
+        for f in range(e + 1, 21)
+        if not set(MEMBERS[e].tolist()) & set(MEMBERS[f].tolist())
+    ]
     out = []
     for path in a.mcap:
         msgs = read_recording(path, topics=["/step_plan"]).decoded("/step_plan")
@@ -60,21 +64,27 @@ def main() -> int:
                 for e in range(21):
                     d = edge_distance(p, e, plan.target_height, plan.step_distance)
                     if d < edge.get(ph.name, {"axis_to_edge_m": np.inf})["axis_to_edge_m"]:
-                        edge[ph.name] = {"axis_to_edge_m": d, "member": MEMBER_NAMES[e],
-                                         "knot": k}  # fmt: skip
+                        edge[ph.name] = {"axis_to_edge_m": d, "member": MEMBER_NAMES[e], "knot": k}
         for ph in plan.phases:
             for k, knot in enumerate(ph.knots):
                 p = np.asarray(knot.nodes)
                 for e, f in pairs:
-                    d = segment_distance(p[MEMBERS[e, 0]], p[MEMBERS[e, 1]],
-                                         p[MEMBERS[f, 0]], p[MEMBERS[f, 1]])  # fmt: skip
+                    d = segment_distance(
+                        p[MEMBERS[e, 0]], p[MEMBERS[e, 1]], p[MEMBERS[f, 0]], p[MEMBERS[f, 1]]
+                    )
                     if d < best[0]:
                         best = (d, f"{MEMBER_NAMES[e]} / {MEMBER_NAMES[f]}", ph.name, k)
-        row = {"mcap": str(path), "target_height": plan.target_height,
-               "min_axis_distance_m": best[0], "pair": best[1], "phase": best[2], "knot": best[3],
-               "diameter_m": ACTUATOR_OUTER_DIAMETER,
-               "surface_gap_m": best[0] - ACTUATOR_OUTER_DIAMETER,
-               "closest_member_to_step_edge_by_phase": edge}  # fmt: skip
+        row = {
+            "mcap": str(path),
+            "target_height": plan.target_height,
+            "min_axis_distance_m": best[0],
+            "pair": best[1],
+            "phase": best[2],
+            "knot": best[3],
+            "diameter_m": ACTUATOR_OUTER_DIAMETER,
+            "surface_gap_m": best[0] - ACTUATOR_OUTER_DIAMETER,
+            "closest_member_to_step_edge_by_phase": edge,
+        }
         print(json.dumps(row))
         out.append(row)
     a.json.write_text(json.dumps(out, indent=1) + "\n")

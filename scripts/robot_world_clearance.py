@@ -50,8 +50,10 @@ def main() -> int:
     out = {"mcap": str(a.mcap), "height": a.height, "topic": a.topic, "closest": rows}
     a.json.write_text(json.dumps(out, indent=1) + "\n")
     for n, v in list(rows.items())[:6]:
-        print(f"{n}: {1e3 * float(v['distance_m']):.2f} mm at t={float(v['t_s']):.1f} s "
-              f"({v['world_geom']})")  # fmt: skip
+        print(
+            f"{n}: {1e3 * float(v['distance_m']):.2f} mm at t={float(v['t_s']):.1f} s "
+            f"({v['world_geom']})"
+        )
     return 0
 
 

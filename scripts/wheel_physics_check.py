@@ -56,10 +56,14 @@ def rolling(yaw: float) -> dict[str, float]:
     run(sim, np.full(4, 2.0), 3.0)
     dc = sim.node_positions().mean(axis=0) - c0
     ax1 = sim.axle_directions()[0]
-    return {"yaw_deg": yaw, "commanded_m": 2.0 * sc.params().wheel_radius * 3.0,
-            "along_rolling_m": float(dc @ fwd), "sideways_m": float(dc @ ax),
-            "max_wheel_slip_m": float(np.max(sim.diagnostics().wheel_slip_m - s0)),
-            "axle_yaw_change_deg": math.degrees(math.atan2(ax1[1], ax1[0]) - yaw0)}  # fmt: skip
+    return {
+        "yaw_deg": yaw,
+        "commanded_m": 2.0 * sc.params().wheel_radius * 3.0,
+        "along_rolling_m": float(dc @ fwd),
+        "sideways_m": float(dc @ ax),
+        "max_wheel_slip_m": float(np.max(sim.diagnostics().wheel_slip_m - s0)),
+        "axle_yaw_change_deg": math.degrees(math.atan2(ax1[1], ax1[0]) - yaw0),
+    }
 
 
 def creep(opts: mjcf.SimOptions, ratio: float, mu: float = 0.4) -> float:
@@ -82,19 +86,24 @@ def torque_path() -> dict[str, float]:
     def arm_moment() -> float:
         mujoco.mj_forward(m, d)
         eq = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, "torque_arm_F")
-        rows = np.flatnonzero((d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-                              & (d.efc_id == eq))  # fmt: skip
+        rows = np.flatnonzero(
+            (d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == eq)
+        )
         tip = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "arm_tip_F")]
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(FL))
         return float(np.cross(tip - d.xpos[b], d.efc_force[rows]) @ d.xmat[b].reshape(3, 3)[:, 0])
 
     f0, a0 = sim.state().forces.copy(), arm_moment()
     run(sim, np.array([1.0, 1.0, 0.0, 0.0]), 0.6)
-    acts = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, mjcf.wheel_actuator(w))
-            for w in (0, 1)]  # fmt: skip
+    acts = [
+        mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, mjcf.wheel_actuator(w)) for w in (0, 1)
+    ]
     tau = float(np.sum(d.actuator_force[acts]))
-    return {"front_motor_torque_Nm": tau, "arm_moment_change_Nm": arm_moment() - a0,
-            "max_member_force_change_N": float(np.max(np.abs(sim.state().forces - f0)))}  # fmt: skip
+    return {
+        "front_motor_torque_Nm": tau,
+        "arm_moment_change_Nm": arm_moment() - a0,
+        "max_member_force_change_N": float(np.max(np.abs(sim.state().forces - f0))),
+    }
 
 
 def main() -> int:
@@ -103,8 +112,7 @@ def main() -> int:
     a = ap.parse_args()
     base = mjcf.DEFAULT_OPTIONS
     variants = {
-        "pyramidal, impratio 1": replace(base, cone="pyramidal", impratio=1.0,
-                                         noslip_iterations=0),
+        "pyramidal, impratio 1": replace(base, cone="pyramidal", impratio=1.0, noslip_iterations=0),
         "elliptic, impratio 10": replace(base, noslip_iterations=0),
         "elliptic, impratio 10, 2 no-slip iterations (model)": base,
     }
@@ -114,8 +122,9 @@ def main() -> int:
         "torque_path": torque_path(),
     }
     for name, opts in variants.items():
-        out["creep_mps"][name] = {f"{r:.1f} of the friction limit": creep(opts, r)
-                                  for r in (0.2, 0.5)}  # fmt: skip
+        out["creep_mps"][name] = {
+            f"{r:.1f} of the friction limit": creep(opts, r) for r in (0.2, 0.5)
+        }
     a.json.write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(out, indent=1))
     return 0

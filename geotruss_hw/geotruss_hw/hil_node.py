@@ -23,7 +23,8 @@ need; nothing on the bus measures them):
 
 Also published (for the runner's verdict, like the sim node's): ``/sim/truth`` (noise-free
 TrussState from the sim, same stamp as the matching ``/truss_state``) and ``/sim/diagnostics``
-(the sim node's layout, :func:`geotruss_sim.sim.diagnostics_vector`).  ``/sim/truth`` starts only once a plan has been received and the
+(the sim node's layout, :func:`geotruss_sim.sim.diagnostics_vector`).  ``/sim/truth`` starts
+only once a plan has been received and the
 robot placed at the plan's start pose and settled (like the sim node's ``wait_for_plan``).
 
 Placement: a new ``/step_plan`` builds a fresh TrussSim (wall at the plan's step distance),

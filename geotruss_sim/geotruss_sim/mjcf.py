@@ -174,8 +174,9 @@ class SimOptions:
     def __post_init__(self) -> None:
         for name in ("timestep", "member_kp", "member_dampratio", "hold_force_ratio",
                      "wheel_kv", "wheel_rotor_mass", "hub_radius", "capsule_gap", "sleeve_mass",
-                     "arm_mass", "link_armature", "impratio", "step_depth", "step_halfwidth", "top_slab",
-                     "camera_distance"):  # fmt: skip
+                     "arm_mass", "link_armature", "impratio", "step_depth", "step_halfwidth",
+                     "top_slab",
+                     "camera_distance"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise SimError(f"SimOptions.{name} must be finite and > 0, got {v!r}")
@@ -555,7 +556,10 @@ def build_mjcf(
     a("  </worldbody>")
     a("  <equality>")
     for name, _, _, top in AXLES:
-        a(f'    <connect name="torque_arm_{name}" site1="arm_tip_{name}" site2="{node_site(top)}"/>')
+        a(
+            f'    <connect name="torque_arm_{name}" site1="arm_tip_{name}" '
+            f'site2="{node_site(top)}"/>'
+        )
     for e in SLEEVE_MEMBERS:
         a(
             f'    <connect name="sleeve_{e:02d}" site1="sleeve_tip_{e:02d}" '

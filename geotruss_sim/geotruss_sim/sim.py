@@ -133,7 +133,7 @@ class _PoseMap:
             body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(o))
             self.axles.append((a, o, top, q(mjcf.axle_free_joint(name)),
                                q(mjcf.axle_slide_joint(name)), float(m.body_pos[body][0]),
-                               q(mjcf.arm_hinge_joint(name)), q(mjcf.arm_slide_joint(name))))  # fmt: skip
+                               q(mjcf.arm_hinge_joint(name)), q(mjcf.arm_slide_joint(name))))
         self.sleeves = []
         for e in mjcf.SLEEVE_MEMBERS:
             i, j = mjcf._sleeve_parent(e)
@@ -215,11 +215,11 @@ class TrussSim:
         self._hub_geom = {
             int(name(m, obj.mjOBJ_GEOM, mjcf.hub_geom(i))): NODE_NAMES[i]
             for i in range(N_NODES) if i not in WHEEL_NODES
-        }  # fmt: skip
+        }
         self._member_geom = {
             int(name(m, obj.mjOBJ_GEOM, g)): MEMBER_NAMES[e]
             for e in mjcf.COLLIDING_MEMBERS for g in mjcf.member_geoms(e)
-        }  # fmt: skip
+        }
         # robot geoms whose penetration of the world is measured from the solver's contacts
         self._body_geom = np.zeros(m.ngeom, dtype=bool)
         self._body_geom[list(self._hub_geom) + list(self._member_geom)] = True

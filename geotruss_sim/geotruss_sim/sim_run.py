@@ -11,7 +11,8 @@
    force limit of the scenario; the planner keeps its own friction: perturbations are not told),
    waits until the sim has put the robot at the plan's start pose and the controller tracks it.
 3. Runs until a verdict is reached: all four wheels on the top for the scenario's dwell (+0.5 s)
-   with the controller's restoration finished, a tip-over, the controller finished without it, the scenario's sim-time limit, ``--timeout``
+   with the controller's restoration finished, a tip-over, the controller finished without it,
+   the scenario's sim-time limit, ``--timeout``
    of wall time, or a node dying.  Then stops every process (the recorder closes the MCAP).
 4. Applies the pass rule (:func:`geotruss_hw.recording.verdict.evaluate_run`) to the recorded,
    noise-free state (``/sim/truth`` when the scenario adds measurement noise, else
@@ -365,9 +366,9 @@ def drive(
             t, msg = st["last"]
             since = st["top_since"]
             if (since is not None and t - since >= scenario.top_dwell_s + DWELL_MARGIN_S
-                    and finished_at is not None):  # fmt: skip
+                    and finished_at is not None):
                 live.stop_reason = (f"all four wheels on the top for "
-                                    f"{t - st['top_since']:.1f} s, restoration finished")  # fmt: skip
+                                    f"{t - st['top_since']:.1f} s, restoration finished")
                 break
             nodes = np.array([[p.x, p.y, p.z] for p in msg.nodes])
             tipped, why = _body_tipped(nodes)
@@ -547,7 +548,7 @@ def evaluate(
         reason = f"{reason}; {'; '.join(ex['failures'])}"
     elif passed:
         reason = (f"{reason}; restoration finished; sideways slip <= "
-                  f"{1e3 * ex['max_sideways_slip_per_phase_m']:.2f} mm per wheel per phase")  # fmt: skip
+                  f"{1e3 * ex['max_sideways_slip_per_phase_m']:.2f} mm per wheel per phase")
     if live.died:
         reason = f"{live.died}; {reason}"
     elif not passed:
@@ -597,7 +598,7 @@ def _execution(
     ss = data.status
     states = rec.decoded(analyze.STATE_TOPIC)
     stamp0 = (states[0][1].header.stamp.sec + 1e-9 * states[0][1].header.stamp.nanosec
-              if states else 0.0)  # fmt: skip
+              if states else 0.0)
     st = ss.t + stamp0 if ss is not None else np.zeros(0)  # absolute sim time, as t and diag
     ph = ss.plan_phase if ss is not None else np.zeros(0, dtype=np.int64)
     ex = execution.execution_checks(diag=diag, status_t=st, plan_phase=ph, t_start=live.t_start)
@@ -611,7 +612,7 @@ def _execution(
                 plan_from_msg(data.plan), status_t=st, plan_phase=ph, progress=ss.progress,
                 state_t=t, state_nodes=nodes, state_normals=normals, height=scenario.height,
                 params=scenario.params(),
-            )  # fmt: skip
+            )
         except Exception as err:  # noqa: BLE001 - the comparison must not lose the verdict
             pve = {"error": f"{type(err).__name__}: {err}"}
     return ex, pve

@@ -9,8 +9,9 @@ from geotruss_hw.recording import execution
 from geotruss_planner.truss.geometry import DEFAULT_PARAMS, nominal_nodes
 
 
-def _diag(t: np.ndarray, slip: np.ndarray, hold: float = 0.0, geo: float = 0.0,
-          con: float = 0.0) -> np.ndarray:  # fmt: skip
+def _diag(
+    t: np.ndarray, slip: np.ndarray, hold: float = 0.0, geo: float = 0.0, con: float = 0.0
+) -> np.ndarray:
     d = np.zeros((t.size, execution.DIAG_LEN))
     d[:, 0] = t
     d[:, execution.DIAG_SLIP] = slip
@@ -42,9 +43,12 @@ def test_holding_limit_penetration_and_an_unfinished_restoration_fail() -> None:
     t = np.linspace(0.0, 10.0, 11)
     st = np.linspace(0.0, 10.0, 101)
     ph = np.where(st < 5.0, 3, 4)  # never finished
-    out = execution.execution_checks(diag=_diag(t, np.zeros((11, 4)), hold=0.1, geo=0.002,
-                                                con=0.001),
-                                     status_t=st, plan_phase=ph, t_start=0.0)  # fmt: skip
+    out = execution.execution_checks(
+        diag=_diag(t, np.zeros((11, 4)), hold=0.1, geo=0.002, con=0.001),
+        status_t=st,
+        plan_phase=ph,
+        t_start=0.0,
+    )
     assert not out["checks"]["restoration"]
     assert not out["checks"]["holding_limit"]
     assert not out["checks"]["penetration"]

@@ -18,7 +18,6 @@ from geotruss_planner.truss.geometry import (
     MEMBERS,
     N_MEMBERS,
     RL,
-    RR,
     nominal_nodes,
 )
 from geotruss_planner.types import ActuatorCommandSample
@@ -120,8 +119,10 @@ def test_the_wheel_motor_torque_loads_the_truss_members_not_the_world() -> None:
     arm0 = _arm_moment_about_axle(sim, "F")
     _run(sim, np.array([1.0, 1.0, 0.0, 0.0]), 0.6)
     st = sim.state()
-    wheel_act = [mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_ACTUATOR, mjcf.wheel_actuator(w))
-                 for w in (0, 1)]  # fmt: skip
+    wheel_act = [
+        mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_ACTUATOR, mjcf.wheel_actuator(w))
+        for w in (0, 1)
+    ]
     torque = float(np.sum(sim.data.actuator_force[wheel_act]))
     assert abs(torque) > 1.0  # the wheels push on the wall (stalled against it)
     arm = _arm_moment_about_axle(sim, "F")

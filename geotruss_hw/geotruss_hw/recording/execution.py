@@ -139,10 +139,13 @@ def execution_checks(
     ok_slip = worst <= lim.slip_bound_m
     out["checks"]["sideways_slip"] = ok_slip
     if not ok_slip:
-        ph_name, wheel = max(((p, w) for p, row in slip.items() for w in row),
-                             key=lambda pw: slip[pw[0]][pw[1]])  # fmt: skip
-        fails.append(f"wheel {wheel} slipped {worst * 1e3:.1f} mm sideways in {ph_name} "
-                     f"(bound {lim.slip_bound_m * 1e3:.0f} mm per phase)")  # fmt: skip
+        ph_name, wheel = max(
+            ((p, w) for p, row in slip.items() for w in row), key=lambda pw: slip[pw[0]][pw[1]]
+        )
+        fails.append(
+            f"wheel {wheel} slipped {worst * 1e3:.1f} mm sideways in {ph_name} "
+            f"(bound {lim.slip_bound_m * 1e3:.0f} mm per phase)"
+        )
     last = diag[-1]
     hold = float(np.sum(last[22:43]))
     out["time_at_holding_limit_s"] = hold
@@ -155,9 +158,11 @@ def execution_checks(
     ok_pen = geo <= lim.member_clearance_tolerance_m and con <= lim.contact_penetration_m
     out["checks"]["penetration"] = ok_pen
     if not ok_pen:
-        fails.append(f"penetration of the world: member without collision geometry {geo * 1e3:.1f} "
-                     f"mm (limit {lim.member_clearance_tolerance_m * 1e3:.0f}), hub/member "
-                     f"contact {con * 1e3:.1f} mm (limit {lim.contact_penetration_m * 1e3:.0f})")  # fmt: skip
+        fails.append(
+            f"penetration of the world: member without collision geometry {geo * 1e3:.1f} "
+            f"mm (limit {lim.member_clearance_tolerance_m * 1e3:.0f}), hub/member "
+            f"contact {con * 1e3:.1f} mm (limit {lim.contact_penetration_m * 1e3:.0f})"
+        )
     out["passed"] = all(out["checks"].values())
     return out
 
@@ -176,8 +181,9 @@ def axle_yaw(nodes: F) -> F:
     return np.stack(out, axis=-1)
 
 
-def knot_surfaces_of(nodes: F, height: float, wall_x: float, params: TrussParams,
-                     tol: float = 0.003) -> tuple[int, ...]:  # fmt: skip
+def knot_surfaces_of(
+    nodes: F, height: float, wall_x: float, params: TrussParams, tol: float = 0.003
+) -> tuple[int, ...]:
     """Surface code (0 none, 1 ground, 2 wall, 3 top) under each wheel of a knot, from its
     geometry (a wheel within ``tol`` of a surface touches it; top > wall > ground)."""
     r = params.wheel_radius
@@ -195,8 +201,9 @@ def knot_surfaces_of(nodes: F, height: float, wall_x: float, params: TrussParams
     return tuple(out)
 
 
-def planned_wheel_loads(nodes: F, surfaces: tuple[int, ...], params: TrussParams,
-                        force_limit: float, mu: float) -> F:  # fmt: skip
+def planned_wheel_loads(
+    nodes: F, surfaces: tuple[int, ...], params: TrussParams, force_limit: float, mu: float
+) -> F:
     """Wheel normal loads (4,) [N] of the planner's quasi-static model at a knot: the
     equilibrium at beta = 1 on ``surfaces`` with the smallest largest |member force| (NaN when
     none exists)."""
@@ -206,8 +213,9 @@ def planned_wheel_loads(nodes: F, surfaces: tuple[int, ...], params: TrussParams
     from geotruss_planner.truss.statics import _lp_data
 
     surf = tuple(Surface(int(s)) for s in surfaces)
-    frames, gens, a_eq, bounds, _ = _lp_data(np.asarray(nodes, float), surf, params,
-                                             force_limit, mu, 8)  # fmt: skip
+    frames, gens, a_eq, bounds, _ = _lp_data(
+        np.asarray(nodes, float), surf, params, force_limit, mu, 8
+    )
     nv = a_eq.shape[1]
     bounds = list(bounds)
     bounds[-1] = (1.0, 1.0)  # beta = 1: the robot's own weight
@@ -219,8 +227,15 @@ def planned_wheel_loads(nodes: F, surfaces: tuple[int, ...], params: TrussParams
         rows[2 * e + 1, e], rows[2 * e + 1, -1] = -1.0, -1.0
     cost = np.zeros(nv + 1)
     cost[-1] = 1.0
-    res = linprog(cost, A_ub=rows, b_ub=np.zeros(2 * N_MEMBERS), A_eq=a,
-                  b_eq=np.zeros(a.shape[0]), bounds=[*bounds, (0.0, None)], method="highs")  # fmt: skip
+    res = linprog(
+        cost,
+        A_ub=rows,
+        b_ub=np.zeros(2 * N_MEMBERS),
+        A_eq=a,
+        b_eq=np.zeros(a.shape[0]),
+        bounds=[*bounds, (0.0, None)],
+        method="highs",
+    )
     loads = np.full(N_WHEELS, np.nan)
     if res.status != 0:
         return loads
@@ -255,8 +270,9 @@ def plan_vs_executed(
     fl = float(plan.member_force_limit) if plan.member_force_limit > 0 else params.member_force_max
     for k, ph in enumerate(plan.phases):
         for j, (knot, s) in enumerate(zip(ph.knots, ph.knot_progress, strict=True)):
-            reached = np.flatnonzero(((plan_phase == k) & (progress >= float(s) - 1e-9))
-                                     | (plan_phase > k))  # fmt: skip
+            reached = np.flatnonzero(
+                ((plan_phase == k) & (progress >= float(s) - 1e-9)) | (plan_phase > k)
+            )
             if reached.size == 0:
                 rows.append({"phase": ph.name, "knot": j, "s": float(s), "reached": False})
                 continue
@@ -264,17 +280,26 @@ def plan_vs_executed(
             i = int(min(np.searchsorted(state_t, t), state_t.size - 1))
             ex = state_nodes[i]
             pn = np.asarray(knot.nodes)
-            surf = (tuple(int(v) for v in ph.knot_surfaces[j]) if ph.knot_surfaces
-                    else knot_surfaces_of(pn, height, plan.step_distance, params))  # fmt: skip
+            surf = (
+                tuple(int(v) for v in ph.knot_surfaces[j])
+                if ph.knot_surfaces
+                else knot_surfaces_of(pn, height, plan.step_distance, params)
+            )
             planned_loads = planned_wheel_loads(pn, surf, params, fl, mu)
-            rows.append({
-                "phase": ph.name, "knot": j, "s": float(s), "reached": True, "t": t,
-                "node_deviation_m": float(np.max(np.linalg.norm(ex - pn, axis=1))),
-                "planned_axle_yaw_deg": np.degrees(axle_yaw(pn)).tolist(),
-                "executed_axle_yaw_deg": np.degrees(axle_yaw(ex)).tolist(),
-                "planned_wheel_loads_N": planned_loads.tolist(),
-                "executed_wheel_loads_N": np.asarray(state_normals[i], float).tolist(),
-            })  # fmt: skip
+            rows.append(
+                {
+                    "phase": ph.name,
+                    "knot": j,
+                    "s": float(s),
+                    "reached": True,
+                    "t": t,
+                    "node_deviation_m": float(np.max(np.linalg.norm(ex - pn, axis=1))),
+                    "planned_axle_yaw_deg": np.degrees(axle_yaw(pn)).tolist(),
+                    "executed_axle_yaw_deg": np.degrees(axle_yaw(ex)).tolist(),
+                    "planned_wheel_loads_N": planned_loads.tolist(),
+                    "executed_wheel_loads_N": np.asarray(state_normals[i], float).tolist(),
+                }
+            )
     reached = [r for r in rows if r["reached"]]
 
     def worst(key: str) -> dict[str, Any] | None:

@@ -14,7 +14,9 @@ A run **passes** when all four checks hold:
    are beyond anything a successful climb needs: a 0.46 m step under the 0.8 m wheelbase pitches
    the body by about 35 deg, and seating one front wheel on a 0.46 m step rolls it by about 24 deg.
 
-Non-finite samples fail the run.  ``time_to_traverse_s`` is the start of the first all-on-top
+Non-finite samples fail the run.  Sim and CAN-path runs (``geotruss-sim-run``,
+``geotruss-hil-run``) also require the execution checks of :mod:`.execution` (sideways slip,
+penetration, holding limit, restoration finished).  ``time_to_traverse_s`` is the start of the first all-on-top
 interval that lasts ``top_dwell_s``, relative to the first sample.
 """
 
