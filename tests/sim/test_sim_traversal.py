@@ -56,4 +56,14 @@ def test_source_step_traversal_through_the_ros_graph(
     rtf = r["real_time_factor"]
     print(f"sim-in-the-loop: passed={r['passed']} RTF={rtf} reason={r['reason']}")
     assert r["passed"], f"traversal did not pass (RTF {rtf}): {r['reason']}"
+    # the execution checks of the honest sim: slip per wheel per phase under its bound, the
+    # restoration finished, nothing at the holding limit, and the plan compared knot by knot
+    ex = r["execution"]
+    assert ex["passed"] and ex["restoration_finished"]
+    assert 0.0 < ex["max_sideways_slip_per_phase_m"] <= ex["limits"]["slip_bound_m"]
+    assert len(ex["sideways_slip_m"]) == 5  # P1-P4 and restoration
+    assert ex["time_at_holding_limit_s"] == 0.0
+    pve = r["plan_vs_executed"]
+    assert pve["knots_reached"] == pve["knots_planned"] > 0
+    assert r["force_margin_N"] > 0.0
     assert proc.returncode == 0
