@@ -71,12 +71,17 @@ def test_wheels_have_model_radius_speed_and_torque_limits(sim: TrussSim) -> None
 
 
 def test_masses_come_from_the_model(sim: TrussSim) -> None:
+    """Each node's body, its wheel rotor and the sleeve / torque-arm bodies taken from it add up
+    to the node's model mass; the whole model weighs the robot's mass."""
     m = sim.model
+    o = mjcf.DEFAULT_OPTIONS
     nm = node_masses(P)
+    ends = [int(k) for e in mjcf.SLEEVE_MEMBERS for k in MEMBERS[e]]
+    arm_nodes = [n for _, a, _, top in mjcf.AXLES for n in (a, top)]
     for i, name in enumerate(NODE_NAMES):
         b = _id(m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(i))
-        total = m.body_mass[b] + sum(m.body_mass[c] for c in range(m.nbody)
-                                     if m.body_parentid[c] == b and c != b)  # fmt: skip
+        total = m.body_mass[b] + (o.wheel_rotor_mass if i in WHEEL_NODES else 0.0)
+        total += o.sleeve_mass * ends.count(i) + o.arm_mass * arm_nodes.count(i)
         assert total == pytest.approx(nm[i]), name
     assert float(np.sum(m.body_mass)) == pytest.approx(P.total_mass)
 
@@ -107,7 +112,7 @@ def test_step_geometry_and_friction_follow_the_scenario() -> None:
     # model-level numerics of ENVIRONMENT.md
     assert m.opt.timestep == pytest.approx(0.001)
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    assert m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC  # no sideways creep (mjcf docstring)
     assert m.opt.solver == mujoco.mjtSolver.mjSOL_NEWTON
     # self-collision off: robot geoms collide only with the world
     robot = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0 and m.geom_contype[g]]
@@ -120,16 +125,38 @@ def test_start_pose_is_the_planner_start_plus_offset() -> None:
     from geotruss_core.truss.outcomes import start_nodes
 
     sc = get_scenario("perturbed")
+    assert sc.start_yaw_deg != 0.0
     p = default_start_nodes(sc, sc.params())
-    offset = np.tile([sc.start_offset[0], sc.start_offset[1], 0.0], (9, 1))
-    np.testing.assert_allclose(p - start_nodes(sc.wall_x, sc.params()), offset)
+    p0 = start_nodes(sc.wall_x, sc.params())
+    # a rigid motion: lengths kept, wheel centroid moved by the offset, axles turned by the yaw
+    np.testing.assert_allclose(
+        np.linalg.norm(p[MEMBERS[:, 0]] - p[MEMBERS[:, 1]], axis=1),
+        np.linalg.norm(p0[MEMBERS[:, 0]] - p0[MEMBERS[:, 1]], axis=1),
+    )
+    w = list(WHEEL_NODES)
+    np.testing.assert_allclose(
+        p[w].mean(axis=0) - p0[w].mean(axis=0),
+        [sc.start_offset[0], sc.start_offset[1], 0.0],
+        atol=1e-12,
+    )
+    for a, b in ((0, 1), (6, 7)):
+        d, d0 = p[b] - p[a], p0[b] - p0[a]
+        yaw = np.degrees(np.arctan2(d[0], -d[1]) - np.arctan2(d0[0], -d0[1]))
+        assert yaw == pytest.approx(-sc.start_yaw_deg) or yaw == pytest.approx(sc.start_yaw_deg)
 
 
 def test_all_shipped_scenarios_load_and_have_the_issue_heights() -> None:
     sc = load_scenarios()
     heights = {k: v.height for k, v in sc.items()}
-    assert heights == {"source": 0.10, "projected": 0.075, "perturbed": 0.075, "enhanced": 0.30,
-                       "h046": 0.46, "prototype": 0.195}  # fmt: skip
+    assert heights == {
+        "source": 0.10,
+        "projected": 0.075,
+        "perturbed": 0.075,
+        "perturbed_no_yaw": 0.075,
+        "enhanced": 0.30,
+        "h046": 0.46,
+        "prototype": 0.195,
+    }
     assert sc["enhanced"].member_force_limit == 250.0
     assert sc["source"].member_force_limit == P.member_force_max
     assert sc["source"].friction.ground == P.friction
