@@ -16,3 +16,4 @@ planner:
     support_distance: 0.035    # m, centre of mass inside a three-wheel support (sim-derived)
     continuation_barrier: monotone  # monotone | adaptive: IPOPT barrier of source and Full solves
     compare_full: false        # also run Full for every request (for accounting)
+    precompile: true           # build and run every projection NLP at start-up, not on the first request

@@ -1,14 +1,19 @@
 """Planner node: serves /plan_step and publishes each new plan once on /step_plan (latched:
 transient-local durability hands the latest plan to late subscribers, so it is never re-sent).
 
-The node declares its parameters (config/planner.yaml), computes the source plan on start in
-a worker thread, and answers requests from a reentrant callback group on a multi-threaded
-executor: a malformed request is answered at once even while a plan is being computed.
+The node declares its parameters (config/planner.yaml) and, at start-up in a worker thread,
+solves its source library (the source plan and its alternates) and, with ``precompile``,
+builds and runs once every NLP a projection uses (planning/warmup.py), so that no request pays
+for either; that cost is logged as start-up cost and each response reports the library's cost
+as amortised over the transfers it served.  Requests are answered from a reentrant callback
+group on a multi-threaded executor: a malformed request is answered at once even while a plan
+is being computed.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -23,6 +28,8 @@ from .conversions import plan_to_msg
 from .params import ParamError
 from .planner_params import SCHEMA, options_from
 from .planning import PlanCache, PlanRequest, plan_step
+from .planning.core import PlannerError
+from .planning.warmup import warm_up
 from .rosenv import apply_for_node
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -45,15 +52,33 @@ class PlannerNode(Node):
         self._values.update(changes)
 
     def _solve_source(self) -> None:
+        """Start-up: the source library ahead of time, then the warm-up projections."""
         h = float(self._values["source_height"])
-        self.get_logger().info(f"solving the source plan at {h:.3f} m ...")
-        res = plan_step(PlanRequest(target_height=h), self._cache, default_source=h,
-                        max_height=float(self._values["max_height"]),
-                        base=options_from(self._values))  # fmt: skip
-        if res.success:
-            self.get_logger().info(f"source plan ready in {res.time_s:.2f} s: {res.message}")
-        else:
-            self.get_logger().error(f"source plan failed: {res.message}")
+        opt = options_from(self._values)
+        self.get_logger().info(f"solving the source library at {h:.3f} m ...")
+        t0 = time.perf_counter()
+        try:
+            with self._cache.lock:
+                source = self._cache.prepare(h, opt)
+                precompile = source.feasible and bool(self._values["precompile"])
+                warm = warm_up(source, opt) if precompile else None
+        except PlannerError as err:
+            self.get_logger().error(f"source library failed: {err}")
+            self._ready.set()
+            return
+        state = "feasible" if source.feasible else "INFEASIBLE"
+        alt = source.alternate_stats.objective_evaluations
+        pre = (
+            f"; precompiled by projecting to {', '.join(f'{x:.3f}' for x in warm.heights)} m "
+            f"({warm.objective_evaluations} evaluations, {warm.time_s:.2f} s)"
+            if warm is not None
+            else ""
+        )
+        self.get_logger().info(
+            f"planner ready in {time.perf_counter() - t0:.2f} s: source library at {h:.3f} m "
+            f"{state} ({source.stats.objective_evaluations} + {alt} alternate evaluations, "
+            f"{source.time_s:.2f} s){pre}"
+        )
         self._ready.set()
 
     def _on_request(self, req: PlanStep.Request, resp: PlanStep.Response) -> PlanStep.Response:
@@ -73,6 +98,16 @@ class PlannerNode(Node):
             resp.success, resp.message = False, f"internal error: {err}"
             return resp
         resp.success, resp.message = res.success, res.message
+        c = res.cost
+        resp.request_objective_evaluations = c.request.objective_evaluations
+        resp.request_solve_time_s = c.request.time_s
+        resp.request_paid = list(c.paid)
+        resp.request_time_s = res.time_s
+        resp.library_objective_evaluations = c.library.objective_evaluations
+        resp.library_solve_time_s = c.library.time_s
+        resp.library_uses = c.library_uses
+        resp.library_amortised_objective_evaluations = float(c.amortised.objective_evaluations)
+        resp.library_amortised_solve_time_s = c.amortised.time_s
         if res.plan is not None:
             msg = plan_to_msg(res.plan)
             msg.header.stamp = self.get_clock().now().to_msg()

@@ -34,6 +34,8 @@ SCHEMA = Schema(
                                       description="IPOPT barrier strategy of source and Full "
                                       "solves"),
         "compare_full": Param(bool, False, description="also run Full for every request"),
+        "precompile": Param(bool, True, description="at start-up, build and run every NLP a "
+                            "projection uses (warm-up projections), not on the first request"),
 },
 )  # fmt: skip
 

@@ -51,6 +51,7 @@ from ..truss.phase_solve import (
     SolveStats,
     solve_configuration,
     target_value,
+    variable_count,
     wheel_normals,
 )
 from ..types import Configuration, PhasePlan, PlanStats, StepPlan
@@ -77,6 +78,12 @@ class PlannerOptions:
     continuation_barrier: IPOPT's barrier strategy in the knot-after-knot solves of the source
     and of Full, "monotone" or "adaptive" (the projection's warm starts always use the adaptive
     one; this option lets the baseline use it too, docs/RESULTS.md "Session 7").
+    continuation_warm: each knot of a knot-after-knot solve (the source formulation) first
+    tries IPOPT's warm-start instance from the previous knot's primal and dual values, moved by
+    the secant predictor (the change from the knot before it), with the projection's barrier,
+    bound pushes and tolerances; on failure the knot falls back to the near-start and cold
+    solves (and their bisection), every attempt counted.  Off for the source library and the
+    paper-style Full; on for "Full at its best" (:func:`plan_full_best`).
     """
 
     eps_y: float = 1e-3
@@ -94,6 +101,7 @@ class PlannerOptions:
     #: top (SUPPORT_DISTANCE, from the sim; lower it only knowing that the sim rocked at 1.7 cm)
     support_distance: float = 0.035
     continuation_barrier: str = "monotone"
+    continuation_warm: bool = False
 
     def __post_init__(self) -> None:
         for name in (
@@ -328,19 +336,28 @@ MAX_BISECTIONS = 3  # adaptive continuation depth: up to 2**3 sub-steps between 
 def _solve_continued(
     spec: KnotSpec, cur: ConfigSolution | None, cur_nodes: FloatArray, l_start: FloatArray,
     l_nom: FloatArray, height: float, opt: PlannerOptions, params: TrussParams, depth: int = 0,
-    anchor: FloatArray | None = None,
+    anchor: FloatArray | None = None, trend: FloatArray | None = None,
 ) -> tuple[ConfigSolution, SolveStats]:  # fmt: skip
     """Solve a knot from the current configuration; if IPOPT fails, bisect the step: solve the
     half-way targets first and continue from there (adaptive continuation).  The intermediate
     solves are not knots, but their cost is counted.  The trust region stays anchored at the
-    previous knot (``anchor``), so the returned knot is within it whatever the sub-steps."""
+    previous knot (``anchor``), so the returned knot is within it whatever the sub-steps.
+    With ``opt.continuation_warm`` a warm start from ``cur`` plus ``trend`` (the change from
+    the knot before it, None: none) comes first."""
     anchor = cur_nodes if anchor is None else anchor
     prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt, params, anchor)
     init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
+    spent = SolveStats()
+    if opt.continuation_warm and cur is not None and cur.x.size == variable_count(prob):
+        warm = solve_configuration(prob, _extrapolated(cur, trend), warm=True, params=params)
+        if warm.success:
+            return warm, warm.stats
+        spent = warm.stats
     # a start that stays near the current configuration first (continuation), then IPOPT's
     # default cold start, which explores further from it
     barrier = opt.continuation_barrier
     sol = solve_configuration(prob, init, warm=False, params=params, local=True, barrier=barrier)
+    sol = replace(sol, stats=spent + sol.stats)
     if not sol.success:
         far = solve_configuration(prob, init, warm=False, params=params, barrier=barrier)
         far = replace(far, stats=sol.stats + far.stats)
@@ -359,6 +376,15 @@ def _solve_continued(
     return fin, sol.stats + st_mid + st_fin
 
 
+def _extrapolated(cur: ConfigSolution, trend: FloatArray | None) -> ConfigSolution:
+    """The warm start of a knot-after-knot solve: the previous knot, moved on by the change
+    from the knot before it (a secant predictor along the knot sequence) when both have the
+    current vector length; its duals as they are."""
+    if trend is None or trend.size != cur.x.size:
+        return cur
+    return replace(cur, x=cur.x + trend)
+
+
 def _solve_phase_source(
     k: int, prev: ConfigSolution | None, prev_nodes: FloatArray, l_nom: FloatArray,
     height: float, opt: PlannerOptions, params: TrussParams, method: str, reason: str,
@@ -373,11 +399,16 @@ def _solve_phase_source(
     stats = SolveStats()
     l_start = prev.lengths if prev is not None else nominal_lengths_at(prev_nodes)
     cur, cur_nodes = prev, prev_nodes
+    trend: FloatArray | None = None  # x of the last knot minus x of the knot before it
     failed = False
     for seg in range(phase_segments(k, height, high_step)):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg, high_step):
-            sol, st = _solve_continued(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
+            sol, st = _solve_continued(
+                spec, cur, cur_nodes, l_start, l_nom, height, opt, params, trend=trend
+            )
             stats = stats + st
+            same = cur is not None and cur.x.size == sol.x.size and sol.success
+            trend = sol.x - cur.x if same and cur is not None else None
             knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
             cur, cur_nodes = sol, sol.nodes
             failed = stop_at_failure and not (sol.success and knots[-1].membership.ok)
@@ -474,13 +505,66 @@ def _source_sequence(source: SolvedPlan, height: float) -> tuple[tuple[SolvedPha
 def plan_full(
     height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS
 ) -> SolvedPlan:
-    """Full-recomputation baseline: every phase solved at H from the nominal morphology."""
+    """Full-recomputation baseline (paper-style): every phase solved at H from the nominal
+    morphology, each knot from the previous one with the source's cold starts."""
     return plan_source(height, options, params, method="recomputed")
 
 
+def full_best_options(options: PlannerOptions | None = None) -> PlannerOptions:
+    """The options of "Full at its best": Primitive's solver advantages that are not a
+    primitive.  Each knot warm-starts IPOPT from the previous knot (primal and dual values,
+    the secant predictor along the knot sequence), with the projection's warm-start instance
+    (adaptive barrier, mu_init, bound pushes) and the same tolerances; its fallbacks use the
+    adaptive barrier too."""
+    opt = options or PlannerOptions()
+    return replace(opt, continuation_warm=True, continuation_barrier="adaptive")
+
+
+def plan_full_best(
+    height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS
+) -> SolvedPlan:
+    """Full at its best: the Full baseline with :func:`full_best_options`."""
+    return plan_source(height, full_best_options(options), params, method="recomputed")
+
+
+@dataclass(frozen=True)
+class _Projection:
+    """What every phase of one projection shares: the source, its phase sequence at the target
+    (own P4 or the alternates, :func:`_source_sequence`), the target and the options."""
+
+    source: SolvedPlan
+    src_phases: tuple[SolvedPhase, ...]
+    no_alternate: str
+    height: float
+    step: Step
+    opt: PlannerOptions
+    l_nom: FloatArray
+
+    @property
+    def params(self) -> TrussParams:
+        return self.source.params
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    """One forward pass of a projection: the phases kept before ``first``, the phases
+    ``together`` recomputed as a block (a widened recomputation, empty at first), and the cost
+    of the phases a widening discarded (carried by the block's first phase)."""
+
+    kept: tuple[SolvedPhase, ...] = ()
+    together: range = range(0)
+    discarded: SolveStats = field(default_factory=SolveStats)
+
+    @property
+    def first(self) -> int:
+        return len(self.kept)
+
+
 def project_plan(
-    source: SolvedPlan, height: float, options: PlannerOptions | None = None,
-) -> SolvedPlan:  # fmt: skip
+    source: SolvedPlan,
+    height: float,
+    options: PlannerOptions | None = None,
+) -> SolvedPlan:
     """Project a source plan to ``height`` (eq. projection); recompute only failing phases.
 
     With recompute_policy "auto" a phase whose projection fails is recomputed at ``height``
@@ -491,91 +575,161 @@ def project_plan(
     projected from the source's alternates (:func:`with_alternates`) when they hold
     that sequence; otherwise it has nothing to project from and is recomputed ("never"
     refuses), and the restoration after a recomputed P4 is solved from that P4's endpoint.
-    Every solve's cost is counted."""
-    opt = options or source.options
-    params = source.params
-    h = check_height(height)
-    step = Step(h, opt.wall_x)
+    Every solve's cost is counted, the discarded attempts' included."""
     t0 = time.perf_counter()
-    start = source.start
-    l_nom = nominal_lengths_at(start)
+    ctx = _projection(source, height, options)
+    attempt: _Attempt | tuple[SolvedPhase, ...] = _Attempt()
+    while isinstance(attempt, _Attempt):  # each pass starts further back than the one before
+        attempt = _forward_pass(ctx, attempt)
+    phases = attempt
+    stats = sum((ph.stats for ph in phases), SolveStats())
+    return SolvedPlan(
+        ctx.height, ctx.opt, source.start, phases, stats, time.perf_counter() - t0, source.params
+    )
+
+
+def _projection(source: SolvedPlan, height: float, options: PlannerOptions | None) -> _Projection:
+    h = check_height(height)
+    opt = options or source.options
     src_phases, no_alternate = _source_sequence(source, h)
-    phases: list[SolvedPhase] = []
-    pending = SolveStats()  # cost of phases discarded by a widened recomputation
-    lo: int | None = None  # phases lo..hi are recomputed together (see below)
-    hi = -1
-    k = 0
-    n = len(src_phases)
+    return _Projection(
+        source,
+        src_phases,
+        no_alternate,
+        h,
+        Step(h, opt.wall_x),
+        opt,
+        nominal_lengths_at(source.start),
+    )
+
+
+def _forward_pass(ctx: _Projection, attempt: _Attempt) -> _Attempt | tuple[SolvedPhase, ...]:
+    """Solve the phases from ``attempt.first`` on, in order.  Returns every phase of the plan,
+    or the next, wider attempt when a recomputed phase fails from a projected one before it."""
+    phases = list(attempt.kept)
     delta: FloatArray | None = None  # the last projected knot's correction (x - x_source)
-    while k < n:
-        prev = phases[-1].endpoint.solution if phases else None
-        prev_nodes = prev.nodes if prev is not None else start
-        if opt.recompute_policy == "always":
-            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
-                                     "recompute_policy=always")  # fmt: skip
-        elif lo is not None and lo <= k <= hi:
-            why = (f"recomputed together with {PHASES[hi][0]}: its recomputation failed from "
-                   "the projected phases before it")  # fmt: skip
-            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
-                                     why)  # fmt: skip
-            ph = replace(ph, stats=ph.stats + pending)
-            pending = SolveStats()
-        elif src_phases[k].knot_surfaces() != knot_surfaces_of_phase(k, h):
-            # the outcome at H is another knot sequence (HIGH_STEP_HEIGHT lies between the
-            # source and the target) and the source holds no feasible one of it: there is no
-            # source knot to project each knot from
-            if opt.recompute_policy == "never":
-                raise PlannerError(
-                    f"recompute_policy 'never' cannot plan {PHASES[k][0]} from {source.height:g} "
-                    f"to {h:g} m: its outcome is another knot sequence on each side of "
-                    f"{HIGH_STEP_HEIGHT} m and {no_alternate} (source and target must both be "
-                    "below it or both at or above it, or use 'auto')"
-                )
-            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
-                                     f"the outcome at {h:g} m is another knot sequence than "
-                                     f"at {source.height:g} m and {no_alternate}")  # fmt: skip
-        elif (k == RESTORATION and opt.recompute_policy == "auto" and phases
-              and phases[-1].method == "recomputed"):  # fmt: skip
-            # restoration is no primitive (B holds P1-P4): it blends the lengths from the P4
-            # endpoint to the nominal ones, so the source's restoration knots are references of
-            # another motion once P4 was recomputed
-            why = "it starts from the recomputed rear recovery's endpoint"
-            ph = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params, "recomputed",
-                                     why)  # fmt: skip
-        else:
-            ph, delta = _project_phase(k, src_phases[k], prev_nodes, source.height, h, step, opt,
-                                       params, delta)  # fmt: skip
-            if src_phases[k] is not source.phases[k]:
-                kind = "high" if is_high_step(h) else "low"
-                ph = replace(ph, reason=f"from the source's alternate (the {kind}-step rear "
-                                        f"recovery solved at {source.height:g} m)")  # fmt: skip
-            if not ph.feasible and opt.recompute_policy == "auto":
-                why = ph.failure()
-                rec = _solve_phase_source(k, prev, prev_nodes, l_nom, h, opt, params,
-                                          "recomputed", f"projection failed: {why}")  # fmt: skip
-                ph = replace(rec, stats=rec.stats + ph.stats)
-        first = lo if lo is not None and lo <= k <= hi else k
-        if (not ph.feasible and opt.recompute_policy == "auto" and first > 0
-                and phases[first - 1].method == "projected"):  # fmt: skip
-            # A recomputed phase that fails from the projected endpoint before it: widen the
-            # recomputation one phase back (the paper recomputes load transfer and rear
-            # recovery together at 0.30 m); the discarded attempts' cost is kept in the plan.
-            for dropped in phases[first - 1 :]:
-                pending = pending + dropped.stats
-            pending = pending + ph.stats
-            del phases[first - 1 :]
-            lo, hi = first - 1, max(hi, k)
-            k = lo
-            continue
+    for k in range(attempt.first, len(ctx.src_phases)):
+        ph, delta = _next_phase(ctx, k, phases, attempt.together, delta)
+        if k == attempt.first and attempt.together:  # the block's first phase carries them
+            ph = replace(ph, stats=ph.stats + attempt.discarded)
+        wider = _widened(ctx, k, ph, phases, attempt.together)
+        if wider is not None:
+            return wider
         if ph.method != "projected":
             delta = None  # no source knot to measure a correction against
         phases.append(ph)
-        k += 1
-    stats = SolveStats()
-    for ph in phases:
-        stats = stats + ph.stats
-    stats = stats + pending
-    return SolvedPlan(h, opt, start, tuple(phases), stats, time.perf_counter() - t0, params)
+    return tuple(phases)
+
+
+def _widened(
+    ctx: _Projection, k: int, ph: SolvedPhase, phases: list[SolvedPhase], together: range
+) -> _Attempt | None:
+    """The wider attempt after phase ``k`` failed: its block (or itself) grows one phase back
+    when the phase before it was projected (the paper recomputes load transfer and rear
+    recovery together at 0.30 m).  None when the phase stands as it is."""
+    first = together.start if k in together else k
+    if (
+        ph.feasible
+        or ctx.opt.recompute_policy != "auto"
+        or first == 0
+        or phases[first - 1].method != "projected"
+    ):
+        return None
+    dropped = sum((p.stats for p in phases[first - 1 :]), SolveStats()) + ph.stats
+    return _Attempt(
+        tuple(phases[: first - 1]), range(first - 1, max(together.stop, k + 1)), dropped
+    )
+
+
+def _next_phase(
+    ctx: _Projection,
+    k: int,
+    phases: list[SolvedPhase],
+    together: range,
+    delta: FloatArray | None,
+) -> tuple[SolvedPhase, FloatArray | None]:
+    """Phase ``k`` after ``phases``: recomputed when the policy, a widened block, another knot
+    sequence at H or a recomputed P4 (for the restoration) says so, projected otherwise (and
+    recomputed when that fails, with "auto").  Also returns the secant predictor's state."""
+    opt, h = ctx.opt, ctx.height
+    if opt.recompute_policy == "always":
+        return _recompute(ctx, k, phases, "recompute_policy=always"), delta
+    if k in together:
+        return _recompute(
+            ctx,
+            k,
+            phases,
+            f"recomputed together with {PHASES[together[-1]][0]}: "
+            "its recomputation failed from the projected phases before it",
+        ), delta
+    if ctx.src_phases[k].knot_surfaces() != knot_surfaces_of_phase(k, h):
+        return _recompute_other_sequence(ctx, k, phases), delta
+    if (
+        k == RESTORATION
+        and opt.recompute_policy == "auto"
+        and phases
+        and phases[-1].method == "recomputed"
+    ):
+        # restoration is no primitive (B holds P1-P4): it blends the lengths from the P4
+        # endpoint to the nominal ones, so the source's restoration knots are references of
+        # another motion once P4 was recomputed
+        return _recompute(
+            ctx, k, phases, "it starts from the recomputed rear recovery's endpoint"
+        ), delta
+    return _project_or_recompute(ctx, k, phases, delta)
+
+
+def _recompute(ctx: _Projection, k: int, phases: list[SolvedPhase], why: str) -> SolvedPhase:
+    """Phase ``k`` solved at H with the source formulation from the endpoint before it."""
+    prev = phases[-1].endpoint.solution if phases else None
+    prev_nodes = prev.nodes if prev is not None else ctx.source.start
+    return _solve_phase_source(
+        k, prev, prev_nodes, ctx.l_nom, ctx.height, ctx.opt, ctx.params, "recomputed", why
+    )
+
+
+def _recompute_other_sequence(ctx: _Projection, k: int, phases: list[SolvedPhase]) -> SolvedPhase:
+    """Phase ``k`` whose outcome at H is another knot sequence (HIGH_STEP_HEIGHT lies between
+    the source and the target) and the source holds no feasible one of it: there is no source
+    knot to project each knot from, so it is recomputed ("never" refuses)."""
+    h, src_h = ctx.height, ctx.source.height
+    if ctx.opt.recompute_policy == "never":
+        raise PlannerError(
+            f"recompute_policy 'never' cannot plan {PHASES[k][0]} from {src_h:g} "
+            f"to {h:g} m: its outcome is another knot sequence on each side of "
+            f"{HIGH_STEP_HEIGHT} m and {ctx.no_alternate} (source and target must both be "
+            "below it or both at or above it, or use 'auto')"
+        )
+    return _recompute(
+        ctx,
+        k,
+        phases,
+        f"the outcome at {h:g} m is another knot sequence than "
+        f"at {src_h:g} m and {ctx.no_alternate}",
+    )
+
+
+def _project_or_recompute(
+    ctx: _Projection, k: int, phases: list[SolvedPhase], delta: FloatArray | None
+) -> tuple[SolvedPhase, FloatArray | None]:
+    """Phase ``k`` projected from its source phase; with "auto", recomputed when that fails
+    (the failed projection's cost kept)."""
+    prev_nodes = phases[-1].endpoint.solution.nodes if phases else ctx.source.start
+    src = ctx.src_phases[k]
+    ph, delta = _project_phase(
+        k, src, prev_nodes, ctx.source.height, ctx.height, ctx.step, ctx.opt, ctx.params, delta
+    )
+    if src is not ctx.source.phases[k]:
+        kind = "high" if is_high_step(ctx.height) else "low"
+        ph = replace(
+            ph,
+            reason=f"from the source's alternate (the {kind}-step rear "
+            f"recovery solved at {ctx.source.height:g} m)",
+        )
+    if not ph.feasible and ctx.opt.recompute_policy == "auto":
+        rec = _recompute(ctx, k, phases, f"projection failed: {ph.failure()}")
+        ph = replace(rec, stats=rec.stats + ph.stats)
+    return ph, delta
 
 
 SLIP_TOL = 1e-6  # m of lateral wheel motion allowed between knots (rolling without slip)

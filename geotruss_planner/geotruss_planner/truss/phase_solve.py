@@ -217,6 +217,11 @@ _IPOPT_COMMON: dict[str, Any] = {
     "ipopt.constr_viol_tol": 1e-10,
     "ipopt.max_iter": 400,
     "ipopt.linear_solver": "mumps",
+    # MUMPS's own row/column scaling off: on these KKT systems (about 800 rows) it cost more
+    # than it saved (IPOPT time of a projection 0.49-0.51 s with it, 0.39-0.43 s without, same
+    # iterates to 1e-8; docs/results_issue21.md "Fast planning")
+    "ipopt.mumps_permuting_scaling": 0,
+    "ipopt.mumps_scaling": 0,
 }
 #: The warm start of a projection (eq. projection): primal and dual values of the source knot,
 #: barely pushed off their bounds, with the adaptive barrier strategy (IPOPT's mu oracle picks
@@ -467,6 +472,13 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
             [prob.com_margin, prob.wall_gap],
         ]
     )
+
+
+def variable_count(prob: ConfigProblem) -> int:
+    """Length of the NLP vector of ``prob``: nodes, lengths, tensions and N_FACETS cone weights
+    per supporting wheel."""
+    active = sum(1 for s in prob.surfaces if s != Surface.NONE)
+    return N_COORDS + 2 * N_MEMBERS + N_FACETS * active
 
 
 def wheel_normals(sol: ConfigSolution, surfaces: tuple[Surface, ...]) -> FloatArray:
