@@ -323,6 +323,47 @@ def paper_rows(opt: PlannerOptions) -> list[dict[str, Any]]:
     return out
 
 
+def merge(paths: Sequence[Path], out: Path) -> int:
+    """One document from sweep chunks run as separate processes (each with its own libraries,
+    solved ahead of its transfers; the libraries of the first chunk that has them are kept,
+    every chunk's in ``chunk_libraries``).  Transfers sorted by target and source; the
+    sample plans re-picked every ``sample_every``-th held-out transfer is not possible after
+    the fact, so the chunks' samples are concatenated."""
+    docs = [json.loads(p.read_text()) for p in paths]
+    rows = sorted(
+        (r for d in docs for r in d["transfers"]),
+        key=lambda r: (r["target_height"], r["source_height"]),
+    )
+    libs: dict[float, Any] = {}
+    for d in docs:
+        for lb in d["libraries"]:
+            libs.setdefault(lb["height"], lb)
+    paper = [r for d in docs for r in d["paper_rows"]]
+    doc = {
+        **{
+            k: docs[0][k] for k in ("description", "tuning_heights", "options", "full_best_options")
+        },
+        "generated_by": [d["generated_by"] for d in docs],
+        "merged_by": "scripts/bench_heldout.py --merge " + " ".join(str(p) for p in paths),
+        "generated_at": [d["generated_at"] for d in docs],
+        "host": [d["host"] for d in docs],
+        "libraries": list(libs.values()),
+        "chunk_libraries": [d["libraries"] for d in docs],
+        "summary": summarise(rows),
+        "paper_rows": paper,
+        "transfers": rows,
+        "sample_plans": [s for d in docs for s in d["sample_plans"]],
+        "total_time_s": [d["total_time_s"] for d in docs],
+    }
+    print_rows(rows)
+    print()
+    print_summary(doc["summary"])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(doc, indent=1) + "\n")
+    log(f"wrote {out}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--sources", type=float, nargs="+", default=[0.10, 0.20])
@@ -336,16 +377,37 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="keep every knot of every N-th held-out transfer (default 6)",
     )
     ap.add_argument("--no-paper-rows", action="store_true")
+    ap.add_argument("--paper-only", action="store_true", help="only the paper's two rows")
+    ap.add_argument(
+        "--targets",
+        type=float,
+        nargs="+",
+        default=None,
+        help="these targets instead of --lo/--hi/--step (one chunk of a sweep)",
+    )
+    ap.add_argument(
+        "--merge",
+        type=Path,
+        nargs="+",
+        default=None,
+        help="merge chunk JSON files (same sources) into --json, summary recomputed",
+    )
     ap.add_argument("--json", type=Path, default=ROOT / "docs/data/heldout_sweep.json")
     args = ap.parse_args(argv)
     if not (0 < args.lo <= args.hi and args.step > 0 and args.sample_every >= 1):
         ap.error("need 0 < --lo <= --hi, --step > 0, --sample-every >= 1")
+    if args.merge:
+        return merge(args.merge, args.json)
     n = int(round((args.hi - args.lo) / args.step)) + 1
     targets = [round(args.lo + i * args.step, 6) for i in range(n)]
+    if args.targets:
+        targets = sorted(round(h, 6) for h in args.targets)
+    if args.paper_only:
+        targets = []
     opt = PlannerOptions()
     lib = Library(opt)
     t_run = time.perf_counter()
-    for h0 in args.sources:  # the libraries first: ahead of every transfer
+    for h0 in args.sources if targets else ():  # the libraries first: ahead of every transfer
         lib.prepare(h0, targets)
     rows, samples = [], []
     n_held = 0
@@ -385,9 +447,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
     paper = [] if args.no_paper_rows else paper_rows(opt)
     summary = summarise(rows)
-    print_rows(rows)
-    print()
-    print_summary(summary)
+    if rows:
+        print_rows(rows)
+        print()
+        print_summary(summary)
     for r in paper:
         fr = r["first_request_paying_alternates"]
         print(

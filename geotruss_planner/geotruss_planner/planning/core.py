@@ -49,9 +49,9 @@ from ..truss.phase_solve import (
     ConfigProblem,
     ConfigSolution,
     SolveStats,
+    accepts_warm_start,
     solve_configuration,
     target_value,
-    variable_count,
     wheel_normals,
 )
 from ..types import Configuration, PhasePlan, PlanStats, StepPlan
@@ -78,9 +78,9 @@ class PlannerOptions:
     continuation_barrier: IPOPT's barrier strategy in the knot-after-knot solves of the source
     and of Full, "monotone" or "adaptive" (the projection's warm starts always use the adaptive
     one; this option lets the baseline use it too, docs/RESULTS.md "Session 7").
-    continuation_warm: each knot of a knot-after-knot solve (the source formulation) first
-    tries IPOPT's warm-start instance from the previous knot's primal and dual values, moved by
-    the secant predictor (the change from the knot before it), with the projection's barrier,
+    continuation_warm: each knot of a knot-after-knot solve (the source formulation) whose NLP
+    has the previous knot's shape (same support and constraints) first tries IPOPT's warm-start
+    instance from the previous knot's primal and dual values, with the projection's barrier,
     bound pushes and tolerances; on failure the knot falls back to the near-start and cold
     solves (and their bisection), every attempt counted.  Off for the source library and the
     paper-style Full; on for "Full at its best" (:func:`plan_full_best`).
@@ -336,20 +336,19 @@ MAX_BISECTIONS = 3  # adaptive continuation depth: up to 2**3 sub-steps between 
 def _solve_continued(
     spec: KnotSpec, cur: ConfigSolution | None, cur_nodes: FloatArray, l_start: FloatArray,
     l_nom: FloatArray, height: float, opt: PlannerOptions, params: TrussParams, depth: int = 0,
-    anchor: FloatArray | None = None, trend: FloatArray | None = None,
+    anchor: FloatArray | None = None,
 ) -> tuple[ConfigSolution, SolveStats]:  # fmt: skip
     """Solve a knot from the current configuration; if IPOPT fails, bisect the step: solve the
     half-way targets first and continue from there (adaptive continuation).  The intermediate
     solves are not knots, but their cost is counted.  The trust region stays anchored at the
     previous knot (``anchor``), so the returned knot is within it whatever the sub-steps.
-    With ``opt.continuation_warm`` a warm start from ``cur`` plus ``trend`` (the change from
-    the knot before it, None: none) comes first."""
+    With ``opt.continuation_warm`` a warm start from ``cur`` (primal and dual) comes first."""
     anchor = cur_nodes if anchor is None else anchor
     prob = _source_problem(spec, cur, cur_nodes, l_start, l_nom, height, opt, params, anchor)
     init = cur if cur is not None else (cur_nodes, nominal_lengths_at(cur_nodes))
     spent = SolveStats()
-    if opt.continuation_warm and cur is not None and cur.x.size == variable_count(prob):
-        warm = solve_configuration(prob, _extrapolated(cur, trend), warm=True, params=params)
+    if opt.continuation_warm and cur is not None and accepts_warm_start(prob, cur, params):
+        warm = solve_configuration(prob, cur, warm=True, params=params)
         if warm.success:
             return warm, warm.stats
         spent = warm.stats
@@ -376,15 +375,6 @@ def _solve_continued(
     return fin, sol.stats + st_mid + st_fin
 
 
-def _extrapolated(cur: ConfigSolution, trend: FloatArray | None) -> ConfigSolution:
-    """The warm start of a knot-after-knot solve: the previous knot, moved on by the change
-    from the knot before it (a secant predictor along the knot sequence) when both have the
-    current vector length; its duals as they are."""
-    if trend is None or trend.size != cur.x.size:
-        return cur
-    return replace(cur, x=cur.x + trend)
-
-
 def _solve_phase_source(
     k: int, prev: ConfigSolution | None, prev_nodes: FloatArray, l_nom: FloatArray,
     height: float, opt: PlannerOptions, params: TrussParams, method: str, reason: str,
@@ -399,16 +389,11 @@ def _solve_phase_source(
     stats = SolveStats()
     l_start = prev.lengths if prev is not None else nominal_lengths_at(prev_nodes)
     cur, cur_nodes = prev, prev_nodes
-    trend: FloatArray | None = None  # x of the last knot minus x of the knot before it
     failed = False
     for seg in range(phase_segments(k, height, high_step)):
         for spec in phase_knots(k, cur_nodes, height, opt.wall_x, params, seg, high_step):
-            sol, st = _solve_continued(
-                spec, cur, cur_nodes, l_start, l_nom, height, opt, params, trend=trend
-            )
+            sol, st = _solve_continued(spec, cur, cur_nodes, l_start, l_nom, height, opt, params)
             stats = stats + st
-            same = cur is not None and cur.x.size == sol.x.size and sol.success
-            trend = sol.x - cur.x if same and cur is not None else None
             knots.append(SolvedKnot(spec, sol, _check(sol, spec, step, opt, params)))
             cur, cur_nodes = sol, sol.nodes
             failed = stop_at_failure and not (sol.success and knots[-1].membership.ok)
@@ -512,10 +497,11 @@ def plan_full(
 
 def full_best_options(options: PlannerOptions | None = None) -> PlannerOptions:
     """The options of "Full at its best": Primitive's solver advantages that are not a
-    primitive.  Each knot warm-starts IPOPT from the previous knot (primal and dual values,
-    the secant predictor along the knot sequence), with the projection's warm-start instance
-    (adaptive barrier, mu_init, bound pushes) and the same tolerances; its fallbacks use the
-    adaptive barrier too."""
+    primitive.  Each knot warm-starts IPOPT from the previous knot (primal and dual values)
+    with the projection's warm-start instance (adaptive barrier, mu_init, bound pushes) and the
+    same tolerances, wherever the previous knot's NLP has its shape; its fallbacks use the
+    adaptive barrier too.  No secant predictor along the knot sequence: it made Full dearer at
+    the tuning height 0.075 m (2034 against 1614 evaluations, docs/results_issue21.md)."""
     opt = options or PlannerOptions()
     return replace(opt, continuation_warm=True, continuation_barrier="adaptive")
 

@@ -218,8 +218,8 @@ _IPOPT_COMMON: dict[str, Any] = {
     "ipopt.max_iter": 400,
     "ipopt.linear_solver": "mumps",
     # MUMPS's own row/column scaling off: on these KKT systems (about 800 rows) it cost more
-    # than it saved (IPOPT time of a projection 0.49-0.51 s with it, 0.39-0.43 s without, same
-    # iterates to 1e-8; docs/results_issue21.md "Fast planning")
+    # than it saved (the 50 solves of 0.10 -> 0.08 m: 0.49-0.55 s of IPOPT CPU with it,
+    # 0.36-0.43 s without; 392 -> 381 evaluations; docs/results_issue21.md "Fast planning")
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.mumps_scaling": 0,
 }
@@ -474,11 +474,13 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
     )
 
 
-def variable_count(prob: ConfigProblem) -> int:
-    """Length of the NLP vector of ``prob``: nodes, lengths, tensions and N_FACETS cone weights
-    per supporting wheel."""
-    active = sum(1 for s in prob.surfaces if s != Surface.NONE)
-    return N_COORDS + 2 * N_MEMBERS + N_FACETS * active
+def accepts_warm_start(
+    prob: ConfigProblem, init: ConfigSolution, params: TrussParams = DEFAULT_PARAMS
+) -> bool:
+    """Whether ``init``'s primal and dual vectors fit the NLP of ``prob`` (same support and the
+    same constraints), so that ``solve_configuration(prob, init, warm=True)`` warm-starts."""
+    comp = _compiled(prob, params)
+    return init.x.size == comp.nx and init.lam_g.size == comp.lbg.size
 
 
 def wheel_normals(sol: ConfigSolution, surfaces: tuple[Surface, ...]) -> FloatArray:
@@ -526,7 +528,7 @@ def solve_configuration(
     args: dict[str, Any] = {"p": pvec, "lbx": lo, "ubx": hi, "lbg": comp.lbg, "ubg": comp.ubg}
     if isinstance(init, ConfigSolution) and init.x.size == comp.nx:
         x0 = init.x.copy()
-        if warm:
+        if warm and init.lam_g.size == comp.lbg.size:
             args["lam_x0"] = init.lam_x
             args["lam_g0"] = init.lam_g
     else:
