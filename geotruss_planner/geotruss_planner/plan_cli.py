@@ -114,11 +114,17 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"  {src.stats.objective_evaluations} objective evaluations, {src.time_s:.2f} s",
               file=sys.stderr)  # fmt: skip
+        library = {"source_objective_evaluations": src.stats.objective_evaluations,
+                   "source_time_s": src.time_s, "alternates_objective_evaluations": 0,
+                   "alternates_time_s": 0.0}  # fmt: skip
         if needs_alternates(src, a.target):
             print(f"  {a.target:.3f} m has the other rear-recovery outcome: solving it at "
                   f"{a.source:.3f} m too ...", file=sys.stderr, flush=True)  # fmt: skip
+            t_src = src.time_s
             src = with_alternates(src)
             alt = src.alternates
+            library["alternates_objective_evaluations"] = src.alternate_stats.objective_evaluations
+            library["alternates_time_s"] = src.time_s - t_src
             state = "feasible" if all(p.feasible for p in alt) else "infeasible"
             print(f"  {src.alternate_stats.objective_evaluations} objective evaluations, "
                   f"{state}", file=sys.stderr)  # fmt: skip
@@ -147,6 +153,10 @@ def main(argv: list[str] | None = None) -> int:
         doc = plan_to_json(plan, full.stats.objective_evaluations if full else None,
                            full.time_s if full else None)  # fmt: skip
         doc["feasible"] = {"primitive": tgt.feasible, "full": full.feasible if full else None}
+        # the source library this run solved before the projection: its cost is not in
+        # evaluations.primitive (the transfer's own solves, failed attempts included); a
+        # planner node solves it once at start-up and shares it between requests
+        doc["library"] = library
         a.json.write_text(json.dumps(doc, indent=1))
         print(f"wrote {a.json}")
     return 0 if tgt.feasible else 1

@@ -655,22 +655,55 @@ def test_a_weight_shift_is_bisected_in_load_as_well() -> None:
 def test_the_service_solves_the_alternates_on_first_need(
     high_transfer: tuple[SolvedPlan, SolvedPlan, SolvedPlan],
 ) -> None:
-    """plan_step from a cached 0.20 m source without alternates: a target below the switch is
-    projected without them; the first target across it has them solved, kept in the cache and
-    used, so that P4 is projected and the reply says every phase was."""
+    """plan_step from a 0.20 m source solved ahead without alternates: a target below the
+    switch is projected without them; the first target across it has them solved, kept in the
+    cache and used, so that P4 is projected and the reply says every phase was.  That request
+    pays for them: its cost is the projection's plus the alternates', and it says so; the source
+    solved ahead is the library's cost, amortised over the transfers it served.  A later request
+    across the switch pays only its projection, and the library then holds the alternates."""
     from geotruss_planner.planning.service import PlanCache, PlanRequest, plan_step
 
     src = replace(high_transfer[0], alternates=())
     opt = src.options
     cache = PlanCache()
-    cache._sources[cache._source_key(0.20, opt)] = src  # as if solved on start
+    cache.adopt(src)  # as if solved on start
     below = plan_step(PlanRequest(0.19, 0.20), cache, default_source=0.10, base=opt)
     assert below.success, below.message
     assert not cache.source(0.20, opt).alternates  # not needed below the switch
+    assert below.cost.paid == ()
+    assert below.plan is not None
+    assert below.cost.request.objective_evaluations == (
+        below.plan.primitive_stats.objective_evaluations
+    )
+    assert below.cost.library.objective_evaluations == evaluations(src)
+    assert below.cost.library_uses == 1
     res = plan_step(PlanRequest(0.30, 0.20), cache, default_source=0.10, base=opt)
-    assert res.success and res.message == "plan 0.200 -> 0.300 m: all phases projected"
+    assert res.success and res.message == (
+        "plan 0.200 -> 0.300 m: all phases projected (this request also solved the source "
+        "library's alternates)"
+    )
     kept = cache.source(0.20, opt)
     assert [ph.name for ph in kept.alternates] == ["P4_rear_recovery", "restoration"]
     assert res.plan is not None
-    assert res.plan.primitive_stats.objective_evaluations <= 0.675 * evaluations(high_transfer[2])
+    own = res.plan.primitive_stats.objective_evaluations
+    assert own <= 0.675 * evaluations(high_transfer[2])
+    assert res.cost.paid == ("alternates",)
+    assert res.cost.request.objective_evaluations == (
+        own + kept.alternate_stats.objective_evaluations
+    )
+    assert res.cost.library.objective_evaluations == evaluations(src)  # not the alternates
+    assert res.cost.library_uses == 2
+    # the same transfer under another policy: another plan key, the same library
+    later = plan_step(
+        PlanRequest(0.30, 0.20, recompute_policy="never"), cache, default_source=0.10, base=opt
+    )
+    assert later.success, later.message
+    assert later.cost.paid == ()
+    assert later.cost.library.objective_evaluations == (
+        evaluations(src) + kept.alternate_stats.objective_evaluations
+    )
+    assert later.cost.library_uses == 3
+    assert later.cost.amortised.objective_evaluations == round(
+        later.cost.library.objective_evaluations / 3
+    )
     assert cache.source_for(0.20, opt, 0.30) is kept  # solved once

@@ -167,6 +167,16 @@ class PlanCache:
                                         lib.plan.time_s - before)  # fmt: skip
         return lib.alternates_cost
 
+    def adopt(self, plan: SolvedPlan) -> None:
+        """Keep a source plan solved elsewhere, ahead of the requests, as the library at its
+        height and options (its cost, alternates included, is then the library's)."""
+        lib = _Library(plan, SolveCost(plan.stats.objective_evaluations, plan.time_s))
+        if plan.alternates:
+            alt = sum(ph.stats.time_s for ph in plan.alternates)
+            lib.source_cost = SolveCost(plan.stats.objective_evaluations, plan.time_s - alt)
+            lib.alternates_cost = SolveCost(plan.alternate_stats.objective_evaluations, alt)
+        self._libraries[self._source_key(plan.height, plan.options)] = lib
+
     def source(self, height: float, opt: PlannerOptions) -> SolvedPlan:
         """The source plan at ``height`` (solved on first use)."""
         return self._library(height, opt)[0].plan
