@@ -217,11 +217,6 @@ _IPOPT_COMMON: dict[str, Any] = {
     "ipopt.constr_viol_tol": 1e-10,
     "ipopt.max_iter": 400,
     "ipopt.linear_solver": "mumps",
-    # MUMPS's own row/column scaling off: on these KKT systems (about 800 rows) it cost more
-    # than it saved (the 50 solves of 0.10 -> 0.08 m: 0.49-0.55 s of IPOPT CPU with it,
-    # 0.36-0.43 s without; 392 -> 381 evaluations; docs/results_issue21.md "Fast planning")
-    "ipopt.mumps_permuting_scaling": 0,
-    "ipopt.mumps_scaling": 0,
 }
 #: The warm start of a projection (eq. projection): primal and dual values of the source knot,
 #: barely pushed off their bounds, with the adaptive barrier strategy (IPOPT's mu oracle picks
