@@ -73,8 +73,9 @@ def is_tuning(h: float) -> bool:
 class Library:
     """Source libraries by height, solved ahead of the transfers, with their cost and uses."""
 
-    def __init__(self, opt: PlannerOptions) -> None:
+    def __init__(self, opt: PlannerOptions, skip_alternates: Sequence[float] = ()) -> None:
         self.opt = opt
+        self.skip_alternates = {round(h, 6) for h in skip_alternates}
         self.plans: dict[float, SolvedPlan] = {}
         self.uses: dict[float, int] = {}
         self.alternate_uses: dict[float, int] = {}
@@ -85,7 +86,7 @@ class Library:
         key = round(h0, 6)
         log(f"library: source solve at {key:.3f} m ...")
         plan = plan_source(key, self.opt)
-        if any(needs_alternates(plan, h) for h in targets):
+        if key not in self.skip_alternates and any(needs_alternates(plan, h) for h in targets):
             log(f"library: alternates at {key:.3f} m ...")
             plan = with_alternates(plan)
         self.plans[key] = plan
@@ -377,6 +378,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="keep every knot of every N-th held-out transfer (default 6)",
     )
     ap.add_argument("--no-paper-rows", action="store_true")
+    ap.add_argument(
+        "--skip-alternates",
+        type=float,
+        nargs="*",
+        default=[],
+        help="sources whose alternates are not solved (a known infeasible one: its "
+        "transfers across the switch recompute P4 with or without it)",
+    )
     ap.add_argument("--paper-only", action="store_true", help="only the paper's two rows")
     ap.add_argument(
         "--targets",
@@ -405,7 +414,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.paper_only:
         targets = []
     opt = PlannerOptions()
-    lib = Library(opt)
+    lib = Library(opt, args.skip_alternates)
     t_run = time.perf_counter()
     for h0 in args.sources if targets else ():  # the libraries first: ahead of every transfer
         lib.prepare(h0, targets)
