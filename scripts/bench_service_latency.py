@@ -26,7 +26,7 @@ import sys
 import textwrap
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from contextlib import ExitStack
 from pathlib import Path
 from typing import IO, Any
@@ -74,6 +74,20 @@ CLIENT = textwrap.dedent(
 )
 
 
+def _without_prefix(env: Mapping[str, str], prefix: str, venv: Path) -> dict[str, str]:
+    """``env`` without this interpreter's venv in its search paths when ``venv`` is another
+    one: its LD_LIBRARY_PATH would load this checkout's message libraries into the other
+    checkout's processes (whose message types differ), and their responses would never match."""
+    out = dict(env)
+    if Path(prefix).resolve() == venv.resolve():
+        return out
+    for key in ("LD_LIBRARY_PATH", "AMENT_PREFIX_PATH", "PATH", "CMAKE_PREFIX_PATH"):
+        if key in out:
+            kept = [p for p in out[key].split(os.pathsep) if not p.startswith(prefix)]
+            out[key] = os.pathsep.join(kept)
+    return out
+
+
 class Side:
     """One checkout: its planner node and its client process."""
 
@@ -82,7 +96,9 @@ class Side:
         self.checkout = checkout
         venv = checkout / ".venv"
         self.python = venv / "bin" / "python"
-        env = rosenv.ros_env(domain_id=domain, prefix=str(venv))
+        env = rosenv.ros_env(
+            _without_prefix(os.environ, sys.prefix, venv), domain_id=domain, prefix=str(venv)
+        )
         env.update(
             {
                 "OMP_NUM_THREADS": "1",
