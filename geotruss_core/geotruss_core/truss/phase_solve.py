@@ -469,6 +469,15 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
     )
 
 
+def accepts_warm_start(
+    prob: ConfigProblem, init: ConfigSolution, params: TrussParams = DEFAULT_PARAMS
+) -> bool:
+    """Whether ``init``'s primal and dual vectors fit the NLP of ``prob`` (same support and the
+    same constraints), so that ``solve_configuration(prob, init, warm=True)`` warm-starts."""
+    comp = _compiled(prob, params)
+    return init.x.size == comp.nx and init.lam_g.size == comp.lbg.size
+
+
 def wheel_normals(sol: ConfigSolution, surfaces: tuple[Surface, ...]) -> FloatArray:
     """Normal force [N] of each wheel (4,) in the equilibrium of ``sol`` at beta_req, solved
     with the support ``surfaces`` (NaN for a lifted wheel): the sum of its cone generators'
@@ -514,7 +523,7 @@ def solve_configuration(
     args: dict[str, Any] = {"p": pvec, "lbx": lo, "ubx": hi, "lbg": comp.lbg, "ubg": comp.ubg}
     if isinstance(init, ConfigSolution) and init.x.size == comp.nx:
         x0 = init.x.copy()
-        if warm:
+        if warm and init.lam_g.size == comp.lbg.size:
             args["lam_x0"] = init.lam_x
             args["lam_g0"] = init.lam_g
     else:
