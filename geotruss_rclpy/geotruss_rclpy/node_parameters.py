@@ -9,15 +9,22 @@ this module is its rclpy side::
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable
 from typing import Any
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
-from geotruss_core.param_schema import ParamError, Schema, params_files_from_argv
+from geotruss_core.param_schema import Param, ParamError, Schema, params_files_from_argv
 
 _TYPES = {
     "bool": ParameterType.PARAMETER_BOOL,
@@ -31,8 +38,48 @@ _TYPES = {
 }
 
 
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
+
+
+def floating_point_range(p: Param) -> list[FloatingPointRange]:
+    """The rcl range of a bounded scalar float parameter (``[]`` when it has none).
+
+    rcl ranges are closed, and rclpy accepts a value within a relative 1e-6 of either edge, so an
+    open bound of the schema appears here as its closed bound: rcl refuses everything clearly
+    outside, and the schema's on-set callback (:func:`set_parameters_callback`) refuses the edge
+    itself. A missing bound is the largest finite double, so that rcl, like the schema, refuses
+    infinities. A parameter that allows non-finite values gets no rcl range: rcl would refuse NaN.
+    """
+    if p.base != "float" or p.is_array or p.allow_nonfinite:
+        return []
+    if p.min is None and p.max is None:
+        return []
+    lo = -math.inf if p.min is None else float(p.min)
+    hi = math.inf if p.max is None else float(p.max)
+    big = 1.7976931348623157e308  # sys.float_info.max, written out for the descriptor's readers
+    return [FloatingPointRange(from_value=max(lo, -big), to_value=min(hi, big), step=0.0)]
+
+
+def integer_range(p: Param) -> list[IntegerRange]:
+    """The rcl range of a bounded scalar int parameter (``[]`` when it has none).
+
+    Integers make open bounds exact: ``(0, 10)`` is ``[1, 9]``; a missing bound is the int64
+    limit. ``step=0`` means any integer in the range.
+    """
+    if p.base != "int" or p.is_array or (p.min is None and p.max is None):
+        return []
+    lo, hi = _INT64_MIN, _INT64_MAX
+    if p.min is not None:
+        lo = math.floor(p.min) + 1 if p.min_open else math.ceil(p.min)
+    if p.max is not None:
+        hi = math.ceil(p.max) - 1 if p.max_open else math.floor(p.max)
+    return [IntegerRange(from_value=max(lo, _INT64_MIN), to_value=min(hi, _INT64_MAX), step=0)]
+
+
 def parameter_descriptor(schema: Schema, name: str) -> ParameterDescriptor:
-    """The ROS descriptor of one schema parameter: type, description with unit, valid range."""
+    """The ROS descriptor of one schema parameter: type, description with unit, the valid values
+    as text (``additional_constraints``) and, for bounded scalar numbers, the rcl range that
+    ``ros2 param describe`` and rqt show and rcl enforces."""
     p = schema.params[name]
     desc = p.description or name
     return ParameterDescriptor(
@@ -41,6 +88,8 @@ def parameter_descriptor(schema: Schema, name: str) -> ParameterDescriptor:
         description=f"{desc} [{p.unit}]" if p.unit else desc,
         additional_constraints=p.valid_range(),
         read_only=p.read_only,
+        floating_point_range=floating_point_range(p),
+        integer_range=integer_range(p),
     )
 
 

@@ -190,6 +190,8 @@ def test_declare_and_on_set_callback_with_rclpy(ros_env, monkeypatch) -> None:
         applied: list[dict] = []
         node.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, applied.append))
         bad = node.set_parameters([Parameter("rate_hz", value=1000.0)])[0]
+        assert not bad.successful and "out of range" in bad.reason  # rcl, from the descriptor
+        bad = node.set_parameters([Parameter("gain", value=0.0)])[0]  # open bound: the schema
         assert not bad.successful and "outside the valid range" in bad.reason
         bad = node.set_parameters([Parameter("frame", value="map")])[0]
         assert not bad.successful
