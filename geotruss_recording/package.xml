@@ -19,8 +19,8 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <!-- mcap, mcap-ros2-support, rosbags: no rosdep keys; pip requirements in
+       docker/requirements-docker.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

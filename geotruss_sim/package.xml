@@ -17,7 +17,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>mujoco</exec_depend>
+  <!-- mujoco: no rosdep key; a pip requirement in docker/requirements-docker.txt -->
   <exec_depend>python3-imageio</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
