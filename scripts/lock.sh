@@ -3,16 +3,42 @@
 # Resolves and installs requirements.txt into a throw-away python3.11 venv, takes the exact set
 # pip installed from its --report (pip freeze would also list the Python packages that the ROS
 # wheels carry inside them, which are not installable on their own), and checks the venv.
+#
+#   scripts/lock.sh           # keep the current lock's versions of indirect dependencies
+#                             # (constraints), so that adding one requirement moves nothing else
+#   scripts/lock.sh --fresh   # resolve every indirect dependency anew (latest that fits)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PYTHON="${GEOTRUSS_PYTHON:-python3.11}"
+FRESH=0
+for arg in "$@"; do
+  case "$arg" in
+    --fresh) FRESH=1 ;;
+    *) echo "lock.sh: unknown option '$arg' (valid: --fresh)" >&2; exit 2 ;;
+  esac
+done
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE
+constraints=()
+if (( FRESH == 0 )) && [[ -f "$ROOT/requirements.lock" ]]; then
+  # the lock's pins of distributions that requirements.txt does not pin itself
+  "$PYTHON" - "$ROOT/requirements.txt" "$ROOT/requirements.lock" > "$TMP/constraints.txt" <<'PY'
+import re, sys
+norm = lambda n: re.sub(r"[-_.]+", "-", n).lower()
+pin = re.compile(r"\s*([A-Za-z0-9_.-]+)==")
+direct = {norm(m.group(1)) for m in map(pin.match, open(sys.argv[1])) if m}
+for line in open(sys.argv[2]):
+    m = pin.match(line)
+    if m and norm(m.group(1)) not in direct:
+        print(line.strip())
+PY
+  constraints=(-c "$TMP/constraints.txt")
+fi
 echo "[lock] resolving and installing requirements.txt into a temporary venv ($TMP)"
 "$PYTHON" -m venv "$TMP/v"
-"$TMP/v/bin/python" -m pip install -q --report "$TMP/report.json" -r "$ROOT/requirements.txt" 2>&1 \
-  | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
+"$TMP/v/bin/python" -m pip install -q --report "$TMP/report.json" -r "$ROOT/requirements.txt" \
+  "${constraints[@]}" 2>&1 | { grep -v 'is ignored: it is neither a file nor a directory' || true; }
 "$TMP/v/bin/python" -m pip check
 "$TMP/v/bin/python" - "$TMP/report.json" "$ROOT/requirements.lock" "$ROOT/requirements.txt" <<'PY'
 import json, platform, re, sys

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The test command: set-up (idempotent), then `ruff check`, `ruff format --check`, mypy and the
-# whole pytest suite.   scripts/test.sh [PYTEST_ARGS...]      e.g. scripts/test.sh tests/bringup -x
+# The test command: set-up (idempotent), then `ruff check`, `ruff format --check`, mypy, the
+# colcon build of ros2_ws with a node started from its install space (scripts/colcon_build.sh),
+# and the whole pytest suite.   scripts/test.sh [PYTEST_ARGS...]   e.g. scripts/test.sh tests/bringup -x
+# GEOTRUSS_SKIP_COLCON=1 leaves the colcon step out (it is reported as skipped).
 # Fails if any of them fails, and also when pytest collected no test (its exit 5).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -22,6 +24,14 @@ ruff_rc=0
 mypy_rc=0
 "$ROOT/.venv/bin/mypy" || mypy_rc=$?
 
+colcon_rc=0
+if [[ "${GEOTRUSS_SKIP_COLCON:-0}" == 1 ]]; then
+  echo "[test] colcon build: SKIPPED (GEOTRUSS_SKIP_COLCON=1)"
+else
+  echo "[test] colcon build of ros2_ws, then a node from its install space"
+  "$ROOT/scripts/colcon_build.sh" || colcon_rc=$?
+fi
+
 echo "[test] pytest $*"
 pytest_rc=0
 "$ROOT/.venv/bin/python" -m pytest "$@" || pytest_rc=$?
@@ -37,7 +47,10 @@ fi
 if (( mypy_rc != 0 )); then
   echo "[test] FAILED: mypy exit code $mypy_rc" >&2
 fi
-if (( pytest_rc != 0 || ruff_rc != 0 || mypy_rc != 0 )); then
+if (( colcon_rc != 0 )); then
+  echo "[test] FAILED: colcon build or the install-space node check, exit code $colcon_rc" >&2
+fi
+if (( pytest_rc != 0 || ruff_rc != 0 || mypy_rc != 0 || colcon_rc != 0 )); then
   exit 1
 fi
 echo "[test] all checks passed"

@@ -28,8 +28,15 @@ def test_every_import_is_declared() -> None:
 
 def test_no_package_xml_names_a_pip_only_module_as_a_key() -> None:
     """Keys that the ROS index does not have (mcap, mujoco ...) would make rosdep fail."""
-    invented = {"mujoco", "python3-mcap", "python3-mcap-ros2-support", "python3-cantools",
-                "casadi", "python3-rosbags", "rosbags"}  # fmt: skip
+    invented = {
+        "mujoco",
+        "python3-mcap",
+        "python3-mcap-ros2-support",
+        "python3-cantools",
+        "casadi",
+        "python3-rosbags",
+        "rosbags",
+    }
     for package in LAYERS:
         keys = declared_keys(REPO / package / "package.xml")
         assert not keys & invented, f"{package}/package.xml: {sorted(keys & invented)}"
@@ -37,8 +44,9 @@ def test_no_package_xml_names_a_pip_only_module_as_a_key() -> None:
 
 def test_pip_requirements_match_the_pinned_versions() -> None:
     """The documented pip requirements carry the versions of requirements.txt and a reason."""
-    pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (REPO / "requirements.txt").read_text(),
-                           re.M))  # fmt: skip
+    pins = dict(
+        re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (REPO / "requirements.txt").read_text(), re.M)
+    )
     text = (REPO / PIP_REQUIREMENTS).read_text()
     for dist in PIP_ONLY.values():
         m = re.search(rf"^{re.escape(dist)}==(\S+)\s+#\s*(.+)$", text, re.M)
