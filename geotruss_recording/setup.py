@@ -27,6 +27,7 @@ setup(
             "geotruss-recorder-node = geotruss_recording.recorder_node:main",
             "geotruss-analyze = geotruss_recording.analyze:main",
             "geotruss-replay = geotruss_recording.replay:main",
+            "geotruss-bag-recover = geotruss_recording.bag_recover:main",
         ],
     },
 )

@@ -2,7 +2,8 @@
 # Checked by geotruss_recording.config.SCHEMA (the node and the launcher both use it).
 recorder:
   ros__parameters:
-    # Directory (file named run_<UTC stamp>.mcap inside it) or a full *.mcap path.
+    # Directory: each run is a rosbag2 bag directory run_<UTC stamp>/ inside it (metadata.yaml +
+    # run_<UTC stamp>_0.mcap). Or a full *.mcap path: its folder is the bag directory.
     output: "runs"
     # Recorded topics, 'topic:package/msg/Type'.
     topics:
@@ -12,7 +13,10 @@ recorder:
       - "/step_plan:geotruss_msgs/msg/StepPlan"
       - "/clock:rosgraph_msgs/msg/Clock"
       - "/truss_markers:visualization_msgs/msg/MarkerArray"
-    transient_local_topics: ["/step_plan"]   # latched publisher: late-joining subscription
+      - "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"
+      - "/rosout:rcl_interfaces/msg/Log"
+    # latched publishers: late-joining subscription (/rosout keeps each node's last 1000 lines)
+    transient_local_topics: ["/step_plan", "/rosout"]
     best_effort_topics: ["/clock"]           # a best-effort subscription matches any publisher
     qos_depth: 1000                          # messages queued per subscription
     compression: "zstd"                      # zstd | lz4 | none

@@ -13,6 +13,7 @@ from typing import Any
 
 from geotruss_core.param_schema import Param, ParamError, Schema
 
+from .bag import bag_paths
 from .errors import ConfigError, McapFileError, SchemaError
 from .mcap_writer import WriterOptions
 from .schema import normalize_type_name
@@ -26,6 +27,8 @@ DEFAULT_TOPICS: tuple[str, ...] = (
     "/step_plan:geotruss_msgs/msg/StepPlan",
     "/clock:rosgraph_msgs/msg/Clock",
     "/truss_markers:visualization_msgs/msg/MarkerArray",
+    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+    "/rosout:rcl_interfaces/msg/Log",
 )
 
 SCHEMA = Schema(
@@ -35,7 +38,8 @@ SCHEMA = Schema(
             str,
             "runs",
             description=(
-                "directory (the file is named run_<UTC stamp>.mcap inside it) or a full *.mcap path"
+                "directory (each run is a rosbag2 bag directory run_<UTC stamp>/ inside it) or a "
+                "full *.mcap path (its folder is the bag directory)"
             ),
         ),
         "topics": Param(
@@ -45,7 +49,7 @@ SCHEMA = Schema(
         ),
         "transient_local_topics": Param(
             "str[]",
-            ["/step_plan"],
+            ["/step_plan", "/rosout"],
             description=("topics subscribed with transient-local durability (latched publishers)"),
         ),
         "best_effort_topics": Param(
@@ -168,12 +172,13 @@ class RecorderConfig:
         return tuple(t for t in self.topics if t.topic != self.marker_topic)
 
     def resolve_output(self, now: datetime | None = None) -> Path:
-        """``output`` itself if it ends in ``.mcap``, else ``output/run_<UTC stamp>.mcap``."""
-        out = Path(self.output).expanduser()
-        if out.suffix == ".mcap":
-            return out
-        stamp = (now or datetime.now(UTC)).strftime("%Y%m%dT%H%M%S_%fZ")
-        return out / f"run_{stamp}.mcap"
+        """The run's MCAP file: ``output`` itself if it ends in ``.mcap``, else
+        ``output/run_<UTC stamp>/run_<UTC stamp>_0.mcap`` (see :func:`.bag.bag_paths`)."""
+        return self.resolve_bag(now)[1]
+
+    def resolve_bag(self, now: datetime | None = None) -> tuple[Path, Path]:
+        """``(bag directory, MCAP file)`` of a run started at ``now`` (default: now, UTC)."""
+        return bag_paths(self.output, now or datetime.now(UTC))
 
 
 def _check_topic_name(name: str, where: str) -> str:

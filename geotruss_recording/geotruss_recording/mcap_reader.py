@@ -22,6 +22,7 @@ from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from .bag import mcap_of
 from .errors import McapFileError
 
 MAGIC = bytes((137, 77, 67, 65, 80, 48, 13, 10))
@@ -151,9 +152,10 @@ def check_mcap_file(path: str | Path) -> Path:
 def read_recording(path: str | Path, topics: Iterable[str] | None = None) -> Recording:
     """Read a recording, tolerating truncation; keep message payloads of ``topics`` (all if None).
 
+    ``path``: the ``.mcap`` file or the run's bag directory (:func:`.bag.mcap_of`).
     Raises :class:`McapFileError` for a missing or non-MCAP file.
     """
-    p = check_mcap_file(path)
+    p = check_mcap_file(mcap_of(path))
     keep = None if topics is None else set(topics)
     file_bytes = p.stat().st_size
     schemas_by_id: dict[int, Schema] = {}

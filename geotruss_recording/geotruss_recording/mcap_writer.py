@@ -9,6 +9,12 @@ every message and by :meth:`McapRunWriter.maybe_flush`, which the recorder calls
 A process killed with SIGKILL therefore leaves a file that is readable, by a tolerant reader
 (:mod:`.mcap_reader`), up to its last complete chunk: at most ``flush_period_s`` of data is lost.
 The file only gets its summary section (statistics, indexes) from :meth:`McapRunWriter.close`.
+
+With ``bag_dir``, :meth:`McapRunWriter.close` also writes the rosbag2 ``metadata.yaml`` there
+(:mod:`.bag`), so that the run opens as a bag directory.  Each channel carries rosbag2's channel
+metadata: ``offered_qos_profiles`` and ``topic_type_hash`` (RIHS01, from the installed interface
+files).  After SIGKILL there is no ``metadata.yaml`` and no summary: ``geotruss-bag-recover``
+(:mod:`.bag_recover`) rewrites the file from its complete chunks and writes both.
 """
 
 from __future__ import annotations
@@ -22,7 +28,8 @@ from typing import IO, Any
 from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
 
-from .errors import McapFileError
+from .bag import TopicRecord, write_metadata
+from .errors import McapFileError, SchemaError
 from .schema import MessageDefinitions, normalize_type_name
 
 PROFILE = "ros2"
@@ -82,6 +89,7 @@ class WriterSummary:
     bytes_written: int
     chunks_flushed: int
     duration_s: float  # from the first to the last message log time [s]
+    bag_dir: Path | None = None  # where metadata.yaml was written (None: a bare .mcap)
 
     @property
     def total_messages(self) -> int:
@@ -92,6 +100,8 @@ class WriterSummary:
 class _Channel:
     channel_id: int
     type_name: str
+    type_hash: str = ""
+    offered_qos_profiles: str = ""
     count: int = 0
 
 
@@ -118,10 +128,12 @@ class McapRunWriter:
         *,
         options: WriterOptions | None = None,
         definitions: MessageDefinitions | None = None,
+        bag_dir: str | Path | None = None,
     ) -> None:
         self._options = options or WriterOptions()
         self._definitions = definitions or MessageDefinitions()
         self._path = Path(path)
+        self._bag_dir = None if bag_dir is None else Path(bag_dir)
         try:
             self._path.parent.mkdir(parents=True, exist_ok=True)
             self._stream: IO[bytes] = open(self._path, "wb")  # noqa: SIM115 - closed in close()
@@ -153,11 +165,19 @@ class McapRunWriter:
         return topic in self._state.channels
 
     def add_channel(
-        self, topic: str, type_name: str, *, offered_qos_profiles: str = "", schema_text: str = ""
+        self,
+        topic: str,
+        type_name: str,
+        *,
+        offered_qos_profiles: str = "",
+        schema_text: str = "",
+        type_hash: str = "",
+        metadata: Mapping[str, str] | None = None,
     ) -> int:
         """Register ``topic`` with message type ``type_name`` (``pkg/msg/Type``); idempotent.
 
-        The schema text is generated from the installed ``.msg`` files unless given.
+        The schema text and the type hash come from the installed interface files unless given.
+        ``metadata``: further channel metadata (kept by the recovery).
         """
         self._check_open()
         type_name = normalize_type_name(type_name)
@@ -175,11 +195,22 @@ class McapRunWriter:
                 name=type_name, encoding=SCHEMA_ENCODING, data=text.encode("utf-8")
             )
             self._state.schemas[type_name] = schema_id
-        metadata = {"offered_qos_profiles": offered_qos_profiles} if offered_qos_profiles else {}
+        if not type_hash:
+            try:
+                type_hash = self._definitions.type_hash(type_name)
+            except SchemaError:
+                type_hash = ""  # a schema given as text may have no installed definition
+        meta = dict(metadata or {})
+        if offered_qos_profiles:
+            meta["offered_qos_profiles"] = offered_qos_profiles
+        if type_hash:
+            meta["topic_type_hash"] = type_hash
         channel_id = self._writer.register_channel(
-            topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id, metadata=metadata
+            topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id, metadata=meta
         )
-        self._state.channels[topic] = _Channel(channel_id, type_name)
+        self._state.channels[topic] = _Channel(
+            channel_id, type_name, type_hash, offered_qos_profiles
+        )
         return channel_id
 
     # --- data ---------------------------------------------------------------------------------
@@ -251,6 +282,13 @@ class McapRunWriter:
     def message_counts(self) -> dict[str, int]:
         return {topic: ch.count for topic, ch in self._state.channels.items()}
 
+    def topic_records(self) -> list[TopicRecord]:
+        """The topics so far, as the bag's ``metadata.yaml`` lists them."""
+        return [
+            TopicRecord(topic, ch.type_name, ch.type_hash, ch.offered_qos_profiles, ch.count)
+            for topic, ch in self._state.channels.items()
+        ]
+
     def close(self, final_metadata: Mapping[str, Mapping[str, Any]] | None = None) -> WriterSummary:
         """Write ``final_metadata`` records, the summary section and the footer; idempotent."""
         st = self._state
@@ -264,6 +302,11 @@ class McapRunWriter:
             finally:
                 st.closed = True
                 self._stream.close()
+            if self._bag_dir is not None:
+                first = st.first_log_ns or 0
+                write_metadata(
+                    self._bag_dir, self._path, self.topic_records(), first, st.last_log_ns
+                )
         size = self._path.stat().st_size if self._path.exists() else 0
         return WriterSummary(
             path=self._path,
@@ -271,6 +314,7 @@ class McapRunWriter:
             bytes_written=size,
             chunks_flushed=st.flushes,
             duration_s=self.duration_s,
+            bag_dir=self._bag_dir,
         )
 
     def __enter__(self) -> McapRunWriter:

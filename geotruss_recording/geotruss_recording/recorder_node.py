@@ -1,4 +1,5 @@
-"""``geotruss-recorder-node``: records the graph's topics to one MCAP file per run.
+"""``geotruss-recorder-node``: records the graph's topics to one rosbag2 bag directory per run
+(``metadata.yaml`` plus one MCAP file; :mod:`.bag`).
 
 - Raw subscriptions (``raw=True``): the CDR bytes are written as received, with the receive time
   as log time and the publisher's source timestamp as publish time (as rosbag2 does).
@@ -20,8 +21,9 @@
   faster-than-real-time run, competed with the simulation for the CPU); timers, services and
   parameters go through the executor every 50 ms of wall time.
 - SIGINT / SIGTERM: rclpy's handlers shut the context down; the spin ends and the file is
-  finished (summary, counts metadata, footer).  After SIGKILL the file is readable up to its
-  last complete chunk (``flush_period_s``).
+  finished (summary, counts metadata, footer) and ``metadata.yaml`` written.  After SIGKILL the
+  file is readable up to its last complete chunk (``flush_period_s``) by :mod:`.mcap_reader`;
+  ``geotruss-bag-recover RUN`` turns it into a valid bag for every reader.
 
 Parameters: :data:`geotruss_recording.config.SCHEMA`, defaults in
 ``geotruss_recording/config/recorder.yaml``.
@@ -100,9 +102,12 @@ class RecorderNode(Node):
             raise ConfigError(str(err)) from err
         self.cfg: RecorderConfig = config_from_values(self._values)
         self._types = {t.topic: import_message_type(t.type_name) for t in self.cfg.topics}
-        self.path = self.cfg.resolve_output()
+        self.bag_dir, self.path = self.cfg.resolve_bag()
         self.writer = McapRunWriter(
-            self.path, options=self.cfg.writer, definitions=MessageDefinitions()
+            self.path,
+            options=self.cfg.writer,
+            definitions=MessageDefinitions(),
+            bag_dir=self.bag_dir,
         )
         self._summary: WriterSummary | None = None
         self._plans = 0

@@ -1,37 +1,37 @@
-"""``ros2msg`` schema text for MCAP channels, built from the installed ``.msg`` files.
+"""``ros2msg`` schema text and RIHS01 type hashes for MCAP channels and rosbag2 metadata, from
+the installed interface files.
 
 The text follows rosbag2's "complete message definition" (``docs/message_definition_encoding.md``
 of rosbag2): the top-level definition first, then every dependency, recursively, once each, each
 preceded by a line of 80 ``=`` and a line ``MSG: pkg/msg/Type``.  Decoders (``mcap_ros2``,
 ``rosbags``, Foxglove, PlotJuggler) then need no copy of our message package.
 
-Definitions are looked up as ``<root>/<pkg>/msg/<Type>.msg``.  The default roots are the
-``share`` directories of every prefix on ``AMENT_PREFIX_PATH`` and of the running interpreter's
-prefix (the venv the ROS wheels and ``geotruss_msgs`` are installed into).  A source tree laid out
-the same way (the repository root, which holds ``geotruss_msgs/msg/*.msg``) works as a root too.
-ROS-free: no rclpy import.
+Definitions are the installed ``<root>/<pkg>/msg/<Type>.msg`` files, parsed by ``rosbags``'
+``.msg`` parser (the field types that make the dependencies); the type hash is the one rosidl
+installed beside them (``<Type>.json``), or, for a source tree without one, ``rosbags``' RIHS01
+hash of the same definitions.  The default roots are the ``share`` directories of every prefix
+on ``AMENT_PREFIX_PATH`` and of the running interpreter's prefix (the venv the ROS wheels and
+``geotruss_msgs`` are installed into).  A source tree laid out the same way (the repository root,
+which holds ``geotruss_msgs/msg/*.msg``) works as a root too.  ROS-free: no rclpy import.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
+
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
+from rosbags.typesys.base import Nodetype
 
 from .errors import SchemaError
 
 SEPARATOR = "=" * 80
-
-#: Built-in field types of the ROS 2 ``.msg`` language (no dependency to resolve).
-PRIMITIVE_TYPES: frozenset[str] = frozenset(
-    {
-        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-        "int32", "uint32", "int64", "uint64", "string", "wstring",
-    }
-)  # fmt: skip
 
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
@@ -66,34 +66,35 @@ def default_search_roots() -> tuple[Path, ...]:
     return tuple(roots)
 
 
-def field_type_dependencies(text: str, package: str) -> list[tuple[str, str]]:
+def _named_types(desc: Any) -> list[str]:
+    """The message types a rosbags field description refers to (``[]`` for primitives)."""
+    kind, rest = desc
+    if kind == Nodetype.NAME:
+        return [rest]
+    if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        return _named_types(rest[0])
+    return []
+
+
+def field_type_dependencies(
+    text: str, package: str, name: str = "Definition"
+) -> list[tuple[str, str]]:
     """Non-primitive field types referenced by a ``.msg`` text, as ``(pkg, Type)``, in order.
 
-    Constants (``TYPE NAME=VALUE``) are skipped: they are always primitive.  Unqualified types
-    resolve to ``package`` (the package of the text), as rosidl does.
+    Parsed by rosbags (constants and primitives have no dependency; unqualified types resolve to
+    ``package``, as rosidl does).  Raises :class:`SchemaError` on a text it cannot parse.
     """
+    type_name = f"{package}/msg/{name}"
+    try:
+        parsed = get_types_from_msg(text, type_name)
+    except (TypesysError, ValueError) as err:
+        raise SchemaError(f"cannot parse the .msg definition of {type_name}: {err}") from err
     deps: list[tuple[str, str]] = []
-    for raw_line in text.splitlines():
-        line = raw_line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        tokens = line.split()
-        if len(tokens) < 2:
-            raise SchemaError(f"cannot parse .msg line {raw_line!r} (package {package})")
-        type_token = tokens[0]
-        if "=" in tokens[1] or (len(tokens) > 2 and tokens[2].startswith("=")):
-            continue  # constant
-        base = type_token.split("[", 1)[0].split("<=", 1)[0]
-        if base in PRIMITIVE_TYPES:
-            continue
-        if "/" in base:
-            dep = split_type_name(base)
-        else:
-            if not _NAME_RE.match(base):
-                raise SchemaError(f"bad field type {type_token!r} in package {package}")
-            dep = (package, base)
-        if dep not in deps:
-            deps.append(dep)
+    for _field_name, desc in parsed[type_name][1]:
+        for ref in _named_types(desc):
+            dep = split_type_name(ref)
+            if dep not in deps:
+                deps.append(dep)
     return deps
 
 
@@ -139,7 +140,8 @@ class MessageDefinitions:
         while stack:
             pkg, name = stack.pop(0)
             text = self.read(pkg, name)
-            children = [d for d in field_type_dependencies(text, pkg) if d not in seen]
+            deps = field_type_dependencies(text, pkg, name)
+            children = [d for d in deps if d not in seen]
             seen.update(children)
             order.extend(children)
             stack = children + stack
@@ -153,6 +155,28 @@ class MessageDefinitions:
             dpkg, dname = split_type_name(dep)
             parts.append(f"{SEPARATOR}\nMSG: {dep}\n{self.read(dpkg, dname).rstrip(chr(10))}")
         return "\n".join(parts) + "\n"
+
+    def type_hash(self, type_name: str) -> str:
+        """RIHS01 type hash of ``type_name`` (what rosbag2 stores as ``topic_type_hash``).
+
+        Read from the ``<Type>.json`` type description rosidl installs beside the ``.msg``;
+        computed by rosbags from the definitions when there is none (a source tree).
+        """
+        pkg, name = split_type_name(type_name)
+        full = f"{pkg}/msg/{name}"
+        json_path = self.find(pkg, name).with_suffix(".json")
+        if json_path.is_file():
+            try:
+                hashes = json.loads(json_path.read_text(encoding="utf-8"))["type_hashes"]
+                return next(h["hash_string"] for h in hashes if h["type_name"] == full)
+            except (OSError, ValueError, KeyError, StopIteration) as err:
+                raise SchemaError(f"no type hash of {full} in {json_path}: {err}") from err
+        store = get_typestore(Stores.EMPTY)
+        try:
+            store.register(get_types_from_msg(self.schema_text(full), full))
+            return str(store.hash_rihs01(full))
+        except (TypesysError, ValueError, KeyError) as err:
+            raise SchemaError(f"cannot hash the definition of {full}: {err}") from err
 
 
 def schema_names(schema_text: str) -> Sequence[str]:

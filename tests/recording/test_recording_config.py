@@ -33,8 +33,10 @@ def test_shipped_yaml_matches_defaults() -> None:
 def test_output_resolution() -> None:
     now = datetime(2025, 1, 2, 3, 4, 5, 6, tzinfo=UTC)
     cfg = config_from_values({"output": "/data/runs"})
-    assert cfg.resolve_output(now) == Path("/data/runs/run_20250102T030405_000006Z.mcap")
-    assert config_from_values({"output": "x/y.mcap"}).resolve_output() == Path("x/y.mcap")
+    bag = Path("/data/runs/run_20250102T030405_000006Z")
+    assert cfg.resolve_bag(now) == (bag, bag / "run_20250102T030405_000006Z_0.mcap")
+    assert cfg.resolve_output(now) == bag / "run_20250102T030405_000006Z_0.mcap"
+    assert config_from_values({"output": "x/y.mcap"}).resolve_bag() == (Path("x"), Path("x/y.mcap"))
 
 
 @pytest.mark.parametrize(

@@ -116,6 +116,8 @@ def test_no_message_lost_at_50hz_and_independent_readers(
         "/step_plan": "geotruss_msgs/msg/StepPlan",
         "/clock": "rosgraph_msgs/msg/Clock",
         "/truss_markers": "visualization_msgs/msg/MarkerArray",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "/rosout": "rcl_interfaces/msg/Log",
     }
     for reader in ("rosbags", "mcap_ros2"):
         assert res[reader]["types"] == expected_types, reader
