@@ -110,6 +110,10 @@ def declare_parameters(node: Node, schema: Schema) -> dict[str, Any]:
         except InvalidParameterTypeException as exc:
             raise ParamError(f"{where}: wrong type ({exc}); valid: {p.valid_range()}") from None
         except InvalidParameterValueException as exc:
+            # rcl refused the given value through the descriptor's range: say it the schema's way
+            given = getattr(node, "_parameter_overrides", {}).get(name)
+            if given is not None:
+                p.check(given.value, where)
             raise ParamError(f"{where}: invalid value ({exc}); valid: {p.valid_range()}") from None
         out[name] = p.check(param.value, where)
     return out

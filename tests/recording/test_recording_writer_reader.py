@@ -119,8 +119,11 @@ def test_missing_and_non_mcap_files(tmp_path: Path) -> None:
     bad.write_text("hello, not an mcap")
     with pytest.raises(McapFileError, match="not an MCAP file"):
         check_mcap_file(bad)
-    with pytest.raises(McapFileError, match="not a regular file"):
-        read_recording(tmp_path)
+    with pytest.raises(McapFileError, match="not an MCAP file"):
+        read_recording(tmp_path)  # a bag directory: its only .mcap
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(McapFileError, match="not a bag directory"):
+        read_recording(tmp_path / "empty")
 
 
 _WRITER_SCRIPT = r"""
