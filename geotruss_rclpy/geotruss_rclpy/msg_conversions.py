@@ -122,6 +122,28 @@ def state_to_msg(s: TrussStateSample, frame_id: str = "world") -> TrussState:
 # serialize_message(state_to_msg(...)) (tests/planner/test_conversions.py) without building a
 # Python message (a header, a Time and nine Point objects each way).  Any other encoding goes
 # the generic way.
+#
+# The layout is checked against the installed message when this module is imported: if
+# TrussState's fields or types are not TRUSS_STATE_CDR_LAYOUT, both functions use
+# rclpy.serialization instead, so a .msg change costs speed, never wrong bytes on the wire
+# (tests/rclpy/test_truss_state_cdr.py fails on it, so the layout gets updated).
+# scripts/bench_truss_state_cdr.py prints what the hand-written path saves, side by side.
+
+#: the TrussState fields and types (``get_fields_and_field_types()``) the byte layout assumes
+TRUSS_STATE_CDR_LAYOUT: dict[str, str] = {
+    "header": "std_msgs/Header",
+    "nodes": "geometry_msgs/Point[9]",
+    "lengths": "double[21]",
+    "rates": "double[21]",
+    "forces": "double[21]",
+    "wheel_speeds": "double[4]",
+    "wheel_contact": "boolean[4]",
+    "wheel_surface": "uint8[4]",
+    "wheel_normal_forces": "double[4]",
+    "axle_loads": "double[2]",
+    "phase": "uint8",
+}
+_HAND_CDR = dict(TrussState.get_fields_and_field_types()) == TRUSS_STATE_CDR_LAYOUT
 
 _CDR_LE = b"\x00\x01"
 _HEAD_F8 = 3 * N_NODES + 3 * N_MEMBERS + N_WHEELS  # 94 float64 before the contacts
@@ -144,7 +166,7 @@ def state_from_cdr(data: bytes) -> TrussStateSample:
     """Serialized TrussState (a raw subscription's bytes) -> TrussStateSample (validated as
     :func:`state_from_msg`)."""
     n = len(data)
-    if n >= 16 and data[:2] == _CDR_LE:
+    if _HAND_CDR and n >= 16 and data[:2] == _CDR_LE:
         sec, nsec, frame_len = struct.unpack_from("<iII", data, 4)
         start, size = _cdr_layout(frame_len)
         if size <= n <= size + 3:
@@ -188,6 +210,10 @@ def state_from_cdr(data: bytes) -> TrussStateSample:
 def state_to_cdr(s: TrussStateSample, frame_id: str = "world") -> bytes:
     """TrussStateSample -> serialized TrussState (what ``serialize_message(state_to_msg(s))``
     gives), to publish as bytes."""
+    if not _HAND_CDR:
+        from rclpy.serialization import serialize_message
+
+        return bytes(serialize_message(state_to_msg(s, frame_id)))
     ns = int(round(s.stamp * 1e9))
     if ns < 0:
         raise ConversionError(f"stamp must be >= 0 s, got {s.stamp}")
