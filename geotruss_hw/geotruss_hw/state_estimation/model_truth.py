@@ -1,0 +1,162 @@
+"""Truth from the truss model alone, to test and score the estimator without the sim: member
+tensions and wheel forces of a configuration in quasi-static balance, and bus-level truth
+samples along a sequence of configurations (e.g. a plan's knots).
+
+The wheel-force distribution of a support is statically indeterminate (12 unknowns, 6 equations);
+the truth takes the distribution that minimises the member forces (sum of squared tensions) with
+every force inside its friction cone, found by bounded least squares on the cone generators.
+The real robot's distribution depends on its compliance; the estimator does not assume this one
+(it recovers the forces from the member forces, whatever made them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from geotruss_core.truss.contact import Surface, classify_phase, contact_frames
+from geotruss_core.truss.geometry import (
+    DEFAULT_PARAMS,
+    N_COORDS,
+    N_MEMBERS,
+    N_WHEELS,
+    WHEEL_NODES,
+    FloatArray,
+    TrussParams,
+)
+from geotruss_core.truss.kinematics import member_lengths, rigidity_matrix
+from geotruss_core.truss.statics import cone_generators, gravity_wrench
+
+from ..sensor_model import TruthSample
+from .shape import base_pose
+from .types import PHASE_UNKNOWN
+
+N_FACETS = 16
+
+
+@dataclass(frozen=True)
+class StaticTruth:
+    """tensions (21,) N; wheel_forces (4, 3) N odom (zero for lifted wheels); residual [N] of
+    the nodal balance; surfaces (4,)."""
+
+    tensions: np.ndarray
+    wheel_forces: np.ndarray
+    residual: float
+    surfaces: tuple[Surface, ...]
+
+
+def static_truth(nodes: np.ndarray, surfaces: tuple[Surface, ...],
+                 params: TrussParams = DEFAULT_PARAMS, mu: float | None = None) -> StaticTruth:
+    """Balanced tensions and wheel forces of ``nodes`` (9, 3) on ``surfaces`` (NONE = lifted)."""
+    mu = params.friction if mu is None else mu
+    frames = contact_frames(nodes, surfaces)
+    rmat = rigidity_matrix(nodes)
+    wg = gravity_wrench(params)
+    cone = np.zeros((N_COORDS, len(frames) * N_FACETS))
+    gens = []
+    for k, f in enumerate(frames):
+        g = cone_generators(f.normal, f.rolling, f.lateral, 0.95 * mu, N_FACETS)
+        gens.append(g)
+        cone[3 * f.node : 3 * f.node + 3, k * N_FACETS : (k + 1) * N_FACETS] = g
+    n_t = rmat.shape[0]
+    a_eq = np.hstack([-rmat.T, cone])
+    weight = 1e4
+    a = np.vstack([weight * a_eq, np.hstack([np.eye(n_t), np.zeros((n_t, cone.shape[1]))])])
+    b = np.concatenate([-weight * wg, np.zeros(n_t)])
+    lo = np.concatenate([np.full(n_t, -np.inf), np.zeros(cone.shape[1])])
+    sol = lsq_linear(a, b, bounds=(lo, np.full(a.shape[1], np.inf)), lsmr_tol="auto", tol=1e-12)
+    coef = sol.x[n_t:].reshape(len(frames), N_FACETS)
+    forces = np.zeros((N_WHEELS, 3))
+    for f, g, c in zip(frames, gens, coef, strict=True):
+        forces[f.wheel] = g @ c
+    # tensions exactly balancing these wheel forces and gravity (least squares, 27 x 21)
+    rhs = -wg.copy()
+    for f in frames:
+        rhs[3 * f.node : 3 * f.node + 3] -= forces[f.wheel]
+    tension, *_ = np.linalg.lstsq(-rmat.T, rhs, rcond=None)
+    resid = float(np.max(np.abs(-rmat.T @ tension - rhs)))
+    return StaticTruth(tension, forces, resid, tuple(surfaces))
+
+
+def wheel_rolling_angles(prev_nodes: np.ndarray, nodes: np.ndarray,
+                         surfaces: tuple[Surface, ...], prev_angles: np.ndarray,
+                         params: TrussParams = DEFAULT_PARAMS) -> np.ndarray:
+    """Wheel angles after moving from ``prev_nodes`` to ``nodes``: a wheel in contact turns by its
+    node's displacement along the rolling direction over r; a lifted wheel does not turn."""
+    out = np.array(prev_angles, dtype=float)
+    frames = {f.wheel: f for f in contact_frames(prev_nodes, surfaces)}
+    for w, f in frames.items():
+        d = nodes[WHEEL_NODES[w]] - prev_nodes[WHEEL_NODES[w]]
+        out[w] += float(f.rolling @ d) / params.wheel_radius
+    return out
+
+
+
+@dataclass(frozen=True)
+class TruthRecord:
+    """What the estimator should find at one sample: nodes (9, 3) m odom; surfaces (4,);
+    contact (4,) bool (touching a surface); wheel_forces (4, 3) N odom; phase (ContactPhase
+    value or 255); position (3,) m and rotation (3, 3) of base_link in odom; knot index."""
+
+    stamp: float
+    nodes: FloatArray
+    surfaces: tuple[Surface, ...]
+    contact: np.ndarray
+    wheel_forces: FloatArray
+    phase: int
+    position: FloatArray
+    rotation: FloatArray
+    knot: int
+
+
+def knot_trajectory(
+    configs: Sequence[tuple[FloatArray, tuple[Surface, ...]]],
+    period: float = 0.02,
+    hold: int = 5,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> list[tuple[TruthSample, TruthRecord]]:
+    """Truth samples along configurations (nodes (9, 3) m, surfaces) reached one after the other,
+    ``hold`` control periods [s: ``period``] at each: member rates are the length change over
+    the hold, wheel angles turn by the rolling of the stance wheels (lifted wheels keep theirs)."""
+    if hold < 1 or period <= 0:
+        raise ValueError(f"hold must be >= 1 and period > 0, got {hold}, {period}")
+    out: list[tuple[TruthSample, TruthRecord]] = []
+    angles = np.zeros(N_WHEELS)
+    prev_nodes, prev_surf = configs[0]
+    prev_len = member_lengths(prev_nodes)
+    stamp = 0.0
+    for k, (nodes, surfaces) in enumerate(configs):
+        both = tuple(
+            s if (s != Surface.NONE and surfaces[w] != Surface.NONE) else Surface.NONE
+            for w, s in enumerate(prev_surf)
+        )
+        angles = wheel_rolling_angles(prev_nodes, nodes, both, angles, params)
+        lengths = member_lengths(nodes)
+        rates = (lengths - prev_len) / (hold * period)
+        truth = static_truth(nodes, surfaces, params)
+        phase = classify_phase(tuple(surfaces))
+        position, rotation = base_pose(nodes)
+        contact = np.array([s != Surface.NONE for s in surfaces])
+        for _ in range(hold):
+            stamp += period
+            sample = TruthSample(stamp, lengths, truth.tensions, rates, angles.copy(),
+                                 np.zeros(N_WHEELS))
+            record = TruthRecord(stamp, nodes, tuple(surfaces), contact, truth.wheel_forces,
+                                 PHASE_UNKNOWN if phase is None else int(phase), position,
+                                 rotation, k)
+            out.append((sample, record))
+        prev_nodes, prev_surf, prev_len = nodes, surfaces, lengths
+    return out
+
+
+__all__ = [
+    "N_MEMBERS",
+    "StaticTruth",
+    "TruthRecord",
+    "knot_trajectory",
+    "static_truth",
+    "wheel_rolling_angles",
+]

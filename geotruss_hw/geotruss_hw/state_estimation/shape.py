@@ -1,0 +1,75 @@
+"""Shape from the encoders: forward kinematics, expressed in base_link.
+
+base_link is fixed to the middle triangle ML-MR-MB (shared by both octahedral cells, so it is the
+truss's own centre and its members change the least during a climb): origin at the centroid, x
+along the triangle's unit normal pointing to the front triangle's top node FT, y along ML - MR
+made orthogonal to x, z = x cross y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from geotruss_core.truss.geometry import FT, MB, ML, MR, FloatArray, TrussParams
+from geotruss_core.truss.kinematics import as_nodes, forward_kinematics
+
+from .types import StateEstimationError
+
+
+def base_frame(nodes: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """base_link of a configuration (9, 3) given in any frame F: (R_F_base (3, 3), origin (3,))."""
+    p = as_nodes(nodes)
+    origin = p[[ML, MR, MB]].mean(axis=0)
+    normal = np.cross(p[MR] - p[ML], p[MB] - p[ML])
+    normal /= np.linalg.norm(normal)
+    if normal @ (p[FT] - origin) < 0.0:
+        normal = -normal
+    y = p[ML] - p[MR]
+    y -= (y @ normal) * normal
+    y /= np.linalg.norm(y)
+    z = np.cross(normal, y)
+    return np.column_stack([normal, y, z]), origin
+
+
+def to_base(nodes: FloatArray) -> FloatArray:
+    """Node positions (9, 3) expressed in their own base_link [m]."""
+    rot, origin = base_frame(nodes)
+    return (as_nodes(nodes) - origin) @ rot
+
+
+def base_pose(nodes_odom: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """odom -> base_link of odom node positions (9, 3): (position (3,) m, R_odom_base (3, 3))."""
+    rot, origin = base_frame(nodes_odom)
+    return origin, rot
+
+
+@dataclass(frozen=True)
+class BodyShape:
+    """Shape from lengths: nodes_body (9, 3) m in base_link; closure_residual [m]; success."""
+
+    nodes_body: FloatArray
+    closure_residual: float
+    success: bool
+    message: str
+
+
+def shape_from_lengths(lengths: FloatArray, guess_body: FloatArray, params: TrussParams) -> BodyShape:
+    """Forward kinematics of the 21 measured lengths from the previous shape, in base_link.
+
+    Lengths outside the stroke by more than 2 mm (encoder or homing fault) are rejected with a
+    StateEstimationError naming the member; within that margin they are accepted (quantisation
+    and calibration at the end stops).
+    """
+    ell = np.asarray(lengths, dtype=float)
+    lo, hi = params.length_min - 0.002, params.length_max + 0.002
+    bad = np.flatnonzero((ell < lo) | (ell > hi))
+    if bad.size:
+        k = int(bad[0])
+        raise StateEstimationError(
+            f"member {k} length {ell[k]:.4f} m is outside [{lo:.4f}, {hi:.4f}] m "
+            "(stroke +- 2 mm): encoder or homing fault"
+        )
+    fk = forward_kinematics(ell, guess_body, params=params, tol=1e-10, check_stroke=False)
+    return BodyShape(to_base(fk.nodes), fk.residual, fk.success, fk.message)
