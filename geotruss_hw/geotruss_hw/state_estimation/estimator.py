@@ -9,6 +9,7 @@ Per sample, as named steps:
 4. contacts: hysteresis flags on the normal force in odom; a wheel that touches down gets its
    surface from geometry and force direction (:mod:`.contacts`);
 5. final pose with every contacting wheel; wheel forces projected onto their friction cones;
+   a wheel that the three others place more than ``lift_gap`` off its surface is lifted;
 6. odometry drift added to the x, y, yaw covariance; anchors kept for the next sample.
 
 What is observable (docs/results_issue18.md): z, roll and pitch from three or more wheels on
@@ -166,6 +167,7 @@ class StateEstimator:
         contact, surface, gaps = self._contacts(body, loads, pose1, stance)
         on = {w: Surface(int(surface[w])) for w in range(N_WHEELS) if contact[w] and surface[w]}
         kept = {w: a for w, a in anchors.items() if w in on}
+        self._clear_lifted(body, on, kept, gravity, gsigma, contact, surface)
         pose = self._solve(body, on, kept, gravity, gsigma)
         wheels = self._wheel_forces(body, loads, pose, contact, surface, gaps)
 
@@ -203,7 +205,37 @@ class StateEstimator:
                                     c.surface_gate, c.friction_facets)
             surface[w] = int(choice.surface)
             gaps[w] = choice.gap
+            if choice.surface == Surface.NONE:
+                # far from every known surface: a contact only on strong evidence (the step's
+                # edge, an obstacle), not on a force estimate within its own error
+                sigma = float(np.sqrt(max(float(f @ cov @ f) / max(float(f @ f), 1e-12), 0.0)))
+                contact[w] = float(np.linalg.norm(f)) > c.contact_on + 3.0 * sigma
         return contact, surface, gaps
+
+    def _clear_lifted(self, body: FloatArray, on: dict[int, Surface], kept: dict[int, FloatArray],
+                      gravity: FloatArray | None, gsigma: float, contact: np.ndarray,
+                      surface: np.ndarray) -> None:
+        """Clear the flag of a wheel that the other wheels' contacts place clear of its surface.
+
+        With three other wheels on known surfaces the pose is fixed without this one; if its rim
+        is then more than ``lift_gap`` off its surface it has been lifted, whatever its force
+        estimate says (a lifted wheel's force estimate is the force error alone, which can sit
+        in the hysteresis band).  Edits ``on``, ``kept``, ``contact`` and ``surface`` in place.
+        """
+        c = self.config
+        if len(on) < 4:
+            return
+        for w in sorted(on):
+            others = {k: s for k, s in on.items() if k != w}
+            anchors = {k: a for k, a in kept.items() if k != w}
+            pose = self._solve(body, others, anchors, gravity, gsigma)
+            point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
+            if surface_gap(point, on[w], c.step, c.params.wheel_radius) > c.lift_gap:
+                del on[w]
+                kept.pop(w, None)
+                contact[w] = False
+                surface[w] = int(Surface.NONE)
+                return  # at most one wheel of a four-wheel support is lifted per period
 
     def _wheel_forces(self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution,
                       contact: np.ndarray, surface: np.ndarray, gaps: FloatArray
@@ -254,12 +286,12 @@ class StateEstimator:
         for w in range(N_WHEELS):
             if not (contact[w] and surface[w]):
                 continue
+            # anchored where this sample's pose puts it, on its surface: the odometry of the
+            # next period is an increment from here, so the stance wheels' disagreements (slip)
+            # do not accumulate as stress in the pose solve; the drift is in the covariance
             point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
-            if w in kept:
-                anchors[w] = kept[w]
-            else:  # touchdown: anchored where it landed, on its surface
-                s = Surface(int(surface[w]))
-                anchors[w] = point - surface_gap(point, s, self.config.step, r) * surface_normal(s)
+            s = Surface(int(surface[w]))
+            anchors[w] = point - surface_gap(point, s, self.config.step, r) * surface_normal(s)
         c = self.config
         self._drift += (np.array([c.slip_per_metre, c.slip_per_metre, c.yaw_slip_per_metre]) * rolled) ** 2
         self._body = body

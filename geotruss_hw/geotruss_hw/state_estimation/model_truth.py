@@ -48,9 +48,18 @@ class StaticTruth:
     surfaces: tuple[Surface, ...]
 
 
-def static_truth(nodes: np.ndarray, surfaces: tuple[Surface, ...],
-                 params: TrussParams = DEFAULT_PARAMS, mu: float | None = None) -> StaticTruth:
-    """Balanced tensions and wheel forces of ``nodes`` (9, 3) on ``surfaces`` (NONE = lifted)."""
+def static_truth(
+    nodes: np.ndarray,
+    surfaces: tuple[Surface, ...],
+    params: TrussParams = DEFAULT_PARAMS,
+    mu: float | None = None,
+    caps: dict[int, float] | None = None,
+) -> StaticTruth:
+    """Balanced tensions and wheel forces of ``nodes`` (9, 3) on ``surfaces`` (NONE = lifted).
+
+    caps: wheel -> largest normal force [N] (a plan's unload knots); held by bounding each cone
+    coefficient by cap / N_FACETS (every generator has a unit normal part), a subset of the
+    capped cone."""
     mu = params.friction if mu is None else mu
     frames = contact_frames(nodes, surfaces)
     rmat = rigidity_matrix(nodes)
@@ -67,7 +76,11 @@ def static_truth(nodes: np.ndarray, surfaces: tuple[Surface, ...],
     a = np.vstack([weight * a_eq, np.hstack([np.eye(n_t), np.zeros((n_t, cone.shape[1]))])])
     b = np.concatenate([-weight * wg, np.zeros(n_t)])
     lo = np.concatenate([np.full(n_t, -np.inf), np.zeros(cone.shape[1])])
-    sol = lsq_linear(a, b, bounds=(lo, np.full(a.shape[1], np.inf)), lsmr_tol="auto", tol=1e-12)
+    hi = np.full(a.shape[1], np.inf)
+    for k, f in enumerate(frames):
+        if caps and f.wheel in caps:
+            hi[n_t + k * N_FACETS : n_t + (k + 1) * N_FACETS] = caps[f.wheel] / N_FACETS
+    sol = lsq_linear(a, b, bounds=(lo, hi), lsmr_tol="auto", tol=1e-12)
     coef = sol.x[n_t:].reshape(len(frames), N_FACETS)
     forces = np.zeros((N_WHEELS, 3))
     for f, g, c in zip(frames, gens, coef, strict=True):
@@ -112,35 +125,60 @@ class TruthRecord:
     knot: int
 
 
+@dataclass(frozen=True)
+class KnotTruth:
+    """One configuration of a truth trajectory: nodes (9, 3) m odom, surfaces (4,), caps: wheel
+    -> largest normal force [N] (empty: none)."""
+
+    nodes: FloatArray
+    surfaces: tuple[Surface, ...]
+    caps: dict[int, float]
+
+
+def knot_duration(prev: FloatArray, nodes: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> float:
+    """Time the robot needs between two configurations at its rated speeds [s]: the largest
+    member length change over the rated member rate, or the largest wheel travel over the rated
+    rim speed, whichever is longer."""
+    dl = float(np.max(np.abs(member_lengths(nodes) - member_lengths(prev))))
+    dw = float(np.max(np.linalg.norm(nodes[list(WHEEL_NODES)] - prev[list(WHEEL_NODES)], axis=1)))
+    return max(dl / params.member_rate_max, dw / (params.wheel_radius * params.wheel_speed_max))
+
+
 def knot_trajectory(
-    configs: Sequence[tuple[FloatArray, tuple[Surface, ...]]],
+    knots: Sequence[KnotTruth],
     period: float = 0.02,
-    hold: int = 5,
+    hold: int | None = None,
+    min_hold: int = 5,
     params: TrussParams = DEFAULT_PARAMS,
 ) -> list[tuple[TruthSample, TruthRecord]]:
-    """Truth samples along configurations (nodes (9, 3) m, surfaces) reached one after the other,
-    ``hold`` control periods [s: ``period``] at each: member rates are the length change over
-    the hold, wheel angles turn by the rolling of the stance wheels (lifted wheels keep theirs)."""
-    if hold < 1 or period <= 0:
-        raise ValueError(f"hold must be >= 1 and period > 0, got {hold}, {period}")
+    """Truth samples along configurations reached one after the other, each held for ``hold``
+    control periods [s: ``period``], or (``hold`` None) for as many periods as the robot takes
+    to get there at its rated speeds (:func:`knot_duration`, at least ``min_hold``), so that
+    agreement fractions weigh each support by its time as a real climb does.  The configuration
+    steps to each knot at once (loads included); member rates are the length change over the
+    hold; wheel angles turn by the rolling of the stance wheels (lifted wheels keep theirs)."""
+    if (hold is not None and hold < 1) or period <= 0 or min_hold < 1:
+        raise ValueError(f"hold and min_hold must be >= 1 and period > 0, got {hold}, {period}")
     out: list[tuple[TruthSample, TruthRecord]] = []
     angles = np.zeros(N_WHEELS)
-    prev_nodes, prev_surf = configs[0]
+    prev_nodes, prev_surf = knots[0].nodes, knots[0].surfaces
     prev_len = member_lengths(prev_nodes)
     stamp = 0.0
-    for k, (nodes, surfaces) in enumerate(configs):
+    for k, knot in enumerate(knots):
+        nodes, surfaces = knot.nodes, knot.surfaces
+        n_hold = hold or max(min_hold, int(np.ceil(knot_duration(prev_nodes, nodes, params) / period)))
         both = tuple(
             s if (s != Surface.NONE and surfaces[w] != Surface.NONE) else Surface.NONE
             for w, s in enumerate(prev_surf)
         )
         angles = wheel_rolling_angles(prev_nodes, nodes, both, angles, params)
         lengths = member_lengths(nodes)
-        rates = (lengths - prev_len) / (hold * period)
-        truth = static_truth(nodes, surfaces, params)
+        rates = (lengths - prev_len) / (n_hold * period)
+        truth = static_truth(nodes, surfaces, params, caps=knot.caps)
         phase = classify_phase(tuple(surfaces))
         position, rotation = base_pose(nodes)
         contact = np.array([s != Surface.NONE for s in surfaces])
-        for _ in range(hold):
+        for _ in range(n_hold):
             stamp += period
             sample = TruthSample(stamp, lengths, truth.tensions, rates, angles.copy(),
                                  np.zeros(N_WHEELS))
@@ -154,8 +192,10 @@ def knot_trajectory(
 
 __all__ = [
     "N_MEMBERS",
+    "KnotTruth",
     "StaticTruth",
     "TruthRecord",
+    "knot_duration",
     "knot_trajectory",
     "static_truth",
     "wheel_rolling_angles",

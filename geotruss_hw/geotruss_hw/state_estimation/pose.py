@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from geotruss_core.truss.contact import Step, Surface, surface_normal
 from geotruss_core.truss.geometry import WHEEL_NODES, FloatArray
@@ -30,6 +29,25 @@ from geotruss_core.truss.geometry import WHEEL_NODES, FloatArray
 
 def _skew(v: FloatArray) -> FloatArray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def exp_so3(v: FloatArray) -> FloatArray:
+    """Rotation matrix of a rotation vector (3,) [rad] (Rodrigues)."""
+    th = float(np.linalg.norm(v))
+    k = _skew(v)
+    if th < 1e-9:
+        return np.eye(3) + k
+    return np.eye(3) + np.sin(th) / th * k + (1.0 - np.cos(th)) / th**2 * (k @ k)
+
+
+def log_so3(rot: FloatArray) -> FloatArray:
+    """Rotation vector (3,) [rad] of a rotation matrix (angles below pi)."""
+    c = float(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0))
+    th = float(np.arccos(c))
+    w = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    if th < 1e-9:
+        return 0.5 * w
+    return th / (2.0 * np.sin(th)) * w
 
 
 def surface_offset(surface: Surface, step: Step, wheel_radius: float) -> float:
@@ -103,7 +121,7 @@ def _rows(
         res.append(gd[:2] / prob.gravity_sigma)
         jac.append(np.hstack([np.zeros((3, 3)), -_skew(gd)])[:2] / prob.gravity_sigma)
     if with_prior:
-        dth = Rotation.from_matrix(rot @ prob.prior_rotation.T).as_rotvec()
+        dth = log_so3(rot @ prob.prior_rotation.T)
         res.append((t - prob.prior_position) / prob.prior_sigma_position)
         res.append(dth / prob.prior_sigma_angle)
         jac.append(np.hstack([np.eye(3), np.zeros((3, 3))]) / prob.prior_sigma_position)
@@ -111,22 +129,23 @@ def _rows(
     return np.concatenate(res), np.vstack(jac)
 
 
-def _rpy_jacobian(rot: FloatArray) -> FloatArray:
-    """d(roll, pitch, yaw) / d(rotation vector in odom), (3, 3), by central differences."""
-    out = np.zeros((3, 3))
-    h = 1e-6
-    for k in range(3):
-        d = np.zeros(3)
-        d[k] = h
-        plus = Rotation.from_rotvec(d).as_matrix() @ rot
-        minus = Rotation.from_rotvec(-d).as_matrix() @ rot
-        out[:, k] = (rpy_of(plus) - rpy_of(minus)) / (2 * h)
-    return out
+def rpy_jacobian(rot: FloatArray) -> FloatArray:
+    """d(roll, pitch, yaw) / d(rotation vector in odom, left perturbation), (3, 3).
+
+    For R = Rz(yaw) Ry(pitch) Rx(roll) the odom angular velocity is M (roll', pitch', yaw')
+    with M = [[cy cp, -sy, 0], [sy cp, cy, 0], [-sp, 0, 1]]; the Jacobian is M^-1 (singular
+    at pitch = +-90 degrees, far outside a climb)."""
+    _, pitch, yaw = rpy_of(rot)
+    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+    m = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+    return np.linalg.inv(m)
 
 
 def rpy_of(rot: FloatArray) -> FloatArray:
-    """(roll, pitch, yaw) [rad] of a rotation matrix, ZYX convention."""
-    yaw, pitch, roll = Rotation.from_matrix(rot).as_euler("ZYX")
+    """(roll, pitch, yaw) [rad] of a rotation matrix, ZYX convention (R = Rz Ry Rx)."""
+    roll = np.arctan2(rot[2, 1], rot[2, 2])
+    pitch = -np.arcsin(np.clip(rot[2, 0], -1.0, 1.0))
+    yaw = np.arctan2(rot[1, 0], rot[0, 0])
     return np.array([roll, pitch, yaw])
 
 
@@ -140,7 +159,7 @@ def solve_pose(prob: PoseProblem, max_iter: int = 20, tol: float = 1e-10) -> Pos
         r, j = _rows(prob, t, rot, with_prior=True)
         step, *_ = np.linalg.lstsq(j, -r, rcond=None)
         t = t + step[:3]
-        rot = Rotation.from_rotvec(step[3:]).as_matrix() @ rot
+        rot = exp_so3(step[3:]) @ rot
         if np.max(np.abs(step)) < tol:
             ok = True
             break
@@ -157,7 +176,7 @@ def _observed_axes(t: FloatArray, rot: FloatArray, prob: PoseProblem) -> np.ndar
     prior's)."""
     _, j = _rows(prob, t, rot, with_prior=True, with_anchors=False)
     cov = np.linalg.inv(j.T @ j)
-    jr = _rpy_jacobian(rot)
+    jr = rpy_jacobian(rot)
     var_pos = np.diag(cov[:3, :3])
     var_rpy = np.diag(jr @ cov[3:, 3:] @ jr.T)
     return np.concatenate(

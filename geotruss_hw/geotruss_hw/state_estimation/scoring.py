@@ -46,6 +46,9 @@ class EstimatorScore:
     max_force_error: float
     rms_normal_force_error: float
     pose_within_3sigma: float
+    max_gravity_tilt_error: float
+    steady_cycles: int
+    steady_max_normal_force_error: float
 
     def as_dict(self) -> dict[str, float | int]:
         return asdict(self)
@@ -56,13 +59,34 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
-def score_run(records: Sequence[TruthRecord], estimates: Sequence[StateEstimate]) -> EstimatorScore:
-    """Score ``estimates`` against ``records`` of the same cycles (equal lengths, in order)."""
-    if len(records) != len(estimates) or not records:
-        raise ValueError(f"need equal, non-empty runs, got {len(records)} and {len(estimates)}")
+def score_run(
+    records: Sequence[TruthRecord],
+    estimates: Sequence[StateEstimate],
+    lag: int = 0,
+    settle: int = 10,
+) -> EstimatorScore:
+    """Score ``estimates`` against ``records`` of the same cycles (equal lengths, in order).
+
+    lag: control periods between a measurement and the estimate built on it (the sensor
+    latency); estimate k is compared with truth k - lag, so that a jump of the truth between
+    two cycles is not counted as estimation error.  The first ``lag`` estimates are not scored.
+    """
+    if len(records) != len(estimates) or not records or not 0 <= lag < len(records):
+        raise ValueError(f"need equal, non-empty runs longer than the lag, got {len(records)}, "
+                         f"{len(estimates)} and lag {lag}")
+    records = records[: len(records) - lag]
+    estimates = estimates[lag:]
     flags, wheel_flags, surf, phase, valid = [], [], [], [], []
     pos, xy, z, ang, rp, yaw, nerr, ferr, within = [], [], [], [], [], [], [], [], []
+    gtilt, steady_err = [], []
+    since = 0
+    last_knot = None
     for rec, est in zip(records, estimates, strict=True):
+        since = since + 1 if rec.knot == last_knot else 0
+        last_knot = rec.knot
+        g = est.loads.gravity_body
+        g_true = rec.rotation.T @ np.array([0.0, 0.0, -1.0])
+        gtilt.append(float(np.arccos(np.clip(g @ g_true / np.linalg.norm(g), -1.0, 1.0))))
         c_est = est.wheels.contact
         agree = c_est == rec.contact
         flags.append(bool(agree.all()))
@@ -90,6 +114,8 @@ def score_run(records: Sequence[TruthRecord], estimates: Sequence[StateEstimate]
                 true_n = float(surface_normal(rec.surfaces[w]) @ rec.wheel_forces[w])
             est_n = float(est.wheels.normal[w]) if c_est[w] else 0.0
             nerr.append(abs(est_n - true_n))
+            if since >= settle:
+                steady_err.append(abs(est_n - true_n))
             f_est = est.wheels.force_odom[w] if c_est[w] else np.zeros(3)
             ferr.append(float(np.linalg.norm(f_est - rec.wheel_forces[w])))
     n = len(records)
@@ -110,4 +136,7 @@ def score_run(records: Sequence[TruthRecord], estimates: Sequence[StateEstimate]
         max_force_error=max(ferr),
         rms_normal_force_error=float(np.sqrt(np.mean(np.square(nerr)))),
         pose_within_3sigma=float(np.mean(within)),
+        max_gravity_tilt_error=max(gtilt),
+        steady_cycles=len(steady_err) // N_WHEELS,
+        steady_max_normal_force_error=max(steady_err, default=float("nan")),
     )

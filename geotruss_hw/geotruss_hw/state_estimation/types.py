@@ -107,6 +107,7 @@ class EstimatorConfig:
     contact_on: float = 3.0  # N, estimated normal force that sets a contact flag
     contact_off: float = 1.5  # N, ... below which the flag clears (hysteresis)
     surface_gate: float = 0.03  # m, largest wheel-to-surface gap accepted for a touchdown
+    lift_gap: float = 0.004  # m, rim clear of its surface (placed by three others): lifted
     surface_sigma: float = 0.001  # m, wheel-on-surface fit (tyre deflection)
     anchor_sigma: float = 0.002  # m, stance-wheel contact-point repeatability per period
     slip_per_metre: float = 0.02  # m of odometry error per m rolled (1-sigma, x/y)
@@ -125,6 +126,7 @@ class EstimatorConfig:
             "contact_on",
             "contact_off",
             "surface_gate",
+            "lift_gap",
             "surface_sigma",
             "anchor_sigma",
             "prior_sigma_position",
