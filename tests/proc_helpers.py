@@ -30,8 +30,14 @@ class Proc:
     def __init__(self, argv: list[str], env: dict[str, str], log: Path):
         self.log = log
         self._fh = open(log, "wb")  # noqa: SIM115 - closed in stop()
-        self.p = subprocess.Popen(argv, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+        self.p = subprocess.Popen(
+            argv,
+            env=env,
+            stdout=self._fh,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
 
     @property
     def pid(self) -> int:
@@ -49,8 +55,9 @@ class Proc:
         try:
             return self.p.wait(timeout=t)
         except subprocess.TimeoutExpired:
-            raise AssertionError(f"{self.p.args} still running after {t} s\n"
-                                 f"--- output ---\n{self.text()}") from None  # fmt: skip
+            raise AssertionError(
+                f"{self.p.args} still running after {t} s\n--- output ---\n{self.text()}"
+            ) from None
 
     def interrupt(self) -> None:
         """SIGINT to the process group (Ctrl-C)."""

@@ -50,7 +50,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import threading
 import time
@@ -59,42 +58,39 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("MUJOCO_GL", "egl")
+import can
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
 
-import can  # noqa: E402
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.executors import ExternalShutdownException  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample  # noqa: E402
-from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode  # noqa: E402
-from geotruss_hw.bridge_values import StateSample  # noqa: E402
-from geotruss_hw.bus_load import frame_bits  # noqa: E402
-from geotruss_hw.emulator import FloatArray, PhysicsSample  # noqa: E402
-from geotruss_hw.errors import ConfigError  # noqa: E402
-from geotruss_hw.fault_events import FaultEvent  # noqa: E402
-from geotruss_hw.protocol import (  # noqa: E402
+from geotruss_core.param_schema import ParamError
+from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample
+from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode
+from geotruss_hw.bridge_values import StateSample
+from geotruss_hw.bus_load import frame_bits
+from geotruss_hw.emulator import FloatArray, PhysicsSample
+from geotruss_hw.errors import ConfigError
+from geotruss_hw.fault_events import FaultEvent
+from geotruss_hw.protocol import (
     ENABLE_BASE,
     ESTOP_ID,
     FEEDBACK_BASE,
     HEARTBEAT_BASE,
     SETPOINT_BASE,
 )
-from geotruss_msgs.msg import StepPlan as StepPlanMsg  # noqa: E402
-from geotruss_msgs.msg import TrussState  # noqa: E402
-from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_msg  # noqa: E402
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
+from geotruss_msgs.msg import TrussState
+from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_msg
 
 PROG = "geotruss-hil-bridge-node"
 EXIT_UNSTABLE = 3
 STATS_EVERY_S = 5.0
 DIAG_EVERY = 10  # emulator steps between sim diagnostics (5 Hz, as the sim node)
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 
 # CAN ids by function (geotruss_hw.protocol / geotruss.dbc).
 _KINDS = (
@@ -330,11 +326,15 @@ class HilBridgeNode(HwBridgeNode):
     def _note_event(self, ev: FaultEvent) -> None:
         self.event_counts[str(ev.code)] += 1
         if len(self.events) < 200:
-            self.events.append({
-                "wall_s": round(time.monotonic() - self.wall0, 3), "code": str(ev.code),
-                "severity": ev.severity.name, "latched": bool(ev.latched),
-                "text": ev.describe(),
-            })  # fmt: skip
+            self.events.append(
+                {
+                    "wall_s": round(time.monotonic() - self.wall0, 3),
+                    "code": str(ev.code),
+                    "severity": ev.severity.name,
+                    "latched": bool(ev.latched),
+                    "text": ev.describe(),
+                }
+            )
 
     # -- slow work ---------------------------------------------------------------------------
 
@@ -391,7 +391,7 @@ class HilBridgeNode(HwBridgeNode):
                 "tx_errors": emu.tx_errors,
                 "rx_errors": emu.rx_errors,
                 "estop_frames": emu.estop_frames,
-            },  # fmt: skip
+            },
             "fault_event_counts": dict(self.event_counts),
             "fault_events": self.events,
             "latched_now": [] if status is None else [e.describe() for e in status.latched],

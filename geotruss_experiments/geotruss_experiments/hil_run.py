@@ -34,24 +34,20 @@ Exit codes: 0 passed, 1 failed, 2 bad input.
 
 from __future__ import annotations
 
-import os
+import argparse
+import datetime as _dt
+import json
+import math
+import sys
+import uuid
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import argparse  # noqa: E402
-import datetime as _dt  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import sys  # noqa: E402
-import uuid  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-from geotruss_bringup import graph_table  # noqa: E402
-from geotruss_core import ros_environment as rosenv  # noqa: E402
-from geotruss_experiments import sim_run  # noqa: E402
-from geotruss_sim.errors import ScenarioError  # noqa: E402
-from geotruss_sim.scenarios import Scenario, get_scenario  # noqa: E402
+from geotruss_bringup import graph_table
+from geotruss_core import ros_environment as rosenv
+from geotruss_experiments import sim_run
+from geotruss_sim.errors import ScenarioError
+from geotruss_sim.scenarios import Scenario, get_scenario
 
 PROG = "geotruss-hil-run"
 GRAPH = "robot"
@@ -108,25 +104,40 @@ def build_graph(
             spec.executable = HIL_EXECUTABLE
             spec.command = None
             spec.args = [
-                "--scenario", scenario.name, "--height", repr(float(scenario.height)),
-                "--settle-s", repr(sim_settle_s()), "--stats", str(stats),
-            ]  # fmt: skip
-            p.update({"interface": "virtual", "channel": channel, "emulate": True,
-                      "physics": "", "autostart": True})  # fmt: skip
+                "--scenario",
+                scenario.name,
+                "--height",
+                repr(float(scenario.height)),
+                "--settle-s",
+                repr(sim_settle_s()),
+                "--stats",
+                str(stats),
+            ]
+            p.update(
+                {
+                    "interface": "virtual",
+                    "channel": channel,
+                    "emulate": True,
+                    "physics": "",
+                    "autostart": True,
+                }
+            )
             spec.env = {**spec.env, "MUJOCO_GL": "egl"}
         elif spec.name == "controller":
             p["controller"] = controller
         elif spec.name == "planner":
             p["step_distance"] = float(scenario.wall_x)
         elif spec.name == "recorder":
-            p.update({
-                "output": str(mcap),
-                "topics": RECORDED_TOPICS,
-                "publish_markers": False,
-                "step_height": float(scenario.height),
-                "scenario": scenario.name,
-                "run_label": f"{PROG} {scenario.name} {controller}",
-            })  # fmt: skip
+            p.update(
+                {
+                    "output": str(mcap),
+                    "topics": RECORDED_TOPICS,
+                    "publish_markers": False,
+                    "step_height": float(scenario.height),
+                    "scenario": scenario.name,
+                    "run_label": f"{PROG} {scenario.name} {controller}",
+                }
+            )
     return graph
 
 
@@ -152,9 +163,11 @@ def can_summary(stats_file: Path) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog=PROG, description="Plan a step and climb it along the CAN path: controller -> "
+        prog=PROG,
+        description="Plan a step and climb it along the CAN path: controller -> "
         "hardware bridge -> virtual CAN -> emulated modules backed by MuJoCo (exit 0 pass, "
-        "1 fail, 2 bad input).")  # fmt: skip
+        "1 fail, 2 bad input).",
+    )
     ap.add_argument("--height", type=float, required=True, help="step height H [m]")
     ap.add_argument("--scenario", default=None, help="scenario in geotruss_sim scenarios.yaml")
     ap.add_argument("--controller", choices=sim_run.CONTROLLERS, default="pg")
@@ -187,8 +200,10 @@ def main(argv: list[str] | None = None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     stats.unlink(missing_ok=True)
     channel = f"hil-{uuid.uuid4().hex[:12]}"
-    log(f"scenario '{scenario.name}' (H={scenario.height:.3f} m), controller {args.controller}, "
-        f"CAN path on virtual channel {channel}; run directory {out_dir}")  # fmt: skip
+    log(
+        f"scenario '{scenario.name}' (H={scenario.height:.3f} m), controller {args.controller}, "
+        f"CAN path on virtual channel {channel}; run directory {out_dir}"
+    )
     try:
         graph = build_graph(scenario, args.controller, mcap, stats, channel)
     except graph_table.GraphError as err:
@@ -208,8 +223,10 @@ def main(argv: list[str] | None = None) -> int:
         except graph_table.GraphError as err:
             log(f"error: {err}")
             return sim_run.EXIT_BAD_INPUT
-        log(f"starting graph '{GRAPH}' (hw_bridge = {HIL_EXECUTABLE}) on ROS_DOMAIN_ID="
-            f"{domain_id} (discovery LOCALHOST); logs in {out_dir / 'logs'}")  # fmt: skip
+        log(
+            f"starting graph '{GRAPH}' (hw_bridge = {HIL_EXECUTABLE}) on ROS_DOMAIN_ID="
+            f"{domain_id} (discovery LOCALHOST); logs in {out_dir / 'logs'}"
+        )
         sup = sim_run._Supervisor(graph, nodes, out_dir / "logs")
         live = sim_run.LiveRun()
         scen = scenario
@@ -218,9 +235,15 @@ def main(argv: list[str] | None = None) -> int:
             scen = scenario.with_(timeout_s=float(args.duration))
         try:
             if sup.start():
-                sim_run.drive(scen, sup, live, wall_timeout=wall_timeout,
-                              plan_timeout=args.plan_timeout, graph_nodes=GRAPH_NODES,
-                              truth_topic=TRUTH_TOPIC)  # fmt: skip
+                sim_run.drive(
+                    scen,
+                    sup,
+                    live,
+                    wall_timeout=wall_timeout,
+                    plan_timeout=args.plan_timeout,
+                    graph_nodes=GRAPH_NODES,
+                    truth_topic=TRUTH_TOPIC,
+                )
             else:
                 live.stop_reason = f"node {sup.died} could not start"
         except KeyboardInterrupt:
@@ -229,11 +252,13 @@ def main(argv: list[str] | None = None) -> int:
             log(f"stopping the graph ({live.stop_reason})")
             sup.stop()
     result = sim_run.evaluate(scenario, args.controller, live, mcap, truth_topic=TRUTH_TOPIC)
-    result["path"] = ("controller -> /actuator_command -> hw_bridge -> virtual CAN -> 25 emulated "
-                      "modules -> MuJoCo TrussSim; state: member lengths/rates/forces and wheel "
-                      "speeds from CAN feedback, nodes = bridge FK of the encoder lengths "
-                      "rigidly aligned to the sim pose (localisation stand-in), wheel contacts "
-                      "from the sim (contact-sensing stand-in)")  # fmt: skip
+    result["path"] = (
+        "controller -> /actuator_command -> hw_bridge -> virtual CAN -> 25 emulated "
+        "modules -> MuJoCo TrussSim; state: member lengths/rates/forces and wheel "
+        "speeds from CAN feedback, nodes = bridge FK of the encoder lengths "
+        "rigidly aligned to the sim pose (localisation stand-in), wheel contacts "
+        "from the sim (contact-sensing stand-in)"
+    )
     result["clock"] = (
         "ROS graph on the wall clock; emulated modules and physics stepped in "
         "lockstep with the bridge's 50 Hz wall-clock cycle (real time at best); "
@@ -249,8 +274,10 @@ def main(argv: list[str] | None = None) -> int:
     (out_dir / "result.json").write_text(text + "\n")
     can = result["can"]
     verdict = "PASS" if result["passed"] else "FAIL"
-    print(f"{verdict}: {scenario.name} H={scenario.height:.3f} m, controller {args.controller}, "
-          f"CAN path: {result['reason']}")  # fmt: skip
+    print(
+        f"{verdict}: {scenario.name} H={scenario.height:.3f} m, controller {args.controller}, "
+        f"CAN path: {result['reason']}"
+    )
     fmt = sim_run._fmt
     print(
         f"  time to traverse {fmt(result['time_to_traverse_s'], 's')}, RTF "
@@ -258,11 +285,13 @@ def main(argv: list[str] | None = None) -> int:
         f"{fmt(result['peak_member_force_N'], 'N')}, E_perp/E {fmt(result['E_perp_over_E'])}"
     )
     if "error" not in can:
-        print(f"  CAN: {can.get('frames_total')} frames ({fmt(can.get('frames_per_s'))}/s of "
-              f"wall time), bus load per robot second "
-              f"{fmt(100 * (can.get('bus_load_robot_time') or math.nan))} % (worst-case stuffing "
-              f"{fmt(100 * (can.get('bus_load_robot_time_worst_case_stuffing') or math.nan))} "
-              f"%), faults {can['faults']}")  # fmt: skip
+        print(
+            f"  CAN: {can.get('frames_total')} frames ({fmt(can.get('frames_per_s'))}/s of "
+            f"wall time), bus load per robot second "
+            f"{fmt(100 * (can.get('bus_load_robot_time') or math.nan))} % (worst-case stuffing "
+            f"{fmt(100 * (can.get('bus_load_robot_time_worst_case_stuffing') or math.nan))} "
+            f"%), faults {can['faults']}"
+        )
     else:
         print(f"  CAN: {can['error']}")
     print(f"  recording: {mcap}")

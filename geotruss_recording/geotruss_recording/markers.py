@@ -37,8 +37,14 @@ from geotruss_core.truss.geometry import (
     nominal_nodes,
 )
 
-PHASE_NAMES = {0: "GROUND", 1: "FRONT_WALL", 2: "FRONT_TOP", 3: "REAR_WALL", 4: "TOP",
-               255: "UNKNOWN"}  # fmt: skip
+PHASE_NAMES = {
+    0: "GROUND",
+    1: "FRONT_WALL",
+    2: "FRONT_TOP",
+    3: "REAR_WALL",
+    4: "TOP",
+    255: "UNKNOWN",
+}
 SURFACE_RGBA = {
     0: (0.15, 0.15, 0.15, 1.0),  # none
     1: (0.45, 0.45, 0.45, 1.0),  # ground

@@ -240,13 +240,18 @@ def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
             # "terminate called without an active exception", exit -6, after a complete replay)
             spinner.join(timeout=SPIN_JOIN_TIMEOUT_S)
             if spinner.is_alive():
-                print("geotruss-replay: warning: the spin thread did not stop within "
-                      f"{SPIN_JOIN_TIMEOUT_S:.0f} s", file=sys.stderr)  # fmt: skip
+                print(
+                    "geotruss-replay: warning: the spin thread did not stop within "
+                    f"{SPIN_JOIN_TIMEOUT_S:.0f} s",
+                    file=sys.stderr,
+                )
         node.destroy_node()
         rclpy.try_shutdown()
     elapsed = time.monotonic() - start if "start" in locals() else 0.0
-    print(f"geotruss-replay: published {published} of {len(plan.messages)} messages on "
-          f"{', '.join(plan.topics)} in {elapsed:.2f} s")  # fmt: skip
+    print(
+        f"geotruss-replay: published {published} of {len(plan.messages)} messages on "
+        f"{', '.join(plan.topics)} in {elapsed:.2f} s"
+    )
     if args.compare:
         recorded = Commands.from_messages([m for _, m in rec.decoded(COMMAND_TOPIC)])
         with lock:
@@ -281,10 +286,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--match", choices=("stamp", "order"), default="stamp")
     ap.add_argument("--tolerance", type=float, default=0.01, help="stamp match tolerance [s]")
     ap.add_argument("--compare-json", help="write the comparison to this JSON file")
-    ap.add_argument("--wait-subscribers", type=float, default=2.0,
-                    help="wait up to this long for a subscriber before starting [s]")  # fmt: skip
-    ap.add_argument("--settle", type=float, default=1.0,
-                    help="with --compare: wait this long after the last message [s]")  # fmt: skip
+    ap.add_argument(
+        "--wait-subscribers",
+        type=float,
+        default=2.0,
+        help="wait up to this long for a subscriber before starting [s]",
+    )
+    ap.add_argument(
+        "--settle",
+        type=float,
+        default=1.0,
+        help="with --compare: wait this long after the last message [s]",
+    )
     args = ap.parse_args(argv)
     if args.rate < 0.0:
         print("geotruss-replay: error: --rate must be >= 0", file=sys.stderr)

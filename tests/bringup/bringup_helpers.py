@@ -7,8 +7,17 @@ from pathlib import Path
 
 from proc_helpers import Proc, wait_for
 
-__all__ = ["HERE", "NODES", "REPO", "TEST_GRAPHS", "VENV_BIN", "Proc", "alive",
-           "processes_in_groups", "wait_for"]  # fmt: skip
+__all__ = [
+    "HERE",
+    "NODES",
+    "REPO",
+    "TEST_GRAPHS",
+    "VENV_BIN",
+    "Proc",
+    "alive",
+    "processes_in_groups",
+    "wait_for",
+]
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]

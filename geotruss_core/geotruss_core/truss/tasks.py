@@ -48,9 +48,19 @@ from .geometry import (
 from .kinematics import as_nodes, rigidity_matrix
 
 TASK_NAMES: tuple[str, ...] = (
-    "com_x", "com_y", "com_z", "omega_x", "omega_y", "omega_z",
-    "front_axle_x", "front_axle_z", "rear_axle_x", "rear_axle_z", "front_span", "rear_span",
-)  # fmt: skip
+    "com_x",
+    "com_y",
+    "com_z",
+    "omega_x",
+    "omega_y",
+    "omega_z",
+    "front_axle_x",
+    "front_axle_z",
+    "rear_axle_x",
+    "rear_axle_z",
+    "front_span",
+    "rear_span",
+)
 N_TASK = len(TASK_NAMES)
 _T = {n: k for k, n in enumerate(TASK_NAMES)}
 
@@ -67,19 +77,52 @@ TASK_SPEED = 0.02
 #:   wheels up the wall, not by tilting the whole robot back.
 #: - rear wall: the same for the rear axle, with the front wheels on top.
 DESIRED_TASK_VELOCITY: dict[ContactPhase, dict[str, float]] = {
-    ContactPhase.GROUND: {"com_x": TASK_SPEED, "com_z": 0.0, "omega_x": 0.0, "omega_y": 0.0,
-                          "omega_z": 0.0, "front_span": 0.0, "rear_span": 0.0},
-    ContactPhase.FRONT_WALL: {"front_axle_z": TASK_SPEED, "com_y": 0.0, "omega_x": 0.0,
-                              "omega_y": 0.0, "omega_z": 0.0, "front_span": 0.0,
-                              "rear_span": 0.0},
-    ContactPhase.FRONT_TOP: {"com_x": TASK_SPEED, "com_z": 0.0, "omega_x": 0.0, "omega_y": 0.0,
-                             "omega_z": 0.0, "front_span": 0.0, "rear_span": 0.0},
-    ContactPhase.REAR_WALL: {"rear_axle_z": TASK_SPEED, "com_y": 0.0, "omega_x": 0.0,
-                             "omega_y": 0.0, "omega_z": 0.0, "front_span": 0.0,
-                             "rear_span": 0.0},
-    ContactPhase.TOP: {"com_x": TASK_SPEED, "com_z": 0.0, "omega_x": 0.0, "omega_y": 0.0,
-                       "omega_z": 0.0, "front_span": 0.0, "rear_span": 0.0},
-}  # fmt: skip
+    ContactPhase.GROUND: {
+        "com_x": TASK_SPEED,
+        "com_z": 0.0,
+        "omega_x": 0.0,
+        "omega_y": 0.0,
+        "omega_z": 0.0,
+        "front_span": 0.0,
+        "rear_span": 0.0,
+    },
+    ContactPhase.FRONT_WALL: {
+        "front_axle_z": TASK_SPEED,
+        "com_y": 0.0,
+        "omega_x": 0.0,
+        "omega_y": 0.0,
+        "omega_z": 0.0,
+        "front_span": 0.0,
+        "rear_span": 0.0,
+    },
+    ContactPhase.FRONT_TOP: {
+        "com_x": TASK_SPEED,
+        "com_z": 0.0,
+        "omega_x": 0.0,
+        "omega_y": 0.0,
+        "omega_z": 0.0,
+        "front_span": 0.0,
+        "rear_span": 0.0,
+    },
+    ContactPhase.REAR_WALL: {
+        "rear_axle_z": TASK_SPEED,
+        "com_y": 0.0,
+        "omega_x": 0.0,
+        "omega_y": 0.0,
+        "omega_z": 0.0,
+        "front_span": 0.0,
+        "rear_span": 0.0,
+    },
+    ContactPhase.TOP: {
+        "com_x": TASK_SPEED,
+        "com_z": 0.0,
+        "omega_x": 0.0,
+        "omega_y": 0.0,
+        "omega_z": 0.0,
+        "front_span": 0.0,
+        "rear_span": 0.0,
+    },
+}
 
 
 #: Tolerance on held task components in alpha* [m/s or rad/s]: 5 % of the task speed.
@@ -151,11 +194,22 @@ def task_outputs(q: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> FloatAr
     fl, fr, rl, rr = pts[FL], pts[FR], pts[RL], pts[RR]
     fx, fy, fz = fl[0] - fr[0], fl[1] - fr[1], fl[2] - fr[2]
     rx, ry, rz = rl[0] - rr[0], rl[1] - rr[1], rl[2] - rr[2]
-    return np.array([
-        cx, cy, cz, 0.0, 0.0, 0.0,
-        0.5 * (fl[0] + fr[0]), 0.5 * (fl[2] + fr[2]), 0.5 * (rl[0] + rr[0]), 0.5 * (rl[2] + rr[2]),
-        math.sqrt((fx * fx + fz * fz) + fy * fy), math.sqrt((rx * rx + rz * rz) + ry * ry),
-    ])  # fmt: skip
+    return np.array(
+        [
+            cx,
+            cy,
+            cz,
+            0.0,
+            0.0,
+            0.0,
+            0.5 * (fl[0] + fr[0]),
+            0.5 * (fl[2] + fr[2]),
+            0.5 * (rl[0] + rr[0]),
+            0.5 * (rl[2] + rr[2]),
+            math.sqrt((fx * fx + fz * fz) + fy * fy),
+            math.sqrt((rx * rx + rz * rz) + ry * ry),
+        ]
+    )
 
 
 def inertia_inverse(r: FloatArray) -> FloatArray | None:
@@ -478,12 +532,23 @@ def task_achievement(
     b_ub = np.full(a_ub.shape[0], HOLD_BAND)
     vmax = params.member_rate_max if mode != InputMode.WHEEL else 0.0
     wmax = params.wheel_speed_max if mode != InputMode.SHAPE else 0.0
-    bounds = ([(None, None)] * nq + [(-vmax, vmax)] * N_MEMBERS + [(-wmax, wmax)] * N_WHEELS
-              + [(0.0, 1.0)])  # fmt: skip
+    bounds = (
+        [(None, None)] * nq
+        + [(-vmax, vmax)] * N_MEMBERS
+        + [(-wmax, wmax)] * N_WHEELS
+        + [(0.0, 1.0)]
+    )
     cost = np.zeros(nq + nu + 1)
     cost[-1] = -1.0
-    res = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=np.zeros(a_eq.shape[0]),
-                  bounds=bounds, method="highs")  # fmt: skip
+    res = linprog(
+        cost,
+        A_ub=a_ub,
+        b_ub=b_ub,
+        A_eq=a_eq,
+        b_eq=np.zeros(a_eq.shape[0]),
+        bounds=bounds,
+        method="highs",
+    )
     if res.status != 0:
         raise TrussModelError(f"task-achievement LP failed: {res.message}")
     return float(res.x[-1])

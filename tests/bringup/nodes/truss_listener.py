@@ -8,10 +8,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from schemas import LISTENER  # noqa: E402
+from schemas import LISTENER
 
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_rclpy.node_parameters import declare_parameters  # noqa: E402
+from geotruss_core.param_schema import ParamError
+from geotruss_rclpy.node_parameters import declare_parameters
 
 
 def check(msg) -> str | None:

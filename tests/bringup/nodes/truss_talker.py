@@ -10,10 +10,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from schemas import TALKER  # noqa: E402
+from schemas import TALKER
 
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_rclpy.node_parameters import declare_parameters  # noqa: E402
+from geotruss_core.param_schema import ParamError
+from geotruss_rclpy.node_parameters import declare_parameters
 
 
 def fill(msg, nonce: str, seq: int) -> None:
