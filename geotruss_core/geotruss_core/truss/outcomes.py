@@ -60,7 +60,7 @@ MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 #: 0.18 m; after P3 at 0.20 m MB's members to FL and FR sit at their minimum length (measured in
 #: the rear-wall diagnostic), so the front axle cannot roll back under MB while the rear
 #: recovers.  Stopped 5 cm before the edge, MB is still MB_ELEVATION above the step top, and the
-#: sequence plans 0.05-0.16, 0.18-0.22, 0.24 and 0.25 m (``scripts/diag_rear_recovery.py
+#: sequence plans 0.05-0.16, 0.18-0.22, 0.24 and 0.25 m (``scripts/paper/rear_recovery_variants.py
 #: --variant lift --mb-beyond-edge``; 0, -0.10 and -0.15 give the same verdicts at 0.10-0.30 m).
 MB_BEYOND_EDGE = -0.05
 #: Below MB_STOP_HEIGHT MB is carried 5 cm past the edge.  That outcome plans 0.05-0.14, 0.16,

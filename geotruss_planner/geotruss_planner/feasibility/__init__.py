@@ -58,9 +58,6 @@ from .support_solve import (
 from .sweep import DEFAULT_BISECT_RANGE, DEFAULT_HEIGHTS, DEFAULT_TOL, available_cores, run
 from .text_report import format_report
 
-#: scripts/diag_rear_recovery.py imports this name (that script is outside this package's owner).
-_height_arg = height_arg
-
 __all__ = [
     "CONFIG_SOURCES",
     "CRITERIA",

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -47,14 +46,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from geotruss_core.truss import outcomes  # noqa: E402
-from geotruss_core.truss.contact import ContactPhase, Surface  # noqa: E402
-from geotruss_core.truss.geometry import (  # noqa: E402
+from geotruss_core.truss import outcomes
+from geotruss_core.truss.contact import ContactPhase, Surface
+from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     FL,
     FR,
@@ -68,15 +64,15 @@ from geotruss_core.truss.geometry import (  # noqa: E402
     WHEEL_NODES,
     nominal_nodes,
 )
-from geotruss_core.truss.kinematics import member_lengths  # noqa: E402
-from geotruss_core.truss.outcomes import KnotSpec, _lift  # noqa: E402
-from geotruss_core.truss.phase_solve import (  # noqa: E402
+from geotruss_core.truss.kinematics import member_lengths
+from geotruss_core.truss.outcomes import KnotSpec, _lift
+from geotruss_core.truss.phase_solve import (
     ConfigProblem,
     PointTarget,
     solve_configuration,
 )
-from geotruss_planner.feasibility import _height_arg, available_cores  # noqa: E402
-from geotruss_planner.planning import core  # noqa: E402
+from geotruss_planner.feasibility import available_cores, height_arg
+from geotruss_planner.planning import core
 
 G, W, T = Surface.GROUND, Surface.WALL, Surface.TOP
 VARIANTS = ("lift", "wall", "wall-front", "wall-both", "wall-hybrid", "restance")
@@ -103,13 +99,21 @@ class RestanceOptions:
     first: str = "RR"
 
     def label(self) -> str:
-        return (f"restance dy {self.dy:+.2f} dx {self.dx:+.2f} seat {self.seat:.1f}r "
-                f"{self.first} first")  # fmt: skip
+        return (
+            f"restance dy {self.dy:+.2f} dx {self.dx:+.2f} seat {self.seat:.1f}r {self.first} first"
+        )
 
 
-def _climb(node: int, base: tuple[Surface, ...], s0: float, s1: float, h: float,
-           wall_x: float, z_top: float | None = None,
-           hold: tuple[PointTarget, ...] = ()) -> list[KnotSpec]:  # fmt: skip
+def _climb(
+    node: int,
+    base: tuple[Surface, ...],
+    s0: float,
+    s1: float,
+    h: float,
+    wall_x: float,
+    z_top: float | None = None,
+    hold: tuple[PointTarget, ...] = (),
+) -> list[KnotSpec]:
     """Roll rear wheel ``node`` to the wall on the ground, then up the face to ``z_top`` (its
     centre height [m]; default just below the edge), with the ``hold`` targets on every knot."""
     r = DEFAULT_PARAMS.wheel_radius
@@ -137,8 +141,9 @@ HYBRID_FRACTION = 0.5
 HYBRID_UNLOAD = (0.4, 0.33, 0.27, 0.21, 0.15)
 
 
-def _wall_hybrid(p: Any, h: float, wall_x: float, segment: int,
-                 fraction: float = HYBRID_FRACTION) -> list[KnotSpec]:  # fmt: skip
+def _wall_hybrid(
+    p: Any, h: float, wall_x: float, segment: int, fraction: float = HYBRID_FRACTION
+) -> list[KnotSpec]:
     """RR to the wall and half-way up it (RL on the ground); RL to the wall and up to RR's
     height; both up to the edge together; RR, then RL, lifted from the top of the wall."""
     r = DEFAULT_PARAMS.wheel_radius
@@ -149,10 +154,9 @@ def _wall_hybrid(p: Any, h: float, wall_x: float, segment: int,
         hold = (PointTarget(RR, 2, float(p[RR, 2])),)
         climb = _climb(RL, (T, T, G, W), 0.2, 0.4, h, wall_x, float(p[RR, 2]), hold)
         shift = [
-            KnotSpec(climb[0].s + (k + 1) * 0.01, (T, T, G, W), climb[0].targets,
-                     unload=(2, frac))  # type: ignore[arg-type]
+            KnotSpec(climb[0].s + (k + 1) * 0.01, (T, T, G, W), climb[0].targets, unload=(2, frac))  # type: ignore[arg-type]
             for k, frac in enumerate(HYBRID_UNLOAD)
-        ]  # fmt: skip
+        ]
         return [climb[0], *shift, *climb[1:]]
     if segment == 2:
         zs = np.linspace(float(p[RL, 2]), h - WALL_TOP_MARGIN, N_CLIMB + 1)[1:]
@@ -165,13 +169,19 @@ def _wall_hybrid(p: Any, h: float, wall_x: float, segment: int,
 def _climb_both(zs: Any, s0: float, ds: float) -> list[KnotSpec]:
     """Both rear wheels up the wall face together, one knot per height in ``zs`` [m], at
     progress s0 + ds * (i + 1) / N_CLIMB (the front wheels on the top)."""
-    return [KnotSpec(s0 + ds * (i + 1) / N_CLIMB, (T, T, W, W),
-                     (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))))
-            for i, z in enumerate(zs)]  # fmt: skip
+    return [
+        KnotSpec(
+            s0 + ds * (i + 1) / N_CLIMB,
+            (T, T, W, W),
+            (PointTarget(RL, 2, float(z)), PointTarget(RR, 2, float(z))),
+        )
+        for i, z in enumerate(zs)
+    ]
 
 
-def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: float,
-               s0: float, s1: float) -> list[KnotSpec]:  # fmt: skip
+def _lift_from(
+    wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: float, s0: float, s1: float
+) -> list[KnotSpec]:
     """The planner's lift; a wheel on the wall steps WALL_LIFTOFF off the face at lift-off."""
     specs = _lift(wheel, p, base, h, wall_x, DEFAULT_PARAMS, s0, s1, outcomes.REAR_SEAT)
     if base[wheel] != W:
@@ -183,16 +193,22 @@ def _lift_from(wheel: int, p: Any, base: tuple[Surface, ...], h: float, wall_x: 
     return specs
 
 
-def _restance(wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: float,
-              opt: RestanceOptions) -> list[KnotSpec]:  # fmt: skip
+def _restance(
+    wheel: int, p: Any, base: tuple[Surface, ...], s0: float, s1: float, opt: RestanceOptions
+) -> list[KnotSpec]:
     """Lift a rear wheel on the ground after the planner's gradual unloading, move it opt.dy
     towards y = 0 and opt.dx along x, and set it down on the ground."""
     node = WHEEL_NODES[wheel]
     x0, y0, z0 = (float(v) for v in p[node])
     dy = -opt.dy if y0 > 0 else opt.dy
     x1, y1, zc = x0 + opt.dx, y0 + dy, z0 + RESTANCE_RAISE
-    way = [(x0, y0, z0), (x0, y0, zc), (0.5 * (x0 + x1), 0.5 * (y0 + y1), zc), (x1, y1, zc),
-           (x1, y1, z0)]  # fmt: skip
+    way = [
+        (x0, y0, z0),
+        (x0, y0, zc),
+        (0.5 * (x0 + x1), 0.5 * (y0 + y1), zc),
+        (x1, y1, zc),
+        (x1, y1, z0),
+    ]
     n = len(outcomes.UNLOAD_FRACTIONS)
     s = np.linspace(s0, s1, n + len(way) + 1)[1:]
     out = outcomes.unload_knots(wheel, p[node], base, s[:n])
@@ -218,9 +234,17 @@ def rear_wall_goal(p: Any, h: float, wall_x: float) -> Any:
     spec = outcomes.support_configuration_targets(ContactPhase.REAR_WALL, h, wall_x)
     fixed_y = np.array([np.nan, np.nan, p[RL, 1], p[RR, 1]])
     l_nom = member_lengths(outcomes.start_nodes(wall_x))
-    prob = ConfigProblem(surfaces=spec.surfaces, targets=spec.targets, height=h, wall_x=wall_x,
-                         q_ref=p.reshape(-1), l_ref=l_nom, fixed_y=fixed_y,
-                         eps_y=float("inf"), mu_q=1.0)  # fmt: skip
+    prob = ConfigProblem(
+        surfaces=spec.surfaces,
+        targets=spec.targets,
+        height=h,
+        wall_x=wall_x,
+        q_ref=p.reshape(-1),
+        l_ref=l_nom,
+        fixed_y=fixed_y,
+        eps_y=float("inf"),
+        mu_q=1.0,
+    )
     best, best_d = None, np.inf
     for dx, dz in GOAL_GUESSES:
         g = p.copy()
@@ -236,14 +260,23 @@ def rear_wall_goal(p: Any, h: float, wall_x: float) -> Any:
 APPROACHES = ("together", "mb-first", "all-nodes")
 
 
-def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int,
-               approach: str = "together", rear_cap: float = 1.0) -> list[KnotSpec]:  # fmt: skip
+def _wall_both(
+    p: Any,
+    h: float,
+    wall_x: float,
+    segment: int,
+    n_approach: int,
+    approach: str = "together",
+    rear_cap: float = 1.0,
+) -> list[KnotSpec]:
     r = DEFAULT_PARAMS.wheel_radius
     if segment == 0:
         goal = rear_wall_goal(p, h, wall_x)
         if goal is None:  # the approach then holds still, and the climb's knots fail
-            print(f"[diag] H={h:.3f} m: no rear-wall support with the rear stance of P3",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"[diag] H={h:.3f} m: no rear-wall support with the rear stance of P3",
+                file=sys.stderr,
+            )
             goal = p
         out = []
         for k in range(1, n_approach + 1):
@@ -264,8 +297,7 @@ def _wall_both(p: Any, h: float, wall_x: float, segment: int, n_approach: int,
             if rear_cap < 1.0:  # both rear wheels' loads capped ever lower towards rear_cap
                 frac = (1 - b) * 1.0 + b * rear_cap
                 caps = ((2, frac), (3, frac))
-            out.append(KnotSpec(0.3 * b, (T, T, G, G), (*tg, *hold),
-                                load_fractions=caps))  # fmt: skip
+            out.append(KnotSpec(0.3 * b, (T, T, G, G), (*tg, *hold), load_fractions=caps))
         return out
     if segment == 1:
         zs = np.linspace(r + 0.004, h - WALL_TOP_MARGIN, N_CLIMB)
@@ -280,14 +312,16 @@ def _with_front(specs: list[KnotSpec], x: float) -> list[KnotSpec]:
     return [replace(sp, targets=(*sp.targets, *extra)) for sp in specs]
 
 
-def _install_p4(p4: Callable[[Any, float, float, Any, int], list[KnotSpec]],
-                n_segments: int) -> None:  # fmt: skip
+def _install_p4(
+    p4: Callable[[Any, float, float, Any, int], list[KnotSpec]], n_segments: int
+) -> None:
     """Make ``p4(p, h, wall_x, params, segment)`` the planner's P4 knots, in ``n_segments``
     segments, and leave every other phase as it is (this process only)."""
     base = outcomes.phase_knots
 
-    def knots(phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
-              segment: int = 0) -> list[KnotSpec]:  # fmt: skip
+    def knots(
+        phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS, segment: int = 0
+    ) -> list[KnotSpec]:
         if phase != 3:
             return base(phase, p, h, wall_x, params, segment)
         return p4(p, h, wall_x, params, segment)
@@ -297,9 +331,14 @@ def _install_p4(p4: Callable[[Any, float, float, Any, int], list[KnotSpec]],
     core.phase_segments = lambda phase, height: segs[phase]  # type: ignore[assignment]
 
 
-def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
-             approach: str = "together", rear_cap: float = 1.0,
-             hybrid_fraction: float = HYBRID_FRACTION) -> None:  # fmt: skip
+def _install(
+    variant: str,
+    ro: RestanceOptions,
+    n_approach: int = N_APPROACH,
+    approach: str = "together",
+    rear_cap: float = 1.0,
+    hybrid_fraction: float = HYBRID_FRACTION,
+) -> None:
     """Replace P4's knots in the planner's source solve by the variant's (this process only)."""
     if variant == "lift":
         return
@@ -318,8 +357,9 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
         return
     if variant == "restance":
 
-        def restance_p4(p: Any, h: float, wall_x: float, params: Any,
-                        segment: int) -> list[KnotSpec]:  # fmt: skip
+        def restance_p4(
+            p: Any, h: float, wall_x: float, params: Any, segment: int
+        ) -> list[KnotSpec]:
             first, other = (3, 2) if ro.first == "RR" else (2, 3)  # wheel indices
             after = tuple(T if w == first else G for w in range(4))
             after = (T, T, *after[2:])
@@ -338,8 +378,9 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
     front = variant == "wall-front"
     segs = list(outcomes.PHASE_SEGMENTS)
 
-    def knots(phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS,
-              segment: int = 0) -> list[KnotSpec]:  # fmt: skip
+    def knots(
+        phase: int, p: Any, h: float, wall_x: float, params: Any = DEFAULT_PARAMS, segment: int = 0
+    ) -> list[KnotSpec]:
         xf = wall_x + outcomes.REAR_SEAT * r + NOMINAL_WHEELBASE
         if phase == 2 and segment == 1 and front:
             return _with_front(base_knots(phase, p, h, wall_x, params, segment), xf)
@@ -359,10 +400,16 @@ def _install(variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
     core.phase_segments = lambda phase, height: segs[phase]  # type: ignore[assignment]
 
 
-def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = N_APPROACH,
-            approach: str = "together", rear_cap: float = 1.0,
-            mb_beyond_edge: float | None = None,
-            hybrid_fraction: float = HYBRID_FRACTION) -> dict[str, Any]:  # fmt: skip
+def run_one(
+    height: float,
+    variant: str,
+    ro: RestanceOptions,
+    n_approach: int = N_APPROACH,
+    approach: str = "together",
+    rear_cap: float = 1.0,
+    mb_beyond_edge: float | None = None,
+    hybrid_fraction: float = HYBRID_FRACTION,
+) -> dict[str, Any]:
     if mb_beyond_edge is not None:  # P3's carry of MB past the edge, at every height
         outcomes.MB_BEYOND_EDGE = outcomes.MB_BEYOND_EDGE_LOW = mb_beyond_edge
     _install(variant, ro, n_approach, approach, rear_cap, hybrid_fraction)
@@ -371,13 +418,18 @@ def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = 
     knots = []
     for k in p4.knots:
         m, n = k.membership, k.solution.nodes
-        knots.append({
-            "s": k.spec.s, "surfaces": [int(v) for v in k.spec.surfaces],
-            "solver": k.solution.message, "in_M": m.ok, "beta": m.beta,
-            "wheel_x": [float(n[i, 0]) for i in (FL, FR, RL, RR)],
-            "mb": [float(v) for v in n[MB]],
-            "failure": "" if m.ok else m.summary(),
-        })  # fmt: skip
+        knots.append(
+            {
+                "s": k.spec.s,
+                "surfaces": [int(v) for v in k.spec.surfaces],
+                "solver": k.solution.message,
+                "in_M": m.ok,
+                "beta": m.beta,
+                "wheel_x": [float(n[i, 0]) for i in (FL, FR, RL, RR)],
+                "mb": [float(v) for v in n[MB]],
+                "failure": "" if m.ok else m.summary(),
+            }
+        )
     label = {
         "restance": ro.label(),
         "wall-both": f"wall-both {approach} rear cap {rear_cap:g}",
@@ -390,30 +442,43 @@ def run_one(height: float, variant: str, ro: RestanceOptions, n_approach: int = 
         "variant": label,
         "feasible": plan.feasible,
         "phases": {ph.name: ph.failure() or "ok" for ph in plan.phases},
-        "objective_evaluations": plan.stats.objective_evaluations, "time_s": plan.time_s,
+        "objective_evaluations": plan.stats.objective_evaluations,
+        "time_s": plan.time_s,
         "p4_knots": knots,
-    }  # fmt: skip
+    }
 
 
 def _print(res: dict[str, Any]) -> None:
     ok = "FEASIBLE" if res["feasible"] else "infeasible"
-    print(f"\nH = {res['height']:.3f} m, variant {res['variant']}: {ok} "
-          f"({res['objective_evaluations']} evaluations, {res['time_s']:.1f} s)")  # fmt: skip
+    print(
+        f"\nH = {res['height']:.3f} m, variant {res['variant']}: {ok} "
+        f"({res['objective_evaluations']} evaluations, {res['time_s']:.1f} s)"
+    )
     for name, why in res["phases"].items():
         print(f"  {name:24s} {why[:110]}")
-    print(f"  {'s':>6} {'surf':8} {'solver':14} {'in M':5} {'beta*':>6}  wheel x FL FR RL RR [m]"
-          "   MB z [m]")  # fmt: skip
+    print(
+        f"  {'s':>6} {'surf':8} {'solver':14} {'in M':5} {'beta*':>6}  wheel x FL FR RL RR [m]"
+        "   MB z [m]"
+    )
     for k in res["p4_knots"]:
         surf = "".join(str(v) for v in k["surfaces"])
         wx = " ".join(f"{v:+.3f}" for v in k["wheel_x"])
-        print(f"  {k['s']:6.3f} {surf:8} {k['solver'][:14]:14} {'yes' if k['in_M'] else 'NO':5} "
-              f"{k['beta']:6.2f}  {wx}  {k['mb'][2]:.3f}  {k['failure'][:70]}")  # fmt: skip
+        print(
+            f"  {k['s']:6.3f} {surf:8} {k['solver'][:14]:14} {'yes' if k['in_M'] else 'NO':5} "
+            f"{k['beta']:6.2f}  {wx}  {k['mb'][2]:.3f}  {k['failure'][:70]}"
+        )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--heights", type=_height_arg, nargs="+", default=[0.15, 0.20, 0.30],
-                    metavar="H", help="step heights [m] (default: 0.15 0.20 0.30)")  # fmt: skip
+    ap.add_argument(
+        "--heights",
+        type=height_arg,
+        nargs="+",
+        default=[0.15, 0.20, 0.30],
+        metavar="H",
+        help="step heights [m] (default: 0.15 0.20 0.30)",
+    )
     ap.add_argument("--variant", choices=VARIANTS, nargs="+", default=list(VARIANTS))
     ap.add_argument(
         "--restance-dy",
@@ -445,12 +510,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="RR",
         help="re-stance: the rear wheel lifted onto the top first (default RR)",
     )
-    ap.add_argument("--approach-knots", type=int, default=N_APPROACH, metavar="N",
-                    help=f"wall-both: knots of the approach (default {N_APPROACH})")  # fmt: skip
-    ap.add_argument("--approach", choices=APPROACHES, nargs="+", default=["together"],
-                    help="wall-both: how the approach blends its targets towards the rear-wall "
-                    "support: all at one pace, the middle triangle's height first, or every "
-                    "non-wheel node (default together)")  # fmt: skip
+    ap.add_argument(
+        "--approach-knots",
+        type=int,
+        default=N_APPROACH,
+        metavar="N",
+        help=f"wall-both: knots of the approach (default {N_APPROACH})",
+    )
+    ap.add_argument(
+        "--approach",
+        choices=APPROACHES,
+        nargs="+",
+        default=["together"],
+        help="wall-both: how the approach blends its targets towards the rear-wall "
+        "support: all at one pace, the middle triangle's height first, or every "
+        "non-wheel node (default together)",
+    )
     ap.add_argument(
         "--rear-cap",
         type=float,
@@ -460,10 +535,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="wall-both: each rear wheel's load is capped down to this fraction of "
         "the weight over the approach (1 = no cap; several values: a grid)",
     )
-    ap.add_argument("--mb-beyond-edge", type=float, nargs="+", default=[None], metavar="M",
-                    help="P3: how far past the edge MB is carried [m], at every height "
-                    "(default: the planner's outcomes.mb_beyond_edge(H); several values: a "
-                    "grid)")  # fmt: skip
+    ap.add_argument(
+        "--mb-beyond-edge",
+        type=float,
+        nargs="+",
+        default=[None],
+        metavar="M",
+        help="P3: how far past the edge MB is carried [m], at every height "
+        "(default: the planner's outcomes.mb_beyond_edge(H); several values: a "
+        "grid)",
+    )
     ap.add_argument(
         "--hybrid-fraction",
         type=float,
@@ -478,15 +559,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.jobs < 1:
         ap.error("--jobs must be >= 1")
-    ros = [RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
-           for dy in a.restance_dy for dx in a.restance_dx]  # fmt: skip
+    ros = [
+        RestanceOptions(dy, dx, a.rear_seat, a.lift_first)
+        for dy in a.restance_dy
+        for dx in a.restance_dx
+    ]
     # each variant's grid over its own options only (the others at their first value)
-    cases = [(h, v, ro, a.approach_knots, how, rc, mb, hf) for v in a.variant
-             for how in (a.approach if v == "wall-both" else a.approach[:1])
-             for rc in (a.rear_cap if v == "wall-both" else a.rear_cap[:1])
-             for mb in a.mb_beyond_edge
-             for hf in (a.hybrid_fraction if v == "wall-hybrid" else a.hybrid_fraction[:1])
-             for ro in (ros if v == "restance" else ros[:1]) for h in a.heights]  # fmt: skip
+    cases = [
+        (h, v, ro, a.approach_knots, how, rc, mb, hf)
+        for v in a.variant
+        for how in (a.approach if v == "wall-both" else a.approach[:1])
+        for rc in (a.rear_cap if v == "wall-both" else a.rear_cap[:1])
+        for mb in a.mb_beyond_edge
+        for hf in (a.hybrid_fraction if v == "wall-hybrid" else a.hybrid_fraction[:1])
+        for ro in (ros if v == "restance" else ros[:1])
+        for h in a.heights
+    ]
     print(f"[diag] {len(cases)} plans in {a.jobs} worker processes", file=sys.stderr)
     # one process per plan: _install patches the planner module of that process only
     with ProcessPoolExecutor(max_workers=a.jobs, max_tasks_per_child=1) as pool:
