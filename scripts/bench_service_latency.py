@@ -75,16 +75,19 @@ CLIENT = textwrap.dedent(
 
 
 def _without_prefix(env: Mapping[str, str], prefix: str, venv: Path) -> dict[str, str]:
-    """``env`` without this interpreter's venv in its search paths when ``venv`` is another
-    one: its LD_LIBRARY_PATH would load this checkout's message libraries into the other
-    checkout's processes (whose message types differ), and their responses would never match."""
+    """``env`` with this interpreter's venv replaced by ``venv`` in its search paths when that is
+    another one: this venv's LD_LIBRARY_PATH would load this checkout's message libraries into
+    the other checkout's processes (whose message types differ), and their responses would
+    never match; the other venv has the same wheels at the same places below it."""
     out = dict(env)
     if Path(prefix).resolve() == venv.resolve():
         return out
     for key in ("LD_LIBRARY_PATH", "AMENT_PREFIX_PATH", "PATH", "CMAKE_PREFIX_PATH"):
         if key in out:
-            kept = [p for p in out[key].split(os.pathsep) if not p.startswith(prefix)]
-            out[key] = os.pathsep.join(kept)
+            parts = out[key].split(os.pathsep)
+            out[key] = os.pathsep.join(
+                str(venv) + p[len(prefix) :] if p.startswith(prefix) else p for p in parts
+            )
     return out
 
 
