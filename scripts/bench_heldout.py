@@ -139,7 +139,8 @@ class Library:
 def _uses_alternates(source: SolvedPlan, target: float) -> bool:
     from geotruss_planner.planning.core import crosses_outcome
 
-    return crosses_outcome(source, target) and all(ph.feasible for ph in source.alternates)
+    alt = source.alternates
+    return bool(alt) and crosses_outcome(source, target) and all(ph.feasible for ph in alt)
 
 
 def method_json(plan: SolvedPlan) -> dict[str, Any]:
@@ -205,7 +206,23 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         ]
         for m in METHODS
     }
-    for base in ("full_best", "full"):
+    for r in held:  # the cheaper feasible Full at each target: Full with the better setting
+        fulls = [r[m] for m in ("full_best", "full") if r[m]["feasible"]]
+        if fulls:
+            best = min(fulls, key=lambda f: f["objective_evaluations"])
+            r["full_better"] = {
+                "feasible": True,
+                "objective_evaluations": best["objective_evaluations"],
+                "time_s": best["time_s"],
+            }
+            r["vs_full_better"] = {
+                "evaluation_ratio": r["primitive"]["objective_evaluations"]
+                / max(best["objective_evaluations"], 1),
+                "time_ratio": r["primitive"]["time_s"] / max(best["time_s"], 1e-12),
+            }
+        else:
+            r["full_better"] = {"feasible": False}
+    for base in ("full_best", "full", "full_better"):
         both = [r for r in held if r[base]["feasible"]]
         ev = [r[f"vs_{base}"]["evaluation_ratio"] for r in both]
         tr = [r[f"vs_{base}"]["time_ratio"] for r in both]
@@ -267,7 +284,11 @@ def print_summary(s: dict[str, Any]) -> None:
         f"{100 * s['share_of_phases_projected']:.1f} %; all projected in "
         f"{s['transfers_all_projected']}"
     )
-    for base, name in (("full_best", "Full at its best (headline)"), ("full", "paper-style Full")):
+    for base, name in (
+        ("full_best", "Full at its best (headline)"),
+        ("full", "paper-style Full"),
+        ("full_better", "the cheaper feasible Full at each target"),
+    ):
         v = s[f"vs_{base}"]
         if v["evaluation_ratio_median"] is None:
             print(f"  vs {name}: no transfer where both plan")
@@ -339,6 +360,19 @@ def merge(paths: Sequence[Path], out: Path) -> int:
     for d in docs:
         for lb in d["libraries"]:
             libs.setdefault(lb["height"], lb)
+    for h, lb in libs.items():
+        mine = [r for r in rows if abs(r["source_height"] - h) < 1e-9]
+        if not lb["alternates"]:
+            for r in mine:
+                r["uses_alternates"] = False
+        lb["transfers_served"] = len(mine)
+        lb["transfers_served_by_alternates"] = sum(r["uses_alternates"] for r in mine)
+        total = lb["source_objective_evaluations"] + lb["alternates_objective_evaluations"]
+        lb["amortised_objective_evaluations_per_transfer"] = total / max(len(mine), 1)
+        lb["note"] = (
+            "every chunk solved this library once before its transfers; served and "
+            "amortised counts are over all chunks' transfers"
+        )
     paper = [r for d in docs for r in d["paper_rows"]]
     doc = {
         **{
