@@ -28,7 +28,6 @@ from .conversions import plan_to_msg
 from .params import ParamError
 from .planner_params import SCHEMA, options_from
 from .planning import PlanCache, PlanRequest, plan_step
-from .planning.core import PlannerError
 from .planning.warmup import warm_up
 from .rosenv import apply_for_node
 
@@ -62,8 +61,8 @@ class PlannerNode(Node):
                 source = self._cache.prepare(h, opt)
                 precompile = source.feasible and bool(self._values["precompile"])
                 warm = warm_up(source, opt) if precompile else None
-        except PlannerError as err:
-            self.get_logger().error(f"source library failed: {err}")
+        except Exception as err:  # noqa: BLE001 - start-up must not kill the node
+            self.get_logger().error(f"source library failed: {err!r}")
             self._ready.set()
             return
         state = "feasible" if source.feasible else "INFEASIBLE"
