@@ -30,7 +30,6 @@ from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_ca
 
 from .planner_params import SCHEMA, options_from
 from .planning import PlanCache, PlanRequest, plan_step
-from .planning.core import PlannerError
 from .planning.warmup import warm_up
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -63,8 +62,8 @@ class PlannerNode(Node):
                 source = self._cache.prepare(h, opt)
                 precompile = source.feasible and bool(self._values["precompile"])
                 warm = warm_up(source, opt) if precompile else None
-        except PlannerError as err:
-            self.get_logger().error(f"source library failed: {err}")
+        except Exception as err:  # noqa: BLE001 - start-up must not kill the node
+            self.get_logger().error(f"source library failed: {err!r}")
             self._ready.set()
             return
         state = "feasible" if source.feasible else "INFEASIBLE"
