@@ -6,9 +6,9 @@ Run in a shell that sourced ``<install>/setup.bash`` (scripts/colcon_build.sh do
 
 Checks, each with a time limit: the packages import from the install space (not the editable
 checkout), ``<install>/geotruss_recording/lib/geotruss_recording/geotruss-recorder-node`` starts,
-the node ``recorder`` appears on the ROS graph with its /truss_state subscription, and it stops
-cleanly on SIGINT leaving a bag directory. Exit code 0 when all hold, 1 otherwise (with the
-node's output).
+the node ``recorder`` appears on the ROS graph with its /truss_state subscription and logs the
+end of its start-up, and it stops cleanly on SIGINT leaving a bag directory. Exit code 0 when
+all hold, 1 otherwise (with the node's output).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ PACKAGE = "geotruss_recording"
 SCRIPT = "geotruss-recorder-node"
 NODE = "recorder"
 TOPIC = "/truss_state"
+READY = "recording "  # the node's log line at the end of its start-up
 
 
 def fail(message: str, log: Path | None = None) -> int:
@@ -55,6 +56,19 @@ def imports_from(install: Path, env: dict[str, str]) -> list[str]:
         for p, f in zip(pkgs, out, strict=True)
         if not f.startswith(str(install) + os.sep)
     ]
+
+
+def wait_for_line(
+    log: Path, needle: str, deadline: float, proc: subprocess.Popen[bytes]
+) -> str | None:
+    """None once ``needle`` is in the node's output, else what went wrong."""
+    while time.monotonic() < deadline:
+        if needle in log.read_text(errors="replace"):
+            return None
+        if proc.poll() is not None:
+            return f"{SCRIPT} exited with {proc.returncode} before logging {needle!r}"
+        time.sleep(0.1)
+    return f"{SCRIPT} did not log {needle!r} in time"
 
 
 def wait_on_graph(domain_id: int, timeout: float, proc: subprocess.Popen[bytes]) -> str | None:
@@ -108,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             try:
                 problem = wait_on_graph(domain_id, args.timeout, proc)
+                if problem is None:  # on the graph; started once it logs what it records
+                    problem = wait_for_line(log, READY, t0 + args.timeout, proc)
                 up_s = time.monotonic() - t0
                 if problem:
                     return fail(problem, log)

@@ -29,12 +29,11 @@ T0=$(date +%s)
 # The ROS 2 underlay is the venv (the pip wheels' share/ and CMake configs).
 export PATH="$VENV/bin:$PATH" AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
 unset PYTHONPATH COLCON_PREFIX_PATH
-generator=(); command -v ninja >/dev/null 2>&1 && generator=(-G Ninja)
 echo "[colcon] building ros2_ws (log: ros2_ws/log/latest_build)"
 cd "$WS"
 if ! colcon --log-base log build --base-paths src --build-base build --install-base install \
     --event-handlers console_cohesion- summary+ status- \
-    --cmake-args "${generator[@]}" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
+    --cmake-args -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
       -DPython3_EXECUTABLE="$VENV/bin/python" -DPython3_FIND_VIRTUALENV=ONLY; then
   echo "[colcon] FAILED: colcon build (see ros2_ws/log/latest_build)" >&2
   exit 1
