@@ -109,6 +109,14 @@ class RecorderNode(Node):
             definitions=MessageDefinitions(),
             bag_dir=self.bag_dir,
         )
+        try:
+            self._start()
+        except BaseException:  # a start cut short (SIGINT, an error) still leaves a valid bag
+            self.writer.close()
+            raise
+
+    def _start(self) -> None:
+        """Channels, metadata, subscriptions, publisher and timers of the open recording."""
         self._summary: WriterSummary | None = None
         self._plans = 0
         self._plan: Any = None
