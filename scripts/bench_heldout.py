@@ -42,13 +42,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from geotruss_planner.figures import log, short_failure  # noqa: E402
-from geotruss_planner.planning.core import (  # noqa: E402
+from geotruss_planner.figures import log, short_failure
+from geotruss_planner.planning.core import (
     PlannerOptions,
     SolvedPlan,
     full_best_options,

@@ -23,18 +23,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from geotruss_core.truss.phase_solve import BARRIER_STRATEGIES  # noqa: E402
-from geotruss_planner.figures import (  # noqa: E402
+from geotruss_core.truss.phase_solve import BARRIER_STRATEGIES
+from geotruss_planner.figures import (
     PlanCache,
     TransferMeasurement,
     fmt_height,
@@ -42,7 +39,7 @@ from geotruss_planner.figures import (  # noqa: E402
     measure_transfer,
     short_failure,
 )
-from geotruss_planner.planning.core import PlannerOptions, plan_full, project_plan  # noqa: E402
+from geotruss_planner.planning.core import PlannerOptions, plan_full, project_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SWEEPS = ("0.10:0.05:0.15:0.0125", "0.20:0.15:0.30:0.025")
@@ -62,9 +59,13 @@ def parse_sweep(text: str) -> tuple[float, list[float]]:
 
 
 def measure(
-    cache: PlanCache, src_h: float, target: float, opt: PlannerOptions, repeat: int,
+    cache: PlanCache,
+    src_h: float,
+    target: float,
+    opt: PlannerOptions,
+    repeat: int,
     full_opt: PlannerOptions | None = None,
-) -> tuple[TransferMeasurement, float, float]:  # fmt: skip
+) -> tuple[TransferMeasurement, float, float]:
     """One transfer; with ``repeat`` > 1 the wall times are the best of ``repeat`` runs of each
     method (evaluations are deterministic and taken from the first run).  ``full_opt``: Full's
     options (default ``opt``)."""
@@ -89,22 +90,29 @@ def row(m: TransferMeasurement, tp: float, tf: float) -> dict[str, Any]:
 
 
 def print_table(rows: Sequence[dict[str, Any]]) -> None:
-    hdr = (f"{'src':>5} {'target':>7} {'gap':>7} | {'prim ev':>7} {'full ev':>7} "
-           f"{'ev ratio':>8} | {'prim s':>6} {'full s':>6} {'t ratio':>7} | "
-           f"{'prim':>5} {'full':>5} | recomputed")  # fmt: skip
+    hdr = (
+        f"{'src':>5} {'target':>7} {'gap':>7} | {'prim ev':>7} {'full ev':>7} "
+        f"{'ev ratio':>8} | {'prim s':>6} {'full s':>6} {'t ratio':>7} | "
+        f"{'prim':>5} {'full':>5} | recomputed"
+    )
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
         p, f = r["primitive"], r["full"]
-        rec = "; ".join(
-            f"{x['phase'].split('_')[0]} ({x['reason'].removeprefix('projection failed: ')})"
-            for x in r["recomputed"]
-        ) or "-"  # fmt: skip
-        print(f"{r['source_height']:5.3f} {r['target_height']:7.4f} {r['height_gap']:+7.4f} | "
-              f"{p['objective_evaluations']:7d} {f['objective_evaluations']:7d} "
-              f"{r['evaluation_ratio']:8.3f} | {p['time_best_s']:6.2f} {f['time_best_s']:6.2f} "
-              f"{r['time_ratio_best']:7.3f} | {'ok' if p['feasible'] else 'FAIL':>5} "
-              f"{'ok' if f['feasible'] else 'FAIL':>5} | {rec}")  # fmt: skip
+        rec = (
+            "; ".join(
+                f"{x['phase'].split('_')[0]} ({x['reason'].removeprefix('projection failed: ')})"
+                for x in r["recomputed"]
+            )
+            or "-"
+        )
+        print(
+            f"{r['source_height']:5.3f} {r['target_height']:7.4f} {r['height_gap']:+7.4f} | "
+            f"{p['objective_evaluations']:7d} {f['objective_evaluations']:7d} "
+            f"{r['evaluation_ratio']:8.3f} | {p['time_best_s']:6.2f} {f['time_best_s']:6.2f} "
+            f"{r['time_ratio_best']:7.3f} | {'ok' if p['feasible'] else 'FAIL':>5} "
+            f"{'ok' if f['feasible'] else 'FAIL':>5} | {rec}"
+        )
 
 
 def plot_cost(rows: Sequence[dict[str, Any]], path: Path) -> None:
@@ -123,11 +131,26 @@ def plot_cost(rows: Sequence[dict[str, Any]], path: Path) -> None:
             ev = np.array([r[key]["objective_evaluations"] for r in rs])
             ok = np.array([r[key]["feasible"] for r in rs])
             note = "" if rs[0]["source_feasible"] else " (source plan infeasible)"
-            ax.plot(gap, ev, ls, color=c, lw=1.3, alpha=0.8,
-                    label=f"{name}, source {fmt_height(s)} m{note}")  # fmt: skip
+            ax.plot(
+                gap,
+                ev,
+                ls,
+                color=c,
+                lw=1.3,
+                alpha=0.8,
+                label=f"{name}, source {fmt_height(s)} m{note}",
+            )
             ax.scatter(gap[ok], ev[ok], marker=mk, color=c, s=36, zorder=3)
-            ax.scatter(gap[~ok], ev[~ok], marker=mk, facecolors="white", edgecolors=c, s=36,
-                       zorder=3, linewidths=1.4)  # fmt: skip
+            ax.scatter(
+                gap[~ok],
+                ev[~ok],
+                marker=mk,
+                facecolors="white",
+                edgecolors=c,
+                s=36,
+                zorder=3,
+                linewidths=1.4,
+            )
         er = np.array([r["evaluation_ratio"] for r in rs])
         tr = np.array([r["time_ratio_best"] for r in rs])
         pok = np.array([r["primitive"]["feasible"] for r in rs])
@@ -145,8 +168,15 @@ def plot_cost(rows: Sequence[dict[str, Any]], path: Path) -> None:
     ax.set_title("Planning cost against the height gap", fontsize=11)
     axr.axhline(1.0, color="k", lw=0.8)
     axr.axhline(1 - 0.637, color="grey", lw=0.8, ls="--")
-    axr.text(axr.get_xlim()[1], 1 - 0.637, "issue target 0.363 ", va="bottom", ha="right",
-             fontsize=7, color="grey")  # fmt: skip
+    axr.text(
+        axr.get_xlim()[1],
+        1 - 0.637,
+        "issue target 0.363 ",
+        va="bottom",
+        ha="right",
+        fontsize=7,
+        color="grey",
+    )
     axr.scatter([], [], marker="x", color="k", label="Primitive plan infeasible")
     axr.set_xlabel("height gap H - H0 [m]")
     axr.set_ylabel("Primitive / Full")
@@ -160,22 +190,36 @@ def plot_cost(rows: Sequence[dict[str, Any]], path: Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--sweep", type=parse_sweep, nargs="+", default=None,
-                    metavar="SRC:LO:HI:STEP",
-                    help=f"sweeps (default {' '.join(DEFAULT_SWEEPS)})")  # fmt: skip
+    ap.add_argument(
+        "--sweep",
+        type=parse_sweep,
+        nargs="+",
+        default=None,
+        metavar="SRC:LO:HI:STEP",
+        help=f"sweeps (default {' '.join(DEFAULT_SWEEPS)})",
+    )
     ap.add_argument("--repeat", type=int, default=1, help="best-of-N wall times (default 1)")
     ap.add_argument("--force-limit", type=float, default=None, help="member force limit [N]")
-    ap.add_argument("--support-distance", type=float, default=None,
-                    help="m the centre of mass stays inside a three-wheel support (default: the "
-                    "planner's, 0.035)")  # fmt: skip
-    ap.add_argument("--full-barrier", choices=BARRIER_STRATEGIES, default=None,
-                    help="IPOPT barrier strategy of Full's knot-after-knot solves only "
-                    "(default: the planner's continuation_barrier, monotone; the source and "
-                    "Primitive keep it; projection warm starts always use adaptive)")  # fmt: skip
+    ap.add_argument(
+        "--support-distance",
+        type=float,
+        default=None,
+        help="m the centre of mass stays inside a three-wheel support (default: the "
+        "planner's, 0.035)",
+    )
+    ap.add_argument(
+        "--full-barrier",
+        choices=BARRIER_STRATEGIES,
+        default=None,
+        help="IPOPT barrier strategy of Full's knot-after-knot solves only "
+        "(default: the planner's continuation_barrier, monotone; the source and "
+        "Primitive keep it; projection warm starts always use adaptive)",
+    )
     ap.add_argument("--json", type=Path, default=ROOT / "docs/data/transfer_benchmark.json")
     ap.add_argument("--plot", type=Path, default=ROOT / "docs/figures/transfer_cost.png")
-    ap.add_argument("--replot", action="store_true",
-                    help="only redraw the plot from the existing --json file")  # fmt: skip
+    ap.add_argument(
+        "--replot", action="store_true", help="only redraw the plot from the existing --json file"
+    )
     args = ap.parse_args(argv)
     if args.replot:
         plot_cost(json.loads(args.json.read_text())["transfers"], args.plot)
@@ -200,30 +244,45 @@ def main(argv: Sequence[str] | None = None) -> int:
             log(f"transfer {src_h:.3f} -> {h:.4f} m ...")
             m, tp, tf = measure(cache, src_h, h, opt, args.repeat, full_opt)
             rows.append(row(m, tp, tf))
-            log(f"  evaluations {m.primitive.stats.objective_evaluations} / "
+            log(
+                f"  evaluations {m.primitive.stats.objective_evaluations} / "
                 f"{m.full.stats.objective_evaluations}, time {tp:.2f} / {tf:.2f} s, feasible "
-                f"{m.primitive.feasible} / {m.full.feasible}")  # fmt: skip
+                f"{m.primitive.feasible} / {m.full.feasible}"
+            )
     print_table(rows)
     sources = []
     for src_h, _ in sweeps:
         sp = cache.source(src_h)
-        sources.append({"height": sp.height, "feasible": sp.feasible,
-                        "failure": short_failure(sp),
-                        "objective_evaluations": sp.stats.objective_evaluations,
-                        "time_s": sp.time_s,
-                        "alternates": [{"name": ph.name, "feasible": ph.feasible,
-                                        "failure": ph.failure(),
-                                        "objective_evaluations": ph.stats.objective_evaluations}
-                                       for ph in sp.alternates]})  # fmt: skip
+        sources.append(
+            {
+                "height": sp.height,
+                "feasible": sp.feasible,
+                "failure": short_failure(sp),
+                "objective_evaluations": sp.stats.objective_evaluations,
+                "time_s": sp.time_s,
+                "alternates": [
+                    {
+                        "name": ph.name,
+                        "feasible": ph.feasible,
+                        "failure": ph.failure(),
+                        "objective_evaluations": ph.stats.objective_evaluations,
+                    }
+                    for ph in sp.alternates
+                ],
+            }
+        )
         state = "feasible" if sp.feasible else f"INFEASIBLE ({short_failure(sp)})"
         alt = ""
         if sp.alternates:
             ok = all(ph.feasible for ph in sp.alternates)
-            alt = (f"; the other rear recovery (for targets across the switch): "
-                   f"{'feasible' if ok else 'infeasible'}, "
-                   f"{sp.alternate_stats.objective_evaluations} evaluations")  # fmt: skip
-        print(f"source {sp.height:.3f} m: {state}, {sp.stats.objective_evaluations} evaluations"
-              f"{alt}")  # fmt: skip
+            alt = (
+                f"; the other rear recovery (for targets across the switch): "
+                f"{'feasible' if ok else 'infeasible'}, "
+                f"{sp.alternate_stats.objective_evaluations} evaluations"
+            )
+        print(
+            f"source {sp.height:.3f} m: {state}, {sp.stats.objective_evaluations} evaluations{alt}"
+        )
     doc = {
         "description": "Primitive (projection, failing phases recomputed) vs Full (every phase "
         "recomputed from the nominal morphology); objective evaluations are IPOPT's n_call_nlp_f "
@@ -235,7 +294,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "python": platform.python_version(),
             "machine": platform.machine(),
             "cpus": os.cpu_count(),
-        },  # fmt: skip
+        },
         "repeat": args.repeat,
         "options": {k: getattr(opt, k) for k in opt.__dataclass_fields__},
         "full_options": {k: getattr(full_opt, k) for k in full_opt.__dataclass_fields__},

@@ -26,12 +26,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-import geotruss_core.truss.phase_solve as ps  # noqa: E402
-import geotruss_planner.planning.core as core  # noqa: E402
-from geotruss_rclpy.msg_conversions import plan_to_msg  # noqa: E402
+import geotruss_core.truss.phase_solve as ps
+import geotruss_planner.planning.core as core
+from geotruss_rclpy.msg_conversions import plan_to_msg
 
 ROOT = Path(__file__).resolve().parents[1]
 FUNCTION_STATS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")

@@ -25,11 +25,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-import geotruss_core.truss.phase_solve as ps  # noqa: E402
-import geotruss_planner.planning.core as core  # noqa: E402
+import geotruss_core.truss.phase_solve as ps
+import geotruss_planner.planning.core as core
 
 ROOT = Path(__file__).resolve().parents[1]
 NOSCALE = {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}

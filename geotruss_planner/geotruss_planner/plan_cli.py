@@ -58,28 +58,38 @@ def plan_to_json(plan: StepPlan, full_evals: int | None, full_time: float | None
         "primitives": np.round(plan.primitives, 9).tolist(),
         "phases": [
             {
-                "name": ph.name, "contact_phase": ph.contact_phase, "method": ph.method,
-                "reason": ph.reason, "endpoint": conf(ph.endpoint),
-                "knots": [conf(k) | {"s": float(s), "surfaces": list(sf)}
-                          for k, s, sf in zip(ph.knots, ph.knot_progress, ph.knot_surfaces,
-                                              strict=True)],
+                "name": ph.name,
+                "contact_phase": ph.contact_phase,
+                "method": ph.method,
+                "reason": ph.reason,
+                "endpoint": conf(ph.endpoint),
+                "knots": [
+                    conf(k) | {"s": float(s), "surfaces": list(sf)}
+                    for k, s, sf in zip(ph.knots, ph.knot_progress, ph.knot_surfaces, strict=True)
+                ],
                 "min_load_multiplier": ph.min_load_multiplier,
                 "min_stroke_reserve": ph.min_stroke_reserve,
             }
             for ph in plan.phases
         ],
-        "evaluations": {"primitive": plan.primitive_stats.objective_evaluations,
-                        "full": full_evals},
-        "constraint_evaluations": {"primitive": plan.primitive_stats.constraint_evaluations,
-                                   "full": plan.full_stats.constraint_evaluations
-                                   if plan.full_stats.computed else None},
-        "jacobian_evaluations": {"primitive": plan.primitive_stats.jacobian_evaluations,
-                                 "full": plan.full_stats.jacobian_evaluations
-                                 if plan.full_stats.computed else None},
-        "iterations": {"primitive": plan.primitive_stats.iterations,
-                       "full": plan.full_stats.iterations if plan.full_stats.computed else None},
+        "evaluations": {
+            "primitive": plan.primitive_stats.objective_evaluations,
+            "full": full_evals,
+        },
+        "constraint_evaluations": {
+            "primitive": plan.primitive_stats.constraint_evaluations,
+            "full": plan.full_stats.constraint_evaluations if plan.full_stats.computed else None,
+        },
+        "jacobian_evaluations": {
+            "primitive": plan.primitive_stats.jacobian_evaluations,
+            "full": plan.full_stats.jacobian_evaluations if plan.full_stats.computed else None,
+        },
+        "iterations": {
+            "primitive": plan.primitive_stats.iterations,
+            "full": plan.full_stats.iterations if plan.full_stats.computed else None,
+        },
         "time_s": {"primitive": plan.primitive_stats.synthesis_time_s, "full": full_time},
-    }  # fmt: skip
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -96,44 +106,70 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="write the plan here")
     ap.add_argument("--force-limit", type=float, default=54.0, help="member force limit [N]")
     ap.add_argument("--friction", type=float, default=0.8, help="friction coefficient")
-    ap.add_argument("--support-distance", type=float, default=PlannerOptions.support_distance,
-                    help="m the centre of mass stays inside a three-wheel support (default "
-                    "%(default)s, from the sim; 0.30 m plans only at 0.015)")  # fmt: skip
-    ap.add_argument("--policy", choices=RECOMPUTE_POLICIES, default="auto",
-                    help="recompute policy for phases that fail projection")  # fmt: skip
+    ap.add_argument(
+        "--support-distance",
+        type=float,
+        default=PlannerOptions.support_distance,
+        help="m the centre of mass stays inside a three-wheel support (default "
+        "%(default)s, from the sim; 0.30 m plans only at 0.015)",
+    )
+    ap.add_argument(
+        "--policy",
+        choices=RECOMPUTE_POLICIES,
+        default="auto",
+        help="recompute policy for phases that fail projection",
+    )
     a = ap.parse_args(argv)
     try:
-        opt = PlannerOptions(force_limit=a.force_limit, friction=a.friction,
-                             recompute_policy=a.policy,
-                             support_distance=a.support_distance)  # fmt: skip
+        opt = PlannerOptions(
+            force_limit=a.force_limit,
+            friction=a.friction,
+            recompute_policy=a.policy,
+            support_distance=a.support_distance,
+        )
         print(f"source solve at {a.source:.3f} m ...", file=sys.stderr, flush=True)
         src = plan_source(a.source, opt)
         if not src.feasible:
             bad = next(p for p in src.phases if not p.feasible)
-            print(f"error: source plan at {a.source:.3f} m infeasible: {bad.name}: "
-                  f"{bad.failure()}", file=sys.stderr)  # fmt: skip
+            print(
+                f"error: source plan at {a.source:.3f} m infeasible: {bad.name}: {bad.failure()}",
+                file=sys.stderr,
+            )
             return 1
-        print(f"  {src.stats.objective_evaluations} objective evaluations, {src.time_s:.2f} s",
-              file=sys.stderr)  # fmt: skip
-        library = {"source_objective_evaluations": src.stats.objective_evaluations,
-                   "source_time_s": src.time_s, "alternates_objective_evaluations": 0,
-                   "alternates_time_s": 0.0}  # fmt: skip
+        print(
+            f"  {src.stats.objective_evaluations} objective evaluations, {src.time_s:.2f} s",
+            file=sys.stderr,
+        )
+        library = {
+            "source_objective_evaluations": src.stats.objective_evaluations,
+            "source_time_s": src.time_s,
+            "alternates_objective_evaluations": 0,
+            "alternates_time_s": 0.0,
+        }
         if needs_alternates(src, a.target):
-            print(f"  {a.target:.3f} m has the other rear-recovery outcome: solving it at "
-                  f"{a.source:.3f} m too ...", file=sys.stderr, flush=True)  # fmt: skip
+            print(
+                f"  {a.target:.3f} m has the other rear-recovery outcome: solving it at "
+                f"{a.source:.3f} m too ...",
+                file=sys.stderr,
+                flush=True,
+            )
             t_src = src.time_s
             src = with_alternates(src)
             alt = src.alternates
             library["alternates_objective_evaluations"] = src.alternate_stats.objective_evaluations
             library["alternates_time_s"] = src.time_s - t_src
             state = "feasible" if all(p.feasible for p in alt) else "infeasible"
-            print(f"  {src.alternate_stats.objective_evaluations} objective evaluations, "
-                  f"{state}", file=sys.stderr)  # fmt: skip
+            print(
+                f"  {src.alternate_stats.objective_evaluations} objective evaluations, {state}",
+                file=sys.stderr,
+            )
         t0 = time.perf_counter()
         tgt = project_plan(src, a.target, opt)
-        print(f"primitive (projection) to {a.target:.3f} m: "
-              f"{tgt.stats.objective_evaluations} evaluations, {time.perf_counter() - t0:.2f} s",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"primitive (projection) to {a.target:.3f} m: "
+            f"{tgt.stats.objective_evaluations} evaluations, {time.perf_counter() - t0:.2f} s",
+            file=sys.stderr,
+        )
         full = plan_full(a.target, opt) if a.compare_full else None
     except (PlannerError, TrussModelError) as err:
         print(f"error: {err}", file=sys.stderr)
@@ -145,14 +181,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {ph.name:24s} {ph.method:10s} {ok}{why}")
     if full is not None:
         ep, ef = tgt.stats.objective_evaluations, full.stats.objective_evaluations
-        print(f"objective evaluations: primitive {ep}, full {ef} "
-              f"({100 * (1 - ep / ef):.1f}% fewer); time: primitive {tgt.time_s:.2f} s, full "
-              f"{full.time_s:.2f} s ({100 * (1 - tgt.time_s / full.time_s):.1f}% less); "
-              f"full feasible: {full.feasible}")  # fmt: skip
+        print(
+            f"objective evaluations: primitive {ep}, full {ef} "
+            f"({100 * (1 - ep / ef):.1f}% fewer); time: primitive {tgt.time_s:.2f} s, full "
+            f"{full.time_s:.2f} s ({100 * (1 - tgt.time_s / full.time_s):.1f}% less); "
+            f"full feasible: {full.feasible}"
+        )
     print(f"plan feasible: {tgt.feasible}")
     if a.json:
-        doc = plan_to_json(plan, full.stats.objective_evaluations if full else None,
-                           full.time_s if full else None)  # fmt: skip
+        doc = plan_to_json(
+            plan, full.stats.objective_evaluations if full else None, full.time_s if full else None
+        )
         doc["feasible"] = {"primitive": tgt.feasible, "full": full.feasible if full else None}
         # the source library this run solved before the projection: its cost is not in
         # evaluations.primitive (the transfer's own solves, failed attempts included); a

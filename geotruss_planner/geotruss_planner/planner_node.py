@@ -32,8 +32,9 @@ from .planner_params import SCHEMA, options_from
 from .planning import PlanCache, PlanRequest, plan_step
 from .planning.warmup import warm_up
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 
 
 class PlannerNode(Node):
@@ -43,8 +44,9 @@ class PlannerNode(Node):
         self.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, self._apply))
         self._cache = PlanCache()
         self._pub = self.create_publisher(StepPlanMsg, "step_plan", LATCHED)
-        self.create_service(PlanStep, "plan_step", self._on_request,
-                            callback_group=ReentrantCallbackGroup())  # fmt: skip
+        self.create_service(
+            PlanStep, "plan_step", self._on_request, callback_group=ReentrantCallbackGroup()
+        )
         self._ready = threading.Event()
         threading.Thread(target=self._solve_source, daemon=True).start()
 
@@ -84,15 +86,20 @@ class PlannerNode(Node):
     def _on_request(self, req: PlanStep.Request, resp: PlanStep.Response) -> PlanStep.Response:
         try:
             preq = PlanRequest(
-                target_height=float(req.target_height), source_height=float(req.source_height),
+                target_height=float(req.target_height),
+                source_height=float(req.source_height),
                 compare_full=bool(req.compare_full) or bool(self._values["compare_full"]),
                 recompute_policy=str(req.recompute_policy),
-                member_force_limit=float(req.member_force_limit), friction=float(req.friction),
-            )  # fmt: skip
-            res = plan_step(preq, self._cache,
-                            default_source=float(self._values["source_height"]),
-                            max_height=float(self._values["max_height"]),
-                            base=options_from(self._values))  # fmt: skip
+                member_force_limit=float(req.member_force_limit),
+                friction=float(req.friction),
+            )
+            res = plan_step(
+                preq,
+                self._cache,
+                default_source=float(self._values["source_height"]),
+                max_height=float(self._values["max_height"]),
+                base=options_from(self._values),
+            )
         except Exception as err:  # noqa: BLE001 - a request must never kill the node
             self.get_logger().error(f"plan_step failed: {err!r}")
             resp.success, resp.message = False, f"internal error: {err}"

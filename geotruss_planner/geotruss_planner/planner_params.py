@@ -11,34 +11,81 @@ from .planning.core import RECOMPUTE_POLICIES, PlannerOptions
 SCHEMA = Schema(
     "planner",
     {
-        "source_height": Param(float, 0.10, min=0.01, max=GEOMETRIC_HEIGHT_LIMIT, unit="m",
-                               description="source height H0 solved on start"),
-        "max_height": Param(float, 0.46, min=0.01, max=GEOMETRIC_HEIGHT_LIMIT, unit="m",
-                            description="highest target accepted (beyond: rejected at once)"),
-        "step_distance": Param(float, 0.0, min=-100.0, max=100.0, unit="m",
-                               description="x of the step wall in the world frame"),
-        "eps_y": Param(float, 1e-3, min=1e-6, max=0.05, unit="m",
-                       description="target tolerance of the projection"),
+        "source_height": Param(
+            float,
+            0.10,
+            min=0.01,
+            max=GEOMETRIC_HEIGHT_LIMIT,
+            unit="m",
+            description="source height H0 solved on start",
+        ),
+        "max_height": Param(
+            float,
+            0.46,
+            min=0.01,
+            max=GEOMETRIC_HEIGHT_LIMIT,
+            unit="m",
+            description="highest target accepted (beyond: rejected at once)",
+        ),
+        "step_distance": Param(
+            float,
+            0.0,
+            min=-100.0,
+            max=100.0,
+            unit="m",
+            description="x of the step wall in the world frame",
+        ),
+        "eps_y": Param(
+            float,
+            1e-3,
+            min=1e-6,
+            max=0.05,
+            unit="m",
+            description="target tolerance of the projection",
+        ),
         "w_y": Param(float, 1.0e4, min=1e-6, max=1e9, description="source target weight"),
         "lam": Param(float, 1.0, min=1e-9, max=1e6, description="length regularisation"),
         "mu_q": Param(float, 1e-2, min=1e-9, max=1e6, description="gauge regularisation"),
         "proj_wq": Param(float, 1.0, min=1e-9, max=1e6, description="projection weight on q"),
         "proj_lam": Param(float, 1.0, min=1e-9, max=1e6, description="projection weight on l"),
-        "recompute_policy": Param(str, "auto", choices=RECOMPUTE_POLICIES,
-                                  description="what to do with a phase that fails projection"),
-        "member_force_limit": Param(float, 54.0, min=1.0, max=1000.0, unit="N",
-                                    description="member axial force limit in beta*"),
+        "recompute_policy": Param(
+            str,
+            "auto",
+            choices=RECOMPUTE_POLICIES,
+            description="what to do with a phase that fails projection",
+        ),
+        "member_force_limit": Param(
+            float,
+            54.0,
+            min=1.0,
+            max=1000.0,
+            unit="N",
+            description="member axial force limit in beta*",
+        ),
         "friction": Param(float, 0.8, min=0.05, max=3.0, description="friction coefficient"),
-        "support_distance": Param(float, 0.035, min=0.0, max=0.2, unit="m",
-                                  description="centre of mass inside a three-wheel support"),
-        "continuation_barrier": Param(str, "monotone", choices=BARRIER_STRATEGIES,
-                                      description="IPOPT barrier strategy of source and Full "
-                                      "solves"),
+        "support_distance": Param(
+            float,
+            0.035,
+            min=0.0,
+            max=0.2,
+            unit="m",
+            description="centre of mass inside a three-wheel support",
+        ),
+        "continuation_barrier": Param(
+            str,
+            "monotone",
+            choices=BARRIER_STRATEGIES,
+            description="IPOPT barrier strategy of source and Full solves",
+        ),
         "compare_full": Param(bool, False, description="also run Full for every request"),
-        "precompile": Param(bool, True, description="at start-up, build and run every NLP a "
-                            "projection uses (warm-up projections), not on the first request"),
-},
-)  # fmt: skip
+        "precompile": Param(
+            bool,
+            True,
+            description="at start-up, build and run every NLP a "
+            "projection uses (warm-up projections), not on the first request",
+        ),
+    },
+)
 
 
 def options_from(values: dict[str, object]) -> PlannerOptions:

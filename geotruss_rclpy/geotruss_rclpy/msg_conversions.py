@@ -176,14 +176,20 @@ def state_from_cdr(data: bytes) -> TrussStateSample:
             tail = np.frombuffer(data, "<f8", _TAIL_F8, k + 8).astype(float)
             nodes = head[: 3 * N_NODES].reshape(N_NODES, 3)
             i = 3 * N_NODES
-            lengths, rates, forces = (head[i + j * N_MEMBERS : i + (j + 1) * N_MEMBERS]
-                                      for j in range(3))  # fmt: skip
+            lengths, rates, forces = (
+                head[i + j * N_MEMBERS : i + (j + 1) * N_MEMBERS] for j in range(3)
+            )
             wheel_speeds = head[i + 3 * N_MEMBERS :]
             if not (np.isfinite(head).all() and np.isfinite(tail).all()):
-                for name, a in (("nodes", nodes), ("lengths", lengths), ("rates", rates),
-                                ("forces", forces), ("wheel_speeds", wheel_speeds),
-                                ("wheel_normal_forces", tail[:N_WHEELS]),
-                                ("axle_loads", tail[N_WHEELS:])):  # fmt: skip
+                for name, a in (
+                    ("nodes", nodes),
+                    ("lengths", lengths),
+                    ("rates", rates),
+                    ("forces", forces),
+                    ("wheel_speeds", wheel_speeds),
+                    ("wheel_normal_forces", tail[:N_WHEELS]),
+                    ("axle_loads", tail[N_WHEELS:]),
+                ):
                     _check_finite(name, a)
             return TrussStateSample(
                 stamp=float(sec) + 1e-9 * float(nsec),
@@ -265,23 +271,32 @@ def _config_to_msg(c: Configuration) -> TrussConfiguration:
 
 
 def _config_from_msg(name: str, m: TrussConfiguration) -> Configuration:
-    return Configuration(_points_to_array(f"{name}.nodes", list(m.nodes)),
-                         _array(f"{name}.lengths", m.lengths, N_MEMBERS))  # fmt: skip
+    return Configuration(
+        _points_to_array(f"{name}.nodes", list(m.nodes)),
+        _array(f"{name}.lengths", m.lengths, N_MEMBERS),
+    )
 
 
 def _stats_to_msg(s: PlanStats) -> PlanStatsMsg:
     return PlanStatsMsg(
-        computed=s.computed, objective_evaluations=int(s.objective_evaluations),
+        computed=s.computed,
+        objective_evaluations=int(s.objective_evaluations),
         constraint_evaluations=int(s.constraint_evaluations),
-        jacobian_evaluations=int(s.jacobian_evaluations), iterations=int(s.iterations),
+        jacobian_evaluations=int(s.jacobian_evaluations),
+        iterations=int(s.iterations),
         synthesis_time_s=float(s.synthesis_time_s),
-    )  # fmt: skip
+    )
 
 
 def _stats_from_msg(m: PlanStatsMsg) -> PlanStats:
-    return PlanStats(bool(m.computed), int(m.objective_evaluations),
-                     int(m.constraint_evaluations), int(m.jacobian_evaluations),
-                     int(m.iterations), float(m.synthesis_time_s))  # fmt: skip
+    return PlanStats(
+        bool(m.computed),
+        int(m.objective_evaluations),
+        int(m.constraint_evaluations),
+        int(m.jacobian_evaluations),
+        int(m.iterations),
+        float(m.synthesis_time_s),
+    )
 
 
 def plan_to_msg(p: StepPlan) -> StepPlanMsg:
@@ -345,22 +360,33 @@ def plan_from_msg(msg: StepPlanMsg) -> StepPlan:
             raise ConversionError(
                 f"phase {m.name}: expected {len(surfaces)} knots, got {len(knots)}"
             )
-        phases.append(PhasePlan(
-            name=m.name, contact_phase=int(m.contact_phase), method=m.method, reason=m.reason,
-            endpoint=_config_from_msg(f"{m.name}.endpoint", m.endpoint), knots=knots,
-            knot_progress=prog, knot_surfaces=surfaces,
-            min_load_multiplier=float(m.min_load_multiplier),
-            min_stroke_reserve=float(m.min_stroke_reserve),
-        ))  # fmt: skip
+        phases.append(
+            PhasePlan(
+                name=m.name,
+                contact_phase=int(m.contact_phase),
+                method=m.method,
+                reason=m.reason,
+                endpoint=_config_from_msg(f"{m.name}.endpoint", m.endpoint),
+                knots=knots,
+                knot_progress=prog,
+                knot_surfaces=surfaces,
+                min_load_multiplier=float(m.min_load_multiplier),
+                min_stroke_reserve=float(m.min_stroke_reserve),
+            )
+        )
     try:
         return StepPlan(
-            source_height=float(msg.source_height), target_height=float(msg.target_height),
+            source_height=float(msg.source_height),
+            target_height=float(msg.target_height),
             step_distance=float(msg.step_distance),
-            member_force_limit=float(msg.member_force_limit), friction=float(msg.friction),
-            nominal=_config_from_msg("nominal", msg.nominal), phases=tuple(phases),
+            member_force_limit=float(msg.member_force_limit),
+            friction=float(msg.friction),
+            nominal=_config_from_msg("nominal", msg.nominal),
+            phases=tuple(phases),
             primitives=_array("primitives", msg.primitives, 4 * N_MEMBERS).reshape(N_MEMBERS, 4),
             primitive_stats=_stats_from_msg(msg.primitive_stats),
-            full_stats=_stats_from_msg(msg.full_stats), cache_key=msg.cache_key,
-        )  # fmt: skip
+            full_stats=_stats_from_msg(msg.full_stats),
+            cache_key=msg.cache_key,
+        )
     except TrussModelError as err:
         raise ConversionError(str(err)) from err

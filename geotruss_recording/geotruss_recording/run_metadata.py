@@ -32,14 +32,20 @@ def git_revision(directory: str | Path | None = None, timeout_s: float = 3.0) ->
     try:
         rev = subprocess.run(
             ["git", "-C", str(d), "rev-parse", "HEAD"],
-            capture_output=True, text=True, timeout=timeout_s, check=False,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            check=False,
+        )
         if rev.returncode != 0:
             return "unknown", False
         status = subprocess.run(
             ["git", "-C", str(d), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, timeout=timeout_s, check=False,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            check=False,
+        )
         return rev.stdout.strip(), bool(status.stdout.strip())
     except (OSError, subprocess.SubprocessError):
         return "unknown", False
@@ -75,8 +81,14 @@ def parameters_metadata(values: Mapping[str, Any]) -> dict[str, str]:
 
 def _stats(prefix: str, st: Any) -> dict[str, str]:
     out: dict[str, str] = {}
-    for name in ("computed", "objective_evaluations", "constraint_evaluations",
-                 "jacobian_evaluations", "iterations", "synthesis_time_s"):  # fmt: skip
+    for name in (
+        "computed",
+        "objective_evaluations",
+        "constraint_evaluations",
+        "jacobian_evaluations",
+        "iterations",
+        "synthesis_time_s",
+    ):
         if hasattr(st, name):
             v = getattr(st, name)
             out[f"{prefix}.{name}"] = str(bool(v)).lower() if isinstance(v, bool) else repr(v)
@@ -93,8 +105,13 @@ def plan_metadata(plan: Any, index: int = 0) -> dict[str, str]:
         "index": str(index),
         "stamp": f"{getattr(stamp, 'sec', 0)}.{getattr(stamp, 'nanosec', 0):09d}",
     }
-    for name in ("source_height", "target_height", "step_distance", "member_force_limit",
-                 "friction"):  # fmt: skip
+    for name in (
+        "source_height",
+        "target_height",
+        "step_distance",
+        "member_force_limit",
+        "friction",
+    ):
         out[name] = repr(float(getattr(plan, name, float("nan"))))
     out["cache_key"] = str(getattr(plan, "cache_key", ""))
     phases = list(getattr(plan, "phases", []))

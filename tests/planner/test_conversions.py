@@ -25,12 +25,18 @@ def _plan(knots_per_phase: int) -> StepPlan:
     q = nominal_nodes()
     c = Configuration(q, member_lengths(q))
     phases = tuple(
-        PhasePlan(name=n, contact_phase=int(p), method="projected", reason="", endpoint=c,
-                  knots=(c,) * knots_per_phase,
-                  knot_progress=np.linspace(0.5, 1.0, knots_per_phase),
-                  knot_surfaces=((1, 0, 1, 1),) * knots_per_phase)
+        PhasePlan(
+            name=n,
+            contact_phase=int(p),
+            method="projected",
+            reason="",
+            endpoint=c,
+            knots=(c,) * knots_per_phase,
+            knot_progress=np.linspace(0.5, 1.0, knots_per_phase),
+            knot_surfaces=((1, 0, 1, 1),) * knots_per_phase,
+        )
         for n, p in PHASES
-    )  # fmt: skip
+    )
     return StepPlan(0.1, 0.1, 0.0, 54.0, 0.8, c, phases, np.zeros((21, 4)))
 
 
@@ -69,20 +75,33 @@ def test_stamp_round_trip(t: float) -> None:
 
 def _state(rng: np.random.Generator, t: float = 12.34) -> TrussStateSample:
     return TrussStateSample(
-        stamp=t, nodes=nominal_nodes() + rng.normal(0, 0.01, (9, 3)),
-        lengths=rng.uniform(0.47, 0.62, 21), rates=rng.normal(0, 0.005, 21),
-        forces=rng.normal(0, 20.0, 21), wheel_speeds=rng.normal(0, 2.0, 4),
+        stamp=t,
+        nodes=nominal_nodes() + rng.normal(0, 0.01, (9, 3)),
+        lengths=rng.uniform(0.47, 0.62, 21),
+        rates=rng.normal(0, 0.005, 21),
+        forces=rng.normal(0, 20.0, 21),
+        wheel_speeds=rng.normal(0, 2.0, 4),
         wheel_contact=rng.integers(0, 2, 4).astype(bool),
         wheel_surface=rng.integers(0, 4, 4).astype(np.uint8),
-        wheel_normal_forces=rng.uniform(0, 40, 4), axle_loads=rng.uniform(0, 80, 2),
+        wheel_normal_forces=rng.uniform(0, 40, 4),
+        axle_loads=rng.uniform(0, 80, 2),
         phase=int(rng.choice([0, 1, 2, 3, 4, 255])),
-    )  # fmt: skip
+    )
 
 
 def _same_sample(a: TrussStateSample, b: TrussStateSample) -> None:
     assert a.stamp == b.stamp and a.phase == b.phase
-    for name in ("nodes", "lengths", "rates", "forces", "wheel_speeds", "wheel_contact",
-                 "wheel_surface", "wheel_normal_forces", "axle_loads"):  # fmt: skip
+    for name in (
+        "nodes",
+        "lengths",
+        "rates",
+        "forces",
+        "wheel_speeds",
+        "wheel_contact",
+        "wheel_surface",
+        "wheel_normal_forces",
+        "axle_loads",
+    ):
         x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
         assert x.shape == y.shape and x.dtype == y.dtype, name
         assert np.array_equal(x, y), name

@@ -52,9 +52,12 @@ CONTACT_TOL = 1e-5  # m
 
 
 def independent_violations(
-    nodes: FloatArray, lengths: FloatArray, surfaces: tuple[Surface, ...], height: float,
+    nodes: FloatArray,
+    lengths: FloatArray,
+    surfaces: tuple[Surface, ...],
+    height: float,
     opt: PlannerOptions,
-) -> list[str]:  # fmt: skip
+) -> list[str]:
     """Conditions of M_{sigma,H} the configuration violates, computed from scratch."""
     p = DEFAULT_PARAMS
     q = np.asarray(nodes, dtype=float)
@@ -68,8 +71,10 @@ def independent_violations(
     if not clo < CLOSURE_TOL:
         out.append(f"closure residual {clo:.2e} m")
     if np.any(ell < p.length_min) or np.any(ell > p.length_max):
-        out.append(f"stroke: lengths in [{ell.min():.4f}, {ell.max():.4f}] m, "
-                   f"limits [{p.length_min:.4f}, {p.length_max:.4f}] m")  # fmt: skip
+        out.append(
+            f"stroke: lengths in [{ell.min():.4f}, {ell.max():.4f}] m, "
+            f"limits [{p.length_min:.4f}, {p.length_max:.4f}] m"
+        )
     rig = np.zeros((N_MEMBERS, 3 * N_NODES))
     u = d / dist[:, None]
     for e, (i, j) in enumerate(MEMBERS):
@@ -82,8 +87,11 @@ def independent_violations(
     r = p.wheel_radius
     for w, s in enumerate(surfaces):
         c = q[WHEEL_NODES[w]]
-        gap = {Surface.GROUND: c[2] - r, Surface.TOP: c[2] - height - r,
-               Surface.WALL: opt.wall_x - r - c[0]}.get(Surface(s))  # fmt: skip
+        gap = {
+            Surface.GROUND: c[2] - r,
+            Surface.TOP: c[2] - height - r,
+            Surface.WALL: opt.wall_x - r - c[0],
+        }.get(Surface(s))
         if gap is not None and abs(gap) > CONTACT_TOL:
             out.append(f"wheel {w} {Surface(s).name} gap {gap:.2e} m")
     beta = load_multiplier(q, surfaces, force_limit=opt.force_limit, mu=opt.friction).beta
@@ -101,8 +109,9 @@ def assert_honest(plan: SolvedPlan) -> int:
         for k in ph.knots:
             n += 1
             reported_ok = k.solution.success and k.membership.ok
-            viol = independent_violations(k.solution.nodes, k.solution.lengths, k.spec.surfaces,
-                                          plan.height, plan.options)  # fmt: skip
+            viol = independent_violations(
+                k.solution.nodes, k.solution.lengths, k.spec.surfaces, plan.height, plan.options
+            )
             assert not (reported_ok and viol), (
                 f"H={plan.height}: {ph.name} knot s={k.spec.s:.2f} reported in M but {viol}"
             )
@@ -211,8 +220,9 @@ def test_every_returned_configuration_is_in_M(
         for ph in plan.phases:
             for k in ph.knots:
                 assert k.solution.success, (ph.name, k.spec.s, k.solution.message)
-                viol = independent_violations(k.solution.nodes, k.solution.lengths,
-                                              k.spec.surfaces, height, plan.options)  # fmt: skip
+                viol = independent_violations(
+                    k.solution.nodes, k.solution.lengths, k.spec.surfaces, height, plan.options
+                )
                 assert viol == [], (ph.name, k.spec.s, viol)
                 assert k.membership.rank == N_MEMBERS
                 assert k.membership.beta >= 1.0
@@ -233,11 +243,13 @@ def test_independent_check_detects_violations(source: SolvedPlan) -> None:
     stretched = 1.01 * k.solution.nodes  # uniform scaling keeps rank, breaks contact
     long = np.full(N_MEMBERS, DEFAULT_PARAMS.length_max + 1e-3)
     assert any(v.startswith("stroke") for v in independent_violations(stretched, long, *args))
-    assert any(v.startswith("wheel") for v in
-               independent_violations(stretched, k.solution.lengths, *args))  # fmt: skip
+    assert any(
+        v.startswith("wheel") for v in independent_violations(stretched, k.solution.lengths, *args)
+    )
     airborne = (Surface.NONE,) * 4  # no support at all: no equilibrium, beta* = 0
-    floating = independent_violations(k.solution.nodes, k.solution.lengths, airborne,
-                                      source.height, source.options)  # fmt: skip
+    floating = independent_violations(
+        k.solution.nodes, k.solution.lengths, airborne, source.height, source.options
+    )
     assert any(v.startswith("beta") for v in floating)
 
 
@@ -371,8 +383,9 @@ def test_primitives_reconstruct_the_endpoints(
     nominal = np.linalg.norm(plan.start[MEMBERS[:, 0]] - plan.start[MEMBERS[:, 1]], axis=1)
     for k in range(4):
         rebuilt = nominal + b[:, : k + 1].sum(axis=1)
-        np.testing.assert_allclose(rebuilt, plan.phases[k].endpoint.solution.lengths,
-                                   rtol=0, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            rebuilt, plan.phases[k].endpoint.solution.lengths, rtol=0, atol=1e-12
+        )
     # the primitives are not trivial: every phase changes the shape
     assert np.all(np.max(np.abs(b), axis=0) > 1e-4)
 
@@ -428,13 +441,15 @@ def test_recompute_auto_across_the_switch_recomputes_rear_recovery(source: Solve
 
 def test_recompute_always_is_full(source: SolvedPlan) -> None:
     plan = project_plan(source, 0.085, replace(source.options, recompute_policy="always"))
-    assert all(ph.method == "recomputed" and ph.reason == "recompute_policy=always"
-               for ph in plan.phases)  # fmt: skip
+    assert all(
+        ph.method == "recomputed" and ph.reason == "recompute_policy=always" for ph in plan.phases
+    )
     full = untuned_plan(source, "full", 0.085)
     assert evaluations(plan) == evaluations(full)
     for a, b in zip(plan.phases, full.phases, strict=True):
-        np.testing.assert_allclose(a.endpoint.solution.lengths, b.endpoint.solution.lengths,
-                                   atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(
+            a.endpoint.solution.lengths, b.endpoint.solution.lengths, atol=1e-9
+        )
 
 
 # --------------------------------------------------------------------------- option validation
@@ -476,8 +491,11 @@ def test_planner_options_accept_the_range_ends() -> None:
 
 @pytest.mark.parametrize("height", [float("nan"), float("inf"), -0.1, 0.0, 0.75])
 def test_bad_heights_are_rejected_before_any_solve(source: SolvedPlan, height: float) -> None:
-    for call in (lambda: project_plan(source, height), lambda: plan_full(height),
-                 lambda: plan_source(height)):  # fmt: skip
+    for call in (
+        lambda: project_plan(source, height),
+        lambda: plan_full(height),
+        lambda: plan_source(height),
+    ):
         with pytest.raises(TrussModelError, match=r"\(0, 0\.700\] m"):
             call()
 
@@ -534,8 +552,7 @@ def test_rear_recovery_outcome_switches_at_the_high_step_height() -> None:
     assert [lifted(0.20, 0), lifted(0.20, 1)] == [{3}, {2}]  # RR, then RL
     assert [lifted(0.25, 0), lifted(0.25, 1), lifted(0.25, 2)] == [{2}, set(), {3}]
     roll = outcomes.phase_knots(3, start, 0.25, 0.0, DEFAULT_PARAMS, 1)
-    assert all(k.surfaces == (Surface.TOP, Surface.TOP, Surface.TOP, Surface.GROUND)
-               for k in roll)  # fmt: skip
+    assert all(k.surfaces == (Surface.TOP, Surface.TOP, Surface.TOP, Surface.GROUND) for k in roll)
     goal = -r - outcomes.REAR_APPROACH_GAP
     xs = [t.value for k in roll for t in k.targets if t.node == WHEEL_NODES[3] and t.axis == 0]
     assert all(t.soft for k in roll for t in k.targets)
@@ -613,8 +630,9 @@ def test_the_secant_predictor_crosses_a_change_of_support(source: SolvedPlan) ->
     assert before.x.size > lift.x.size  # FR leaves the ground at its lift-off knot
     delta = np.linspace(-1e-3, 1e-3, before.x.size)
     start = _secant_start(lift, delta)
-    np.testing.assert_array_equal(start.x[:SHAPE_VARIABLES],
-                                  lift.x[:SHAPE_VARIABLES] + delta[:SHAPE_VARIABLES])  # fmt: skip
+    np.testing.assert_array_equal(
+        start.x[:SHAPE_VARIABLES], lift.x[:SHAPE_VARIABLES] + delta[:SHAPE_VARIABLES]
+    )
     np.testing.assert_array_equal(start.x[SHAPE_VARIABLES:], lift.x[SHAPE_VARIABLES:])
     assert start.lam_g is lift.lam_g
     same = _secant_start(before, delta)

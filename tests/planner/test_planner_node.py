@@ -57,14 +57,24 @@ CLIENT = textwrap.dedent(
 @pytest.mark.timeout(240)
 def test_plan_step_service_across_processes(tmp_path: Path) -> None:
     with rosenv.reserve_domain_id() as dom:
-        env = {**os.environ, **rosenv.ros_env(domain_id=dom), "OMP_NUM_THREADS": "1",
-               "ROS_LOG_DIR": str(tmp_path / "log")}  # fmt: skip
+        env = {
+            **os.environ,
+            **rosenv.ros_env(domain_id=dom),
+            "OMP_NUM_THREADS": "1",
+            "ROS_LOG_DIR": str(tmp_path / "log"),
+        }
         exe = Path(sys.executable).with_name("geotruss-planner-node")
-        node = subprocess.Popen([str(exe)], env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+        node = subprocess.Popen(
+            [str(exe)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         try:
-            res = subprocess.run([sys.executable, "-c", CLIENT], env=env, capture_output=True,
-                                 text=True, timeout=220)  # fmt: skip
+            res = subprocess.run(
+                [sys.executable, "-c", CLIENT], env=env, capture_output=True, text=True, timeout=220
+            )
             assert res.returncode == 0, res.stderr[-3000:]
             import json
 

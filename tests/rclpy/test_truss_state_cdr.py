@@ -16,10 +16,10 @@ import pytest
 
 pytest.importorskip("geotruss_msgs")
 
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message
 
-from geotruss_msgs.msg import TrussState  # noqa: E402
-from geotruss_rclpy import msg_conversions as conv  # noqa: E402
+from geotruss_msgs.msg import TrussState
+from geotruss_rclpy import msg_conversions as conv
 
 _ARRAY = re.compile(r"^([\w/]+)\[(\d+)\]$")
 

@@ -2,17 +2,10 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
-
-_HERE = str(Path(__file__).resolve().parent)
-if _HERE not in sys.path:
-    sys.path.insert(0, _HERE)
-
-from recording_support import ros_test_env  # noqa: E402
+from recording_support import ros_test_env  # beside this file: pytest puts its folder on sys.path
 
 
 @pytest.fixture

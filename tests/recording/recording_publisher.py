@@ -102,8 +102,11 @@ class Publisher(Node):
         status.controller = "pg"
         status.qp_solve_ms = 0.05
         status.e_perp_ratio = 0.01
-        for topic, msg in (("/truss_state", st), ("/actuator_command", cmd),
-                           ("/controller_status", status)):  # fmt: skip
+        for topic, msg in (
+            ("/truss_state", st),
+            ("/actuator_command", cmd),
+            ("/controller_status", status),
+        ):
             self.pubs[topic].publish(msg)
             self.counts[topic] += 1
         self.cycle += 1

@@ -50,8 +50,10 @@ def _smooth(t: float, a: float, b: float) -> float:
 
 def _header(t: float) -> dict[str, Any]:
     sec = int(math.floor(t))
-    return {"stamp": {"sec": sec, "nanosec": int(round((t - sec) * 1e9)) % 1_000_000_000},
-            "frame_id": "world"}  # fmt: skip
+    return {
+        "stamp": {"sec": sec, "nanosec": int(round((t - sec) * 1e9)) % 1_000_000_000},
+        "frame_id": "world",
+    }
 
 
 def state_dict(t: float, height: float = 0.1, peak_force: float = 30.0) -> dict[str, Any]:
@@ -117,8 +119,10 @@ def status_dict(t: float) -> dict[str, Any]:
 
 def _config(lengths: list[float]) -> dict[str, Any]:
     p = nominal_nodes()
-    return {"nodes": [{"x": float(x), "y": float(y), "z": float(z)} for x, y, z in p],
-            "lengths": lengths}  # fmt: skip
+    return {
+        "nodes": [{"x": float(x), "y": float(y), "z": float(z)} for x, y, z in p],
+        "lengths": lengths,
+    }
 
 
 def plan_dict(height: float = 0.1, force_limit: float = 54.0) -> dict[str, Any]:
@@ -134,8 +138,14 @@ def plan_dict(height: float = 0.1, force_limit: float = 54.0) -> dict[str, Any]:
         "min_load_multiplier": 1.5,
         "min_stroke_reserve": 0.02,
     }
-    stats = {"computed": True, "objective_evaluations": 12, "constraint_evaluations": 12,
-             "jacobian_evaluations": 10, "iterations": 8, "synthesis_time_s": 0.05}  # fmt: skip
+    stats = {
+        "computed": True,
+        "objective_evaluations": 12,
+        "constraint_evaluations": 12,
+        "jacobian_evaluations": 10,
+        "iterations": 8,
+        "synthesis_time_s": 0.05,
+    }
     return {
         "header": _header(0.0),
         "source_height": 0.1,

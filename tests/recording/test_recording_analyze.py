@@ -13,8 +13,17 @@ from recording_synth import write_synthetic_run
 from geotruss_recording.analyze import analyze_file, main
 from geotruss_recording.mcap_writer import WriterOptions
 
-PLOTS = ("member_lengths", "member_forces", "axle_loads", "contact_timeline", "attitude",
-         "tracking_error", "qp_solve_time", "e_perp", "commands")  # fmt: skip
+PLOTS = (
+    "member_lengths",
+    "member_forces",
+    "axle_loads",
+    "contact_timeline",
+    "attitude",
+    "tracking_error",
+    "qp_solve_time",
+    "e_perp",
+    "commands",
+)
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +47,12 @@ def test_full_run_summary_and_plots(full_run: Path, tmp_path: Path) -> None:
     assert s["E_perp"]["energy_weighted"] is not None and s["E_perp"]["simple_mean"] is not None
     assert s["tracking_error_m"]["max"] == pytest.approx(0.0015, abs=1e-4)
     assert [p["name"] for p in s["contact_phases"]] == [
-        "GROUND", "FRONT_WALL", "FRONT_TOP", "REAR_WALL", "TOP"
-    ]  # fmt: skip
+        "GROUND",
+        "FRONT_WALL",
+        "FRONT_TOP",
+        "REAR_WALL",
+        "TOP",
+    ]
     assert s["axle_loads_N"]["front_peak"] == pytest.approx(65.0, abs=0.1)
     assert s["topics"]["/truss_state"] == {"type": "geotruss_msgs/msg/TrussState", "count": 801}
     for name in PLOTS:

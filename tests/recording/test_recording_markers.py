@@ -57,8 +57,9 @@ def test_markers_from_state_and_plan() -> None:
     lengths = ref.copy()
     lengths[0] -= 0.05  # contracted -> blue
     lengths[1] += 0.05  # extended -> red
-    plan = SimpleNamespace(target_height=0.1, step_distance=0.9,
-                           nominal=SimpleNamespace(lengths=list(ref)))  # fmt: skip
+    plan = SimpleNamespace(
+        target_height=0.1, step_distance=0.9, nominal=SimpleNamespace(lengths=list(ref))
+    )
     arr = build_truss_markers(_state(lengths), plan)
     assert isinstance(arr, MarkerArray)
     by_ns = {}

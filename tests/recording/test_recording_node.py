@@ -24,8 +24,16 @@ STREAMS = ("/truss_state", "/actuator_command", "/controller_status")
 
 
 def _recorder(env: dict[str, str], output: Path, *params: str) -> subprocess.Popen[str]:
-    args = [PY, "-m", "geotruss_recording.recorder_node", "--ros-args",
-            "-p", f"output:={output}", "-p", "log_period_s:=5.0"]  # fmt: skip
+    args = [
+        PY,
+        "-m",
+        "geotruss_recording.recorder_node",
+        "--ros-args",
+        "-p",
+        f"output:={output}",
+        "-p",
+        "log_period_s:=5.0",
+    ]
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(
@@ -95,8 +103,10 @@ def test_no_message_lost_at_50hz_and_independent_readers(
     assert plan_md is not None and plan_md["target_height"] == "0.1"
     assert recording.last_metadata("geotruss.parameters")["compression"] == "zstd"  # type: ignore[index]
     assert f"closed {out}" in log and "/truss_state=1000" in log
-    print(f"\nrecorder: {recording.report.messages_read} messages in {burst:.1f} s, "
-          f"{out.stat().st_size} bytes")  # fmt: skip
+    print(
+        f"\nrecorder: {recording.report.messages_read} messages in {burst:.1f} s, "
+        f"{out.stat().st_size} bytes"
+    )
 
     # independent readers, without our message package
     proc = subprocess.run(
@@ -160,8 +170,10 @@ def test_sigkill_mid_run_leaves_a_file_the_analyzer_reads(
     assert read["messages_read"] > 150
     assert f"read {read['messages_read']} messages from {read['bytes_read']}" in proc.stderr
     assert summary["topics"]["/truss_state"]["count"] > 50
-    print(f"\nafter SIGKILL: {read['messages_read']} messages, {read['bytes_read']} of "
-          f"{read['file_bytes']} bytes ({read['percent_read']}%)")  # fmt: skip
+    print(
+        f"\nafter SIGKILL: {read['messages_read']} messages, {read['bytes_read']} of "
+        f"{read['file_bytes']} bytes ({read['percent_read']}%)"
+    )
 
 
 def test_sigterm_closes_cleanly_and_replay_reproduces_commands(
@@ -190,10 +202,24 @@ def test_sigterm_closes_cleanly_and_replay_reproduces_commands(
         assert ctrl.stdout is not None and ctrl.stdout.readline().strip() == "ready"
         cmp_json = tmp_path / "cmp.json"
         replay = subprocess.run(
-            [PY, "-m", "geotruss_recording.replay", str(out), "--rate", "2",
-             "--compare", "--compare-json", str(cmp_json), "--wait-subscribers", "10"],
-            env=ros_env, capture_output=True, text=True, timeout=60,
-        )  # fmt: skip
+            [
+                PY,
+                "-m",
+                "geotruss_recording.replay",
+                str(out),
+                "--rate",
+                "2",
+                "--compare",
+                "--compare-json",
+                str(cmp_json),
+                "--wait-subscribers",
+                "10",
+            ],
+            env=ros_env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         ctrl_out = _stop(ctrl)
     assert replay.returncode == 0, replay.stderr + replay.stdout

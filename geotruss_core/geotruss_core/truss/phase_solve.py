@@ -259,8 +259,27 @@ class _CompiledProblem:
         caps, fmin = ca.SX.sym("caps", N_WHEELS), ca.SX.sym("fmin")
         qanc, trust = ca.SX.sym("qanc", N_COORDS), ca.SX.sym("trust")
         dcom, gap = ca.SX.sym("dcom"), ca.SX.sym("gap")
-        p = ca.vertcat(h, wall, ystar, qref, lref, yfix, wy, lam, muq, beta, fmax, mu, eps, caps,
-                       fmin, qanc, trust, dcom, gap)  # fmt: skip
+        p = ca.vertcat(
+            h,
+            wall,
+            ystar,
+            qref,
+            lref,
+            yfix,
+            wy,
+            lam,
+            muq,
+            beta,
+            fmax,
+            mu,
+            eps,
+            caps,
+            fmin,
+            qanc,
+            trust,
+            dcom,
+            gap,
+        )
         self.n_targets = nt
         self.active = active
         r = params.wheel_radius
@@ -340,8 +359,10 @@ class _CompiledProblem:
                 tvec = [ax[1] / tn, -ax[0] / tn, 0.0]
                 lvec = [ax[0] / tn, ax[1] / tn, 0.0]
             for f in range(N_FACETS):
-                gen = [nvec[a] + mu * (np.cos(th[f]) * tvec[a] + np.sin(th[f]) * lvec[a])
-                       for a in range(3)]  # fmt: skip
+                gen = [
+                    nvec[a] + mu * (np.cos(th[f]) * tvec[a] + np.sin(th[f]) * lvec[a])
+                    for a in range(3)
+                ]
                 force[WHEEL_NODES[w]] = force[WHEEL_NODES[w]] + cw[k * N_FACETS + f] * ca.horzcat(
                     *gen
                 )
@@ -359,8 +380,10 @@ class _CompiledProblem:
             ubg.append(ca.inf)
         # target error and optional eps bound
         mass = node_masses(params)
-        com = [sum(float(mass[n]) * pos[n, a] for n in range(N_NODES)) / float(mass.sum())
-               for a in range(3)]  # fmt: skip
+        com = [
+            sum(float(mass[n]) * pos[n, a] for n in range(N_NODES)) / float(mass.sum())
+            for a in range(3)
+        ]
         flat = all(prob.surfaces[w] in (Surface.GROUND, Surface.TOP) for w in active)
         if prob.com_margin > 0.0 and len(active) == 3 and flat:
             tri = [pos[WHEEL_NODES[w], :2] for w in active]
@@ -370,8 +393,10 @@ class _CompiledProblem:
                 side_c = edge[0] * (com[1] - a[1]) - edge[1] * (com[0] - a[0])
                 side_o = edge[0] * (o[1] - a[1]) - edge[1] * (o[0] - a[0])
                 # signed distance of the centre of mass from edge ab, positive towards o
-                ge(side_c * side_o / (ca.sqrt(ca.sumsqr(edge)) * ca.sqrt(side_o * side_o + 1e-12))
-                   - dcom)  # fmt: skip
+                ge(
+                    side_c * side_o / (ca.sqrt(ca.sumsqr(edge)) * ca.sqrt(side_o * side_o + 1e-12))
+                    - dcom
+                )
         yexpr = [com[t.axis] if t.node == COM else pos[t.node, t.axis] for t in prob.targets]
         yerr = ca.vertcat(*yexpr) - ystar if nt else ca.SX()
         hard = [i for i, t in enumerate(prob.targets) if not t.soft]
@@ -404,8 +429,9 @@ class _CompiledProblem:
         strategy instead of the monotone one (built on first use)."""
         if kind not in self._adaptive:
             base = {**_IPOPT_COMMON, **(_IPOPT_LOCAL if kind == "local" else {})}
-            self._adaptive[kind] = ca.nlpsol(f"{kind}_adaptive", "ipopt", self._nlp,
-                                             {**base, "ipopt.mu_strategy": "adaptive"})  # fmt: skip
+            self._adaptive[kind] = ca.nlpsol(
+                f"{kind}_adaptive", "ipopt", self._nlp, {**base, "ipopt.mu_strategy": "adaptive"}
+            )
         return self._adaptive[kind]
 
     def bounds(self, prob: ConfigProblem, params: TrussParams) -> tuple[FloatArray, FloatArray]:
@@ -566,6 +592,14 @@ def solve_configuration(
     yerr = float(np.max(np.abs(np.asarray(comp.yerr_fn(x, pvec))))) if prob.targets else 0.0
     ok = bool(st.get("success", False))
     return ConfigSolution(
-        nodes, lengths.copy(), tension.copy(), ok, str(st.get("return_status", "")), yerr, stats,
-        x, np.asarray(sol["lam_x"]).reshape(-1), np.asarray(sol["lam_g"]).reshape(-1),
-    )  # fmt: skip
+        nodes,
+        lengths.copy(),
+        tension.copy(),
+        ok,
+        str(st.get("return_status", "")),
+        yerr,
+        stats,
+        x,
+        np.asarray(sol["lam_x"]).reshape(-1),
+        np.asarray(sol["lam_g"]).reshape(-1),
+    )

@@ -229,10 +229,18 @@ def _fixed_y(prev: FloatArray, surfaces: tuple[Surface, ...]) -> FloatArray:
     return y
 
 
-def _check(sol: ConfigSolution, spec: KnotSpec, step: Step, opt: PlannerOptions,
-           params: TrussParams) -> MembershipResult:  # fmt: skip
-    return check_membership(sol.nodes, sol.lengths, spec.surfaces, step, params,
-                            force_limit=opt.force_limit, friction=opt.friction)  # fmt: skip
+def _check(
+    sol: ConfigSolution, spec: KnotSpec, step: Step, opt: PlannerOptions, params: TrussParams
+) -> MembershipResult:
+    return check_membership(
+        sol.nodes,
+        sol.lengths,
+        spec.surfaces,
+        step,
+        params,
+        force_limit=opt.force_limit,
+        friction=opt.friction,
+    )
 
 
 #: Support margin: every supporting wheel carries at least this fraction of the weight in the
@@ -278,10 +286,17 @@ def _load_cap(spec: KnotSpec, params: TrussParams) -> FloatArray | None:
     return caps
 
 
-def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: FloatArray,
-                    l_start: FloatArray, l_nom: FloatArray, height: float,
-                    opt: PlannerOptions, params: TrussParams,
-                    anchor: FloatArray | None = None) -> ConfigProblem:  # fmt: skip
+def _source_problem(
+    spec: KnotSpec,
+    prev: ConfigSolution | None,
+    prev_nodes: FloatArray,
+    l_start: FloatArray,
+    l_nom: FloatArray,
+    height: float,
+    opt: PlannerOptions,
+    params: TrussParams,
+    anchor: FloatArray | None = None,
+) -> ConfigProblem:
     """eq. source_solve for one knot: targets y*(H), l_ref = l_nom (or the restoration blend)."""
     if spec.length_blend is None:
         l_ref, lam = l_nom, opt.lam
@@ -289,14 +304,24 @@ def _source_problem(spec: KnotSpec, prev: ConfigSolution | None, prev_nodes: Flo
         b = spec.length_blend
         l_ref, lam = (1 - b) * l_start + b * l_nom, 1.0e3 * opt.lam
     return ConfigProblem(
-        surfaces=spec.surfaces, targets=spec.targets, height=height, wall_x=opt.wall_x,
-        q_ref=prev_nodes.reshape(-1), l_ref=l_ref, fixed_y=_fixed_y(prev_nodes, spec.surfaces),
-        eps_y=opt.eps_y, w_y=opt.w_y, lam=lam, mu_q=opt.mu_q,
-        force_limit=opt.force_limit, friction=opt.friction, load_cap=_load_cap(spec, params),
+        surfaces=spec.surfaces,
+        targets=spec.targets,
+        height=height,
+        wall_x=opt.wall_x,
+        q_ref=prev_nodes.reshape(-1),
+        l_ref=l_ref,
+        fixed_y=_fixed_y(prev_nodes, spec.surfaces),
+        eps_y=opt.eps_y,
+        w_y=opt.w_y,
+        lam=lam,
+        mu_q=opt.mu_q,
+        force_limit=opt.force_limit,
+        friction=opt.friction,
+        load_cap=_load_cap(spec, params),
         **_planning_margins(params, opt),
         q_anchor=(prev_nodes if anchor is None else anchor).reshape(-1),
         trust_radius=opt.trust_radius,
-    )  # fmt: skip
+    )
 
 
 def _half_step(
@@ -334,10 +359,17 @@ MAX_BISECTIONS = 3  # adaptive continuation depth: up to 2**3 sub-steps between 
 
 
 def _solve_continued(
-    spec: KnotSpec, cur: ConfigSolution | None, cur_nodes: FloatArray, l_start: FloatArray,
-    l_nom: FloatArray, height: float, opt: PlannerOptions, params: TrussParams, depth: int = 0,
+    spec: KnotSpec,
+    cur: ConfigSolution | None,
+    cur_nodes: FloatArray,
+    l_start: FloatArray,
+    l_nom: FloatArray,
+    height: float,
+    opt: PlannerOptions,
+    params: TrussParams,
+    depth: int = 0,
     anchor: FloatArray | None = None,
-) -> tuple[ConfigSolution, SolveStats]:  # fmt: skip
+) -> tuple[ConfigSolution, SolveStats]:
     """Solve a knot from the current configuration; if IPOPT fails, bisect the step: solve the
     half-way targets first and continue from there (adaptive continuation).  The intermediate
     solves are not knots, but their cost is counted.  The trust region stays anchored at the
@@ -366,20 +398,30 @@ def _solve_continued(
     if sol.success or depth >= MAX_BISECTIONS or not spec.targets:
         return sol, sol.stats
     half = _half_step(spec, cur, cur_nodes, params)
-    mid, st_mid = _solve_continued(half, cur, cur_nodes, l_start, l_nom, height, opt, params,
-                                   depth + 1, anchor)  # fmt: skip
+    mid, st_mid = _solve_continued(
+        half, cur, cur_nodes, l_start, l_nom, height, opt, params, depth + 1, anchor
+    )
     if not mid.success:
         return sol, sol.stats + st_mid
-    fin, st_fin = _solve_continued(spec, mid, mid.nodes, l_start, l_nom, height, opt, params,
-                                   depth + 1, anchor)  # fmt: skip
+    fin, st_fin = _solve_continued(
+        spec, mid, mid.nodes, l_start, l_nom, height, opt, params, depth + 1, anchor
+    )
     return fin, sol.stats + st_mid + st_fin
 
 
 def _solve_phase_source(
-    k: int, prev: ConfigSolution | None, prev_nodes: FloatArray, l_nom: FloatArray,
-    height: float, opt: PlannerOptions, params: TrussParams, method: str, reason: str,
-    high_step: bool | None = None, stop_at_failure: bool = False,
-) -> SolvedPhase:  # fmt: skip
+    k: int,
+    prev: ConfigSolution | None,
+    prev_nodes: FloatArray,
+    l_nom: FloatArray,
+    height: float,
+    opt: PlannerOptions,
+    params: TrussParams,
+    method: str,
+    reason: str,
+    high_step: bool | None = None,
+    stop_at_failure: bool = False,
+) -> SolvedPhase:
     """Solve phase k at ``height`` with the source formulation, knot after knot (cold IPOPT);
     ``high_step`` selects the rear-recovery outcome (outcomes.is_high_step).  With
     ``stop_at_failure`` the phase ends at its first failing knot (it is then shorter than its
@@ -406,9 +448,12 @@ def _solve_phase_source(
 
 
 def plan_source(
-    height: float, options: PlannerOptions | None = None, params: TrussParams = DEFAULT_PARAMS,
-    *, method: str = "source",
-) -> SolvedPlan:  # fmt: skip
+    height: float,
+    options: PlannerOptions | None = None,
+    params: TrussParams = DEFAULT_PARAMS,
+    *,
+    method: str = "source",
+) -> SolvedPlan:
     """Solve the whole semantic sequence at ``height`` from the nominal morphology."""
     opt = options or PlannerOptions()
     h = check_height(height)
@@ -446,14 +491,24 @@ def with_alternates(source: SolvedPlan) -> SolvedPlan:
     prev = source.phases[REAR_RECOVERY - 1].endpoint.solution
     other: list[SolvedPhase] = []
     for k in (REAR_RECOVERY, RESTORATION):
-        ph = _solve_phase_source(k, prev, prev.nodes, l_nom, h, opt, params, method, why,
-                                 other_high, stop_at_failure=True)  # fmt: skip
+        ph = _solve_phase_source(
+            k,
+            prev,
+            prev.nodes,
+            l_nom,
+            h,
+            opt,
+            params,
+            method,
+            why,
+            other_high,
+            stop_at_failure=True,
+        )
         other.append(ph)
         if not ph.feasible:
             break
         prev = ph.endpoint.solution
-    return replace(source, alternates=tuple(other),
-                   time_s=source.time_s + time.perf_counter() - t0)  # fmt: skip
+    return replace(source, alternates=tuple(other), time_s=source.time_s + time.perf_counter() - t0)
 
 
 def crosses_outcome(source: SolvedPlan, height: float) -> bool:
@@ -480,8 +535,10 @@ def _source_sequence(source: SolvedPlan, height: float) -> tuple[tuple[SolvedPha
         return source.phases, "the source plan holds no other rear-recovery outcome"
     if not all(ph.feasible for ph in source.alternates):
         bad = next(ph for ph in source.alternates if not ph.feasible)
-        return source.phases, (f"the source's other rear recovery is infeasible at "
-                               f"{source.height:g} m ({bad.name}: {bad.failure()})")  # fmt: skip
+        return source.phases, (
+            f"the source's other rear recovery is infeasible at "
+            f"{source.height:g} m ({bad.name}: {bad.failure()})"
+        )
     if source.alternates[0].knot_surfaces() != knot_surfaces_of_phase(REAR_RECOVERY, height):
         return source.phases, "the source's other rear recovery has another knot sequence too"
     return source.phases[:REAR_RECOVERY] + source.alternates, ""
@@ -761,9 +818,16 @@ def _secant_start(ref: ConfigSolution, delta: FloatArray | None) -> ConfigSoluti
 
 
 def _project_phase(
-    k: int, src: SolvedPhase, prev_nodes: FloatArray, src_height: float, height: float,
-    step: Step, opt: PlannerOptions, params: TrussParams, delta: FloatArray | None = None,
-) -> tuple[SolvedPhase, FloatArray | None]:  # fmt: skip
+    k: int,
+    src: SolvedPhase,
+    prev_nodes: FloatArray,
+    src_height: float,
+    height: float,
+    step: Step,
+    opt: PlannerOptions,
+    params: TrussParams,
+    delta: FloatArray | None = None,
+) -> tuple[SolvedPhase, FloatArray | None]:
     """Project the knots of source phase ``src`` to ``height`` one after the other (eq.
     projection).  ``delta``: the correction of the last knot projected before this phase (the
     secant predictor goes on across phases); returns the phase and its own last correction."""
@@ -783,14 +847,24 @@ def _project_phase(
                     i += 1
                     continue
             prob = ConfigProblem(
-                surfaces=spec.surfaces, targets=spec.targets, height=height, wall_x=opt.wall_x,
-                q_ref=ref.nodes.reshape(-1), l_ref=ref.lengths,
-                fixed_y=_fixed_y(cur_nodes, spec.surfaces), eps_y=opt.eps_y,
-                w_y=0.0 if spec.targets else 1.0, lam=opt.proj_lam, mu_q=opt.proj_wq,
-                force_limit=opt.force_limit, friction=opt.friction,
-                load_cap=_load_cap(spec, params), **_planning_margins(params, opt),
-                q_anchor=cur_nodes.reshape(-1), trust_radius=opt.trust_radius,
-            )  # fmt: skip
+                surfaces=spec.surfaces,
+                targets=spec.targets,
+                height=height,
+                wall_x=opt.wall_x,
+                q_ref=ref.nodes.reshape(-1),
+                l_ref=ref.lengths,
+                fixed_y=_fixed_y(cur_nodes, spec.surfaces),
+                eps_y=opt.eps_y,
+                w_y=0.0 if spec.targets else 1.0,
+                lam=opt.proj_lam,
+                mu_q=opt.proj_wq,
+                force_limit=opt.force_limit,
+                friction=opt.friction,
+                load_cap=_load_cap(spec, params),
+                **_planning_margins(params, opt),
+                q_anchor=cur_nodes.reshape(-1),
+                trust_radius=opt.trust_radius,
+            )
             sol = solve_configuration(prob, _secant_start(ref, delta), warm=True, params=params)
             stats = stats + sol.stats
             if sol.success:
@@ -811,9 +885,11 @@ class MethodComparison:
 
 
 def compare_methods(
-    source: SolvedPlan, height: float, options: PlannerOptions | None = None,
+    source: SolvedPlan,
+    height: float,
+    options: PlannerOptions | None = None,
     compare_full: bool = True,
-) -> MethodComparison:  # fmt: skip
+) -> MethodComparison:
     """Run projection (ours) and, optionally, Full at ``height``, one after the other."""
     target = project_plan(source, height, options)
     full = plan_full(height, options or source.options, source.params) if compare_full else None
@@ -824,8 +900,14 @@ def _stats(plan: SolvedPlan | None) -> PlanStats:
     if plan is None:
         return PlanStats()
     s = plan.stats
-    return PlanStats(True, s.objective_evaluations, s.constraint_evaluations,
-                     s.jacobian_evaluations, s.iterations, plan.time_s)  # fmt: skip
+    return PlanStats(
+        True,
+        s.objective_evaluations,
+        s.constraint_evaluations,
+        s.jacobian_evaluations,
+        s.iterations,
+        plan.time_s,
+    )
 
 
 def to_step_plan(
@@ -835,19 +917,30 @@ def to_step_plan(
     phases = []
     for ph in target.phases:
         knots = tuple(Configuration(k.solution.nodes, k.solution.lengths) for k in ph.knots)
-        phases.append(PhasePlan(
-            name=ph.name, contact_phase=int(ph.contact_phase), method=ph.method,
-            reason=ph.reason, endpoint=knots[-1], knots=knots,
-            knot_progress=np.array([k.spec.s for k in ph.knots]),
-            knot_surfaces=tuple(tuple(int(s) for s in k.spec.surfaces) for k in ph.knots),  # type: ignore[misc]
-            min_load_multiplier=min(k.membership.beta for k in ph.knots),
-            min_stroke_reserve=min(k.membership.stroke_reserve for k in ph.knots),
-        ))  # fmt: skip
+        phases.append(
+            PhasePlan(
+                name=ph.name,
+                contact_phase=int(ph.contact_phase),
+                method=ph.method,
+                reason=ph.reason,
+                endpoint=knots[-1],
+                knots=knots,
+                knot_progress=np.array([k.spec.s for k in ph.knots]),
+                knot_surfaces=tuple(tuple(int(s) for s in k.spec.surfaces) for k in ph.knots),  # type: ignore[misc]
+                min_load_multiplier=min(k.membership.beta for k in ph.knots),
+                min_stroke_reserve=min(k.membership.stroke_reserve for k in ph.knots),
+            )
+        )
     return StepPlan(
-        source_height=source_height, target_height=target.height,
-        step_distance=target.options.wall_x, member_force_limit=target.options.force_limit,
+        source_height=source_height,
+        target_height=target.height,
+        step_distance=target.options.wall_x,
+        member_force_limit=target.options.force_limit,
         friction=target.options.friction,
         nominal=Configuration(target.start, nominal_lengths_at(target.start)),
-        phases=tuple(phases), primitives=target.primitives(),
-        primitive_stats=_stats(target), full_stats=_stats(full), cache_key=cache_key,
-    )  # fmt: skip
+        phases=tuple(phases),
+        primitives=target.primitives(),
+        primitive_stats=_stats(target),
+        full_stats=_stats(full),
+        cache_key=cache_key,
+    )

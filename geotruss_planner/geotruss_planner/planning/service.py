@@ -73,18 +73,23 @@ def validate_request(
         )
     opt = replace(base, recompute_policy=policy)
     if req.member_force_limit != 0:
-        fl = _in_range("member_force_limit", req.member_force_limit, *FORCE_LIMIT_RANGE,
-                       "N (0 = configured)")  # fmt: skip
+        fl = _in_range(
+            "member_force_limit", req.member_force_limit, *FORCE_LIMIT_RANGE, "N (0 = configured)"
+        )
         opt = replace(opt, force_limit=fl)
     if req.friction != 0:
-        opt = replace(opt, friction=_in_range("friction", req.friction, *FRICTION_RANGE,
-                                              "(0 = configured)"))  # fmt: skip
+        opt = replace(
+            opt, friction=_in_range("friction", req.friction, *FRICTION_RANGE, "(0 = configured)")
+        )
     return s, float(t), opt
 
 
 def _key(*parts: object) -> str:
-    text = json.dumps([asdict(p) if isinstance(p, PlannerOptions) else p for p in parts],
-                      sort_keys=True, default=str)  # fmt: skip
+    text = json.dumps(
+        [asdict(p) if isinstance(p, PlannerOptions) else p for p in parts],
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
@@ -96,8 +101,9 @@ class SolveCost:
     time_s: float = 0.0
 
     def __add__(self, other: SolveCost) -> SolveCost:
-        return SolveCost(self.objective_evaluations + other.objective_evaluations,
-                         self.time_s + other.time_s)  # fmt: skip
+        return SolveCost(
+            self.objective_evaluations + other.objective_evaluations, self.time_s + other.time_s
+        )
 
 
 @dataclass
@@ -164,8 +170,9 @@ class PlanCache:
     def _add_alternates(self, lib: _Library) -> SolveCost:
         before = lib.plan.time_s
         lib.plan = with_alternates(lib.plan)
-        lib.alternates_cost = SolveCost(lib.plan.alternate_stats.objective_evaluations,
-                                        lib.plan.time_s - before)  # fmt: skip
+        lib.alternates_cost = SolveCost(
+            lib.plan.alternate_stats.objective_evaluations, lib.plan.time_s - before
+        )
         return lib.alternates_cost
 
     def adopt(self, plan: SolvedPlan) -> None:
@@ -257,9 +264,13 @@ def _request_cost(use: LibraryUse, target: SolvedPlan | None) -> RequestCost:
 
 
 def plan_step(
-    req: PlanRequest, cache: PlanCache, *, default_source: float,
-    max_height: float = GEOMETRIC_HEIGHT_LIMIT, base: PlannerOptions | None = None,
-) -> PlanResult:  # fmt: skip
+    req: PlanRequest,
+    cache: PlanCache,
+    *,
+    default_source: float,
+    max_height: float = GEOMETRIC_HEIGHT_LIMIT,
+    base: PlannerOptions | None = None,
+) -> PlanResult:
     """Serve one request: validate, look up the cache, else project (and optionally run Full)."""
     t0 = time.perf_counter()
     try:
@@ -278,10 +289,14 @@ def plan_step(
             source = use.plan
             if not source.feasible:
                 bad = next(p for p in source.phases if not p.feasible)
-                return PlanResult(False, f"source plan at {src_h:.3f} m is infeasible: "
-                                  f"{bad.name}: {bad.failure()}", None,
-                                  time.perf_counter() - t0, False,
-                                  _request_cost(use, None))  # fmt: skip
+                return PlanResult(
+                    False,
+                    f"source plan at {src_h:.3f} m is infeasible: {bad.name}: {bad.failure()}",
+                    None,
+                    time.perf_counter() - t0,
+                    False,
+                    _request_cost(use, None),
+                )
             target = source if abs(tgt_h - src_h) < 1e-9 else project_plan(source, tgt_h, opt)
             full = plan_full(tgt_h, opt) if req.compare_full else None
         except PlannerError as err:
@@ -290,13 +305,19 @@ def plan_step(
         plan = to_step_plan(target, src_h, full, cache_key=key)
         if not target.feasible:
             bad = next(p for p in target.phases if not p.feasible)
-            return PlanResult(False, f"no feasible plan at {tgt_h:.3f} m: {bad.name} "
-                              f"({bad.method}): {bad.failure()}", plan,
-                              time.perf_counter() - t0, False, cost)  # fmt: skip
+            return PlanResult(
+                False,
+                f"no feasible plan at {tgt_h:.3f} m: {bad.name} ({bad.method}): {bad.failure()}",
+                plan,
+                time.perf_counter() - t0,
+                False,
+                cost,
+            )
         cache.put(key, plan)
     rec = [p.name for p in target.phases if p.method == "recomputed"]
-    msg = (f"plan {src_h:.3f} -> {tgt_h:.3f} m: "
-           + (f"recomputed {', '.join(rec)}" if rec else "all phases projected"))  # fmt: skip
+    msg = f"plan {src_h:.3f} -> {tgt_h:.3f} m: " + (
+        f"recomputed {', '.join(rec)}" if rec else "all phases projected"
+    )
     if cost.paid:
         msg += f" (this request also solved the source library's {' and '.join(cost.paid)})"
     return PlanResult(True, msg, plan, time.perf_counter() - t0, False, cost)
