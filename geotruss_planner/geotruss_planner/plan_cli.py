@@ -42,7 +42,7 @@ def _height(text: str) -> float:
 
 
 def plan_to_json(plan: StepPlan, full_evals: int | None, full_time: float | None) -> dict[str, Any]:
-    """The JSON document of a plan (issue 4 item 7 fields and more)."""
+    """The JSON document of a plan: phases, knots, membership, counts, times."""
 
     def conf(c: Any) -> dict[str, Any]:
         return {"nodes": np.round(c.nodes, 9).tolist(), "lengths": np.round(c.lengths, 9).tolist()}

@@ -236,8 +236,8 @@ def _run_ros(args: argparse.Namespace, rec: Recording, plan: ReplayPlan) -> int:
         executor.shutdown(timeout_sec=1.0)
         if spinner is not None:
             # the spin thread must have left rclpy's wait before the node and the context go:
-            # destroying them under it aborted the process at exit (a CI run, session 5:
-            # "terminate called without an active exception", exit -6, after a complete replay)
+            # destroying them under it aborts the process at exit ("terminate called without an
+            # active exception", exit -6, after a complete replay)
             spinner.join(timeout=SPIN_JOIN_TIMEOUT_S)
             if spinner.is_alive():
                 print(

@@ -16,7 +16,7 @@ status, membership, beta*, wheel x positions and the failing condition.
   wall-front  'wall' with soft targets that roll the front axle forward to a nominal wheelbase
               (0.8 m) from the rear seat during P3's second segment and P4, so the middle
               bottom node has room between the axles
-  wall-both   the paper's "rear wheels on wall" support (session 5): the rear-wall support
+  wall-both   the paper's "rear wheels on wall" support: the rear-wall support
               configuration is solved first at H with the rear wheels where P3 left them (the
               front axle free), then (1) with the rear wheels held, the front axle and the
               middle triangle move towards it (soft targets, --approach-knots knots), (2) both
@@ -24,7 +24,7 @@ status, membership, beta*, wheel x positions and the failing condition.
               lifted from the top of the wall over the edge
   wall-hybrid RR to the wall and half-way up it (RL on the ground), then RL to the wall and up
               to RR's height (so member RL-RR passes below the step corner), both up to the
-              edge together, then RR and RL lifted from the top of the wall (session 5)
+              edge together, then RR and RL lifted from the top of the wall
   restance    before P4's lifts, RL is lifted on the ground and set down --restance-dy
               inward (towards the robot's centre line) and --restance-dx along x: a wheel on
               the ground cannot move sideways, and the RR lift over a 0.20 m edge needs the
@@ -32,7 +32,7 @@ status, membership, beta*, wheel x positions and the failing condition.
               (--lift-first RL: RR is re-stanced and RL lifted first; --rear-seat: where the
               first lifted wheel is seated)
 
-Used to find out why rear recovery fails above 0.10 m (docs/RESULTS.md, "Feasible range").
+It shows why rear recovery fails on high steps (docs/RESULTS.md, "Feasible range").
 """
 
 from __future__ import annotations
@@ -135,7 +135,7 @@ def _climb(
 HYBRID_FRACTION = 0.5
 #: before RL goes onto the wall its load is capped along these fractions of the weight: the
 #: wall friction carries at most mu^2 / (1 + mu^2) = 39 % of the weight on both rear wheels.
-#: (Tried as well, session 5, at 0.25 and 0.30 m: soft targets drawing MB up to 0.35-0.55 m above
+#: (Also measured at 0.25 and 0.30 m: soft targets drawing MB up to 0.35-0.55 m above
 #: the step top, or rolling the front axle back to 0.22-0.30 m past the wall, during this
 #: unloading.  Neither changed the 0.30 m result; MB 0.45 and 0.55 broke 0.25 m.)
 HYBRID_UNLOAD = (0.4, 0.33, 0.27, 0.21, 0.15)

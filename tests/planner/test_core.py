@@ -1,7 +1,7 @@
 """Planner core (ROS-free): Primitive (projection + recompute of failing phases) against Full,
 membership of every returned configuration, primitives B, recompute policies, option checks.
 
-Issue 4, "Must show".  The membership conditions are re-derived here from the raw solver output
+The membership conditions are re-derived here from the raw solver output
 (node positions and member lengths), not read back from the planner's own MembershipResult:
 closure from the node distances, stroke from the length limits, rank from an SVD of the rigidity
 matrix built here, contact from the wheel positions; only beta* uses the project's LP (it is the
@@ -40,9 +40,9 @@ from geotruss_planner.planning.core import (
 
 SOURCE_H = 0.10
 TARGET_H = 0.075
-#: Issue 4 / paper Section 4.3: objective evaluations fall by at least 63.7% against Full.
+#: Paper Section 4.3: objective evaluations fall by at least 63.7% against Full.
 EVALUATION_TARGET = 1.0 - 0.637
-#: Heights used to tune nothing (the tuning heights were 0.075, 0.10, 0.20, 0.30).
+#: Heights used to tune nothing (the tuning heights are 0.075, 0.10, 0.20, 0.30).
 UNTUNED_HEIGHTS = (0.06, 0.085, 0.12)
 CLOSURE_TOL = 1e-6  # m
 CONTACT_TOL = 1e-5  # m
@@ -430,7 +430,7 @@ def test_recompute_auto_across_the_switch_recomputes_rear_recovery(source: Solve
     assert auto.phases[4].reason == "it starts from the recomputed rear recovery's endpoint"
     lo = methods.index("recomputed")
     assert all(m == "projected" for m in methods[:lo]), methods
-    if lo < 3:  # P4's recomputation failed from the projected P3: widened back (session 5)
+    if lo < 3:  # P4's recomputation failed from the projected P3: widened back
         for ph in auto.phases[lo:4]:
             assert ph.reason.startswith(widened), ph.reason
     kept = sum(ph.stats.objective_evaluations for ph in auto.phases)
@@ -500,7 +500,7 @@ def test_bad_heights_are_rejected_before_any_solve(source: SolvedPlan, height: f
             call()
 
 
-# --------------------------------------------------------------------------- session 5 outcomes
+# --------------------------------------------------------------------------- phase outcomes
 
 
 def test_load_caps_on_several_wheels_combine() -> None:
@@ -522,7 +522,7 @@ def test_load_caps_on_several_wheels_combine() -> None:
 
 def test_p3_outcome_switches_at_its_height() -> None:
     """P3 carries MB 5 cm past the edge up to MB_STOP_HEIGHT and stops it 5 cm before the edge
-    above (session 5); the knot targets follow."""
+    above; the knot targets follow."""
     from geotruss_core.truss import outcomes
     from geotruss_core.truss.geometry import MB
 
@@ -581,7 +581,7 @@ def test_a_plan_at_030_m_with_the_reduced_support_distance(
     high_transfer: tuple[SolvedPlan, SolvedPlan, SolvedPlan], method: int
 ) -> None:
     """0.30 m plans with the centre of mass 1.5 cm (not 3.5 cm) inside the three-wheel supports
-    (session 6: RR's lift-off reaches 1.5-2.2 cm, docs/RESULTS.md), by either method.  Every
+    (RR's lift-off reaches 1.5-2.2 cm), by either method.  Every
     knot passes the independent checks, and the margin the plan was asked for holds, measured
     from the nodes."""
     plan = high_transfer[method]

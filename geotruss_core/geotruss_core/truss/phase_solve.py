@@ -220,11 +220,10 @@ _IPOPT_COMMON: dict[str, Any] = {
 }
 #: The warm start of a projection (eq. projection): primal and dual values of the source knot,
 #: barely pushed off their bounds, with the adaptive barrier strategy (IPOPT's mu oracle picks
-#: each barrier parameter from the iterate, starting at mu_init).  Why adaptive (session 7):
-#: with the monotone strategy a small mu_init suits a short transfer (0.10 -> 0.075 m) and a
-#: large one a long transfer (0.20 -> 0.30 m), and either choice loses on the other (measured
-#: with session 6's predictor, mu_init 1e-8 / 1e-4: 604 / 895 and 2286 / 1595 evaluations); the
-#: adaptive strategy beat both on both (440 and 1692), docs/RESULTS.md "Session 7".
+#: each barrier parameter from the iterate, starting at mu_init).  Why adaptive: with the
+#: monotone strategy a small mu_init suits a short transfer (0.10 -> 0.075 m) and a large one a
+#: long transfer (0.20 -> 0.30 m), and either choice loses on the other; the adaptive strategy
+#: beats both on both.
 _IPOPT_WARM: dict[str, Any] = {
     "ipopt.warm_start_init_point": "yes",
     "ipopt.mu_strategy": "adaptive",

@@ -77,7 +77,7 @@ class PlannerOptions:
     moves members at 6.5 mm/s, so a long jump between knots would be a long unplanned motion).
     continuation_barrier: IPOPT's barrier strategy in the knot-after-knot solves of the source
     and of Full, "monotone" or "adaptive" (the projection's warm starts always use the adaptive
-    one; this option lets the baseline use it too, docs/RESULTS.md "Session 7").
+    one; this option lets the baseline use it too).
     continuation_warm: each knot of a knot-after-knot solve (the source formulation) whose NLP
     has the previous knot's shape (same support and constraints) first tries IPOPT's warm-start
     instance from the previous knot's primal and dual values, with the projection's barrier,
@@ -251,7 +251,7 @@ SUPPORT_MARGIN = 0.08
 #: Support margin as a distance: on a three-wheel support on the ground or the top the centre
 #: of mass stays this far inside every edge of the support triangle.  The sim's 0.10 m climb
 #: passes with 3.5-3.9 cm at RL's lift; at 0.195 m the load margin alone left 1.7 cm, and the
-#: sim rocked onto RL and off FL at RL's lift-off (session 4).  PlannerOptions.support_distance.
+#: sim rocked onto RL and off FL at RL's lift-off.  PlannerOptions.support_distance.
 SUPPORT_DISTANCE = PlannerOptions.support_distance
 #: Gap between a ground wheel's rim and the wall in every planned knot (see
 #: ConfigProblem.wall_gap): the rolling plans put FL and RL on the wall face at 0.10 m in the sim.
