@@ -539,7 +539,8 @@ def evaluate(
     limits = VerdictLimits.from_params(scenario.params(), force_limit=scenario.member_force_limit,
                                        top_dwell_s=scenario.top_dwell_s)  # fmt: skip
     v = evaluate_run(t, nodes, lengths, forces, surf, limits)
-    ex, pve = _execution(rec, data, scenario, live, t, nodes, msgs)
+    truth_log = np.array([ns * 1e-9 for (ns, _), k in zip(states, keep, strict=True) if k])
+    ex, pve = _execution(rec, data, scenario, live, t, nodes, msgs, truth_log)
     reason = v.reason
     passed = v.passed and bool(ex["passed"])
     if v.passed and not ex["passed"]:
@@ -583,9 +584,26 @@ def evaluate(
     return out
 
 
+def _on_truth_clock(
+    rec: Any, status_t: np.ndarray, truth_t: np.ndarray, truth_log: np.ndarray
+) -> np.ndarray:
+    """Controller-status times on the truth states' clock.  In the sim graph both carry sim time;
+    along the CAN path the controller stamps wall-clock time and /sim/truth sim time, so the
+    status times are mapped through the recording's log times (receive times, one clock)."""
+    status = rec.decoded("/controller_status")
+    if not status or status_t.size != len(status) or truth_t.size < 2:
+        return status_t
+    if float(np.median(np.abs(status_t - np.clip(status_t, truth_t[0], truth_t[-1])))) < 1.0:
+        return status_t  # already the truth clock
+    if truth_log.size != truth_t.size:
+        return status_t
+    status_log = np.array([ns * 1e-9 for ns, _ in status])
+    return np.interp(status_log, truth_log, truth_t)
+
+
 def _execution(
     rec: Any, data: Any, scenario: Scenario, live: LiveRun, t: np.ndarray, nodes: np.ndarray,
-    msgs: list[Any],
+    msgs: list[Any], truth_log: np.ndarray,
 ) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """The execution checks (slip, penetration, holding limit, restoration) and the plan
     against the execution (geotruss_hw.recording.execution)."""
@@ -600,6 +618,7 @@ def _execution(
     stamp0 = (states[0][1].header.stamp.sec + 1e-9 * states[0][1].header.stamp.nanosec
               if states else 0.0)
     st = ss.t + stamp0 if ss is not None else np.zeros(0)  # absolute sim time, as t and diag
+    st = _on_truth_clock(rec, st, t, truth_log)
     ph = ss.plan_phase if ss is not None else np.zeros(0, dtype=np.int64)
     ex = execution.execution_checks(diag=diag, status_t=st, plan_phase=ph, t_start=live.t_start)
     pve = None
