@@ -35,10 +35,14 @@ def main() -> int:
     states = rec.decoded(topic)
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in states]
     status = rec.decoded("/controller_status")
-    live = sim_run.LiveRun(plan_ok=bool(rec.decoded("/step_plan")), t_start=stamps[0],
-                           t_end=stamps[-1], stop_reason=a.stop_reason,
-                           last_plan_phase=int(status[-1][1].plan_phase) if status else -1,
-                           last_progress=float(status[-1][1].progress) if status else float("nan"))
+    live = sim_run.LiveRun(
+        plan_ok=bool(rec.decoded("/step_plan")),
+        t_start=stamps[0],
+        t_end=stamps[-1],
+        stop_reason=a.stop_reason,
+        last_plan_phase=int(status[-1][1].plan_phase) if status else -1,
+        last_progress=float(status[-1][1].progress) if status else float("nan"),
+    )
     out = sim_run.evaluate(sc, a.controller, live, a.mcap, truth_topic=topic)
     out["evaluated_after_the_run"] = True
     a.json.write_text(json.dumps(sim_run._clean(out), indent=2, allow_nan=False) + "\n")

@@ -46,11 +46,21 @@ def main() -> int:
                 v = edge_distance(p, e, a.height, d["step_distance"])
                 if v < best[0]:
                     best = (v, MEMBER_NAMES[e], k)
-        edge[ph["name"]] = {"axis_to_edge_m": best[0], "member": best[1], "knot": best[2],
-                            "method": ph["method"]}
-    out = {"member_samples": a.n - 1, "target_height": a.height, "exit_code": rc,
-           "feasible": d.get("feasible"), "evaluations": d.get("evaluations"),
-           "planning_wall_s": wall, "closest_member_to_step_edge_by_phase": edge}
+        edge[ph["name"]] = {
+            "axis_to_edge_m": best[0],
+            "member": best[1],
+            "knot": best[2],
+            "method": ph["method"],
+        }
+    out = {
+        "member_samples": a.n - 1,
+        "target_height": a.height,
+        "exit_code": rc,
+        "feasible": d.get("feasible"),
+        "evaluations": d.get("evaluations"),
+        "planning_wall_s": wall,
+        "closest_member_to_step_edge_by_phase": edge,
+    }
     a.json.write_text(json.dumps(out, indent=1) + "\n")
     plan_json.unlink()
     print(json.dumps(out, indent=1))

@@ -62,11 +62,29 @@ def main() -> int:
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
         results = list(pool.map(lambda j: run(*j, a.out, extra), jobs))
     a.json.parent.mkdir(parents=True, exist_ok=True)
-    keep = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
-            "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",
-            "qp_solve_ms", "axle_loads_N", "saturation_by_plan_phase", "last_plan_phase",
-            "stop_reason", "controller_faults", "mcap", "execution", "force_margin_N",
-            "plan_vs_executed", "repeat")
+    keep = (
+        "height",
+        "scenario",
+        "controller",
+        "passed",
+        "reason",
+        "time_to_traverse_s",
+        "real_time_factor",
+        "peak_member_force_N",
+        "min_stroke_reserve_m",
+        "E_perp_over_E",
+        "qp_solve_ms",
+        "axle_loads_N",
+        "saturation_by_plan_phase",
+        "last_plan_phase",
+        "stop_reason",
+        "controller_faults",
+        "mcap",
+        "execution",
+        "force_margin_N",
+        "plan_vs_executed",
+        "repeat",
+    )
     a.json.write_text(json.dumps([{k: r.get(k) for k in keep} for r in results], indent=1))
     names = {"ps": "PS-QP, hard subspace", "rf": "RF-QP, no primitive",
              "pg": "PG-QP, soft guidance"}  # fmt: skip

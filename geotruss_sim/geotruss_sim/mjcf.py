@@ -172,11 +172,24 @@ class SimOptions:
     render_height: int = 320  # px
 
     def __post_init__(self) -> None:
-        for name in ("timestep", "member_kp", "member_dampratio", "hold_force_ratio",
-                     "wheel_kv", "wheel_rotor_mass", "hub_radius", "capsule_gap", "sleeve_mass",
-                     "arm_mass", "link_armature", "impratio", "step_depth", "step_halfwidth",
-                     "top_slab",
-                     "camera_distance"):
+        for name in (
+            "timestep",
+            "member_kp",
+            "member_dampratio",
+            "hold_force_ratio",
+            "wheel_kv",
+            "wheel_rotor_mass",
+            "hub_radius",
+            "capsule_gap",
+            "sleeve_mass",
+            "arm_mass",
+            "link_armature",
+            "impratio",
+            "step_depth",
+            "step_halfwidth",
+            "top_slab",
+            "camera_distance",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise SimError(f"SimOptions.{name} must be finite and > 0, got {v!r}")

@@ -131,14 +131,22 @@ class _PoseMap:
         self.axles = []
         for name, a, o, top in mjcf.AXLES:
             body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(o))
-            self.axles.append((a, o, top, q(mjcf.axle_free_joint(name)),
-                               q(mjcf.axle_slide_joint(name)), float(m.body_pos[body][0]),
-                               q(mjcf.arm_hinge_joint(name)), q(mjcf.arm_slide_joint(name))))
+            self.axles.append(
+                (
+                    a,
+                    o,
+                    top,
+                    q(mjcf.axle_free_joint(name)),
+                    q(mjcf.axle_slide_joint(name)),
+                    float(m.body_pos[body][0]),
+                    q(mjcf.arm_hinge_joint(name)),
+                    q(mjcf.arm_slide_joint(name)),
+                )
+            )
         self.sleeves = []
         for e in mjcf.SLEEVE_MEMBERS:
             i, j = mjcf._sleeve_parent(e)
             self.sleeves.append((i, j, q(mjcf.sleeve_ball_joint(e)), q(mjcf.sleeve_slide_joint(e))))
-        self.frame = {}  # node -> rotation of its body (axles; identity elsewhere)
 
     def set_qpos(self, qpos: np.ndarray, p: FloatArray) -> None:
         rot: dict[int, FloatArray] = {}
@@ -214,11 +222,13 @@ class TrussSim:
         }
         self._hub_geom = {
             int(name(m, obj.mjOBJ_GEOM, mjcf.hub_geom(i))): NODE_NAMES[i]
-            for i in range(N_NODES) if i not in WHEEL_NODES
+            for i in range(N_NODES)
+            if i not in WHEEL_NODES
         }
         self._member_geom = {
             int(name(m, obj.mjOBJ_GEOM, g)): MEMBER_NAMES[e]
-            for e in mjcf.COLLIDING_MEMBERS for g in mjcf.member_geoms(e)
+            for e in mjcf.COLLIDING_MEMBERS
+            for g in mjcf.member_geoms(e)
         }
         # robot geoms whose penetration of the world is measured from the solver's contacts
         self._body_geom = np.zeros(m.ngeom, dtype=bool)
@@ -547,7 +557,9 @@ class TrussSim:
                 if g in self._hub_geom:
                     hubs.append(self._hub_geom[g])
         pen = member_step_penetration(
-            self.node_positions(), self.scenario.height, self.scenario.wall_x,
+            self.node_positions(),
+            self.scenario.height,
+            self.scenario.wall_x,
             exclude=mjcf.COLLIDING_MEMBERS,
         )
         self._max_pen = max(self._max_pen, pen)

@@ -365,10 +365,15 @@ def drive(
                 continue
             t, msg = st["last"]
             since = st["top_since"]
-            if (since is not None and t - since >= scenario.top_dwell_s + DWELL_MARGIN_S
-                    and finished_at is not None):
-                live.stop_reason = (f"all four wheels on the top for "
-                                    f"{t - st['top_since']:.1f} s, restoration finished")
+            if (
+                since is not None
+                and t - since >= scenario.top_dwell_s + DWELL_MARGIN_S
+                and finished_at is not None
+            ):
+                live.stop_reason = (
+                    f"all four wheels on the top for "
+                    f"{t - st['top_since']:.1f} s, restoration finished"
+                )
                 break
             nodes = np.array([[p.x, p.y, p.z] for p in msg.nodes])
             tipped, why = _body_tipped(nodes)
@@ -548,8 +553,10 @@ def evaluate(
     elif not v.passed and not ex["passed"]:
         reason = f"{reason}; {'; '.join(ex['failures'])}"
     elif passed:
-        reason = (f"{reason}; restoration finished; sideways slip <= "
-                  f"{1e3 * ex['max_sideways_slip_per_phase_m']:.2f} mm per wheel per phase")
+        reason = (
+            f"{reason}; restoration finished; sideways slip <= "
+            f"{1e3 * ex['max_sideways_slip_per_phase_m']:.2f} mm per wheel per phase"
+        )
     if live.died:
         reason = f"{live.died}; {reason}"
     elif not passed:
@@ -602,8 +609,14 @@ def _on_truth_clock(
 
 
 def _execution(
-    rec: Any, data: Any, scenario: Scenario, live: LiveRun, t: np.ndarray, nodes: np.ndarray,
-    msgs: list[Any], truth_log: np.ndarray,
+    rec: Any,
+    data: Any,
+    scenario: Scenario,
+    live: LiveRun,
+    t: np.ndarray,
+    nodes: np.ndarray,
+    msgs: list[Any],
+    truth_log: np.ndarray,
 ) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """The execution checks (slip, penetration, holding limit, restoration) and the plan
     against the execution (geotruss_hw.recording.execution)."""
@@ -615,8 +628,9 @@ def _execution(
         diag = None
     ss = data.status
     states = rec.decoded(analyze.STATE_TOPIC)
-    stamp0 = (states[0][1].header.stamp.sec + 1e-9 * states[0][1].header.stamp.nanosec
-              if states else 0.0)
+    stamp0 = (
+        states[0][1].header.stamp.sec + 1e-9 * states[0][1].header.stamp.nanosec if states else 0.0
+    )
     st = ss.t + stamp0 if ss is not None else np.zeros(0)  # absolute sim time, as t and diag
     st = _on_truth_clock(rec, st, t, truth_log)
     ph = ss.plan_phase if ss is not None else np.zeros(0, dtype=np.int64)
@@ -628,8 +642,14 @@ def _execution(
         normals = np.array([list(m.wheel_normal_forces) for m in msgs])
         try:
             pve = execution.plan_vs_executed(
-                plan_from_msg(data.plan), status_t=st, plan_phase=ph, progress=ss.progress,
-                state_t=t, state_nodes=nodes, state_normals=normals, height=scenario.height,
+                plan_from_msg(data.plan),
+                status_t=st,
+                plan_phase=ph,
+                progress=ss.progress,
+                state_t=t,
+                state_nodes=nodes,
+                state_normals=normals,
+                height=scenario.height,
                 params=scenario.params(),
             )
         except Exception as err:  # noqa: BLE001 - the comparison must not lose the verdict

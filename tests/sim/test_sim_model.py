@@ -129,11 +129,16 @@ def test_start_pose_is_the_planner_start_plus_offset() -> None:
     p = default_start_nodes(sc, sc.params())
     p0 = start_nodes(sc.wall_x, sc.params())
     # a rigid motion: lengths kept, wheel centroid moved by the offset, axles turned by the yaw
-    np.testing.assert_allclose(np.linalg.norm(p[MEMBERS[:, 0]] - p[MEMBERS[:, 1]], axis=1),
-                               np.linalg.norm(p0[MEMBERS[:, 0]] - p0[MEMBERS[:, 1]], axis=1))
+    np.testing.assert_allclose(
+        np.linalg.norm(p[MEMBERS[:, 0]] - p[MEMBERS[:, 1]], axis=1),
+        np.linalg.norm(p0[MEMBERS[:, 0]] - p0[MEMBERS[:, 1]], axis=1),
+    )
     w = list(WHEEL_NODES)
-    np.testing.assert_allclose(p[w].mean(axis=0) - p0[w].mean(axis=0),
-                               [sc.start_offset[0], sc.start_offset[1], 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        p[w].mean(axis=0) - p0[w].mean(axis=0),
+        [sc.start_offset[0], sc.start_offset[1], 0.0],
+        atol=1e-12,
+    )
     for a, b in ((0, 1), (6, 7)):
         d, d0 = p[b] - p[a], p0[b] - p0[a]
         yaw = np.degrees(np.arctan2(d[0], -d[1]) - np.arctan2(d0[0], -d0[1]))
@@ -143,9 +148,15 @@ def test_start_pose_is_the_planner_start_plus_offset() -> None:
 def test_all_shipped_scenarios_load_and_have_the_issue_heights() -> None:
     sc = load_scenarios()
     heights = {k: v.height for k, v in sc.items()}
-    assert heights == {"source": 0.10, "projected": 0.075, "perturbed": 0.075,
-                       "perturbed_no_yaw": 0.075, "enhanced": 0.30, "h046": 0.46,
-                       "prototype": 0.195}
+    assert heights == {
+        "source": 0.10,
+        "projected": 0.075,
+        "perturbed": 0.075,
+        "perturbed_no_yaw": 0.075,
+        "enhanced": 0.30,
+        "h046": 0.46,
+        "prototype": 0.195,
+    }
     assert sc["enhanced"].member_force_limit == 250.0
     assert sc["source"].member_force_limit == P.member_force_max
     assert sc["source"].friction.ground == P.friction

@@ -398,8 +398,13 @@ def _plan_vs_executed(data: RunData) -> dict[str, Any]:
     try:
         plan = plan_from_msg(data.plan)
         return plan_vs_executed(
-            plan, status_t=ss.t, plan_phase=ss.plan_phase, progress=ss.progress, state_t=st.t,
-            state_nodes=st.nodes, state_normals=st.wheel_normal_forces,
+            plan,
+            status_t=ss.t,
+            plan_phase=ss.plan_phase,
+            progress=ss.progress,
+            state_t=st.t,
+            state_nodes=st.nodes,
+            state_normals=st.wheel_normal_forces,
             height=float(plan.target_height),
         )
     except Exception as err:  # noqa: BLE001 - a bad plan message must not lose the summary
@@ -540,8 +545,9 @@ def _plot_funcs(data: RunData, summary: dict[str, Any]) -> dict[str, Callable[[A
         ax2.set(xlabel="t [s]", ylabel="wheel normal load [N]")
         ax2.legend(fontsize=7, ncol=4)
 
-    out["plan_vs_executed"] = (plan_exec if knots else
-                               f"no planned knot reached ({pve.get('error', 'no plan or status')})")
+    out["plan_vs_executed"] = (
+        plan_exec if knots else f"no planned knot reached ({pve.get('error', 'no plan or status')})"
+    )
     return out
 
 

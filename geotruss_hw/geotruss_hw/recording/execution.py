@@ -270,14 +270,14 @@ def plan_vs_executed(
     fl = float(plan.member_force_limit) if plan.member_force_limit > 0 else params.member_force_max
     for k, ph in enumerate(plan.phases):
         for j, (knot, s) in enumerate(zip(ph.knots, ph.knot_progress, strict=True)):
-            reached = np.flatnonzero(
+            hit = np.flatnonzero(
                 ((plan_phase == k) & (progress >= float(s) - 1e-9)) | (plan_phase > k)
             )
-            if reached.size == 0:
+            if hit.size == 0:
                 rows.append({"phase": ph.name, "knot": j, "s": float(s), "reached": False})
                 continue
-            t = float(status_t[reached[0]])
-            i = int(min(np.searchsorted(state_t, t), state_t.size - 1))
+            t = float(status_t[hit[0]])
+            i = min(int(np.searchsorted(state_t, t)), int(state_t.size) - 1)
             ex = state_nodes[i]
             pn = np.asarray(knot.nodes)
             surf = (
@@ -300,7 +300,7 @@ def plan_vs_executed(
                     "executed_wheel_loads_N": np.asarray(state_normals[i], float).tolist(),
                 }
             )
-    reached = [r for r in rows if r["reached"]]
+    reached: list[dict[str, Any]] = [r for r in rows if r["reached"]]
 
     def worst(key: str) -> dict[str, Any] | None:
         if not reached:
@@ -310,8 +310,8 @@ def plan_vs_executed(
             if key == "node":
                 v = r["node_deviation_m"]
             else:
-                a = np.array(r[f"planned_{key}"], float)
-                b = np.array(r[f"executed_{key}"], float)
+                a = np.asarray(r[f"planned_{key}"], dtype=np.float64)
+                b = np.asarray(r[f"executed_{key}"], dtype=np.float64)
                 ok = np.isfinite(a) & np.isfinite(b)
                 v = float(np.max(np.abs(a[ok] - b[ok]))) if ok.any() else math.nan
             vals.append(v)

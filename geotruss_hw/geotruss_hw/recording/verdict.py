@@ -16,8 +16,8 @@ A run **passes** when all four checks hold:
 
 Non-finite samples fail the run.  Sim and CAN-path runs (``geotruss-sim-run``,
 ``geotruss-hil-run``) also require the execution checks of :mod:`.execution` (sideways slip,
-penetration, holding limit, restoration finished).  ``time_to_traverse_s`` is the start of the first all-on-top
-interval that lasts ``top_dwell_s``, relative to the first sample.
+penetration, holding limit, restoration finished).  ``time_to_traverse_s`` is the start of the
+first all-on-top interval that lasts ``top_dwell_s``, relative to the first sample.
 """
 
 from __future__ import annotations
