@@ -147,7 +147,6 @@ class _PoseMap:
         for e in mjcf.SLEEVE_MEMBERS:
             i, j = mjcf._sleeve_parent(e)
             self.sleeves.append((i, j, q(mjcf.sleeve_ball_joint(e)), q(mjcf.sleeve_slide_joint(e))))
-        self.frame = {}  # node -> rotation of its body (axles; identity elsewhere)
 
     def set_qpos(self, qpos: np.ndarray, p: FloatArray) -> None:
         rot: dict[int, FloatArray] = {}
