@@ -14,7 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-from geotruss_hw.recording.mcap_reader import read_recording
+from geotruss_recording.mcap_reader import read_recording
 from geotruss_sim import sim_run
 from geotruss_sim.scenarios import get_scenario
 

@@ -22,19 +22,40 @@ CONTROLLERS = ["ps", "rf", "pg"]
 def run(height: str, scenario: str, ctrl: str, k: int, out: Path, extra: list[str]) -> dict:
     d = out / f"{scenario}_{ctrl}_{k}"
     d.mkdir(parents=True, exist_ok=True)
-    cmd = [str(ROOT / ".venv/bin/geotruss-sim-run"), "--height", height, "--scenario", scenario,
-           "--controller", ctrl, "--out", str(d), "--json", str(d / "result.json"),
-           "--timeout", "900", *extra]  # fmt: skip
+    cmd = [
+        str(ROOT / ".venv/bin/geotruss-sim-run"),
+        "--height",
+        height,
+        "--scenario",
+        scenario,
+        "--controller",
+        ctrl,
+        "--out",
+        str(d),
+        "--json",
+        str(d / "result.json"),
+        "--timeout",
+        "900",
+        *extra,
+    ]
     print("[table] " + " ".join(cmd[1:]), file=sys.stderr, flush=True)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     try:
         res = json.loads((d / "result.json").read_text())
     except (OSError, json.JSONDecodeError):
-        res = {"passed": False, "reason": f"no result (exit {proc.returncode}): "
-               + proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else ""}  # fmt: skip
+        res = {
+            "passed": False,
+            "reason": f"no result (exit {proc.returncode}): " + proc.stderr.strip().splitlines()[-1]
+            if proc.stderr.strip()
+            else "",
+        }
     res.update(height=float(height), scenario=scenario, controller=ctrl, repeat=k)
-    print(f"[table] {scenario} {ctrl}: {'PASS' if res.get('passed') else 'FAIL'}: "
-          f"{res.get('reason', '')[:160]}", file=sys.stderr, flush=True)  # fmt: skip
+    print(
+        f"[table] {scenario} {ctrl}: {'PASS' if res.get('passed') else 'FAIL'}: "
+        f"{res.get('reason', '')[:160]}",
+        file=sys.stderr,
+        flush=True,
+    )
     return res
 
 
@@ -49,8 +70,9 @@ def main() -> int:
     )
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "table")
     ap.add_argument("--repeats", type=int, default=1, help="runs of each (controller, case)")
-    ap.add_argument("--json", type=Path,
-                    default=ROOT / "docs" / "data" / "primitive_execution.json")  # fmt: skip
+    ap.add_argument(
+        "--json", type=Path, default=ROOT / "docs" / "data" / "primitive_execution.json"
+    )
     ap.add_argument(
         "--pipelined",
         action="store_true",
@@ -86,8 +108,11 @@ def main() -> int:
         "repeat",
     )
     a.json.write_text(json.dumps([{k: r.get(k) for k in keep} for r in results], indent=1))
-    names = {"ps": "PS-QP, hard subspace", "rf": "RF-QP, no primitive",
-             "pg": "PG-QP, soft guidance"}  # fmt: skip
+    names = {
+        "ps": "PS-QP, hard subspace",
+        "rf": "RF-QP, no primitive",
+        "pg": "PG-QP, soft guidance",
+    }
     print("| Controller | 0.10 m | 0.075 m | Perturbed | E_perp/E (per case) | RTF (per case) |")
     print("|---|---|---|---|---|---|")
     for c in CONTROLLERS:
@@ -97,8 +122,10 @@ def main() -> int:
             rs = [r for r in row if r.get("height") == float(h) and r.get("scenario") == sc]
             n = sum(bool(r.get("passed")) for r in rs)
             cells.append(f"Pass {n}/{len(rs)}" if n else f"Fail 0/{len(rs)}")
-        ep = ", ".join(f"{r['E_perp_over_E']:.2f}" if isinstance(r.get("E_perp_over_E"), float)
-                       else "n/a" for r in row)  # fmt: skip
+        ep = ", ".join(
+            f"{r['E_perp_over_E']:.2f}" if isinstance(r.get("E_perp_over_E"), float) else "n/a"
+            for r in row
+        )
         rtf = ", ".join(
             f"{r['real_time_factor']:.2f}"
             if isinstance(r.get("real_time_factor"), float)

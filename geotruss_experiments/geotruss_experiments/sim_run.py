@@ -26,35 +26,30 @@ Exit codes: 0 passed, 1 failed (the reason is printed and in the JSON), 2 bad in
 
 from __future__ import annotations
 
-import os
+import argparse
+import datetime as _dt
+import json
+import math
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported anywhere (rendering)
+import numpy as np
 
-import argparse  # noqa: E402
-import datetime as _dt  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from dataclasses import dataclass, field  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from geotruss_bringup import graph_table, process_supervisor  # noqa: E402
-from geotruss_core import ros_environment as rosenv  # noqa: E402
-from geotruss_core.param_schema import ParamError  # noqa: E402
-from geotruss_core.truss.contact import PHASE_NAMES, ContactPhase  # noqa: E402
-from geotruss_planner.planner_params import SCHEMA as PLANNER_SCHEMA  # noqa: E402
-from geotruss_sim.errors import ScenarioError, SimError  # noqa: E402
-from geotruss_sim.scenarios import DEFAULT_SCENARIO_FILE, Scenario, get_scenario, load_scenarios  # noqa: E402
+from geotruss_bringup import graph_table, process_supervisor
+from geotruss_core import ros_environment as rosenv
+from geotruss_core.param_schema import ParamError
+from geotruss_core.truss.contact import PHASE_NAMES, ContactPhase, Surface
+from geotruss_planner.planner_params import SCHEMA as PLANNER_SCHEMA
+from geotruss_sim.errors import ScenarioError, SimError
+from geotruss_sim.scenarios import DEFAULT_SCENARIO_FILE, Scenario, get_scenario, load_scenarios
 
 PROG = "geotruss-sim-run"
 EXIT_PASS, EXIT_FAIL, EXIT_BAD_INPUT = 0, 1, 2
 CONTROLLERS = ("pg", "ps", "rf")
-SURFACE_TOP = 3
 PLAN_FINISHED = 5  # ControllerStatus.plan_phase when the plan is done
 FAULT_NO_PLAN = 2
 DWELL_MARGIN_S = 0.5  # s of sim time beyond the dwell before stopping a passing run
@@ -167,10 +162,16 @@ def build_graph(
     for spec in graph.nodes:
         p = spec.parameters
         if spec.name == "sim":
-            p.update({"scenario": scenario.name if in_file else "source",
-                      "height": 0.0 if in_file else float(scenario.height),
-                      "wait_for_plan": True, "lockstep": True, "pipelined": bool(pipelined),
-                      "real_time_factor": float(rtf)})  # fmt: skip
+            p.update(
+                {
+                    "scenario": scenario.name if in_file else "source",
+                    "height": 0.0 if in_file else float(scenario.height),
+                    "wait_for_plan": True,
+                    "lockstep": True,
+                    "pipelined": bool(pipelined),
+                    "real_time_factor": float(rtf),
+                }
+            )
         elif spec.name == "controller":
             p["controller"] = controller
         elif spec.name == "planner":
@@ -186,22 +187,24 @@ def build_graph(
                 except ParamError as err:
                     raise graph_table.GraphError(f"--support-distance: {err}") from err
         elif spec.name == "recorder":
-            p.update({
-                "output": str(mcap),
-                "topics": [
-                    "/truss_state:geotruss_msgs/msg/TrussState",
-                    "/sim/truth:geotruss_msgs/msg/TrussState",
-                    "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
-                    "/controller_status:geotruss_msgs/msg/ControllerStatus",
-                    "/step_plan:geotruss_msgs/msg/StepPlan",
-                    "/clock:rosgraph_msgs/msg/Clock",
-                    "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
-                ],
-                "publish_markers": False,
-                "step_height": float(scenario.height),
-                "scenario": scenario.name,
-                "run_label": f"geotruss-sim-run {scenario.name} {controller}",
-            })  # fmt: skip
+            p.update(
+                {
+                    "output": str(mcap),
+                    "topics": [
+                        "/truss_state:geotruss_msgs/msg/TrussState",
+                        "/sim/truth:geotruss_msgs/msg/TrussState",
+                        "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
+                        "/controller_status:geotruss_msgs/msg/ControllerStatus",
+                        "/step_plan:geotruss_msgs/msg/StepPlan",
+                        "/clock:rosgraph_msgs/msg/Clock",
+                        "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
+                    ],
+                    "publish_markers": False,
+                    "step_height": float(scenario.height),
+                    "scenario": scenario.name,
+                    "run_label": f"geotruss-sim-run {scenario.name} {controller}",
+                }
+            )
     return graph
 
 
@@ -254,7 +257,7 @@ def drive(
         st["n"] += 1
         st["cb"] += 1
         st["last"] = (t, msg)
-        if all(int(x) == SURFACE_TOP for x in msg.wheel_surface):
+        if all(int(x) == Surface.TOP for x in msg.wheel_surface):
             if st["top_since"] is None:
                 st["top_since"] = t
         else:
@@ -310,9 +313,11 @@ def drive(
         req.recompute_policy = scenario.plan.recompute_policy
         req.member_force_limit = float(scenario.member_force_limit)
         req.friction = 0.0
-        log(f"requesting the plan: H={req.target_height:.3f} m, source "
+        log(
+            f"requesting the plan: H={req.target_height:.3f} m, source "
             f"{req.source_height or 'default'}, policy {req.recompute_policy or 'auto'}, "
-            f"F_max {req.member_force_limit:.0f} N")  # fmt: skip
+            f"F_max {req.member_force_limit:.0f} N"
+        )
         t_req = time.monotonic()
         fut = client.call_async(req)
         while not fut.done():
@@ -324,11 +329,15 @@ def drive(
         live.plan_wall_s = time.monotonic() - t_req
         live.plan_ok, live.plan_message = bool(resp.success), str(resp.message)
         live.plan_phases = [
-            {"name": str(ph.name), "method": str(ph.method), "reason": str(ph.reason),
-             "min_load_multiplier": float(ph.min_load_multiplier),
-             "min_stroke_reserve_m": float(ph.min_stroke_reserve)}
+            {
+                "name": str(ph.name),
+                "method": str(ph.method),
+                "reason": str(ph.reason),
+                "min_load_multiplier": float(ph.min_load_multiplier),
+                "min_stroke_reserve_m": float(ph.min_stroke_reserve),
+            }
             for ph in resp.plan.phases
-        ]  # fmt: skip
+        ]
         if not resp.success:
             live.stop_reason = f"planning failed: {resp.message}"
             return live
@@ -340,8 +349,11 @@ def drive(
                 live.stop_reason = live.died or "wall-time limit before the run started"
                 return live
             s = st["status"]
-            started = s is not None and int(s.fault_code) != FAULT_NO_PLAN \
-                and int(s.plan_phase) < PLAN_FINISHED  # fmt: skip
+            started = (
+                s is not None
+                and int(s.fault_code) != FAULT_NO_PLAN
+                and int(s.plan_phase) < PLAN_FINISHED
+            )
             if started and clock() > t_clock_plan:
                 break
             spin(0.05)
@@ -396,8 +408,10 @@ def drive(
                     finished_at = t
             live.last_contact_phase = int(msg.phase)
             if finished_at is not None and t - finished_at > AFTER_FINISH_S:
-                live.stop_reason = (f"controller finished the plan; {AFTER_FINISH_S:.0f} s later "
-                                    "not all wheels on the top")  # fmt: skip
+                live.stop_reason = (
+                    f"controller finished the plan; {AFTER_FINISH_S:.0f} s later "
+                    "not all wheels on the top"
+                )
                 break
             if t - live.t_start > scenario.timeout_s:
                 live.stop_reason = f"sim-time limit {scenario.timeout_s:.0f} s reached"
@@ -517,7 +531,7 @@ def evaluate(
             "message": live.plan_message,
             "wall_s": live.plan_wall_s,
             "phases": live.plan_phases,
-        },  # fmt: skip
+        },
         "scenario_definition": scenario.to_dict(),
         "sim_time_s": (live.t_end - live.t_start) if math.isfinite(live.t_end) else None,
         "wall_time_s": (live.wall_end - live.wall_start) if math.isfinite(live.wall_end) else None,
@@ -531,8 +545,9 @@ def evaluate(
     truth = truth_topic or truth_topic_of(scenario)
     rec = read_recording(mcap, topics=[*analyze.ANALYZED_TOPICS, truth, "/sim/diagnostics"])
     data = analyze.extract(rec)
-    summary, _ = analyze.summarize(data, force_limit=scenario.member_force_limit,
-                                   top_dwell_s=scenario.top_dwell_s)  # fmt: skip
+    summary, _ = analyze.summarize(
+        data, force_limit=scenario.member_force_limit, top_dwell_s=scenario.top_dwell_s
+    )
     states = rec.decoded(truth)
     t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in states])
     keep = t >= live.t_start - 1e-9
@@ -546,8 +561,9 @@ def evaluate(
     forces = np.array([list(m.forces) for m in msgs])
     surf = np.array([list(m.wheel_surface) for m in msgs], dtype=np.int64)
     axle = np.array([list(m.axle_loads) for m in msgs])
-    limits = VerdictLimits.from_params(scenario.params(), force_limit=scenario.member_force_limit,
-                                       top_dwell_s=scenario.top_dwell_s)  # fmt: skip
+    limits = VerdictLimits.from_params(
+        scenario.params(), force_limit=scenario.member_force_limit, top_dwell_s=scenario.top_dwell_s
+    )
     v = evaluate_run(t, nodes, lengths, forces, surf, limits)
     truth_log = np.array([ns * 1e-9 for (ns, _), k in zip(states, keep, strict=True) if k])
     ex, pve = _execution(rec, data, scenario, live, t, nodes, msgs, truth_log)
@@ -567,32 +583,38 @@ def evaluate(
     elif not passed:
         reason = f"{reason} (run stopped: {live.stop_reason}; {_where(live)})"
     qp = summary.get("qp_solve_ms") or {}
-    out.update({
-        "passed": bool(passed and not live.died),
-        "reason": reason,
-        "time_to_traverse_s": v.time_to_traverse_s,
-        "peak_member_force_N": v.peak_member_force_n,
-        "peak_force_member": v.peak_force_member,
-        "peak_force_time_s": v.peak_force_time_s,
-        "min_stroke_reserve_m": v.min_stroke_reserve_m,
-        "E_perp_over_E": summary.get("E_perp_over_E"),
-        "qp_solve_ms": {"median": qp.get("median"), "p99": qp.get("p99")},
-        "verdict": v.to_dict(),
-        "verdict_topic": truth,
-        "axle_loads_N": {"front_peak": float(axle[:, 0].max()),
-                         "rear_peak": float(axle[:, 1].max()),
-                         "front_min": float(axle[:, 0].min()),
-                         "rear_min": float(axle[:, 1].min())},
-        "contact_phases": analyze.phase_segments(t - t[0], np.array([int(m.phase) for m in msgs])),
-        "controller_faults": summary.get("faults"),
-        "saturation_by_plan_phase": _saturation_by_phase(data.status),
-        "member_stall": _stalls(rec),
-        "last_plan_phase": live.last_plan_phase,
-        "last_contact_phase": live.last_contact_phase,
-        "execution": ex,
-        "plan_vs_executed": pve,
-        "force_margin_N": float(scenario.member_force_limit - v.peak_member_force_n),
-    })  # fmt: skip
+    out.update(
+        {
+            "passed": bool(passed and not live.died),
+            "reason": reason,
+            "time_to_traverse_s": v.time_to_traverse_s,
+            "peak_member_force_N": v.peak_member_force_n,
+            "peak_force_member": v.peak_force_member,
+            "peak_force_time_s": v.peak_force_time_s,
+            "min_stroke_reserve_m": v.min_stroke_reserve_m,
+            "E_perp_over_E": summary.get("E_perp_over_E"),
+            "qp_solve_ms": {"median": qp.get("median"), "p99": qp.get("p99")},
+            "verdict": v.to_dict(),
+            "verdict_topic": truth,
+            "axle_loads_N": {
+                "front_peak": float(axle[:, 0].max()),
+                "rear_peak": float(axle[:, 1].max()),
+                "front_min": float(axle[:, 0].min()),
+                "rear_min": float(axle[:, 1].min()),
+            },
+            "contact_phases": analyze.phase_segments(
+                t - t[0], np.array([int(m.phase) for m in msgs])
+            ),
+            "controller_faults": summary.get("faults"),
+            "saturation_by_plan_phase": _saturation_by_phase(data.status),
+            "member_stall": _stalls(rec),
+            "last_plan_phase": live.last_plan_phase,
+            "last_contact_phase": live.last_contact_phase,
+            "execution": ex,
+            "plan_vs_executed": pve,
+            "force_margin_N": float(scenario.member_force_limit - v.peak_member_force_n),
+        }
+    )
     return out
 
 
@@ -679,8 +701,10 @@ def _render(scenario: Scenario, mcap: Path, path: Path, t_start: float, fps: flo
     duration = float(t[-1] - t[0])
     speedup = max(1.0, duration / 40.0)  # at most a 40 s animation (~200 frames at 5 fps)
     res = render_states(scenario, t, nodes, path, wheel_speeds=wheels, fps=fps, speedup=speedup)
-    return (f"{res.path} ({res.frames} frames at {res.fps:g} fps, {speedup:.1f}x speed, "
-            f"rendered in {res.seconds:.0f} s)")  # fmt: skip
+    return (
+        f"{res.path} ({res.frames} frames at {res.fps:g} fps, {speedup:.1f}x speed, "
+        f"rendered in {res.seconds:.0f} s)"
+    )
 
 
 # --- command line -------------------------------------------------------------------------------
@@ -688,12 +712,17 @@ def _render(scenario: Scenario, mcap: Path, path: Path, t_start: float, fps: flo
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
-        prog=PROG, description="Plan a step, climb it in MuJoCo through the ROS graph, and judge "
-        "the run (exit 0 pass, 1 fail, 2 bad input).")  # fmt: skip
+        prog=PROG,
+        description="Plan a step, climb it in MuJoCo through the ROS graph, and judge "
+        "the run (exit 0 pass, 1 fail, 2 bad input).",
+    )
     ap.add_argument("--height", type=float, required=True, help="step height H [m]")
-    ap.add_argument("--scenario", default=None,
-                    help="scenario in geotruss_sim/config/scenarios.yaml (default: the first one "
-                    "of that height, else a plain step)")  # fmt: skip
+    ap.add_argument(
+        "--scenario",
+        default=None,
+        help="scenario in geotruss_sim/config/scenarios.yaml (default: the first one "
+        "of that height, else a plain step)",
+    )
     ap.add_argument(
         "--controller",
         choices=CONTROLLERS,
@@ -759,8 +788,10 @@ def main(argv: list[str] | None = None) -> int:
     default_out = Path("runs") / f"sim_{scenario.name}_{args.controller}_{stamp}"
     out_dir = (args.out or default_out).resolve()
     mcap = out_dir / "run.mcap"
-    log(f"scenario '{scenario.name}' (H={scenario.height:.3f} m), controller {args.controller}; "
-        f"run directory {out_dir}")  # fmt: skip
+    log(
+        f"scenario '{scenario.name}' (H={scenario.height:.3f} m), controller {args.controller}; "
+        f"run directory {out_dir}"
+    )
     try:
         graph = build_graph(
             scenario,
@@ -780,14 +811,17 @@ def main(argv: list[str] | None = None) -> int:
         except graph_table.GraphError as err:
             log(f"error: {err}")
             return EXIT_BAD_INPUT
-        log(f"starting graph 'sim' on ROS_DOMAIN_ID={domain_id} (discovery LOCALHOST); "
-            f"logs in {out_dir / 'logs'}")  # fmt: skip
+        log(
+            f"starting graph 'sim' on ROS_DOMAIN_ID={domain_id} (discovery LOCALHOST); "
+            f"logs in {out_dir / 'logs'}"
+        )
         sup = _Supervisor(graph, nodes, out_dir / "logs")
         live = LiveRun()
         try:
             if sup.start():
-                drive(scenario, sup, live, wall_timeout=args.timeout,
-                      plan_timeout=args.plan_timeout)  # fmt: skip
+                drive(
+                    scenario, sup, live, wall_timeout=args.timeout, plan_timeout=args.plan_timeout
+                )
             else:
                 live.stop_reason = f"node {sup.died} could not start"
         except KeyboardInterrupt:
@@ -799,8 +833,9 @@ def main(argv: list[str] | None = None) -> int:
     result["pipelined"] = bool(args.pipelined)  # one period of actuation delay (the default)
     if args.render is not None and math.isfinite(live.t_start) and mcap.is_file():
         try:
-            result["render"] = _render(scenario, mcap, args.render.resolve(), live.t_start,
-                                       args.render_fps)  # fmt: skip
+            result["render"] = _render(
+                scenario, mcap, args.render.resolve(), live.t_start, args.render_fps
+            )
         except SimError as err:
             result["render"] = f"failed: {err}"
             log(f"render failed: {err}")
@@ -812,14 +847,18 @@ def main(argv: list[str] | None = None) -> int:
     (out_dir / "result.json").write_text(text + "\n")
     verdict = "PASS" if result["passed"] else "FAIL"
     qp = result["qp_solve_ms"]
-    print(f"{verdict}: {scenario.name} H={scenario.height:.3f} m, controller {args.controller}: "
-          f"{result['reason']}")  # fmt: skip
-    print(f"  time to traverse {_fmt(result['time_to_traverse_s'], 's')}, RTF "
-          f"{_fmt(result['real_time_factor'])}, peak member force "
-          f"{_fmt(result['peak_member_force_N'], 'N')}, min stroke reserve "
-          f"{_fmt(None if result['min_stroke_reserve_m'] is None else 1e3 * result['min_stroke_reserve_m'], 'mm')}, "  # noqa: E501
-          f"E_perp/E {_fmt(result['E_perp_over_E'])}, QP solve median/p99 "
-          f"{_fmt(qp['median'])}/{_fmt(qp['p99'], 'ms')}")  # fmt: skip
+    print(
+        f"{verdict}: {scenario.name} H={scenario.height:.3f} m, controller {args.controller}: "
+        f"{result['reason']}"
+    )
+    print(
+        f"  time to traverse {_fmt(result['time_to_traverse_s'], 's')}, RTF "
+        f"{_fmt(result['real_time_factor'])}, peak member force "
+        f"{_fmt(result['peak_member_force_N'], 'N')}, min stroke reserve "
+        f"{_fmt(None if result['min_stroke_reserve_m'] is None else 1e3 * result['min_stroke_reserve_m'], 'mm')}, "  # noqa: E501
+        f"E_perp/E {_fmt(result['E_perp_over_E'])}, QP solve median/p99 "
+        f"{_fmt(qp['median'])}/{_fmt(qp['p99'], 'ms')}"
+    )
     print(f"  recording: {mcap}")
     if "render" in result:
         print(f"  animation: {result['render']}")

@@ -436,8 +436,11 @@ def _plot_funcs(data: RunData, summary: dict[str, Any]) -> dict[str, Callable[[A
         ax.plot(st.t, st.forces, lw=0.8)
         for y in (-limit, limit):
             ax.axhline(y, color="r", ls="--", lw=1)
-        ax.set(xlabel="t [s]", ylabel="axial force [N] (+ tension)",
-               title=f"Member forces (limit ±{limit:g} N)")  # fmt: skip
+        ax.set(
+            xlabel="t [s]",
+            ylabel="axial force [N] (+ tension)",
+            title=f"Member forces (limit ±{limit:g} N)",
+        )
 
     def axle(fig: Any) -> None:
         assert st is not None
@@ -458,8 +461,9 @@ def _plot_funcs(data: RunData, summary: dict[str, Any]) -> dict[str, Callable[[A
         if ss is not None:
             ax2.step(ss.t, ss.plan_phase, where="post", color="tab:purple")
         ax2.set_yticks(range(6), ["P1", "P2", "P3", "P4", "restore", "done"])
-        ax2.set_title("plan phase tracked by the controller" + ("" if ss else ": not recorded"),
-                      fontsize=9)  # fmt: skip
+        ax2.set_title(
+            "plan phase tracked by the controller" + ("" if ss else ": not recorded"), fontsize=9
+        )
         colors = {0: "0.15", 1: "0.6", 2: "tab:orange", 3: "tab:green"}
         dt = float(np.median(np.diff(st.t))) if st.t.size > 1 else 0.02
         for w in range(4):
@@ -505,8 +509,11 @@ def _plot_funcs(data: RunData, summary: dict[str, Any]) -> dict[str, Callable[[A
         assert ss is not None
         ax = fig.subplots()
         ax.plot(ss.t, ss.e_perp_ratio)
-        ax.set(xlabel="t [s]", ylabel="E_perp/E per cycle",
-               title=f"Off-primitive command energy (run: {summary['E_perp_over_E']})")  # fmt: skip
+        ax.set(
+            xlabel="t [s]",
+            ylabel="E_perp/E per cycle",
+            title=f"Off-primitive command energy (run: {summary['E_perp_over_E']})",
+        )
 
     def commands(fig: Any) -> None:
         assert cmd is not None
@@ -517,9 +524,12 @@ def _plot_funcs(data: RunData, summary: dict[str, Any]) -> dict[str, Callable[[A
         ax2.set(xlabel="t [s]", ylabel="wheel speed [rad/s]")
 
     for name, fn, need in (
-        ("member_lengths", lengths, st), ("member_forces", forces, st), ("axle_loads", axle, st),
-        ("contact_timeline", timeline, st), ("attitude", attitude, st),
-    ):  # fmt: skip
+        ("member_lengths", lengths, st),
+        ("member_forces", forces, st),
+        ("axle_loads", axle, st),
+        ("contact_timeline", timeline, st),
+        ("attitude", attitude, st),
+    ):
         out[name] = fn if need is not None else no_state
     for name, fn in (("tracking_error", tracking), ("qp_solve_time", qp), ("e_perp", eperp)):
         out[name] = fn if ss is not None else no_status

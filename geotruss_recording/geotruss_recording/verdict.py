@@ -86,8 +86,12 @@ class VerdictLimits:
     ) -> VerdictLimits:
         """Stroke and force limits of a :class:`TrussParams`; ``force_limit`` overrides (plan)."""
         limit = params.member_force_max if force_limit is None or force_limit <= 0 else force_limit
-        return cls(length_min=params.length_min, length_max=params.length_max,
-                   force_limit=float(limit), **kw)  # fmt: skip
+        return cls(
+            length_min=params.length_min,
+            length_max=params.length_max,
+            force_limit=float(limit),
+            **kw,
+        )
 
 
 @dataclass(frozen=True)
@@ -174,13 +178,23 @@ def evaluate_run(
     sf = np.asarray(wheel_surface)
     if n == 0:
         return RunVerdict(
-            passed=False, reason="no truss state samples", checks={}, time_to_traverse_s=None,
-            first_all_top_s=None, top_dwell_s=0.0, peak_member_force_n=float("nan"),
-            peak_force_member=-1, peak_force_time_s=float("nan"),
-            min_stroke_reserve_m=float("nan"), max_abs_roll_deg=float("nan"),
-            max_abs_pitch_deg=float("nan"), min_node_z_m=float("nan"), duration_s=0.0,
-            samples=0, limits=lim,
-        )  # fmt: skip
+            passed=False,
+            reason="no truss state samples",
+            checks={},
+            time_to_traverse_s=None,
+            first_all_top_s=None,
+            top_dwell_s=0.0,
+            peak_member_force_n=float("nan"),
+            peak_force_member=-1,
+            peak_force_time_s=float("nan"),
+            min_stroke_reserve_m=float("nan"),
+            max_abs_roll_deg=float("nan"),
+            max_abs_pitch_deg=float("nan"),
+            min_node_z_m=float("nan"),
+            duration_s=0.0,
+            samples=0,
+            limits=lim,
+        )
     _check_shape("lengths", ln, (n, N_MEMBERS))
     _check_shape("forces", fc, (n, N_MEMBERS))
     _check_shape("wheel_surface", sf, (n, N_WHEELS))
@@ -189,12 +203,18 @@ def evaluate_run(
     failures: list[str] = []
 
     finite = bool(
-        np.all(np.isfinite(ts)) and np.all(np.isfinite(p)) and np.all(np.isfinite(ln))
+        np.all(np.isfinite(ts))
+        and np.all(np.isfinite(p))
+        and np.all(np.isfinite(ln))
         and np.all(np.isfinite(fc))
-    )  # fmt: skip
+    )
     if not finite:
-        bad = ~(np.isfinite(p).all(axis=(1, 2)) & np.isfinite(ln).all(axis=1)
-                & np.isfinite(fc).all(axis=1) & np.isfinite(ts))  # fmt: skip
+        bad = ~(
+            np.isfinite(p).all(axis=(1, 2))
+            & np.isfinite(ln).all(axis=1)
+            & np.isfinite(fc).all(axis=1)
+            & np.isfinite(ts)
+        )
         k = int(np.flatnonzero(bad)[0])
         failures.append(f"non-finite state at t={rel[k]:.2f} s")
 
@@ -258,8 +278,13 @@ def evaluate_run(
         k = int(np.flatnonzero(sunk)[0])
         failures.append(f"node below ground at t={rel[k]:.2f} s (min z {p[k, :, 2].min():.3f} m)")
 
-    checks = {"top_dwell": ok_dwell, "stroke": ok_stroke, "force": ok_force,
-              "upright": ok_upright, "finite": finite}  # fmt: skip
+    checks = {
+        "top_dwell": ok_dwell,
+        "stroke": ok_stroke,
+        "force": ok_force,
+        "upright": ok_upright,
+        "finite": finite,
+    }
     passed = all(checks.values())
     if passed:
         reason = (

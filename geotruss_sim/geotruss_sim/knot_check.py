@@ -27,13 +27,15 @@ from .scenarios import get_scenario
 from .sim import TrussSim
 
 
-def check_plan(plan: dict[str, Any], scenario_name: str | None = None,
-               settle_s: float = 1.0) -> list[dict[str, Any]]:  # fmt: skip
+def check_plan(
+    plan: dict[str, Any], scenario_name: str | None = None, settle_s: float = 1.0
+) -> list[dict[str, Any]]:
     """One row per knot (see the module docstring)."""
     sc = get_scenario(scenario_name, float(plan["target_height"]))
-    sc = sc.with_(wall_x=float(plan.get("step_distance", sc.wall_x)),
-                  member_force_limit=float(plan.get("member_force_limit") or
-                                           sc.member_force_limit))  # fmt: skip
+    sc = sc.with_(
+        wall_x=float(plan.get("step_distance", sc.wall_x)),
+        member_force_limit=float(plan.get("member_force_limit") or sc.member_force_limit),
+    )
     sim = TrussSim(sc)
     weight = sim.params.total_mass * sim.params.gravity
     rows = []
@@ -50,17 +52,19 @@ def check_plan(plan: dict[str, Any], scenario_name: str | None = None,
                 continue
             s = sim.state()
             n = s.wheel_normal_forces
-            row.update({
-                "drift_mm": float(1e3 * np.abs(s.nodes - nodes).max()),
-                "surfaces": [int(v) for v in s.wheel_surface],
-                "normal_N": [round(float(v), 1) for v in n],
-                "min_loaded_support_frac": float(min((v for v in n if v > 0.5), default=0.0)
-                                                 / weight),
-                "peak_force_N": float(np.abs(s.forces).max()),
-                "phase_code": int(s.phase),
-                "member_step_penetration_mm":
-                    1e3 * sim.diagnostics().member_step_penetration_m,
-            })  # fmt: skip
+            row.update(
+                {
+                    "drift_mm": float(1e3 * np.abs(s.nodes - nodes).max()),
+                    "surfaces": [int(v) for v in s.wheel_surface],
+                    "normal_N": [round(float(v), 1) for v in n],
+                    "min_loaded_support_frac": float(
+                        min((v for v in n if v > 0.5), default=0.0) / weight
+                    ),
+                    "peak_force_N": float(np.abs(s.forces).max()),
+                    "phase_code": int(s.phase),
+                    "member_step_penetration_mm": 1e3 * sim.diagnostics().member_step_penetration_m,
+                }
+            )
             rows.append(row)
     return rows
 

@@ -79,8 +79,10 @@ def render_frames(
         raise SimError(f"nodes must have shape (N, 9, 3), got {p.shape}")
     sim = TrussSim(scenario, options=mjcf.SimOptions(render_width=width, render_height=height))
     m, d = sim.model, sim.data
-    wadr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, mjcf.wheel_joint(w))]
-            for w in range(N_WHEELS)]  # fmt: skip
+    wadr = [
+        m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, mjcf.wheel_joint(w))]
+        for w in range(N_WHEELS)
+    ]
     try:
         renderer = mujoco.Renderer(m, height=height, width=width)
     except Exception as err:  # noqa: BLE001 - GL back-ends raise assorted errors
@@ -113,12 +115,18 @@ def write_animation(path: str | Path, frames: Iterator[NDArray[np.uint8]], fps: 
     n = 0
     try:
         if ext == ".mp4":
-            writer = imageio.get_writer(out, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                        quality=6, macro_block_size=16,
-                                        ffmpeg_log_level="error")  # fmt: skip
+            writer = imageio.get_writer(
+                out,
+                format="FFMPEG",
+                mode="I",
+                fps=fps,
+                codec="libx264",
+                quality=6,
+                macro_block_size=16,
+                ffmpeg_log_level="error",
+            )
         else:
-            writer = imageio.get_writer(out, format="GIF", mode="I", duration=1000.0 / fps,
-                                        loop=0)  # fmt: skip
+            writer = imageio.get_writer(out, format="GIF", mode="I", duration=1000.0 / fps, loop=0)
     except (ImportError, ValueError, RuntimeError) as err:
         hint = " (needs the imageio-ffmpeg package)" if ext == ".mp4" else ""
         raise SimError(f"cannot write {out}{hint}: {err}") from err

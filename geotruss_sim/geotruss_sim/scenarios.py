@@ -111,8 +111,9 @@ class PlanRequest:
 
     def __post_init__(self) -> None:
         h = self.source_height
-        if not (isinstance(h, (int, float)) and math.isfinite(h)
-                and 0.0 <= h <= GEOMETRIC_HEIGHT_LIMIT):  # fmt: skip
+        if not (
+            isinstance(h, (int, float)) and math.isfinite(h) and 0.0 <= h <= GEOMETRIC_HEIGHT_LIMIT
+        ):
             raise ScenarioError(
                 f"plan.source_height: {h!r} is outside [0, {GEOMETRIC_HEIGHT_LIMIT}] m "
                 "(0 = the planner's configured source)"
@@ -146,8 +147,9 @@ class Scenario:
         if not self.name or not isinstance(self.name, str):
             raise ScenarioError(f"scenario name must be a non-empty string, got {self.name!r}")
         h = self.height
-        if not (isinstance(h, (int, float)) and math.isfinite(h)
-                and 0.0 < h <= GEOMETRIC_HEIGHT_LIMIT):  # fmt: skip
+        if not (
+            isinstance(h, (int, float)) and math.isfinite(h) and 0.0 < h <= GEOMETRIC_HEIGHT_LIMIT
+        ):
             raise ScenarioError(
                 f"{self.name}.height: {h!r} is outside (0, {GEOMETRIC_HEIGHT_LIMIT}] m"
             )
@@ -202,19 +204,24 @@ class Scenario:
             "description": self.description,
             "height": self.height,
             "wall_x": self.wall_x,
-            "friction": {"ground": self.friction.ground, "wall": self.friction.wall,
-                         "top": self.friction.top},
+            "friction": {
+                "ground": self.friction.ground,
+                "wall": self.friction.wall,
+                "top": self.friction.top,
+            },
             "member_force_limit": self.member_force_limit,
             "payload": {NODE_NAMES[n]: kg for n, kg in self.payload},
             "start_offset": list(self.start_offset),
             "start_yaw_deg": self.start_yaw_deg,
             "noise": {f.name: getattr(self.noise, f.name) for f in fields(self.noise)},
-            "plan": {"source_height": self.plan.source_height,
-                     "recompute_policy": self.plan.recompute_policy,
-                     "compare_full": self.plan.compare_full},
+            "plan": {
+                "source_height": self.plan.source_height,
+                "recompute_policy": self.plan.recompute_policy,
+                "compare_full": self.plan.compare_full,
+            },
             "top_dwell_s": self.top_dwell_s,
             "timeout_s": self.timeout_s,
-        }  # fmt: skip
+        }
 
 
 # --- parsing ------------------------------------------------------------------------------------

@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample
-from geotruss_core.truss.contact import Surface, classify_phase
+from geotruss_core.truss.contact import PHASE_UNKNOWN, Surface, classify_phase
 from geotruss_core.truss.geometry import (
     ACTUATOR_OUTER_DIAMETER,
     MEMBER_NAMES,
@@ -51,7 +51,6 @@ from . import mjcf
 from .errors import SimError, SimInstabilityError
 from .scenarios import Noise, Scenario
 
-PHASE_UNKNOWN = 255
 _I = MEMBERS[:, 0]
 _J = MEMBERS[:, 1]
 #: Surface priority when a wheel touches several (TrussState: "highest-priority one").
@@ -459,9 +458,11 @@ class TrussSim:
 
     def _warnings(self) -> int:
         w = self.data.warning
-        return int(w[mujoco.mjtWarning.mjWARN_BADQACC].number) + int(
-            w[mujoco.mjtWarning.mjWARN_BADQPOS].number
-        ) + int(w[mujoco.mjtWarning.mjWARN_BADQVEL].number)  # fmt: skip
+        return (
+            int(w[mujoco.mjtWarning.mjWARN_BADQACC].number)
+            + int(w[mujoco.mjtWarning.mjWARN_BADQPOS].number)
+            + int(w[mujoco.mjtWarning.mjWARN_BADQVEL].number)
+        )
 
     def _check(self) -> None:
         d = self.data
@@ -470,8 +471,11 @@ class TrussSim:
                 f"MuJoCo reported a bad acceleration/position/velocity near t={d.time:.3f} s "
                 "(the data was reset by MuJoCo): the run is invalid"
             )
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-                and np.all(np.isfinite(d.act))):  # fmt: skip
+        if not (
+            np.all(np.isfinite(d.qpos))
+            and np.all(np.isfinite(d.qvel))
+            and np.all(np.isfinite(d.act))
+        ):
             raise SimInstabilityError(f"non-finite simulator state at t={d.time:.3f} s")
 
     # --- state ----------------------------------------------------------------------------

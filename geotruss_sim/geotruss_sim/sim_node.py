@@ -89,8 +89,9 @@ from .sim import TrussSim, add_noise, diagnostics_vector
 from .sim_params import SCHEMA, WORLD_PARAMS, scenario_from_values
 
 EXIT_UNSTABLE = 3
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 PAUSED_REPUBLISH_S = 0.2  # wall s between state/clock re-publications while waiting for a plan
 SERVICE_EVERY = 5  # periods between spins of the lifecycle node's executor (10 Hz of sim time)
 DIAG_EVERY = 10  # periods between /sim/diagnostics messages (5 Hz of sim time)
@@ -196,15 +197,22 @@ class SimNode(LifecycleNode):
         self._diag_pub = self.create_publisher(Float64MultiArray, "/sim/diagnostics", 10)
         # use_global_arguments=False: a command-line "-r __node:=NAME" renames every node of a
         # process; the helper node keeps its own name (and ignores command-line remaps)
-        self._io: Any = rclpy.create_node(f"{self.get_name()}_io", context=self.context,
-                                          start_parameter_services=False, enable_rosout=False,
-                                          use_global_arguments=False)  # fmt: skip
+        self._io: Any = rclpy.create_node(
+            f"{self.get_name()}_io",
+            context=self.context,
+            start_parameter_services=False,
+            enable_rosout=False,
+            use_global_arguments=False,
+        )
         self._cmd_taker = _Taker(self._io, ActuatorCommand, "/actuator_command")
         self._entities = [
-            self._state_pub, self._truth_pub, self._clock_pub, self._diag_pub,
+            self._state_pub,
+            self._truth_pub,
+            self._clock_pub,
+            self._diag_pub,
             self.create_subscription(StepPlanMsg, "/step_plan", self._on_plan, LATCHED),
             self.create_service(Trigger, "/sim/reset", self._on_reset),
-        ]  # fmt: skip
+        ]
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -326,8 +334,9 @@ class SimNode(LifecycleNode):
             resp.success = True
             sc = self._scenario
             assert sc is not None
-            resp.message = (f"reset at t={sim.time:.3f} s (scenario '{sc.name}', "
-                            f"H={sc.height:.3f} m)")  # fmt: skip
+            resp.message = (
+                f"reset at t={sim.time:.3f} s (scenario '{sc.name}', H={sc.height:.3f} m)"
+            )
         except SimError as err:
             resp.success, resp.message = False, f"reset failed: {err}"
         self.get_logger().info(resp.message)
@@ -431,8 +440,12 @@ class SimNode(LifecycleNode):
             return False
         placed = self._placed
         executor.spin_once(timeout_sec=0.0)
-        return (self._placed != placed or self._pending_plan is not None or self._sim is not sim
-                or not self._active)  # fmt: skip
+        return (
+            self._placed != placed
+            or self._pending_plan is not None
+            or self._sim is not sim
+            or not self._active
+        )
 
     def spin(self, executor: Executor) -> None:
         """The node's main loop: step, publish, wait for commands, all in this thread.
@@ -538,8 +551,10 @@ def main(args: list[str] | None = None) -> int:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
         except (PermissionError, OSError) as err:
-            print(f"geotruss-sim-node: SCHED_FIFO {prio} not permitted ({err}); normal "
-                  "scheduling", flush=True)  # fmt: skip
+            print(
+                f"geotruss-sim-node: SCHED_FIFO {prio} not permitted ({err}); normal scheduling",
+                flush=True,
+            )
     rclpy.init(args=args)
     node = None
     code = 0

@@ -44,8 +44,10 @@ def test_members_are_tendons_with_the_model_stroke_rate_and_topology(sim: TrussS
         np.testing.assert_allclose(m.tendon_range[t], [P.length_min, P.length_max])
         adr = m.tendon_adr[t]
         sites = [m.wrap_objid[adr], m.wrap_objid[adr + 1]]
-        assert sites == [_id(m, mujoco.mjtObj.mjOBJ_SITE, mjcf.node_site(int(i))),
-                         _id(m, mujoco.mjtObj.mjOBJ_SITE, mjcf.node_site(int(j)))]  # fmt: skip
+        assert sites == [
+            _id(m, mujoco.mjtObj.mjOBJ_SITE, mjcf.node_site(int(i))),
+            _id(m, mujoco.mjtObj.mjOBJ_SITE, mjcf.node_site(int(j))),
+        ]
         a = _id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, mjcf.member_actuator(e))
         np.testing.assert_allclose(m.actuator_ctrlrange[a], [-P.member_rate_max, P.member_rate_max])
         lo, hi = m.actuator_actrange[a]
@@ -61,12 +63,14 @@ def test_wheels_have_model_radius_speed_and_torque_limits(sim: TrussSim) -> None
         assert m.geom_size[g][0] == pytest.approx(P.wheel_radius)
         a = _id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, mjcf.wheel_actuator(w))
         np.testing.assert_allclose(m.actuator_ctrlrange[a], [-P.wheel_speed_max, P.wheel_speed_max])
-        np.testing.assert_allclose(m.actuator_forcerange[a],
-                                   [-P.wheel_torque_max, P.wheel_torque_max])  # fmt: skip
+        np.testing.assert_allclose(
+            m.actuator_forcerange[a], [-P.wheel_torque_max, P.wheel_torque_max]
+        )
         # the wheel is centred on its node
         body = m.geom_bodyid[g]
-        assert m.body_parentid[body] == _id(m, mujoco.mjtObj.mjOBJ_BODY,
-                                            mjcf.node_body(WHEEL_NODES[w]))  # fmt: skip
+        assert m.body_parentid[body] == _id(
+            m, mujoco.mjtObj.mjOBJ_BODY, mjcf.node_body(WHEEL_NODES[w])
+        )
         np.testing.assert_allclose(m.body_pos[body], 0.0)
 
 

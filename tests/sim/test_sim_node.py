@@ -29,12 +29,27 @@ def _result(proc: Proc) -> dict:
 def test_commands_and_states_cross_processes(
     sim_ros_env: dict[str, str], sim_spawn: Callable[..., Proc], pipelined: bool
 ) -> None:
-    sim = sim_spawn("sim", [SIM, "--ros-args", "-r", "__node:=sim", "-p", "wait_for_plan:=false",
-                            "-p", f"pipelined:={str(pipelined).lower()}",
-                            "-p", "lockstep_timeout_s:=0.05", "-p", "status_period_s:=0.0"],
-                    sim_ros_env)  # fmt: skip
-    client = sim_spawn("client", [sys.executable, str(NODES / "sim_client.py"), "commands"],
-                       sim_ros_env)  # fmt: skip
+    sim = sim_spawn(
+        "sim",
+        [
+            SIM,
+            "--ros-args",
+            "-r",
+            "__node:=sim",
+            "-p",
+            "wait_for_plan:=false",
+            "-p",
+            f"pipelined:={str(pipelined).lower()}",
+            "-p",
+            "lockstep_timeout_s:=0.05",
+            "-p",
+            "status_period_s:=0.0",
+        ],
+        sim_ros_env,
+    )
+    client = sim_spawn(
+        "client", [sys.executable, str(NODES / "sim_client.py"), "commands"], sim_ros_env
+    )
     r = _result(client)
     assert r["first_surface"] == [G, G, G, G]
     # lockstep: one state per 20 ms of sim time, every one answered, the robot drove backwards
@@ -65,11 +80,23 @@ def test_commands_and_states_cross_processes(
 def test_clock_waits_for_a_plan_and_starts_from_its_pose(
     sim_ros_env: dict[str, str], sim_spawn: Callable[..., Proc]
 ) -> None:
-    sim_spawn("sim", [SIM, "--ros-args", "-p", "wait_for_plan:=true",
-                      "-p", "lockstep_timeout_s:=0.05", "-p", "status_period_s:=0.0"],
-              sim_ros_env)  # fmt: skip
-    client = sim_spawn("client", [sys.executable, str(NODES / "sim_client.py"), "plan"],
-                       sim_ros_env)  # fmt: skip
+    sim_spawn(
+        "sim",
+        [
+            SIM,
+            "--ros-args",
+            "-p",
+            "wait_for_plan:=true",
+            "-p",
+            "lockstep_timeout_s:=0.05",
+            "-p",
+            "status_period_s:=0.0",
+        ],
+        sim_ros_env,
+    )
+    client = sim_spawn(
+        "client", [sys.executable, str(NODES / "sim_client.py"), "plan"], sim_ros_env
+    )
     r = _result(client)
     assert r["clock_still"]
     assert r["placed"], r

@@ -39,8 +39,13 @@ def test_animation_is_written_headless(tmp_path: Path, ext: str) -> None:
         pytest.skip("imageio-ffmpeg is not installed (MP4 needs it; GIF does not)")
     out = tmp_path / f"anim{ext}"
     env = dict(os.environ, MUJOCO_GL="egl")
-    p = subprocess.run([sys.executable, "-c", SCRIPT, str(out)], env=env, capture_output=True,
-                       text=True, timeout=120)  # fmt: skip
+    p = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "FRAMES 6" in p.stdout
     assert out.stat().st_size > 1000

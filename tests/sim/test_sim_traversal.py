@@ -20,9 +20,20 @@ from geotruss_recording.mcap_reader import read_recording
 
 pytestmark = pytest.mark.slow
 
-FIELDS = ("height", "scenario", "controller", "passed", "reason", "time_to_traverse_s",
-          "real_time_factor", "peak_member_force_N", "min_stroke_reserve_m", "E_perp_over_E",
-          "qp_solve_ms", "mcap")  # fmt: skip
+FIELDS = (
+    "height",
+    "scenario",
+    "controller",
+    "passed",
+    "reason",
+    "time_to_traverse_s",
+    "real_time_factor",
+    "peak_member_force_N",
+    "min_stroke_reserve_m",
+    "E_perp_over_E",
+    "qp_solve_ms",
+    "mcap",
+)
 
 
 @pytest.mark.timeout(330)
@@ -31,12 +42,22 @@ def test_source_step_traversal_through_the_ros_graph(
 ) -> None:
     out = tmp_path / "run"
     js = tmp_path / "result.json"
-    cmd = [str(VENV_BIN / "geotruss-sim-run"), "--height", "0.10", "--controller", "pg",
-           "--out", str(out), "--json", str(js), "--timeout", "240"]  # fmt: skip
+    cmd = [
+        str(VENV_BIN / "geotruss-sim-run"),
+        "--height",
+        "0.10",
+        "--controller",
+        "pg",
+        "--out",
+        str(out),
+        "--json",
+        str(js),
+        "--timeout",
+        "240",
+    ]
     env = dict(sim_ros_env)
     env.pop("ROS_DOMAIN_ID", None)  # the runner reserves its own
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=320,
-                          cwd=tmp_path)  # fmt: skip
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=320, cwd=tmp_path)
     text = proc.stdout + proc.stderr
     assert proc.returncode in (0, 1), text
     r = json.loads(js.read_text())
@@ -49,8 +70,13 @@ def test_source_step_traversal_through_the_ros_graph(
     # messages really crossed between the processes: the recorder (its own process) holds the
     # sim's states and clock, the controller's commands and status, the planner's plan
     rec = read_recording(r["mcap"])
-    for topic in ("/truss_state", "/clock", "/actuator_command", "/controller_status",
-                  "/step_plan"):  # fmt: skip
+    for topic in (
+        "/truss_state",
+        "/clock",
+        "/actuator_command",
+        "/controller_status",
+        "/step_plan",
+    ):
         assert rec.count(topic) > 0, (topic, dict(rec.counts))
     assert r["sim_time_s"] is not None and r["sim_time_s"] > 5.0
     rtf = r["real_time_factor"]

@@ -51,6 +51,9 @@ class ContactPhase(IntEnum):
     TOP = 4
 
 
+#: Phase value of a state whose wheel contacts match no support phase (TrussState.PHASE_UNKNOWN).
+PHASE_UNKNOWN = 255
+
 G, W, T, N = Surface.GROUND, Surface.WALL, Surface.TOP, Surface.NONE
 
 #: Surface under each wheel (FL, FR, RL, RR) in each support phase.

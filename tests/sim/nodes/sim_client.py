@@ -49,8 +49,9 @@ class Client:
         s = state_from_msg(msg)
         self.states.append(s)
         if self.respond is not None:
-            m = command_to_msg(ActuatorCommandSample(s.stamp, self.respond.member_rates,
-                                                     self.respond.wheel_speeds))  # fmt: skip
+            m = command_to_msg(
+                ActuatorCommandSample(s.stamp, self.respond.member_rates, self.respond.wheel_speeds)
+            )
             if self.bad_next:
                 m.wheel_speeds = np.full(4, np.nan)
             self.pub.publish(m)
@@ -165,11 +166,13 @@ def plan(c: Client) -> dict[str, Any]:
     for k, name in enumerate(PHASE_ORDER):
         surf = knot_surfaces_of_phase(k)
         n = len(surf)
-        phases.append(PhasePlan(name, 0, "source", "", cfg, (cfg,) * n,
-                                np.linspace(1.0 / n, 1.0, n), surf))  # fmt: skip
+        phases.append(
+            PhasePlan(name, 0, "source", "", cfg, (cfg,) * n, np.linspace(1.0 / n, 1.0, n), surf)
+        )
     sp = StepPlan(0.10, 0.10, 0.0, 54.0, 0.8, cfg, tuple(phases), np.zeros((21, 4)))
-    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)  # fmt: skip
+    qos = QoSProfile(
+        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+    )
     pub = c.node.create_publisher(StepPlanMsg, "/step_plan", qos)
     msg = plan_to_msg(sp)
     msg.cache_key = "test"
