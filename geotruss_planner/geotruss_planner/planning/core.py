@@ -558,7 +558,7 @@ def full_best_options(options: PlannerOptions | None = None) -> PlannerOptions:
     with the projection's warm-start instance (adaptive barrier, mu_init, bound pushes) and the
     same tolerances, wherever the previous knot's NLP has its shape; its fallbacks use the
     adaptive barrier too.  No secant predictor along the knot sequence: it made Full dearer at
-    the tuning height 0.075 m (2034 against 1614 evaluations, docs/results_issue21.md)."""
+    the tuning height 0.075 m (2034 against 1614 evaluations)."""
     opt = options or PlannerOptions()
     return replace(opt, continuation_warm=True, continuation_barrier="adaptive")
 
