@@ -1,4 +1,4 @@
-"""Measured behaviour of the MuJoCo wheel model (the numbers behind docs/RESULTS.md, "Simulation model"):
+"""Measured behaviour of the MuJoCo wheel model (docs/RESULTS.md, "Simulation model"):
 
 - rolling along a yawed axle (0, 30, 45 deg): distance along the rolling direction against
   omega r t, sideways displacement, the sim's sideways-slip integral, axle yaw drift;
