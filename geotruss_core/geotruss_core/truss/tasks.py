@@ -140,7 +140,7 @@ def desired_task_velocity(phase: ContactPhase) -> tuple[NDArray[np.int64], Float
 # task_outputs, task_jacobian, contact_rows and input_map run in the controller's 50 Hz cycle.
 # What does not depend on q is computed once per parameter set (node masses, the constant rows of
 # J_y; TrussParams is frozen, hence hashable), the rest is vectorised; the numbers are those of
-# the straightforward formulation (tests/truss/test_truss_fast_paths.py checks them against it
+# the straightforward formulation (tests/core/truss/test_truss_fast_paths.py checks them against it
 # to 1e-12).
 
 _TRI = np.array([ML, MR, MB], dtype=np.int64)  # the middle triangle (body frame)

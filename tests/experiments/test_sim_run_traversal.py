@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from sim_helpers import VENV_BIN
 
 from geotruss_recording.mcap_reader import read_recording
+
+VENV_BIN = Path(sys.executable).parent
 
 pytestmark = pytest.mark.slow
 
@@ -38,7 +40,7 @@ FIELDS = (
 
 @pytest.mark.timeout(330)
 def test_source_step_traversal_through_the_ros_graph(
-    tmp_path: Path, sim_ros_env: dict[str, str]
+    tmp_path: Path, ros_env: dict[str, str]
 ) -> None:
     out = tmp_path / "run"
     js = tmp_path / "result.json"
@@ -55,7 +57,7 @@ def test_source_step_traversal_through_the_ros_graph(
         "--timeout",
         "240",
     ]
-    env = dict(sim_ros_env)
+    env = dict(ros_env)
     env.pop("ROS_DOMAIN_ID", None)  # the runner reserves its own
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=320, cwd=tmp_path)
     text = proc.stdout + proc.stderr
