@@ -66,7 +66,9 @@ class SensorFigures:
         for f in fields(self):
             v = getattr(self, f.name)
             if not np.isfinite(v) or v < 0:
-                raise StateEstimationError(f"SensorFigures.{f.name} must be finite and >= 0, got {v}")
+                raise StateEstimationError(
+                    f"SensorFigures.{f.name} must be finite and >= 0, got {v}"
+                )
         if self.wheel_counts < 1:
             raise StateEstimationError(f"wheel_counts must be >= 1, got {self.wheel_counts}")
 
@@ -137,7 +139,9 @@ class SensorModel:
         lengths = _quantise(truth.lengths + self.homing_offset, max(f.encoder_quantum, 0.0))
         lengths = _quantise(lengths, POSITION_LSB)
         angle_q = 2.0 * np.pi / f.wheel_counts
-        angles = _quantise(np.mod(_quantise(truth.wheel_angles, angle_q), 2 * np.pi), WHEEL_ANGLE_LSB)
+        angles = _quantise(
+            np.mod(_quantise(truth.wheel_angles, angle_q), 2 * np.pi), WHEEL_ANGLE_LSB
+        )
         speeds = truth.wheel_speeds + (
             rng.normal(0.0, f.wheel_speed_noise, N_WHEELS) if f.wheel_speed_noise else 0.0
         )
@@ -148,5 +152,6 @@ class SensorModel:
         """The measurement the bridge holds at ``truth.stamp``: taken latency_periods ago."""
         self._queue.append(self.sample(truth))
         old = self._queue[0]
-        return BusMeasurement(truth.stamp, old.lengths, old.forces, old.wheel_angles,
-                              old.wheel_speeds, old.force_ok)
+        return BusMeasurement(
+            truth.stamp, old.lengths, old.forces, old.wheel_angles, old.wheel_speeds, old.force_ok
+        )

@@ -90,7 +90,9 @@ def choose_surface(
 
 def contact_phase(contact: np.ndarray, surface: np.ndarray) -> int:
     """ContactPhase value of the flagged wheels' surfaces, or PHASE_UNKNOWN (255)."""
-    surfs = tuple(Surface(int(s)) if c else Surface.NONE for c, s in zip(contact, surface, strict=True))
+    surfs = tuple(
+        Surface(int(s)) if c else Surface.NONE for c, s in zip(contact, surface, strict=True)
+    )
     if all(s == Surface.NONE for s in surfs):
         return PHASE_UNKNOWN
     phase: ContactPhase | None = classify_phase(surfs)

@@ -25,8 +25,13 @@ import math
 import numpy as np
 
 from geotruss_core.truss.contact import Surface, surface_normal
-from geotruss_core.truss.geometry import N_MEMBERS, N_WHEELS, WHEEL_AXLE_MEMBER, MEMBERS
-from geotruss_core.truss.geometry import WHEEL_NODES, FloatArray
+from geotruss_core.truss.geometry import (
+    MEMBERS,
+    N_WHEELS,
+    WHEEL_AXLE_MEMBER,
+    WHEEL_NODES,
+    FloatArray,
+)
 
 from .contacts import choose_surface, contact_flag, contact_phase
 from .loads import estimate_loads, fit_cone, surface_tangents
@@ -92,7 +97,9 @@ class StateEstimator:
         a = rot @ (body[i] - body[j])
         return a / np.linalg.norm(a)
 
-    def _advance_anchors(self, body_prev: FloatArray, angles: FloatArray) -> tuple[dict[int, FloatArray], float]:
+    def _advance_anchors(
+        self, body_prev: FloatArray, angles: FloatArray
+    ) -> tuple[dict[int, FloatArray], float]:
         """Stance anchors moved by r * dphi along each wheel's rolling direction (odom)."""
         if self._angles is None:
             return dict(self._anchors), 0.0
@@ -116,8 +123,14 @@ class StateEstimator:
         transverse = float(np.trace(loads.gravity_covariance) - u @ loads.gravity_covariance @ u)
         return u, max(math.sqrt(max(transverse, 0.0) / 2.0) / norm, 1e-3)
 
-    def _solve(self, body: FloatArray, surfaces: dict[int, Surface], anchors: dict[int, FloatArray],
-               gravity: FloatArray | None, gsigma: float) -> PoseSolution:
+    def _solve(
+        self,
+        body: FloatArray,
+        surfaces: dict[int, Surface],
+        anchors: dict[int, FloatArray],
+        gravity: FloatArray | None,
+        gsigma: float,
+    ) -> PoseSolution:
         c = self.config
         prob = PoseProblem(
             nodes_body=body,
@@ -147,14 +160,13 @@ class StateEstimator:
                 f"samples must be in time order: {m.stamp} s after {self._stamp} s"
             )
         c = self.config
-        r = c.params.wheel_radius
-        mu = c.params.friction
         body_prev = self._body
         shape = shape_from_lengths(m.lengths, body_prev, c.params)
         body = shape.nodes_body
         forces = self._filtered_forces(m)
-        loads = estimate_loads(body, forces, m.force_ok, self._force_sigma(), c.params,
-                               c.load_chi2_gate)
+        loads = estimate_loads(
+            body, forces, m.force_ok, self._force_sigma(), c.params, c.load_chi2_gate
+        )
         gravity, gsigma = self._gravity_direction(loads)
         anchors, rolled = self._advance_anchors(body_prev, m.wheel_angles)
 
@@ -174,8 +186,9 @@ class StateEstimator:
         self._commit(m, body, pose, contact, surface, kept, rolled)
         return self._estimate(m, shape.closure_residual, shape.success, body, pose, loads, wheels)
 
-    def _contacts(self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution,
-                  stance: dict[int, Surface]) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    def _contacts(
+        self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution, stance: dict[int, Surface]
+    ) -> tuple[np.ndarray, np.ndarray, FloatArray]:
         c = self.config
         r = c.params.wheel_radius
         contact = np.zeros(N_WHEELS, dtype=bool)
@@ -201,8 +214,9 @@ class StateEstimator:
                 surface[w] = int(known)
                 gaps[w] = surface_gap(point, known, c.step, r)
                 continue
-            choice = choose_surface(point, f, cov, axle, c.step, r, c.params.friction,
-                                    c.surface_gate, c.friction_facets)
+            choice = choose_surface(
+                point, f, cov, axle, c.step, r, c.params.friction, c.surface_gate, c.friction_facets
+            )
             surface[w] = int(choice.surface)
             gaps[w] = choice.gap
             if choice.surface == Surface.NONE:
@@ -212,9 +226,16 @@ class StateEstimator:
                 contact[w] = float(np.linalg.norm(f)) > c.contact_on + 3.0 * sigma
         return contact, surface, gaps
 
-    def _clear_lifted(self, body: FloatArray, on: dict[int, Surface], kept: dict[int, FloatArray],
-                      gravity: FloatArray | None, gsigma: float, contact: np.ndarray,
-                      surface: np.ndarray) -> None:
+    def _clear_lifted(
+        self,
+        body: FloatArray,
+        on: dict[int, Surface],
+        kept: dict[int, FloatArray],
+        gravity: FloatArray | None,
+        gsigma: float,
+        contact: np.ndarray,
+        surface: np.ndarray,
+    ) -> None:
         """Clear the flag of a wheel that the other wheels' contacts place clear of its surface.
 
         With three other wheels on known surfaces the pose is fixed without this one; if its rim
@@ -237,9 +258,15 @@ class StateEstimator:
                 surface[w] = int(Surface.NONE)
                 return  # at most one wheel of a four-wheel support is lifted per period
 
-    def _wheel_forces(self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution,
-                      contact: np.ndarray, surface: np.ndarray, gaps: FloatArray
-                      ) -> WheelContactEstimate:
+    def _wheel_forces(
+        self,
+        body: FloatArray,
+        loads: LoadEstimate,
+        pose: PoseSolution,
+        contact: np.ndarray,
+        surface: np.ndarray,
+        gaps: FloatArray,
+    ) -> WheelContactEstimate:
         c = self.config
         r = c.params.wheel_radius
         force = np.zeros((N_WHEELS, 3))
@@ -275,12 +302,29 @@ class StateEstimator:
             point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
             gaps[w] = surface_gap(point, s, c.step, r)
             valid[w] = fit.distance < CONE_GATE and abs(gaps[w]) <= c.surface_gate
-        return WheelContactEstimate(contact, surface.astype(np.uint8), normal, rolling, lateral,
-                                    force, nsig, dist, gaps, valid)
+        return WheelContactEstimate(
+            contact,
+            surface.astype(np.uint8),
+            normal,
+            rolling,
+            lateral,
+            force,
+            nsig,
+            dist,
+            gaps,
+            valid,
+        )
 
-    def _commit(self, m: BusMeasurement, body: FloatArray, pose: PoseSolution,
-                contact: np.ndarray, surface: np.ndarray, kept: dict[int, FloatArray],
-                rolled: float) -> None:
+    def _commit(
+        self,
+        m: BusMeasurement,
+        body: FloatArray,
+        pose: PoseSolution,
+        contact: np.ndarray,
+        surface: np.ndarray,
+        kept: dict[int, FloatArray],
+        rolled: float,
+    ) -> None:
         r = self.config.params.wheel_radius
         anchors: dict[int, FloatArray] = {}
         for w in range(N_WHEELS):
@@ -293,7 +337,9 @@ class StateEstimator:
             s = Surface(int(surface[w]))
             anchors[w] = point - surface_gap(point, s, self.config.step, r) * surface_normal(s)
         c = self.config
-        self._drift += (np.array([c.slip_per_metre, c.slip_per_metre, c.yaw_slip_per_metre]) * rolled) ** 2
+        self._drift += (
+            np.array([c.slip_per_metre, c.slip_per_metre, c.yaw_slip_per_metre]) * rolled
+        ) ** 2
         self._body = body
         self._position = pose.position
         self._rotation = pose.rotation
@@ -304,16 +350,24 @@ class StateEstimator:
         self._stamp = m.stamp
         self._first = False
 
-    def _estimate(self, m: BusMeasurement, closure: float, shape_ok: bool, body: FloatArray,
-                  pose: PoseSolution, loads: LoadEstimate, wheels: WheelContactEstimate
-                  ) -> StateEstimate:
+    def _estimate(
+        self,
+        m: BusMeasurement,
+        closure: float,
+        shape_ok: bool,
+        body: FloatArray,
+        pose: PoseSolution,
+        loads: LoadEstimate,
+        wheels: WheelContactEstimate,
+    ) -> StateEstimate:
         cov = pose.covariance.copy()
         cov[0, 0] += self._drift[0]
         cov[1, 1] += self._drift[1]
         cov[5, 5] += self._drift[2]
         pose_valid = bool(pose.success and shape_ok and pose.observed[2:5].all())
-        pose_est = PoseEstimate(pose.position, pose.rotation, cov, rpy_of(pose.rotation),
-                                pose_valid, pose.observed)
+        pose_est = PoseEstimate(
+            pose.position, pose.rotation, cov, rpy_of(pose.rotation), pose_valid, pose.observed
+        )
         nodes_odom = body @ pose.rotation.T + pose.position
         normal = np.where(wheels.contact, wheels.normal, 0.0)
         axle = np.array([normal[0] + normal[1], normal[2] + normal[3]])
@@ -324,12 +378,24 @@ class StateEstimator:
         if not pose_valid:
             reasons.append("pose: z, roll or pitch not fixed by contacts and gravity")
         if not loads.consistent:
-            reasons.append(f"member forces inconsistent: chi2/dof {loads.chi2 / max(loads.dof, 1):.1f}")
+            reasons.append(
+                f"member forces inconsistent: chi2/dof {loads.chi2 / max(loads.dof, 1):.1f}"
+            )
         bad = [w for w in range(N_WHEELS) if not wheels.valid[w]]
         if bad:
             reasons.append(f"wheels {bad}: surface unknown or force outside its friction cone")
         if phase == PHASE_UNKNOWN:
             reasons.append("contact phase not one of the five")
-        return StateEstimate(m.stamp, nodes_odom, body, closure, pose_est, loads, wheels, axle,
-                             phase, not reasons, "; ".join(reasons))
-
+        return StateEstimate(
+            m.stamp,
+            nodes_odom,
+            body,
+            closure,
+            pose_est,
+            loads,
+            wheels,
+            axle,
+            phase,
+            not reasons,
+            "; ".join(reasons),
+        )

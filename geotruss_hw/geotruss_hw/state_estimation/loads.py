@@ -25,8 +25,14 @@ import scipy.linalg
 from scipy.optimize import nnls
 
 from geotruss_core.truss.contact import Surface, surface_normal
-from geotruss_core.truss.geometry import N_COORDS, N_WHEELS, WHEEL_NODES, FloatArray, node_masses
-from geotruss_core.truss.geometry import TrussParams
+from geotruss_core.truss.geometry import (
+    N_COORDS,
+    N_WHEELS,
+    WHEEL_NODES,
+    FloatArray,
+    TrussParams,
+    node_masses,
+)
 from geotruss_core.truss.kinematics import rigid_motion_basis, rigidity_matrix
 from geotruss_core.truss.statics import cone_generators
 
@@ -117,7 +123,11 @@ def surface_tangents(normal: FloatArray, axle: FloatArray) -> tuple[FloatArray, 
     t = np.cross(axle, normal)
     nt = np.linalg.norm(t)
     if nt < 1e-6:  # axle along the normal: any tangent pair
-        t = np.cross(normal, [0.0, 1.0, 0.0]) if abs(normal[1]) < 0.9 else np.cross(normal, [1, 0, 0])
+        t = (
+            np.cross(normal, [0.0, 1.0, 0.0])
+            if abs(normal[1]) < 0.9
+            else np.cross(normal, [1, 0, 0])
+        )
         nt = np.linalg.norm(t)
     t = t / nt
     return t, np.cross(normal, t)

@@ -27,7 +27,7 @@ from geotruss_core.truss.geometry import (
     FloatArray,
     TrussParams,
 )
-from geotruss_core.truss.kinematics import member_lengths, rigidity_matrix
+from geotruss_core.truss.kinematics import member_lengths, rigid_motion_basis, rigidity_matrix
 from geotruss_core.truss.statics import cone_generators, gravity_wrench
 
 from ..sensor_model import TruthSample
@@ -85,6 +85,7 @@ def static_truth(
     forces = np.zeros((N_WHEELS, 3))
     for f, g, c in zip(frames, gens, coef, strict=True):
         forces[f.wheel] = g @ c
+    forces = _equilibrated(nodes, forces, [f.wheel for f in frames], wg)
     # tensions exactly balancing these wheel forces and gravity (least squares, 27 x 21)
     rhs = -wg.copy()
     for f in frames:
@@ -94,9 +95,32 @@ def static_truth(
     return StaticTruth(tension, forces, resid, tuple(surfaces))
 
 
-def wheel_rolling_angles(prev_nodes: np.ndarray, nodes: np.ndarray,
-                         surfaces: tuple[Surface, ...], prev_angles: np.ndarray,
-                         params: TrussParams = DEFAULT_PARAMS) -> np.ndarray:
+def _equilibrated(
+    nodes: np.ndarray, forces: np.ndarray, wheels: list[int], wg: np.ndarray
+) -> np.ndarray:
+    """Wheel forces (4, 3) corrected by the least change that makes them balance gravity ``wg``
+    (27,) exactly (net force and moment zero: no rigid motion does work)."""
+    v = rigid_motion_basis(nodes)
+    c = np.zeros((N_COORDS, 3 * len(wheels)))
+    for k, w in enumerate(wheels):
+        node = WHEEL_NODES[w]
+        c[3 * node : 3 * node + 3, 3 * k : 3 * k + 3] = np.eye(3)
+    lam = np.concatenate([forces[w] for w in wheels]) if wheels else np.zeros(0)
+    err = v.T @ (c @ lam + wg)
+    lam = lam - np.linalg.pinv(v.T @ c) @ err
+    out = np.zeros_like(forces)
+    for k, w in enumerate(wheels):
+        out[w] = lam[3 * k : 3 * k + 3]
+    return out
+
+
+def wheel_rolling_angles(
+    prev_nodes: np.ndarray,
+    nodes: np.ndarray,
+    surfaces: tuple[Surface, ...],
+    prev_angles: np.ndarray,
+    params: TrussParams = DEFAULT_PARAMS,
+) -> np.ndarray:
     """Wheel angles after moving from ``prev_nodes`` to ``nodes``: a wheel in contact turns by its
     node's displacement along the rolling direction over r; a lifted wheel does not turn."""
     out = np.array(prev_angles, dtype=float)
@@ -105,7 +129,6 @@ def wheel_rolling_angles(prev_nodes: np.ndarray, nodes: np.ndarray,
         d = nodes[WHEEL_NODES[w]] - prev_nodes[WHEEL_NODES[w]]
         out[w] += float(f.rolling @ d) / params.wheel_radius
     return out
-
 
 
 @dataclass(frozen=True)
@@ -135,7 +158,9 @@ class KnotTruth:
     caps: dict[int, float]
 
 
-def knot_duration(prev: FloatArray, nodes: FloatArray, params: TrussParams = DEFAULT_PARAMS) -> float:
+def knot_duration(
+    prev: FloatArray, nodes: FloatArray, params: TrussParams = DEFAULT_PARAMS
+) -> float:
     """Time the robot needs between two configurations at its rated speeds [s]: the largest
     member length change over the rated member rate, or the largest wheel travel over the rated
     rim speed, whichever is longer."""
@@ -166,7 +191,9 @@ def knot_trajectory(
     stamp = 0.0
     for k, knot in enumerate(knots):
         nodes, surfaces = knot.nodes, knot.surfaces
-        n_hold = hold or max(min_hold, int(np.ceil(knot_duration(prev_nodes, nodes, params) / period)))
+        n_hold = hold or max(
+            min_hold, int(np.ceil(knot_duration(prev_nodes, nodes, params) / period))
+        )
         both = tuple(
             s if (s != Surface.NONE and surfaces[w] != Surface.NONE) else Surface.NONE
             for w, s in enumerate(prev_surf)
@@ -180,11 +207,20 @@ def knot_trajectory(
         contact = np.array([s != Surface.NONE for s in surfaces])
         for _ in range(n_hold):
             stamp += period
-            sample = TruthSample(stamp, lengths, truth.tensions, rates, angles.copy(),
-                                 np.zeros(N_WHEELS))
-            record = TruthRecord(stamp, nodes, tuple(surfaces), contact, truth.wheel_forces,
-                                 PHASE_UNKNOWN if phase is None else int(phase), position,
-                                 rotation, k)
+            sample = TruthSample(
+                stamp, lengths, truth.tensions, rates, angles.copy(), np.zeros(N_WHEELS)
+            )
+            record = TruthRecord(
+                stamp,
+                nodes,
+                tuple(surfaces),
+                contact,
+                truth.wheel_forces,
+                PHASE_UNKNOWN if phase is None else int(phase),
+                position,
+                rotation,
+                k,
+            )
             out.append((sample, record))
         prev_nodes, prev_surf, prev_len = nodes, surfaces, lengths
     return out

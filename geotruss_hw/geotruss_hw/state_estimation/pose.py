@@ -155,7 +155,7 @@ def solve_pose(prob: PoseProblem, max_iter: int = 20, tol: float = 1e-10) -> Pos
     rot = np.array(prob.prior_rotation, dtype=float)
     ok = False
     it = 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 (it is reported after the loop)
         r, j = _rows(prob, t, rot, with_prior=True)
         step, *_ = np.linalg.lstsq(j, -r, rcond=None)
         t = t + step[:3]

@@ -72,8 +72,10 @@ def score_run(
     two cycles is not counted as estimation error.  The first ``lag`` estimates are not scored.
     """
     if len(records) != len(estimates) or not records or not 0 <= lag < len(records):
-        raise ValueError(f"need equal, non-empty runs longer than the lag, got {len(records)}, "
-                         f"{len(estimates)} and lag {lag}")
+        raise ValueError(
+            f"need equal, non-empty runs longer than the lag, got {len(records)}, "
+            f"{len(estimates)} and lag {lag}"
+        )
     records = records[: len(records) - lag]
     estimates = estimates[lag:]
     flags, wheel_flags, surf, phase, valid = [], [], [], [], []
@@ -92,7 +94,9 @@ def score_run(
         flags.append(bool(agree.all()))
         wheel_flags.extend(agree.tolist())
         surf_ok = agree.all() and all(
-            int(est.wheels.surface[w]) == int(rec.surfaces[w]) for w in range(N_WHEELS) if rec.contact[w]
+            int(est.wheels.surface[w]) == int(rec.surfaces[w])
+            for w in range(N_WHEELS)
+            if rec.contact[w]
         )
         surf.append(bool(surf_ok))
         phase.append(est.phase == rec.phase)
@@ -107,7 +111,9 @@ def score_run(
         rp.append(float(np.max(np.abs(drpy[:2]))))
         yaw.append(abs(float(drpy[2])))
         sig = np.sqrt(np.diag(est.pose.covariance))
-        within.append(bool(abs(d[2]) <= 3 * sig[2] and np.all(np.abs(drpy[:2]) <= 3 * sig[3:5] + 1e-9)))
+        within.append(
+            bool(abs(d[2]) <= 3 * sig[2] and np.all(np.abs(drpy[:2]) <= 3 * sig[3:5] + 1e-9))
+        )
         for w in range(N_WHEELS):
             true_n = 0.0
             if rec.contact[w]:

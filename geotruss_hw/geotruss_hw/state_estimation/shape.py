@@ -55,7 +55,9 @@ class BodyShape:
     message: str
 
 
-def shape_from_lengths(lengths: FloatArray, guess_body: FloatArray, params: TrussParams) -> BodyShape:
+def shape_from_lengths(
+    lengths: FloatArray, guess_body: FloatArray, params: TrussParams
+) -> BodyShape:
     """Forward kinematics of the 21 measured lengths from the previous shape, in base_link.
 
     Lengths outside the stroke by more than 2 mm (encoder or homing fault) are rejected with a

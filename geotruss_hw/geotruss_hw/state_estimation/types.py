@@ -136,7 +136,9 @@ class EstimatorConfig:
         for name in positive:
             v = float(getattr(self, name))
             if not np.isfinite(v) or v <= 0.0:
-                raise StateEstimationError(f"EstimatorConfig.{name} must be finite and > 0, got {v}")
+                raise StateEstimationError(
+                    f"EstimatorConfig.{name} must be finite and > 0, got {v}"
+                )
         if not 0.0 < self.force_filter <= 1.0:
             raise StateEstimationError(
                 f"EstimatorConfig.force_filter must be in (0, 1], got {self.force_filter}"
