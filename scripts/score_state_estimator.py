@@ -76,7 +76,15 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("docs/data/state_estimation_model.json"))
     args = ap.parse_args()
     figures = SensorFigures()
-    runs = [score_height(h, args.seed, figures) for h in args.heights]
+    runs: list[dict[str, object]] = []
+    for h in args.heights:  # the file is rewritten after each height, so a long run keeps results
+        runs.append(score_height(h, args.seed, figures))
+        write(args, figures, runs)
+        print(h, json.dumps(runs[-1]["score"]), flush=True)
+
+
+def write(args: argparse.Namespace, figures: SensorFigures, runs: list[dict[str, object]]) -> None:
+    """The JSON of the runs so far."""
     out = {
         "command": "scripts/score_state_estimator.py --heights "
         + " ".join(f"{h:g}" for h in args.heights),
@@ -90,8 +98,6 @@ def main() -> None:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2) + "\n")
-    for r in runs:
-        print(r["height_m"], json.dumps(r["score"]))
 
 
 if __name__ == "__main__":
