@@ -3,7 +3,8 @@
 For each height: plan_source(height) -> the plan's knots (start stance, then every knot with its
 support surfaces and unload caps) -> model truth (geotruss_hw.state_estimation.model_truth, each
 knot held for the time the robot needs to get there at its rated speeds) -> sensor model
-(geotruss_hw.sensor_model, default figures, one seed) -> StateEstimator -> scores
+(geotruss_hw.sensor_model, default figures, one seed) -> StateEstimator, told the active knot's
+planned surfaces as the controller would -> scores
 (geotruss_hw.state_estimation.scoring, estimate k against truth k - latency).
 
     .venv/bin/python scripts/score_state_estimator.py --heights 0.10 0.075 0.195 \
@@ -55,8 +56,9 @@ def score_height(height: float, seed: int, figures: SensorFigures) -> dict[str, 
     sensors = SensorModel(figures, seed=seed)
     estimates = []
     t0 = time.perf_counter()
-    for sample, _ in traj:
-        estimates.append(est.update(sensors.measure(sample)))
+    for sample, record in traj:  # the plan's knot surfaces: what the controller knows
+        expected = tuple(int(x) for x in record.surfaces)
+        estimates.append(est.update(sensors.measure(sample), expected))  # type: ignore[arg-type]
     elapsed = time.perf_counter() - t0
     score = score_run([r for _, r in traj], estimates, lag=figures.latency_periods)
     return {

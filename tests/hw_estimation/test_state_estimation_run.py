@@ -24,6 +24,12 @@ HOLD = 8
 DEG = np.pi / 180.0
 
 
+def _planned(record) -> tuple[int, int, int, int]:
+    """The active knot's planned surfaces, as the controller knows them."""
+    a, b, c, d = (int(x) for x in record.surfaces)
+    return a, b, c, d
+
+
 def _run(knots, figures: SensorFigures, seed: int, force_filter: float) -> EstimatorScore:
     traj = knot_trajectory(knots, hold=HOLD)
     cfg = EstimatorConfig(
@@ -31,7 +37,7 @@ def _run(knots, figures: SensorFigures, seed: int, force_filter: float) -> Estim
     )
     est = StateEstimator(cfg)
     sensors = SensorModel(figures, seed=seed)
-    estimates = [est.update(sensors.measure(s)) for s, _ in traj]
+    estimates = [est.update(sensors.measure(s), _planned(r)) for s, r in traj]
     return score_run([r for _, r in traj], estimates, lag=figures.latency_periods, settle=4)
 
 

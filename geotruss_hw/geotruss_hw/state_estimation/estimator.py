@@ -9,7 +9,8 @@ Per sample, as named steps:
 4. contacts: hysteresis flags on the normal force in odom; a wheel that touches down gets its
    surface from geometry and force direction (:mod:`.contacts`);
 5. final pose with every contacting wheel; wheel forces projected onto their friction cones;
-   a wheel that the three others place more than ``lift_gap`` off its surface is lifted;
+   in a four-wheel support the three others place each wheel: more than ``lift_gap`` off its
+   surface is lifted, on it is a contact (also when lightly loaded);
 6. odometry drift added to the x, y, yaw covariance; anchors kept for the next sample.
 
 What is observable (docs/results_issue18.md): z, roll and pitch from three or more wheels on
@@ -151,8 +152,20 @@ class StateEstimator:
 
     # -- the update ------------------------------------------------------------------------
 
-    def update(self, m: BusMeasurement) -> StateEstimate:
-        """Estimate the state at ``m.stamp``; raises StateEstimationError on bad input."""
+    def update(
+        self, m: BusMeasurement, expected_surfaces: tuple[int, int, int, int] | None = None
+    ) -> StateEstimate:
+        """Estimate the state at ``m.stamp``; raises StateEstimationError on bad input.
+
+        expected_surfaces: the active plan knot's surface per wheel (Surface values, 0 = the
+        plan lifts it), or None.  Used only where the force is within its error of zero in a
+        four-wheel support: there the geometry keeps a lightly loaded wheel in contact unless
+        the plan is lifting it (see :meth:`_four_wheel_geometry`).
+        """
+        if expected_surfaces is not None and len(tuple(expected_surfaces)) != N_WHEELS:
+            raise StateEstimationError(
+                f"expected_surfaces must have 4 Surface values, got {expected_surfaces!r}"
+            )
         if not isinstance(m, BusMeasurement):
             raise StateEstimationError(f"update needs a BusMeasurement, got {type(m).__name__}")
         if self._stamp is not None and m.stamp <= self._stamp:
@@ -170,16 +183,19 @@ class StateEstimator:
         gravity, gsigma = self._gravity_direction(loads)
         anchors, rolled = self._advance_anchors(body_prev, m.wheel_angles)
 
+        stance: dict[int, Surface]
         if self._first:
-            stance = {w: s for w, s in enumerate(c.initial_surfaces) if s != Surface.NONE}
+            stance = {w: Surface(s) for w, s in enumerate(c.initial_surfaces) if s != Surface.NONE}
         else:
             stance = {w: Surface(int(self._surface[w])) for w in anchors}
         pose1 = self._solve(body, stance, anchors, gravity, gsigma)
 
         contact, surface, gaps = self._contacts(body, loads, pose1, stance)
+        self._four_wheel_geometry(
+            body, anchors, gravity, gsigma, contact, surface, expected_surfaces
+        )
         on = {w: Surface(int(surface[w])) for w in range(N_WHEELS) if contact[w] and surface[w]}
         kept = {w: a for w, a in anchors.items() if w in on}
-        self._clear_lifted(body, on, kept, gravity, gsigma, contact, surface)
         pose = self._solve(body, on, kept, gravity, gsigma)
         wheels = self._wheel_forces(body, loads, pose, contact, surface, gaps)
 
@@ -226,37 +242,51 @@ class StateEstimator:
                 contact[w] = float(np.linalg.norm(f)) > c.contact_on + 3.0 * sigma
         return contact, surface, gaps
 
-    def _clear_lifted(
+    def _four_wheel_geometry(
         self,
         body: FloatArray,
-        on: dict[int, Surface],
-        kept: dict[int, FloatArray],
+        anchors: dict[int, FloatArray],
         gravity: FloatArray | None,
         gsigma: float,
         contact: np.ndarray,
         surface: np.ndarray,
+        expected: tuple[int, int, int, int] | None = None,
     ) -> None:
-        """Clear the flag of a wheel that the other wheels' contacts place clear of its surface.
+        """In a four-wheel support the geometry, not the force, decides the flags.
 
-        With three other wheels on known surfaces the pose is fixed without this one; if its rim
-        is then more than ``lift_gap`` off its surface it has been lifted, whatever its force
-        estimate says (a lifted wheel's force estimate is the force error alone, which can sit
-        in the hysteresis band).  Edits ``on``, ``kept``, ``contact`` and ``surface`` in place.
+        Candidates: every wheel with a known surface (in contact at the last sample, or touching
+        down now).  With all four candidates, each wheel's rim is placed by the other three
+        (leave-one-out pose).  The wheel placed furthest off its surface, if more than
+        ``lift_gap``, is lifted, whatever its force says; the others are on their surfaces, also
+        when their force estimate is small: a four-wheel support is statically indeterminate,
+        and a lightly loaded wheel (a few N, within the force error) is still a contact, unless
+        the plan (``expected``) lifts it: a wheel unloaded and lifted in place has the same
+        geometry and only its force says it is off.  With fewer candidates the force flags
+        stand.  Edits ``contact`` and ``surface`` in place.
         """
         c = self.config
-        if len(on) < 4:
+        cand: dict[int, Surface] = {}
+        for w in range(N_WHEELS):
+            if contact[w] and surface[w]:
+                cand[w] = Surface(int(surface[w]))
+            elif self._contact[w] and self._surface[w]:
+                if expected is not None and int(expected[w]) == int(Surface.NONE):
+                    continue  # the plan lifts it and the force agrees: off
+                cand[w] = Surface(int(self._surface[w]))
+        if len(cand) < N_WHEELS:
             return
-        for w in sorted(on):
-            others = {k: s for k, s in on.items() if k != w}
-            anchors = {k: a for k, a in kept.items() if k != w}
-            pose = self._solve(body, others, anchors, gravity, gsigma)
+        gaps = {}
+        for w, s in cand.items():
+            others = {k: v for k, v in cand.items() if k != w}
+            kept = {k: a for k, a in anchors.items() if k in others}
+            pose = self._solve(body, others, kept, gravity, gsigma)
             point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
-            if surface_gap(point, on[w], c.step, c.params.wheel_radius) > c.lift_gap:
-                del on[w]
-                kept.pop(w, None)
-                contact[w] = False
-                surface[w] = int(Surface.NONE)
-                return  # at most one wheel of a four-wheel support is lifted per period
+            gaps[w] = surface_gap(point, s, c.step, c.params.wheel_radius)
+        worst = max(gaps, key=lambda k: gaps[k])
+        for w, s in cand.items():
+            lifted = w == worst and gaps[w] > c.lift_gap
+            contact[w] = not lifted
+            surface[w] = int(Surface.NONE) if lifted else int(s)
 
     def _wheel_forces(
         self,

@@ -157,14 +157,14 @@ def solve_pose(prob: PoseProblem, max_iter: int = 20, tol: float = 1e-10) -> Pos
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 (it is reported after the loop)
         r, j = _rows(prob, t, rot, with_prior=True)
-        step, *_ = np.linalg.lstsq(j, -r, rcond=None)
+        step = np.asarray(np.linalg.lstsq(j, -r, rcond=None)[0], dtype=float)
         t = t + step[:3]
         rot = exp_so3(step[3:]) @ rot
         if np.max(np.abs(step)) < tol:
             ok = True
             break
     _, j = _rows(prob, t, rot, with_prior=True)
-    cov = np.linalg.inv(j.T @ j)
+    cov = np.asarray(np.linalg.inv(j.T @ j), dtype=float)
     ok = ok and bool(np.all(np.isfinite(cov)))
     observed = _observed_axes(t, rot, prob)
     return PoseSolution(t, rot, cov, observed, it, ok)
