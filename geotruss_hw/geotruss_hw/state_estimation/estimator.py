@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from geotruss_core.truss.contact import Surface, surface_normal
+from geotruss_core.truss.kinematics import member_lengths
 from geotruss_core.truss.geometry import (
     MEMBERS,
     N_WHEELS,
@@ -70,6 +71,7 @@ class StateEstimator:
         self._position = pos
         self._rotation = rot
         self._forces: FloatArray | None = None
+        self._lengths: FloatArray | None = member_lengths(config.initial_nodes)
         self._angles: FloatArray | None = None
         self._stamp: float | None = None
         self._contact = np.zeros(N_WHEELS, dtype=bool)
@@ -174,7 +176,7 @@ class StateEstimator:
             )
         c = self.config
         body_prev = self._body
-        shape = shape_from_lengths(m.lengths, body_prev, c.params)
+        shape = shape_from_lengths(m.lengths, body_prev, c.params, self._lengths)
         body = shape.nodes_body
         forces = self._filtered_forces(m)
         loads = estimate_loads(
@@ -377,6 +379,7 @@ class StateEstimator:
         self._surface = surface
         self._anchors = anchors
         self._angles = m.wheel_angles.copy()
+        self._lengths = m.lengths.copy()
         self._stamp = m.stamp
         self._first = False
 

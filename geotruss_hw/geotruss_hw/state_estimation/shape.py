@@ -55,12 +55,19 @@ class BodyShape:
     message: str
 
 
+CONTINUATION_STEP = 0.002  # m, largest member length change per forward-kinematics solve
+
+
 def shape_from_lengths(
-    lengths: FloatArray, guess_body: FloatArray, params: TrussParams
+    lengths: FloatArray,
+    guess_body: FloatArray,
+    params: TrussParams,
+    previous_lengths: FloatArray | None = None,
 ) -> BodyShape:
     """Forward kinematics of the 21 measured lengths from the previous shape, in base_link.
 
-    Lengths outside the stroke by more than 2 mm (encoder or homing fault) are rejected with a
+    previous_lengths: the lengths of ``guess_body`` (21,) m; a change of more than
+    CONTINUATION_STEP is taken in steps.  Lengths outside the stroke by more than 2 mm (encoder or homing fault) are rejected with a
     StateEstimationError naming the member; within that margin they are accepted (quantisation
     and calibration at the end stops).
     """
@@ -73,5 +80,14 @@ def shape_from_lengths(
             f"member {k} length {ell[k]:.4f} m is outside [{lo:.4f}, {hi:.4f}] m "
             "(stroke +- 2 mm): encoder or homing fault"
         )
-    fk = forward_kinematics(ell, guess_body, params=params, tol=1e-10, check_stroke=False)
+    nodes = guess_body
+    steps = 1
+    if previous_lengths is not None:
+        steps = max(1, int(np.ceil(np.max(np.abs(ell - previous_lengths)) / CONTINUATION_STEP)))
+    for k in range(1, steps + 1):  # continuation: each solve starts near its solution, so the
+        # truss stays in the assembly mode it was in (a large jump, e.g. after lost samples,
+        # could otherwise converge to a mirrored node)
+        target = ell if k == steps else previous_lengths + (ell - previous_lengths) * (k / steps)  # type: ignore[operator]
+        fk = forward_kinematics(target, nodes, params=params, tol=1e-10, check_stroke=False)
+        nodes = fk.nodes
     return BodyShape(to_base(fk.nodes), fk.residual, fk.success, fk.message)
