@@ -26,7 +26,6 @@ import math
 import numpy as np
 
 from geotruss_core.truss.contact import Surface, surface_normal
-from geotruss_core.truss.kinematics import member_lengths
 from geotruss_core.truss.geometry import (
     MEMBERS,
     N_WHEELS,
@@ -34,6 +33,7 @@ from geotruss_core.truss.geometry import (
     WHEEL_NODES,
     FloatArray,
 )
+from geotruss_core.truss.kinematics import member_lengths
 
 from .contacts import choose_surface, contact_flag, contact_phase
 from .loads import estimate_loads, fit_cone, surface_tangents

@@ -67,9 +67,9 @@ def shape_from_lengths(
     """Forward kinematics of the 21 measured lengths from the previous shape, in base_link.
 
     previous_lengths: the lengths of ``guess_body`` (21,) m; a change of more than
-    CONTINUATION_STEP is taken in steps.  Lengths outside the stroke by more than 2 mm (encoder or homing fault) are rejected with a
-    StateEstimationError naming the member; within that margin they are accepted (quantisation
-    and calibration at the end stops).
+    CONTINUATION_STEP is taken in steps.  Lengths outside the stroke by more than 2 mm (encoder
+    or homing fault) are rejected with a StateEstimationError naming the member; within that
+    margin they are accepted (quantisation and calibration at the end stops).
     """
     ell = np.asarray(lengths, dtype=float)
     lo, hi = params.length_min - 0.002, params.length_max + 0.002
