@@ -9,7 +9,8 @@ Per sample, as named steps:
 4. contacts: hysteresis flags on the normal force in odom; a wheel that touches down gets its
    surface from geometry and force direction (:mod:`.contacts`);
 5. final pose with every contacting wheel; wheel forces projected onto their friction cones;
-   a wheel that the three others place more than ``lift_gap`` off its surface is lifted;
+   in a four-wheel support the three others place each wheel: more than ``lift_gap`` off its
+   surface is lifted, on it is a contact (also when lightly loaded);
 6. odometry drift added to the x, y, yaw covariance; anchors kept for the next sample.
 
 What is observable (docs/results_issue18.md): z, roll and pitch from three or more wheels on
@@ -25,8 +26,14 @@ import math
 import numpy as np
 
 from geotruss_core.truss.contact import Surface, surface_normal
-from geotruss_core.truss.geometry import N_MEMBERS, N_WHEELS, WHEEL_AXLE_MEMBER, MEMBERS
-from geotruss_core.truss.geometry import WHEEL_NODES, FloatArray
+from geotruss_core.truss.geometry import (
+    MEMBERS,
+    N_WHEELS,
+    WHEEL_AXLE_MEMBER,
+    WHEEL_NODES,
+    FloatArray,
+)
+from geotruss_core.truss.kinematics import member_lengths
 
 from .contacts import choose_surface, contact_flag, contact_phase
 from .loads import estimate_loads, fit_cone, surface_tangents
@@ -64,6 +71,7 @@ class StateEstimator:
         self._position = pos
         self._rotation = rot
         self._forces: FloatArray | None = None
+        self._lengths: FloatArray | None = member_lengths(config.initial_nodes)
         self._angles: FloatArray | None = None
         self._stamp: float | None = None
         self._contact = np.zeros(N_WHEELS, dtype=bool)
@@ -92,7 +100,9 @@ class StateEstimator:
         a = rot @ (body[i] - body[j])
         return a / np.linalg.norm(a)
 
-    def _advance_anchors(self, body_prev: FloatArray, angles: FloatArray) -> tuple[dict[int, FloatArray], float]:
+    def _advance_anchors(
+        self, body_prev: FloatArray, angles: FloatArray
+    ) -> tuple[dict[int, FloatArray], float]:
         """Stance anchors moved by r * dphi along each wheel's rolling direction (odom)."""
         if self._angles is None:
             return dict(self._anchors), 0.0
@@ -116,8 +126,14 @@ class StateEstimator:
         transverse = float(np.trace(loads.gravity_covariance) - u @ loads.gravity_covariance @ u)
         return u, max(math.sqrt(max(transverse, 0.0) / 2.0) / norm, 1e-3)
 
-    def _solve(self, body: FloatArray, surfaces: dict[int, Surface], anchors: dict[int, FloatArray],
-               gravity: FloatArray | None, gsigma: float) -> PoseSolution:
+    def _solve(
+        self,
+        body: FloatArray,
+        surfaces: dict[int, Surface],
+        anchors: dict[int, FloatArray],
+        gravity: FloatArray | None,
+        gsigma: float,
+    ) -> PoseSolution:
         c = self.config
         prob = PoseProblem(
             nodes_body=body,
@@ -138,8 +154,20 @@ class StateEstimator:
 
     # -- the update ------------------------------------------------------------------------
 
-    def update(self, m: BusMeasurement) -> StateEstimate:
-        """Estimate the state at ``m.stamp``; raises StateEstimationError on bad input."""
+    def update(
+        self, m: BusMeasurement, expected_surfaces: tuple[int, int, int, int] | None = None
+    ) -> StateEstimate:
+        """Estimate the state at ``m.stamp``; raises StateEstimationError on bad input.
+
+        expected_surfaces: the active plan knot's surface per wheel (Surface values, 0 = the
+        plan lifts it), or None.  Used only where the force is within its error of zero in a
+        four-wheel support: there the geometry keeps a lightly loaded wheel in contact unless
+        the plan is lifting it (see :meth:`_four_wheel_geometry`).
+        """
+        if expected_surfaces is not None and len(tuple(expected_surfaces)) != N_WHEELS:
+            raise StateEstimationError(
+                f"expected_surfaces must have 4 Surface values, got {expected_surfaces!r}"
+            )
         if not isinstance(m, BusMeasurement):
             raise StateEstimationError(f"update needs a BusMeasurement, got {type(m).__name__}")
         if self._stamp is not None and m.stamp <= self._stamp:
@@ -147,35 +175,38 @@ class StateEstimator:
                 f"samples must be in time order: {m.stamp} s after {self._stamp} s"
             )
         c = self.config
-        r = c.params.wheel_radius
-        mu = c.params.friction
         body_prev = self._body
-        shape = shape_from_lengths(m.lengths, body_prev, c.params)
+        shape = shape_from_lengths(m.lengths, body_prev, c.params, self._lengths)
         body = shape.nodes_body
         forces = self._filtered_forces(m)
-        loads = estimate_loads(body, forces, m.force_ok, self._force_sigma(), c.params,
-                               c.load_chi2_gate)
+        loads = estimate_loads(
+            body, forces, m.force_ok, self._force_sigma(), c.params, c.load_chi2_gate
+        )
         gravity, gsigma = self._gravity_direction(loads)
         anchors, rolled = self._advance_anchors(body_prev, m.wheel_angles)
 
+        stance: dict[int, Surface]
         if self._first:
-            stance = {w: s for w, s in enumerate(c.initial_surfaces) if s != Surface.NONE}
+            stance = {w: Surface(s) for w, s in enumerate(c.initial_surfaces) if s != Surface.NONE}
         else:
             stance = {w: Surface(int(self._surface[w])) for w in anchors}
         pose1 = self._solve(body, stance, anchors, gravity, gsigma)
 
         contact, surface, gaps = self._contacts(body, loads, pose1, stance)
+        self._four_wheel_geometry(
+            body, anchors, gravity, gsigma, contact, surface, expected_surfaces
+        )
         on = {w: Surface(int(surface[w])) for w in range(N_WHEELS) if contact[w] and surface[w]}
         kept = {w: a for w, a in anchors.items() if w in on}
-        self._clear_lifted(body, on, kept, gravity, gsigma, contact, surface)
         pose = self._solve(body, on, kept, gravity, gsigma)
         wheels = self._wheel_forces(body, loads, pose, contact, surface, gaps)
 
         self._commit(m, body, pose, contact, surface, kept, rolled)
         return self._estimate(m, shape.closure_residual, shape.success, body, pose, loads, wheels)
 
-    def _contacts(self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution,
-                  stance: dict[int, Surface]) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    def _contacts(
+        self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution, stance: dict[int, Surface]
+    ) -> tuple[np.ndarray, np.ndarray, FloatArray]:
         c = self.config
         r = c.params.wheel_radius
         contact = np.zeros(N_WHEELS, dtype=bool)
@@ -201,8 +232,9 @@ class StateEstimator:
                 surface[w] = int(known)
                 gaps[w] = surface_gap(point, known, c.step, r)
                 continue
-            choice = choose_surface(point, f, cov, axle, c.step, r, c.params.friction,
-                                    c.surface_gate, c.friction_facets)
+            choice = choose_surface(
+                point, f, cov, axle, c.step, r, c.params.friction, c.surface_gate, c.friction_facets
+            )
             surface[w] = int(choice.surface)
             gaps[w] = choice.gap
             if choice.surface == Surface.NONE:
@@ -212,34 +244,61 @@ class StateEstimator:
                 contact[w] = float(np.linalg.norm(f)) > c.contact_on + 3.0 * sigma
         return contact, surface, gaps
 
-    def _clear_lifted(self, body: FloatArray, on: dict[int, Surface], kept: dict[int, FloatArray],
-                      gravity: FloatArray | None, gsigma: float, contact: np.ndarray,
-                      surface: np.ndarray) -> None:
-        """Clear the flag of a wheel that the other wheels' contacts place clear of its surface.
+    def _four_wheel_geometry(
+        self,
+        body: FloatArray,
+        anchors: dict[int, FloatArray],
+        gravity: FloatArray | None,
+        gsigma: float,
+        contact: np.ndarray,
+        surface: np.ndarray,
+        expected: tuple[int, int, int, int] | None = None,
+    ) -> None:
+        """In a four-wheel support the geometry, not the force, decides the flags.
 
-        With three other wheels on known surfaces the pose is fixed without this one; if its rim
-        is then more than ``lift_gap`` off its surface it has been lifted, whatever its force
-        estimate says (a lifted wheel's force estimate is the force error alone, which can sit
-        in the hysteresis band).  Edits ``on``, ``kept``, ``contact`` and ``surface`` in place.
+        Candidates: every wheel with a known surface (in contact at the last sample, or touching
+        down now).  With all four candidates, each wheel's rim is placed by the other three
+        (leave-one-out pose).  The wheel placed furthest off its surface, if more than
+        ``lift_gap``, is lifted, whatever its force says; the others are on their surfaces, also
+        when their force estimate is small: a four-wheel support is statically indeterminate,
+        and a lightly loaded wheel (a few N, within the force error) is still a contact, unless
+        the plan (``expected``) lifts it: a wheel unloaded and lifted in place has the same
+        geometry and only its force says it is off.  With fewer candidates the force flags
+        stand.  Edits ``contact`` and ``surface`` in place.
         """
         c = self.config
-        if len(on) < 4:
+        cand: dict[int, Surface] = {}
+        for w in range(N_WHEELS):
+            if contact[w] and surface[w]:
+                cand[w] = Surface(int(surface[w]))
+            elif self._contact[w] and self._surface[w]:
+                if expected is not None and int(expected[w]) == int(Surface.NONE):
+                    continue  # the plan lifts it and the force agrees: off
+                cand[w] = Surface(int(self._surface[w]))
+        if len(cand) < N_WHEELS:
             return
-        for w in sorted(on):
-            others = {k: s for k, s in on.items() if k != w}
-            anchors = {k: a for k, a in kept.items() if k != w}
-            pose = self._solve(body, others, anchors, gravity, gsigma)
+        gaps = {}
+        for w, s in cand.items():
+            others = {k: v for k, v in cand.items() if k != w}
+            kept = {k: a for k, a in anchors.items() if k in others}
+            pose = self._solve(body, others, kept, gravity, gsigma)
             point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
-            if surface_gap(point, on[w], c.step, c.params.wheel_radius) > c.lift_gap:
-                del on[w]
-                kept.pop(w, None)
-                contact[w] = False
-                surface[w] = int(Surface.NONE)
-                return  # at most one wheel of a four-wheel support is lifted per period
+            gaps[w] = surface_gap(point, s, c.step, c.params.wheel_radius)
+        worst = max(gaps, key=lambda k: gaps[k])
+        for w, s in cand.items():
+            lifted = w == worst and gaps[w] > c.lift_gap
+            contact[w] = not lifted
+            surface[w] = int(Surface.NONE) if lifted else int(s)
 
-    def _wheel_forces(self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution,
-                      contact: np.ndarray, surface: np.ndarray, gaps: FloatArray
-                      ) -> WheelContactEstimate:
+    def _wheel_forces(
+        self,
+        body: FloatArray,
+        loads: LoadEstimate,
+        pose: PoseSolution,
+        contact: np.ndarray,
+        surface: np.ndarray,
+        gaps: FloatArray,
+    ) -> WheelContactEstimate:
         c = self.config
         r = c.params.wheel_radius
         force = np.zeros((N_WHEELS, 3))
@@ -275,12 +334,29 @@ class StateEstimator:
             point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
             gaps[w] = surface_gap(point, s, c.step, r)
             valid[w] = fit.distance < CONE_GATE and abs(gaps[w]) <= c.surface_gate
-        return WheelContactEstimate(contact, surface.astype(np.uint8), normal, rolling, lateral,
-                                    force, nsig, dist, gaps, valid)
+        return WheelContactEstimate(
+            contact,
+            surface.astype(np.uint8),
+            normal,
+            rolling,
+            lateral,
+            force,
+            nsig,
+            dist,
+            gaps,
+            valid,
+        )
 
-    def _commit(self, m: BusMeasurement, body: FloatArray, pose: PoseSolution,
-                contact: np.ndarray, surface: np.ndarray, kept: dict[int, FloatArray],
-                rolled: float) -> None:
+    def _commit(
+        self,
+        m: BusMeasurement,
+        body: FloatArray,
+        pose: PoseSolution,
+        contact: np.ndarray,
+        surface: np.ndarray,
+        kept: dict[int, FloatArray],
+        rolled: float,
+    ) -> None:
         r = self.config.params.wheel_radius
         anchors: dict[int, FloatArray] = {}
         for w in range(N_WHEELS):
@@ -293,7 +369,9 @@ class StateEstimator:
             s = Surface(int(surface[w]))
             anchors[w] = point - surface_gap(point, s, self.config.step, r) * surface_normal(s)
         c = self.config
-        self._drift += (np.array([c.slip_per_metre, c.slip_per_metre, c.yaw_slip_per_metre]) * rolled) ** 2
+        self._drift += (
+            np.array([c.slip_per_metre, c.slip_per_metre, c.yaw_slip_per_metre]) * rolled
+        ) ** 2
         self._body = body
         self._position = pose.position
         self._rotation = pose.rotation
@@ -301,19 +379,28 @@ class StateEstimator:
         self._surface = surface
         self._anchors = anchors
         self._angles = m.wheel_angles.copy()
+        self._lengths = m.lengths.copy()
         self._stamp = m.stamp
         self._first = False
 
-    def _estimate(self, m: BusMeasurement, closure: float, shape_ok: bool, body: FloatArray,
-                  pose: PoseSolution, loads: LoadEstimate, wheels: WheelContactEstimate
-                  ) -> StateEstimate:
+    def _estimate(
+        self,
+        m: BusMeasurement,
+        closure: float,
+        shape_ok: bool,
+        body: FloatArray,
+        pose: PoseSolution,
+        loads: LoadEstimate,
+        wheels: WheelContactEstimate,
+    ) -> StateEstimate:
         cov = pose.covariance.copy()
         cov[0, 0] += self._drift[0]
         cov[1, 1] += self._drift[1]
         cov[5, 5] += self._drift[2]
         pose_valid = bool(pose.success and shape_ok and pose.observed[2:5].all())
-        pose_est = PoseEstimate(pose.position, pose.rotation, cov, rpy_of(pose.rotation),
-                                pose_valid, pose.observed)
+        pose_est = PoseEstimate(
+            pose.position, pose.rotation, cov, rpy_of(pose.rotation), pose_valid, pose.observed
+        )
         nodes_odom = body @ pose.rotation.T + pose.position
         normal = np.where(wheels.contact, wheels.normal, 0.0)
         axle = np.array([normal[0] + normal[1], normal[2] + normal[3]])
@@ -324,12 +411,24 @@ class StateEstimator:
         if not pose_valid:
             reasons.append("pose: z, roll or pitch not fixed by contacts and gravity")
         if not loads.consistent:
-            reasons.append(f"member forces inconsistent: chi2/dof {loads.chi2 / max(loads.dof, 1):.1f}")
+            reasons.append(
+                f"member forces inconsistent: chi2/dof {loads.chi2 / max(loads.dof, 1):.1f}"
+            )
         bad = [w for w in range(N_WHEELS) if not wheels.valid[w]]
         if bad:
             reasons.append(f"wheels {bad}: surface unknown or force outside its friction cone")
         if phase == PHASE_UNKNOWN:
             reasons.append("contact phase not one of the five")
-        return StateEstimate(m.stamp, nodes_odom, body, closure, pose_est, loads, wheels, axle,
-                             phase, not reasons, "; ".join(reasons))
-
+        return StateEstimate(
+            m.stamp,
+            nodes_odom,
+            body,
+            closure,
+            pose_est,
+            loads,
+            wheels,
+            axle,
+            phase,
+            not reasons,
+            "; ".join(reasons),
+        )
