@@ -12,11 +12,11 @@ feedback frames -> bridge -> ``/truss_state`` -> controller.
    hw_bridge run as ``geotruss-hil-bridge-node`` (:mod:`geotruss_experiments.hil_node`:
    ``emulate: true`` on a ``virtual`` channel of its own, physics = the scenario's TrussSim).
    Domain id, logs and supervision as in ``geotruss-sim-run``
-   (its :class:`~geotruss_experiments.sim_run._Supervisor`).
+   (its :class:`~geotruss_experiments.sim_graph.LogFileSupervisor`).
 2. Requests the plan over ``/plan_step`` and watches the run with
-   :func:`geotruss_experiments.sim_run.drive` (``/sim/truth`` of the HIL node, which starts once the
-   robot is placed at the plan's start pose and settled, like the sim node's).
-3. Judges it with :func:`geotruss_experiments.sim_run.evaluate` (the same
+   :func:`geotruss_experiments.climb_watch.drive` (``/sim/truth`` of the HIL node, which starts
+   once the robot is placed at the plan's start pose and settled, like the sim node's).
+3. Judges it with :func:`geotruss_experiments.run_evaluation.evaluate` (the same
    :func:`geotruss_recording.verdict.evaluate_run` pass rule and JSON fields as
    ``geotruss-sim-run``), on the recorded ``/sim/truth``, and adds ``can``: frames on the bus by
    kind, measured bus load, bridge / emulator counters and fault events (from the HIL node's
@@ -45,7 +45,7 @@ from typing import Any
 
 from geotruss_bringup import graph_table
 from geotruss_core import ros_environment as rosenv
-from geotruss_experiments import sim_run
+from geotruss_experiments import climb_watch, run_evaluation, sim_graph, sim_run
 from geotruss_sim.errors import ScenarioError
 from geotruss_sim.scenarios import Scenario, get_scenario
 
@@ -227,15 +227,15 @@ def main(argv: list[str] | None = None) -> int:
             f"starting graph '{GRAPH}' (hw_bridge = {HIL_EXECUTABLE}) on ROS_DOMAIN_ID="
             f"{domain_id} (discovery LOCALHOST); logs in {out_dir / 'logs'}"
         )
-        sup = sim_run._Supervisor(graph, nodes, out_dir / "logs")
-        live = sim_run.LiveRun()
+        sup = sim_graph.LogFileSupervisor(graph, nodes, out_dir / "logs")
+        live = climb_watch.LiveRun()
         scen = scenario
         if args.duration > 0:
             # the run stops on the scenario's time limit: robot time = wall time here
             scen = scenario.with_(timeout_s=float(args.duration))
         try:
             if sup.start():
-                sim_run.drive(
+                climb_watch.drive(
                     scen,
                     sup,
                     live,
@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             log(f"stopping the graph ({live.stop_reason})")
             sup.stop()
-    result = sim_run.evaluate(scenario, args.controller, live, mcap, truth_topic=TRUTH_TOPIC)
+    result = run_evaluation.evaluate(scenario, args.controller, live, mcap, truth_topic=TRUTH_TOPIC)
     result["path"] = (
         "controller -> /actuator_command -> hw_bridge -> virtual CAN -> 25 emulated "
         "modules -> MuJoCo TrussSim; state: member lengths/rates/forces and wheel "

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from geotruss_bringup import graph_table
-from geotruss_experiments.sim_run import build_graph, main
+from geotruss_experiments.sim_graph import build_graph
+from geotruss_experiments.sim_run import main
 from geotruss_sim.scenarios import get_scenario
 
 
