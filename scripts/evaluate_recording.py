@@ -14,8 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
+from geotruss_experiments import climb_watch, run_evaluation, sim_run
 from geotruss_recording.mcap_reader import read_recording
-from geotruss_sim import sim_run
 from geotruss_sim.scenarios import get_scenario
 
 
@@ -30,12 +30,12 @@ def main() -> int:
     ap.add_argument("--json", type=Path, required=True)
     a = ap.parse_args()
     sc = get_scenario(a.scenario, a.height)
-    topic = a.truth_topic or sim_run.truth_topic_of(sc)
+    topic = a.truth_topic or climb_watch.truth_topic_of(sc)
     rec = read_recording(a.mcap, topics=[topic, "/step_plan", "/controller_status"])
     states = rec.decoded(topic)
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in states]
     status = rec.decoded("/controller_status")
-    live = sim_run.LiveRun(
+    live = climb_watch.LiveRun(
         plan_ok=bool(rec.decoded("/step_plan")),
         t_start=stamps[0],
         t_end=stamps[-1],
@@ -43,7 +43,7 @@ def main() -> int:
         last_plan_phase=int(status[-1][1].plan_phase) if status else -1,
         last_progress=float(status[-1][1].progress) if status else float("nan"),
     )
-    out = sim_run.evaluate(sc, a.controller, live, a.mcap, truth_topic=topic)
+    out = run_evaluation.evaluate(sc, a.controller, live, a.mcap, truth_topic=topic)
     out["evaluated_after_the_run"] = True
     a.json.write_text(json.dumps(sim_run._clean(out), indent=2, allow_nan=False) + "\n")
     print(("PASS" if out["passed"] else "FAIL") + ": " + out["reason"])

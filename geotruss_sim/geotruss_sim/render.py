@@ -2,7 +2,7 @@
 
 States (node positions, wheel speeds) are replayed into the MuJoCo model's ``qpos`` and drawn
 by ``mujoco.Renderer`` with EGL (``MUJOCO_GL=egl`` must be set before mujoco is first imported;
-:mod:`.sim_run` does it).  Rendering never slows the live run.  About 0.2 s per 640x480 frame on
+:func:`geotruss_experiments.run_evaluation.render` does it).  Rendering never slows the live run.  About 0.2 s per 640x480 frame on
 this machine's software renderer, so keep animations small: 480x320 at 10 fps by default.
 
 The format follows the file name: ``.mp4`` (H.264 through imageio-ffmpeg, the ffmpeg binary it

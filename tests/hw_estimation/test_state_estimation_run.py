@@ -1,7 +1,7 @@
 """The estimator along the 0.10 m plan's knots, fed through the sensor model: contact flags,
 surfaces, phase, pose and wheel loads against the model truth, within stated bounds.
 
-Each knot is held 8 control periods here (CI time); docs/results_issue18.md has the time-true
+Each knot is held 8 control periods here (CI time); docs/STATE_ESTIMATION.md has the time-true
 run (scripts/score_state_estimator.py).  Bounds: the ideal-sensor run measures the estimator's
 own error (odometry of discrete knots, filter lag at load steps); the sensor-model run adds the
 figures of geotruss_hw.sensor_model.

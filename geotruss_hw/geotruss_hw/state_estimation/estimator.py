@@ -13,7 +13,7 @@ Per sample, as named steps:
    surface is lifted, on it is a contact (also when lightly loaded);
 6. odometry drift added to the x, y, yaw covariance; anchors kept for the next sample.
 
-What is observable (docs/results_issue18.md): z, roll and pitch from three or more wheels on
+What is observable (docs/STATE_ESTIMATION.md): z, roll and pitch from three or more wheels on
 known surfaces (every support of the plan) and, more coarsely, from gravity in the member
 forces; x, y, yaw only by wheel odometry (they drift; the covariance grows with distance rolled)
 except that a wheel on the wall fixes x.

@@ -84,7 +84,7 @@ class BusMeasurement:
 @dataclass(frozen=True)
 class EstimatorConfig:
     """Settings of the estimator.  Units in the comments; defaults are argued in
-    docs/results_issue18.md (sensor figures) and in the module that uses each one.
+    docs/STATE_ESTIMATION.md (sensor figures) and in the module that uses each one.
 
     step: the known step (height, wall x in odom) [m].  params: the robot model (masses, wheel
     radius, friction; the calibrated values on the robot).  initial_nodes: (9, 3) odom node
