@@ -1,9 +1,10 @@
 """Animations of a run from the fixed side camera, rendered headless after the run.
 
 States (node positions, wheel speeds) are replayed into the MuJoCo model's ``qpos`` and drawn
-by ``mujoco.Renderer`` with EGL (``MUJOCO_GL=egl`` must be set before mujoco is first imported;
-:func:`geotruss_experiments.run_evaluation.render` does it).  Rendering never slows the live run.  About 0.2 s per 640x480 frame on
-this machine's software renderer, so keep animations small: 480x320 at 10 fps by default.
+by ``mujoco.Renderer`` with EGL (``MUJOCO_GL=egl`` must be set before mujoco is first imported:
+the venv's start-up hook does it).  Rendering never slows the live run
+(:func:`geotruss_experiments.run_evaluation.render` runs after it).  About 0.2 s per 640x480
+frame on this machine's software renderer, so keep animations small: 480x320 at 10 fps by default.
 
 The format follows the file name: ``.mp4`` (H.264 through imageio-ffmpeg, the ffmpeg binary it
 bundles) or ``.gif`` (Pillow).
