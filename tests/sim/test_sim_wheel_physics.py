@@ -1,5 +1,5 @@
 """The sim moves the robot the way the robot moves: wheels on their axles, torque through the
-truss, members that catch the step edge (issue 17, "Must show")."""
+truss, members that catch the step edge."""
 
 from __future__ import annotations
 
