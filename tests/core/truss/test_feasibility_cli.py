@@ -23,7 +23,7 @@ from geotruss_planner.paper_reference import load_feasibility_reference
 from geotruss_planner.planning.core import PlannerOptions
 
 VENV_BIN = Path(sys.executable).parent
-PAPER_FILE = Path(__file__).resolve().parents[2] / "docs" / "paper" / "paper_results.json"
+PAPER_FILE = Path(__file__).resolve().parents[3] / "docs" / "paper" / "paper_results.json"
 EXE = VENV_BIN / "geotruss-feasibility"
 RANGE = f"(0, {GEOMETRIC_HEIGHT_LIMIT:.3f}]"
 PHASES = ("GROUND", "FRONT_WALL", "FRONT_TOP", "REAR_WALL", "TOP")
