@@ -60,7 +60,7 @@ def test_planner_package_does_not_import_rclpy() -> None:
 
 
 def test_truss_state_across_processes(ros_env, spawn) -> None:
-    nonce = uuid.uuid4().hex[:8]
+    nonce = "n" + uuid.uuid4().hex[:8]  # a letter first: ROS reads "12e45678" as a float
     talker = spawn(
         "talker",
         [
@@ -97,7 +97,7 @@ def test_truss_state_across_processes(ros_env, spawn) -> None:
 
 
 def test_plan_step_service_across_processes(ros_env, spawn) -> None:
-    nonce = uuid.uuid4().hex[:8]
+    nonce = "n" + uuid.uuid4().hex[:8]  # a letter first: ROS reads "12e45678" as a float
     server = spawn("server", [sys.executable, str(NODES / "plan_step_server.py"), nonce], ros_env)
     client = spawn("client", [sys.executable, str(NODES / "plan_step_client.py"), nonce], ros_env)
     assert client.wait(timeout=40) == 0, client.text() + "\n--- server ---\n" + server.text()
