@@ -58,7 +58,6 @@ def loop_timing(
     cfg = load_config(config_path)
     with rosenv.reserve_domain_id() as dom, tempfile.TemporaryDirectory() as logdir:
         env = {**os.environ, **rosenv.ros_env(domain_id=dom), "ROS_LOG_DIR": logdir}
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         cmd = [str(exe), "--ros-args", "--params-file", str(config_path)]
         if sched_priority is not None:
             cmd += ["-p", f"sched_priority:={sched_priority}"]

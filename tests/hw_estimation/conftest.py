@@ -1,5 +1,5 @@
 """Fixtures of the state-estimator tests (plain pytest, no rclpy): a planned 0.10 m climb's
-knots as model truth (the plan is solved once per session, about 30 s on a loaded machine)."""
+knots as model truth (the plan is solved once per pytest run, about 30 s on a loaded machine)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Shared fixtures of the truss-model tests (plain pytest, no rclpy).
 
-The expensive objects (a planned step, the two wall-support solves) are built once per session.
+The expensive objects (a planned step, the two wall-support solves) are built once per pytest run.
 Numerical helpers (finite differences, configurations) live in ``truss_helpers.py`` beside this
 file.
 """
