@@ -3,7 +3,7 @@
 <package format="3">
   <name>geotruss_experiments</name>
   <version>0.1.0</version>
-  <description>Experiment runners on top of every package: sim-in-the-loop climbs (geotruss-sim-run), hardware-in-the-loop climbs along the CAN path (geotruss-hil-run) and the closed-loop controller benchmark.</description>
+  <description>Experiment runners on top of every package: sim-in-the-loop climbs (geotruss-sim-run), hardware-in-the-loop climbs along the CAN path (geotruss-hil-run), the closed-loop controller benchmark and the capability map (geotruss-capability).</description>
   <maintainer email="geotruss@example.com">GeoTrussRover maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -20,6 +20,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

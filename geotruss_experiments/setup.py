@@ -28,6 +28,7 @@ setup(
             "geotruss-hil-run = geotruss_experiments.hil_run:main",
             "geotruss-hil-bridge-node = geotruss_experiments.hil_node:main",
             "geotruss-control-benchmark = geotruss_experiments.controller_benchmark:main",
+            "geotruss-capability = geotruss_experiments.capability:main",
         ],
     },
 )

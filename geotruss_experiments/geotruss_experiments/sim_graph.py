@@ -99,6 +99,7 @@ def build_graph(
                 {
                     "scenario": scenario.name if in_file else "source",
                     "height": 0.0 if in_file else float(scenario.height),
+                    "member_force_limit": float(scenario.member_force_limit),
                     "wait_for_plan": True,
                     "lockstep": True,
                     "pipelined": bool(pipelined),

@@ -34,6 +34,7 @@ import argparse
 import datetime as _dt
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -100,6 +101,13 @@ def build_parser() -> argparse.ArgumentParser:
         "only at 0.015, and the sim rocked off a wheel at 0.017)",
     )
     ap.add_argument(
+        "--member-force-limit",
+        type=float,
+        default=None,
+        help="every member's thrust limit F_max [N], in the sim, the plan request and the pass "
+        "rule (default: the scenario's; the truss model's 54 N unless the scenario sets one)",
+    )
+    ap.add_argument(
         "--pipelined",
         action=argparse.BooleanOptionalAction,
         default=True,
@@ -118,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         scenario = get_scenario(args.scenario, args.height)
+        if args.member_force_limit is not None:
+            scenario = replace(scenario, member_force_limit=args.member_force_limit)
         if not (args.timeout > 0 and args.plan_timeout > 0 and args.real_time_factor >= 0):
             raise ScenarioError("--timeout and --plan-timeout must be > 0, --real-time-factor >= 0")
         if args.render is not None and args.render.suffix.lower() not in (".mp4", ".gif"):

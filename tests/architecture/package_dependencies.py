@@ -60,6 +60,8 @@ PIP_ONLY: dict[str, str] = {
     "mcap": "mcap",
     "mcap_ros2": "mcap-ros2-support",
     "rosbags": "rosbags",
+    "dask": "dask",
+    "distributed": "distributed",
 }
 
 #: the documented pip requirements (``name==version  # pkg, pkg: reason``)
