@@ -51,12 +51,16 @@ class Cell:
 
 @dataclass(frozen=True)
 class PlanOutcome:
-    """The plan_step answer for a cell: success, the planner's message, what it paid."""
+    """The plan_step answer for a cell: success, the planner's message, what the request paid
+    (objective evaluations, wall time [s]) and the source library's cost solved ahead of time on
+    the worker and shared by its cells (reported apart, not in the request's)."""
 
     success: bool
     message: str
     objective_evaluations: int
     time_s: float
+    library_objective_evaluations: int = 0
+    library_time_s: float = 0.0
     projected_phases: tuple[str, ...] = ()
     recomputed_phases: tuple[str, ...] = ()
 

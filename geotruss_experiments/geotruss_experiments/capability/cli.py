@@ -90,7 +90,7 @@ def _force_limits(text: str) -> tuple[float, ...]:
 
 
 def _line(r: CellResult) -> str:
-    head = f"[{PROG}] H={r.cell.height:.3f} m, F={r.cell.force_limit:g} N: {r.status.upper()}"
+    head = f"H={r.cell.height:.3f} m, F={r.cell.force_limit:g} N: {r.status.upper()}"
     if r.limit is not None:
         return f"{head} ({r.limit.bound}: {r.limit.detail})"
     parts = [] if r.plan is None else [r.plan.message]

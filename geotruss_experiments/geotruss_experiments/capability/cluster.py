@@ -9,6 +9,7 @@ worker needs this repository's set-up (the same venv).
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 
@@ -32,6 +33,7 @@ def dask_client(scheduler: str | None, jobs: int) -> Iterator[Client]:
             processes=True,
             dashboard_address=None,
             host="127.0.0.1",
+            silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
     ):

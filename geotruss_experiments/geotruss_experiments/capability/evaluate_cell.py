@@ -22,8 +22,8 @@ from typing import Any
 from geotruss_bringup import graph_table
 from geotruss_planner.planner_params import SCHEMA as PLANNER_SCHEMA
 from geotruss_planner.planner_params import options_from
-from geotruss_planner.planning.core import PlannerOptions
-from geotruss_planner.planning.service import PlanCache, PlanRequest, plan_step
+from geotruss_planner.planning.core import PlannerError, PlannerOptions
+from geotruss_planner.planning.service import PlanCache, PlanRequest, plan_step, validate_request
 
 from .cells import Cell, CellResult, PlanOutcome, SimOutcome
 from .errors import CapabilityError
@@ -63,21 +63,32 @@ def planner_values(params_file: Path | None = None) -> dict[str, Any]:
 _CACHES: dict[tuple[float, str], PlanCache] = {}
 
 
-def _cache(cell: Cell, opt: PlannerOptions) -> PlanCache:
-    key = (cell.force_limit, repr(opt))
+def _cache(opt: PlannerOptions, source_height: float) -> PlanCache:
+    """This worker's plan cache for ``opt``, with the source library solved ahead (as the planner
+    node does at start-up), so that no cell pays for it."""
+    key = (opt.force_limit, repr(opt))
     if key not in _CACHES:
-        _CACHES[key] = PlanCache()
+        cache = PlanCache()
+        with cache.lock:
+            cache.prepare(source_height, opt)
+        _CACHES[key] = cache
     return _CACHES[key]
 
 
 def plan_cell(cell: Cell, values: dict[str, Any]) -> PlanOutcome:
     """The plan_step answer at the cell, as the planner node would serve it."""
     base = replace(options_from(values), force_limit=cell.force_limit)
+    source_height, max_height = float(values["source_height"]), float(values["max_height"])
+    req = PlanRequest(target_height=cell.height, member_force_limit=cell.force_limit)
+    try:  # a request the service refuses at once needs no library
+        validate_request(req, source_height, max_height, base)
+    except PlannerError as err:
+        return PlanOutcome(False, str(err), 0, 0.0)
     res = plan_step(
-        PlanRequest(target_height=cell.height, member_force_limit=cell.force_limit),
-        _cache(cell, base),
-        default_source=float(values["source_height"]),
-        max_height=float(values["max_height"]),
+        req,
+        _cache(base, source_height),
+        default_source=source_height,
+        max_height=max_height,
         base=base,
     )
     phases = () if res.plan is None else res.plan.phases
@@ -86,6 +97,8 @@ def plan_cell(cell: Cell, values: dict[str, Any]) -> PlanOutcome:
         message=res.message,
         objective_evaluations=int(res.cost.request.objective_evaluations),
         time_s=float(res.time_s),
+        library_objective_evaluations=int(res.cost.library.objective_evaluations),
+        library_time_s=float(res.cost.library.time_s),
         projected_phases=tuple(p.name for p in phases if p.method == "projected"),
         recomputed_phases=tuple(p.name for p in phases if p.method != "projected"),
     )

@@ -1,0 +1,5 @@
+"""python -m geotruss_experiments.capability: the geotruss-capability command."""
+
+from . import main
+
+raise SystemExit(main())
