@@ -28,6 +28,7 @@ setup(
             "geotruss-analyze = geotruss_recording.analyze:main",
             "geotruss-replay = geotruss_recording.replay:main",
             "geotruss-bag-recover = geotruss_recording.bag_recover:main",
+            "geotruss-state-publisher = geotruss_recording.state_publisher_node:main",
         ],
     },
 )

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # One-command, idempotent set-up of the GeoTrussRover development environment.
 #
-#   scripts/setup.sh            # create/refresh .venv, build geotruss_msgs, install the packages
+#   scripts/setup.sh            # create/refresh .venv, build the interfaces, install the packages
 #   scripts/setup.sh --force    # redo every step even when its stamp says it is up to date
 #
 # Steps (each skipped when the stamp of its inputs is unchanged, so a second run takes seconds):
 #   1. .venv with python3.11 (the ROS 2 Jazzy wheels on PyPI are cp311 only)
 #   2. every dependency from requirements.lock (exact versions), then the CMake export fix
-#   3. geotruss_msgs built with plain cmake and installed into the venv prefix
+#   3. the interface packages tf2_msgs (not on PyPI) and geotruss_msgs built with plain cmake and
+#      installed into the venv prefix
 #   4. the ament_python packages installed editable (their console scripts stand in for
 #      `ros2 run`), and a .pth hook that gives every venv python the DDS defaults
 #      (RMW_IMPLEMENTATION=rmw_fastrtps_cpp, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
@@ -25,7 +26,7 @@ FORCE=0
 for arg in "$@"; do
   case "$arg" in
     --force) FORCE=1 ;;
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "setup.sh: unknown option '$arg' (valid: --force, --help)" >&2; exit 2 ;;
   esac
 done
@@ -100,36 +101,43 @@ else
   stamp_write deps "$deps_hash"
 fi
 
-# --- 3. geotruss_msgs ----------------------------------------------------------------------------
-msgs_files=("$ROOT/geotruss_msgs/CMakeLists.txt" "$ROOT/geotruss_msgs/package.xml")
-while IFS= read -r -d '' f; do msgs_files+=("$f"); done \
-  < <(find "$ROOT/geotruss_msgs/msg" "$ROOT/geotruss_msgs/srv" -type f \( -name '*.msg' -o -name '*.srv' \) -print0 | LC_ALL=C sort -z)
-msgs_hash="$(hash_of "${msgs_files[@]}")-$deps_hash"
-if stamp_ok msgs "$msgs_hash" && "$VPY" -c 'import geotruss_msgs.msg' 2>/dev/null; then
-  say "geotruss_msgs up to date"
-else
-  BUILD="$STATE/build/geotruss_msgs"
-  say "building geotruss_msgs with cmake (about 20 s)"
+# --- 3. the interface packages (tf2_msgs, then geotruss_msgs) -----------------------------------
+# tf2_msgs is built here because the pip wheels do not include it (on a ROS install it is the
+# distribution's package); geotruss_msgs is ours. Each is built with plain cmake and installed
+# into the venv prefix, and rebuilt only when its files or the dependencies change.
+build_interfaces() {  # build_interfaces PKG STAMP PYTHON_IMPORT_CHECK
+  local pkg="$1" stamp="$2" check="$3" f
+  local files=("$ROOT/$pkg/CMakeLists.txt" "$ROOT/$pkg/package.xml")
+  while IFS= read -r -d '' f; do files+=("$f"); done \
+    < <(find "$ROOT/$pkg" -mindepth 2 -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' \) -print0 | LC_ALL=C sort -z)
+  local hash; hash="$(hash_of "${files[@]}")-$deps_hash"
+  if stamp_ok "$stamp" "$hash" && "$VPY" -c "$check" 2>/dev/null; then
+    say "$pkg up to date"
+    return
+  fi
+  local BUILD="$STATE/build/$pkg"
+  say "building $pkg with cmake (about 20 s)"
   if [[ -f "$BUILD/install_manifest.txt" ]]; then   # drop files of a previous build (removed msgs)
     xargs -d '\n' rm -f < "$BUILD/install_manifest.txt" || true
   fi
   rm -rf "$BUILD"; mkdir -p "$BUILD"
-  generator=(); command -v ninja >/dev/null 2>&1 && generator=(-G Ninja)
-  log="$BUILD/build.log"
+  local generator=(); command -v ninja >/dev/null 2>&1 && generator=(-G Ninja)
+  local log="$BUILD/build.log"
   if ! ( export PATH="$VENV/bin:$PATH" CMAKE_PREFIX_PATH="$VENV" AMENT_PREFIX_PATH="$VENV"
-         cmake -S "$ROOT/geotruss_msgs" -B "$BUILD" "${generator[@]}" \
+         cmake -S "$ROOT/$pkg" -B "$BUILD" "${generator[@]}" \
            -DCMAKE_INSTALL_PREFIX="$VENV" -DCMAKE_PREFIX_PATH="$VENV" \
            -DPython3_EXECUTABLE="$VPY" -DPython3_FIND_VIRTUALENV=ONLY \
            -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF
          cmake --build "$BUILD" -j "$(nproc)"
          cmake --install "$BUILD" ) > "$log" 2>&1; then
     tail -n 40 "$log" >&2
-    die "geotruss_msgs build failed (full log: $log)"
+    die "$pkg build failed (full log: $log)"
   fi
-  "$VPY" -c 'from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep' \
-    || die "geotruss_msgs was built but cannot be imported from the venv"
-  stamp_write msgs "$msgs_hash"
-fi
+  "$VPY" -c "$check" || die "$pkg was built but cannot be imported from the venv"
+  stamp_write "$stamp" "$hash"
+}
+build_interfaces tf2_msgs tf2_msgs 'from tf2_msgs.msg import TFMessage, TF2Error; from tf2_msgs.srv import FrameGraph'
+build_interfaces geotruss_msgs msgs 'from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep'
 
 # --- 4. the Python packages (editable) and the environment hook -----------------------------
 pkg_files=()

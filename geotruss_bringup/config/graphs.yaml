@@ -22,6 +22,13 @@ graphs:
         params: [sim.yaml]
         schema: geotruss_sim.sim_params:SCHEMA
         env: {MUJOCO_GL: egl}
+      - name: truss_state_publisher
+        package: geotruss_recording
+        executable: geotruss-state-publisher
+        params: [state_publisher.yaml]
+        # joint_states + /tf from truss_state; no use_sim_time: it copies the state's stamps and
+        # has no timer (as the planner)
+        schema: geotruss_recording.state_publisher_params:SCHEMA
       - name: planner
         package: geotruss_planner
         executable: geotruss-planner-node
@@ -49,6 +56,11 @@ graphs:
         executable: geotruss-hw-bridge-node
         params: [hw_bridge.yaml]
         schema: geotruss_hw.bridge_params:SCHEMA
+      - name: truss_state_publisher
+        package: geotruss_recording
+        executable: geotruss-state-publisher
+        params: [state_publisher.yaml]
+        schema: geotruss_recording.state_publisher_params:SCHEMA
       - name: planner
         package: geotruss_planner
         executable: geotruss-planner-node

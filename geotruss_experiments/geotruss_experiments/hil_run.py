@@ -22,6 +22,9 @@ feedback frames -> bridge -> ``/truss_state`` -> controller.
    kind, measured bus load, bridge / emulator counters and fault events (from the HIL node's
    statistics file).  /sim/truth is stamped with sim time: the real-time factor is sim time
    over wall time.
+4. The run directory holds the bag (``metadata.yaml`` + ``run.mcap``, with ``joint_states`` and
+   ``/tf``), ``can.log`` (every CAN frame of the run, candump ``-L`` format: ``canplayer -I``,
+   ``can.LogReader``), ``can_stats.json``, ``result.json`` and ``logs/``.
 
 What goes over CAN and what does not (pose, wheel contacts): see
 :mod:`geotruss_experiments.hil_node`.
@@ -46,6 +49,7 @@ from typing import Any
 from geotruss_bringup import graph_table
 from geotruss_core import ros_environment as rosenv
 from geotruss_experiments import climb_watch, run_evaluation, sim_graph, sim_run
+from geotruss_recording.config import STANDARD_TOPICS
 from geotruss_sim.errors import ScenarioError
 from geotruss_sim.scenarios import Scenario, get_scenario
 
@@ -54,6 +58,7 @@ GRAPH = "robot"
 HIL_EXECUTABLE = "geotruss-hil-bridge-node"
 GRAPH_NODES = ("recorder", "hw_bridge", "planner", "controller")
 TRUTH_TOPIC = "/sim/truth"
+CAN_LOG_NAME = "can.log"
 RECORDED_TOPICS = [
     "/truss_state:geotruss_msgs/msg/TrussState",
     "/sim/truth:geotruss_msgs/msg/TrussState",
@@ -62,6 +67,7 @@ RECORDED_TOPICS = [
     "/step_plan:geotruss_msgs/msg/StepPlan",
     "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
     "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+    *STANDARD_TOPICS,
 ]
 
 
@@ -120,6 +126,8 @@ def build_graph(
                     "emulate": True,
                     "physics": "",
                     "autostart": True,
+                    # every frame on the virtual bus, candump -L format, in the run directory
+                    "can_log": str(mcap.parent / CAN_LOG_NAME),
                 }
             )
             spec.env = {**spec.env, "MUJOCO_GL": "egl"}
@@ -295,6 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(f"  CAN: {can['error']}")
     print(f"  recording: {mcap}")
+    print(f"  CAN log: {out_dir / CAN_LOG_NAME}")
     if args.json is not None:
         print(f"  result: {args.json}")
     return sim_run.EXIT_PASS if result["passed"] else sim_run.EXIT_FAIL

@@ -17,6 +17,7 @@ from typing import Any
 from geotruss_bringup import graph_table, process_supervisor
 from geotruss_core.param_schema import ParamError
 from geotruss_planner.planner_params import SCHEMA as PLANNER_SCHEMA
+from geotruss_recording.config import STANDARD_TOPICS
 from geotruss_sim.scenarios import DEFAULT_SCENARIO_FILE, Scenario, load_scenarios
 
 PROG = "geotruss-sim-run"
@@ -131,6 +132,7 @@ def build_graph(
                         "/step_plan:geotruss_msgs/msg/StepPlan",
                         "/clock:rosgraph_msgs/msg/Clock",
                         "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
+                        *STANDARD_TOPICS,
                     ],
                     "publish_markers": False,
                     "step_height": float(scenario.height),

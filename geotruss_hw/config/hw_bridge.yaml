@@ -17,6 +17,7 @@ hw_bridge:
     rate_hz: 50.0                    # Hz, set-points out / feedback in / truss state out
     heartbeat_hz: 10.0               # Hz, the bridge's own heartbeat (0x700)
     frame_id: "world"                # frame_id of /truss_state
+    can_log: ""                      # file of every CAN frame (.log = candump -L); empty: none
     diagnostics_rate_hz: 2.0         # Hz, periodic /diagnostics (also published on every fault)
     # Command limits (clamped and reported).
     member_rate_max: 0.0065          # m/s

@@ -18,7 +18,9 @@ Interfaces::
 Parameters: :data:`geotruss_hw.bridge_params.SCHEMA` (checked at start and on every change; a
 value of the wrong type or out of range is refused with the reason).  Limits and watchdog
 parameters take effect at once; ``interface``, ``channel``, ``bitrate``, ``rate_hz``,
-``emulate`` and ``diagnostics_rate_hz`` at the next configure.
+``emulate``, ``diagnostics_rate_hz`` and ``can_log`` at the next configure.  ``can_log`` names
+a file that gets every frame on the bus (:mod:`geotruss_hw.can_log`; ``.log`` is candump's
+format), from configure to cleanup.
 
 Run: ``geotruss-hw-bridge-node --ros-args --params-file geotruss_hw/config/hw_bridge.yaml``.
 """
@@ -45,6 +47,7 @@ from std_srvs.srv import Trigger
 from geotruss_core.param_schema import ParamError
 from geotruss_hw.bridge import BusFactory, HardwareBridge
 from geotruss_hw.bridge_params import NODE_ONLY_PARAMS, SCHEMA, BridgeConfig
+from geotruss_hw.can_log import CanTrafficLog
 from geotruss_hw.bridge_values import BridgeStatus, ModuleSetpoints, StateSample
 from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend
 from geotruss_hw.errors import BusError, ConfigError, HardwareError
@@ -129,6 +132,7 @@ class HwBridgeNode(LifecycleNode):
         self._diag_timer: Any = None
         self._state_pub: Any = None
         self._cmd_sub: Any = None
+        self.can_log: CanTrafficLog | None = None
         self.cycles = 0
         self.start_error: str | None = None
         self._diag_pub = self.create_publisher(
@@ -190,6 +194,13 @@ class HwBridgeNode(LifecycleNode):
             config = BridgeConfig.from_params(self._values)
         except ConfigError as err:
             return self._fail(f"configure: {err}")
+        if self._values["can_log"] and self.can_log is None:
+            try:  # before the modules and the bridge start, so that the log has every frame
+                self.can_log = CanTrafficLog(
+                    self._values["can_log"], config.interface, config.channel
+                )
+            except BusError as err:
+                return self._fail(f"configure: {err}")
         factory = self._bus_factory
         if self._values["emulate"]:
             if config.interface != "virtual" and factory is None:
@@ -284,6 +295,9 @@ class HwBridgeNode(LifecycleNode):
             self.bridge.close(self._now())
             self.bridge = None
         self._stop_emulator()
+        if self.can_log is not None:
+            self.can_log.close()
+            self.can_log = None
         if self._cmd_sub is not None:
             self.destroy_subscription(self._cmd_sub)
             self._cmd_sub = None

@@ -147,13 +147,28 @@ SCHEMA = Schema(
             ),
         ),
         "frame_id": Param(str, "world", description="frame_id of /truss_state"),
+        "can_log": Param(
+            str,
+            "",
+            description=(
+                "write every CAN frame on the bus to this file (.log: candump -L format; .asc, "
+                ".blf, .csv), opened at configure; empty: no log"
+            ),
+        ),
         "diagnostics_rate_hz": Param(
             float, 2.0, min=0.1, max=50.0, unit="Hz", description="periodic /diagnostics rate"
         ),
     },
 )
 
-NODE_ONLY_PARAMS = ("autostart", "emulate", "physics", "frame_id", "diagnostics_rate_hz")
+NODE_ONLY_PARAMS = (
+    "autostart",
+    "emulate",
+    "physics",
+    "frame_id",
+    "diagnostics_rate_hz",
+    "can_log",
+)
 
 
 @dataclass(frozen=True)

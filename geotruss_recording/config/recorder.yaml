@@ -15,8 +15,11 @@ recorder:
       - "/truss_markers:visualization_msgs/msg/MarkerArray"
       - "/diagnostics:diagnostic_msgs/msg/DiagnosticArray"
       - "/rosout:rcl_interfaces/msg/Log"
+      - "/joint_states:sensor_msgs/msg/JointState"   # from geotruss-state-publisher
+      - "/tf:tf2_msgs/msg/TFMessage"
+      - "/tf_static:tf2_msgs/msg/TFMessage"        # no fixed frames yet: no publisher
     # latched publishers: late-joining subscription (/rosout keeps each node's last 1000 lines)
-    transient_local_topics: ["/step_plan", "/rosout"]
+    transient_local_topics: ["/step_plan", "/rosout", "/tf_static"]
     best_effort_topics: ["/clock"]           # a best-effort subscription matches any publisher
     qos_depth: 1000                          # messages queued per subscription
     compression: "zstd"                      # zstd | lz4 | none

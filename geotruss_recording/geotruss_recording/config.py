@@ -20,6 +20,15 @@ from .schema import normalize_type_name
 
 NODE_NAME = "recorder"
 
+#: the standard topics of geotruss-state-publisher, recorded in every run (sim, HIL, robot);
+#: /tf_static is transient-local (latched), and has no publisher until a fixed frame exists
+STANDARD_TOPICS: tuple[str, ...] = (
+    "/joint_states:sensor_msgs/msg/JointState",
+    "/tf:tf2_msgs/msg/TFMessage",
+    "/tf_static:tf2_msgs/msg/TFMessage",
+)
+STANDARD_TRANSIENT_LOCAL: tuple[str, ...] = ("/tf_static",)
+
 DEFAULT_TOPICS: tuple[str, ...] = (
     "/truss_state:geotruss_msgs/msg/TrussState",
     "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
@@ -29,7 +38,7 @@ DEFAULT_TOPICS: tuple[str, ...] = (
     "/truss_markers:visualization_msgs/msg/MarkerArray",
     "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
     "/rosout:rcl_interfaces/msg/Log",
-)
+) + STANDARD_TOPICS
 
 SCHEMA = Schema(
     NODE_NAME,
@@ -49,7 +58,7 @@ SCHEMA = Schema(
         ),
         "transient_local_topics": Param(
             "str[]",
-            ["/step_plan", "/rosout"],
+            ["/step_plan", "/rosout", *STANDARD_TRANSIENT_LOCAL],
             description=("topics subscribed with transient-local durability (latched publishers)"),
         ),
         "best_effort_topics": Param(
