@@ -46,15 +46,19 @@ graphs:
     description: planner, controller, CAN hardware bridge and recorder, on wall-clock time
     stop_timeout_s: 5.0
     nodes:
+      # One run directory runs/run_<stamp>/ (relative to the working directory, as recorder.yaml's
+      # output): the bag (metadata.yaml + .mcap) and can.log, every CAN frame in candump -L format.
       - name: recorder
         package: geotruss_recording
         executable: geotruss-recorder-node
         params: [recorder.yaml]
+        parameters: {output: "runs/run_{run_stamp}/run_{run_stamp}_0.mcap"}
         schema: geotruss_recording.config:SCHEMA
       - name: hw_bridge
         package: geotruss_hw
         executable: geotruss-hw-bridge-node
         params: [hw_bridge.yaml]
+        parameters: {can_log: "runs/run_{run_stamp}/can.log"}
         schema: geotruss_hw.bridge_params:SCHEMA
       - name: truss_state_publisher
         package: geotruss_recording

@@ -24,7 +24,9 @@ rename nodes, because ``-r __node:=<name>`` renames *every* rclpy node of the pr
 with a helper node inside would get two nodes of the same name). ``remap_name: true`` renames.
 ``command: ["{python}", "{graph_dir}/nodes/talker.py"]`` replaces ``executable`` for nodes that
 are not console scripts (tests); ``{python}`` is this interpreter, ``{graph_dir}`` the graph
-file's folder. A relative params file is looked up in ``--params-dir`` first, then in the node
+file's folder. In a string value of ``parameters``, ``{run_stamp}`` is the UTC time the graph
+file was read (``20261219T223000_123456Z``, one value for every node of the file), so that nodes
+can write into one run directory (the robot graph's recorder and CAN log). A relative params file is looked up in ``--params-dir`` first, then in the node
 package's ``config/`` directory (the source tree when installed editable, else the package's
 share directory), then in the graph file's ``params_dir``.
 
@@ -45,6 +47,7 @@ import shutil
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +71,16 @@ _NODE_KEYS = {
     "remap_name",
 }
 _GRAPH_KEYS = {"description", "nodes", "stop_timeout_s"}
+RUN_STAMP = "{run_stamp}"
+
+
+def run_stamp(now: datetime | None = None) -> str:
+    """The ``{run_stamp}`` text for ``now`` (default: now, UTC), the recorder's run-name format."""
+    return (now or datetime.now(UTC)).strftime("%Y%m%dT%H%M%S_%fZ")
+
+
+def _with_run_stamp(parameters: Mapping[str, Any], stamp: str) -> dict[str, Any]:
+    return {k: v.replace(RUN_STAMP, stamp) if isinstance(v, str) else v for k, v in parameters.items()}
 
 
 class GraphError(GeoTrussError):
@@ -180,6 +193,7 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
     ):
         raise GraphError(f"{p}: expected a top-level 'graphs:' mapping of graph name -> graph")
     params_dir = (p.parent / str(data.get("params_dir", "."))).resolve()
+    stamp = run_stamp()
     graphs: dict[str, Graph] = {}
     for gname, g in data["graphs"].items():
         where = f"{p}: graphs.{gname}"
@@ -224,7 +238,7 @@ def load_graphs(path: str | Path) -> dict[str, Graph]:
                 command=_str_list(n["command"], f"{nw}.command") if "command" in n else None,
                 args=_str_list(n.get("args"), f"{nw}.args"),
                 params=_str_list(n.get("params"), f"{nw}.params"),
-                parameters=dict(parameters),
+                parameters=_with_run_stamp(parameters, stamp),
                 schema=n.get("schema"),
                 env={str(k): str(v) for k, v in env.items()},
                 remap_name=bool(n.get("remap_name", False)),

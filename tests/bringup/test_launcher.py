@@ -318,8 +318,8 @@ def test_real_graphs_are_well_formed() -> None:
     assert set(graphs) >= {"sim", "robot"}
     sim = {n.name: n for n in graphs["sim"].nodes}
     robot = {n.name: n for n in graphs["robot"].nodes}
-    assert set(sim) == {"planner", "controller", "sim", "recorder"}
-    assert set(robot) == {"planner", "controller", "hw_bridge", "recorder"}
+    assert set(sim) == {"planner", "controller", "sim", "recorder", "truss_state_publisher"}
+    assert set(robot) == {"planner", "controller", "hw_bridge", "recorder", "truss_state_publisher"}
     assert sim["planner"].executable == "geotruss-planner-node"
     assert robot["hw_bridge"].executable == "geotruss-hw-bridge-node"
     assert sim["sim"].executable == "geotruss-sim-node"

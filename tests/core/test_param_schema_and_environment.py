@@ -91,6 +91,7 @@ def test_markdown_table() -> None:
         "geotruss_control.config",
         "geotruss_sim.sim_params",
         "geotruss_recording.config",
+        "geotruss_recording.state_publisher_params",
         "geotruss_hw.bridge_params",
     ],
 )

@@ -128,6 +128,9 @@ def test_no_message_lost_at_50hz_and_independent_readers(
         "/truss_markers": "visualization_msgs/msg/MarkerArray",
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
         "/rosout": "rcl_interfaces/msg/Log",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/tf": "tf2_msgs/msg/TFMessage",
+        "/tf_static": "tf2_msgs/msg/TFMessage",
     }
     for reader in ("rosbags", "mcap_ros2"):
         assert res[reader]["types"] == expected_types, reader
