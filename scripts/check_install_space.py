@@ -41,7 +41,7 @@ def fail(message: str, log: Path | None = None) -> int:
 
 def imports_from(install: Path, env: dict[str, str]) -> list[str]:
     """The packages whose import does not resolve inside ``install``."""
-    pkgs = ["geotruss_msgs", "geotruss_core", "geotruss_rclpy", PACKAGE]
+    pkgs = ["tf2_msgs", "geotruss_msgs", "geotruss_core", "geotruss_rclpy", PACKAGE]
     code = "import importlib,sys\nfor p in sys.argv[1:]: print(importlib.import_module(p).__file__)"
     out = subprocess.run(
         [sys.executable, "-c", code, *pkgs],

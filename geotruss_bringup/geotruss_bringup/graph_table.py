@@ -26,9 +26,10 @@ with a helper node inside would get two nodes of the same name). ``remap_name: t
 are not console scripts (tests); ``{python}`` is this interpreter, ``{graph_dir}`` the graph
 file's folder. In a string value of ``parameters``, ``{run_stamp}`` is the UTC time the graph
 file was read (``20261219T223000_123456Z``, one value for every node of the file), so that nodes
-can write into one run directory (the robot graph's recorder and CAN log). A relative params file is looked up in ``--params-dir`` first, then in the node
-package's ``config/`` directory (the source tree when installed editable, else the package's
-share directory), then in the graph file's ``params_dir``.
+can write into one run directory (the robot graph's recorder and CAN log). A relative params
+file is looked up in ``--params-dir`` first, then in the node package's ``config/`` directory
+(the source tree when installed editable, else the package's share directory), then in the
+graph file's ``params_dir``.
 
 Everything is checked before the first process starts: graph structure, executables, each params
 file (exists, valid YAML, ``{node: {ros__parameters: {...}}}`` shape, an entry for the node,
@@ -80,7 +81,9 @@ def run_stamp(now: datetime | None = None) -> str:
 
 
 def _with_run_stamp(parameters: Mapping[str, Any], stamp: str) -> dict[str, Any]:
-    return {k: v.replace(RUN_STAMP, stamp) if isinstance(v, str) else v for k, v in parameters.items()}
+    return {
+        k: v.replace(RUN_STAMP, stamp) if isinstance(v, str) else v for k, v in parameters.items()
+    }
 
 
 class GraphError(GeoTrussError):

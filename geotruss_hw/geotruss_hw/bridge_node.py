@@ -47,8 +47,8 @@ from std_srvs.srv import Trigger
 from geotruss_core.param_schema import ParamError
 from geotruss_hw.bridge import BusFactory, HardwareBridge
 from geotruss_hw.bridge_params import NODE_ONLY_PARAMS, SCHEMA, BridgeConfig
-from geotruss_hw.can_log import CanTrafficLog
 from geotruss_hw.bridge_values import BridgeStatus, ModuleSetpoints, StateSample
+from geotruss_hw.can_log import CanTrafficLog
 from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend
 from geotruss_hw.errors import BusError, ConfigError, HardwareError
 from geotruss_hw.fault_events import FaultEvent, Severity

@@ -325,6 +325,13 @@ def test_real_graphs_are_well_formed() -> None:
     assert sim["sim"].executable == "geotruss-sim-node"
     assert all(sim[k].parameters.get("use_sim_time") for k in ("controller", "recorder"))
     assert not any(n.parameters.get("use_sim_time") for n in robot.values())
+    # the robot's bag and CAN log share one run directory, named once per launch
+    out = Path(robot["recorder"].parameters["output"])
+    can_log = Path(robot["hw_bridge"].parameters["can_log"])
+    assert can_log.parent == out.parent and out.name == f"{out.parent.name}_0.mcap"
+    assert "{run_stamp}" not in str(out) and out.parent.name.startswith("run_20")
+    again = launcher.load_graphs(launcher.default_graph_file())["robot"].nodes[0]
+    assert again.name == "recorder" and again.parameters["output"] != str(out)
 
 
 # --- ROS 2 launch files (launch / launch_ros are not on PyPI: exercised with stand-ins) --------

@@ -163,7 +163,9 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
         assert {t.header.frame_id for t in tf.transforms[1:]} == {"base_link"}
         rot = _quat_matrix(base.transform.rotation)
         org = np.array([getattr(base.transform.translation, a) for a in "xyz"])
-        local = np.array([[getattr(t.transform.translation, a) for a in "xyz"] for t in tf.transforms[1:]])
+        local = np.array(
+            [[getattr(t.transform.translation, a) for a in "xyz"] for t in tf.transforms[1:]]
+        )
         nodes = local @ rot.T + org
         want = np.array([[p.x, p.y, p.z] for p in s.nodes])
         np.testing.assert_allclose(nodes, want, atol=1e-9)

@@ -33,13 +33,16 @@ from geotruss_msgs.msg import ActuatorCommand
 
 def _from_modules(fid: int) -> bool:
     """Frames the modules send: feedback 0x181.. and heartbeats 0x701.. (0x700 is the bridge's)."""
-    return FEEDBACK_BASE < fid < FEEDBACK_BASE + 0x80 or HEARTBEAT_BASE < fid < HEARTBEAT_BASE + 0x80
+    return (
+        FEEDBACK_BASE < fid < FEEDBACK_BASE + 0x80 or HEARTBEAT_BASE < fid < HEARTBEAT_BASE + 0x80
+    )
 
 
 def test_bridge_logs_every_frame_on_the_bus_in_candump_format(tmp_path: Path) -> None:
     channel = f"canlog-{uuid.uuid4().hex}"
     log_path = tmp_path / "run" / "can.log"
     sniffer = can.Bus(interface="virtual", channel=channel)
+    t_open = time.time()
     with rosenv.reserve_domain_id() as domain_id:
         ctx = Context()
         rclpy.init(context=ctx, domain_id=domain_id)
@@ -75,6 +78,7 @@ def test_bridge_logs_every_frame_on_the_bus_in_candump_format(tmp_path: Path) ->
             while time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.01)
             bridge.shutdown_hardware()  # holds + disables the modules, closes bus and log
+            t_closed = time.time()
             assert bridge.can_log is None
         finally:
             ex.shutdown()
@@ -97,12 +101,16 @@ def test_bridge_logs_every_frame_on_the_bus_in_candump_format(tmp_path: Path) ->
     assert by_bridge == hw.counters["frames_tx"] > 100
     assert by_modules == emu.tx_frames >= hw.counters["frames_rx"] > 100
     stamps = np.array([m.timestamp for m in frames])
-    assert np.all(np.diff(stamps) >= 0.0) and 1.5 < stamps[-1] - stamps[0] < 10.0
+    # the file is in arrival order with the bus's stamps: the virtual bus stamps a frame in its
+    # sender's thread before queueing it, so under load two threads' frames can arrive out of
+    # stamp order (SocketCAN stamps on receipt); every stamp lies within the run
+    assert t_open <= stamps.min() and stamps.max() <= t_closed
+    assert stamps.max() - stamps.min() > 1.5
     # every frame keeps its payload length
     assert all(len(m.data) == m.dlc for m in frames)
     print(
         f"\ncan.log: {len(frames)} frames ({by_bridge} from the bridge, {by_modules} from the "
-        f"modules) over {stamps[-1] - stamps[0]:.2f} s; {len(logged)} ids"
+        f"modules) over {stamps.max() - stamps.min():.2f} s; {len(logged)} ids"
     )
 
 
