@@ -3,7 +3,8 @@ back from the bag directory with the values of the states they came from.
 
 Processes (own ROS domain, localhost): the MuJoCo sim node, geotruss-state-publisher, the
 recorder with its default topics (recorder.yaml), and a driver that answers every state with
-the wheels at 1 rad/s and one member extending, so that the wheel angles and the shape move.
+the wheels at -1 rad/s (rolling backwards, away from the step) and one member
+extending, so that the wheel angles and the shape move.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ pytestmark = pytest.mark.slow
 BIN = Path(sys.executable).parent
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
-DRIVE_S = 4.0
-WHEEL_SPEED = 1.0  # rad/s
+STATES = 150  # driven states: 3 s of sim time
+WHEEL_SPEED = -1.0  # rad/s: backwards (the source scenario starts with the front at the wall)
 
 
 def _quat_matrix(q: object) -> np.ndarray:
@@ -114,14 +115,14 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
         [
             sys.executable,
             str(HERE / "nodes" / "wheel_driver.py"),
-            "--duration",
-            str(DRIVE_S),
+            "--states",
+            str(STATES),
             "--wheel-speed",
             str(WHEEL_SPEED),
         ],
         env,
     )
-    assert driver.wait(90.0) == 0, driver.text()
+    assert driver.wait(120.0) == 0, driver.text()
     answered = json.loads(driver.text().split("RESULT ")[-1])["answered"]
     for proc in (sim, pub, rec):  # sources first, so the recorder gets everything in flight
         proc.interrupt()
@@ -140,7 +141,7 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
 
     states = {_stamp(m.header): m for m in msgs["/truss_state"]}
     joints, tfs = msgs["/joint_states"], msgs["/tf"]
-    assert answered > 100 and len(states) >= answered
+    assert answered == STATES and len(states) >= answered
     # one JointState and one TFMessage per state, none lost, none invented
     assert len(joints) == len(tfs) == len(states), (len(joints), len(tfs), len(states))
     assert "/tf_static" not in msgs  # no fixed frames
@@ -180,9 +181,9 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
     first, last = joints[0], joints[-1]
     angle = float(np.mean(np.asarray(last.position[21:]) - np.asarray(first.position[21:])))
     t = (_stamp(last.header) - _stamp(first.header)) * 1e-9
-    assert angle > 0.5 * WHEEL_SPEED * DRIVE_S * 0.5, (angle, t)
+    assert angle == pytest.approx(WHEEL_SPEED * t, rel=0.2), (angle, t)
     x0 = tfs[0].transforms[0].transform.translation.x
-    x1 = tfs[-1].transforms[-0].transform.translation.x
+    x1 = tfs[-1].transforms[0].transform.translation.x
     assert x1 - x0 == pytest.approx(WHEEL_RADIUS * angle, rel=0.1)
     # the extending member grew in JointState as in TrussState
     k = JOINT_NAMES.index("member_FT_ML")
@@ -190,5 +191,5 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
     print(
         f"\n{len(joints)} JointState + TF for {len(states)} states over {t:.2f} s of sim time; "
         f"wheel angle {angle:.3f} rad, base moved {x1 - x0:.4f} m (r*angle "
-        f"{WHEEL_RADIUS * angle:.4f} m); |frame distance - length| max {max(gaps) * 1e3:.3f} mm"
+        f"{WHEEL_RADIUS * angle:.4f} m); |frame distance - length| max {max(gaps) * 1e6:.2f} um"
     )

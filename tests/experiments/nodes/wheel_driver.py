@@ -1,6 +1,6 @@
 """Test node: answers every TrussState with one command (all wheels at ``--wheel-speed`` rad/s,
-one member extending at ``--member-rate`` m/s) for ``--duration`` s of wall time after the first
-state, then prints one RESULT json line (states answered) and exits."""
+one member extending at ``--member-rate`` m/s) until it has answered ``--states`` states (or 90 s
+of wall time passed), then prints one RESULT json line (states answered) and exits."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from geotruss_rclpy.msg_conversions import command_to_msg, state_from_msg
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--duration", type=float, default=4.0)
+    ap.add_argument("--states", type=int, default=150)
     ap.add_argument("--wheel-speed", type=float, default=1.0)
     ap.add_argument("--member-rate", type=float, default=0.005)
     args = ap.parse_args()
@@ -28,20 +28,17 @@ def main() -> None:
     rates = np.zeros(21)
     rates[13] = args.member_rate  # FT-ML
     answered = 0
-    first: list[float] = []
 
     def on_state(msg: TrussState) -> None:
         nonlocal answered
         s = state_from_msg(msg)
-        if not first:
-            first.append(time.monotonic())
         wheels = np.full(4, args.wheel_speed)
         pub.publish(command_to_msg(ActuatorCommandSample(s.stamp, rates, wheels)))
         answered += 1
 
     node.create_subscription(TrussState, "truss_state", on_state, 50)
-    end = time.monotonic() + 60.0
-    while time.monotonic() < end and not (first and time.monotonic() > first[0] + args.duration):
+    end = time.monotonic() + 90.0
+    while time.monotonic() < end and answered < args.states:
         rclpy.spin_once(node, timeout_sec=0.05)
     print("RESULT " + json.dumps({"answered": answered}), flush=True)
     node.destroy_node()
