@@ -196,8 +196,9 @@ class HwBridgeNode(LifecycleNode):
             return self._fail(f"configure: {err}")
         if self._values["can_log"] and self.can_log is None:
             try:  # before the modules and the bridge start, so that the log has every frame
+                rate = {} if config.interface == "socketcan" else {"bitrate": config.bitrate}
                 self.can_log = CanTrafficLog(
-                    self._values["can_log"], config.interface, config.channel
+                    self._values["can_log"], config.interface, config.channel, **rate
                 )
             except BusError as err:
                 return self._fail(f"configure: {err}")
