@@ -35,7 +35,8 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
     && rm -rf /var/lib/apt/lists/*
 
 # The workspace: only the packages of the `robot` graph (geotruss_sim and geotruss_experiments,
-# MuJoCo and the experiment runners, stay out of the image).
+# MuJoCo and the experiment runners, stay out of the image). tf2_msgs/ stays out too: it exists
+# for the pip-wheel venv, and here rosdep installs the distribution's (ros-jazzy-tf2-msgs).
 WORKDIR /opt/geotruss/ros2_ws/src
 COPY geotruss_msgs geotruss_msgs
 COPY geotruss_core geotruss_core
