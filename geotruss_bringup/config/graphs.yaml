@@ -22,6 +22,13 @@ graphs:
         params: [sim.yaml]
         schema: geotruss_sim.sim_params:SCHEMA
         env: {MUJOCO_GL: egl}
+      - name: truss_state_publisher
+        package: geotruss_recording
+        executable: geotruss-state-publisher
+        params: [state_publisher.yaml]
+        # joint_states + /tf from truss_state; no use_sim_time: it copies the state's stamps and
+        # has no timer (as the planner)
+        schema: geotruss_recording.state_publisher_params:SCHEMA
       - name: planner
         package: geotruss_planner
         executable: geotruss-planner-node
@@ -39,16 +46,25 @@ graphs:
     description: planner, controller, CAN hardware bridge and recorder, on wall-clock time
     stop_timeout_s: 5.0
     nodes:
+      # One run directory runs/run_<stamp>/ (relative to the working directory, as recorder.yaml's
+      # output): the bag (metadata.yaml + .mcap) and can.log, every CAN frame in candump -L format.
       - name: recorder
         package: geotruss_recording
         executable: geotruss-recorder-node
         params: [recorder.yaml]
+        parameters: {output: "runs/run_{run_stamp}/run_{run_stamp}_0.mcap"}
         schema: geotruss_recording.config:SCHEMA
       - name: hw_bridge
         package: geotruss_hw
         executable: geotruss-hw-bridge-node
         params: [hw_bridge.yaml]
+        parameters: {can_log: "runs/run_{run_stamp}/can.log"}
         schema: geotruss_hw.bridge_params:SCHEMA
+      - name: truss_state_publisher
+        package: geotruss_recording
+        executable: geotruss-state-publisher
+        params: [state_publisher.yaml]
+        schema: geotruss_recording.state_publisher_params:SCHEMA
       - name: planner
         package: geotruss_planner
         executable: geotruss-planner-node
