@@ -19,6 +19,7 @@ MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
 MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions checked for clearance
 TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
 SMOOTH_MAX_WIDTH = 0.01  # m, rounding of the step corner in the NLP's smooth clearance
+EDGE_SEGMENT_EPS = 1e-4  # m, regularises the edge distance of a member that is a point in x-z
 
 
 def smooth_max_conservative(a: Any, b: Any, sqrt: Callable[[Any], Any]) -> Any:
@@ -92,6 +93,45 @@ def shape_inequalities(pos: Any, r: float) -> list[tuple[str, Any]]:
     return out
 
 
+def edge_clearance(
+    pos: Any, i: int, j: int, height: Any, wall_x: Any, fmax: Callable[[Any, Any], Any]
+) -> Any:
+    """Signed distance of member i-j's axis from the step edge, minus the tube radius [m].
+
+    The step is a box extruded along y, so in the x-z plane its edge is the corner point
+    C = (wall_x, H) and the member is the segment A-B between its end nodes' (x, z).  With both
+    end nodes outside the block (the node constraints hold them there) the segment enters the
+    block only if one end is in front of the wall below the top (x < wall_x, z <= H) and the
+    other above the top (x >= wall_x, z > H), and it passes C on the block's side.  For such a
+    member C projects inside the segment, and the distance is the signed distance of C from
+    its line, positive when the line passes above C.  For every other member it is the
+    distance from C to the segment (parameter clamped to [0, 1] with ``fmax``, the exact
+    maximum).  The two agree where a member changes class (it passes above C there), so the
+    expression is continuous with a continuous gradient; its sign tells the NLP on which side
+    of C to move a member that cuts the corner, where an unsigned distance would push it
+    further into the block.  Members along y (FL-FR, ML-MR, RL-RR) are points in x-z:
+    EDGE_SEGMENT_EPS regularises the divisions.
+    """
+    ax, az = pos[i, 0], pos[i, 2]
+    bx, bz = pos[j, 0], pos[j, 2]
+    ux, uz = bx - ax, bz - az
+    wx, wz = wall_x - ax, height - az
+    eps2 = EDGE_SEGMENT_EPS**2
+    uu = ux * ux + uz * uz + eps2
+    t_raw = (wx * ux + wz * uz) / uu
+    t = fmax(0.0 * t_raw, -fmax(-t_raw, -1.0 + 0.0 * t_raw))
+    dx, dz = wx - t * ux, wz - t * uz
+    dist = (dx * dx + dz * dz + eps2) ** 0.5
+    front_i = 1.0 * (ax < wall_x) * (az <= height)
+    front_j = 1.0 * (bx < wall_x) * (bz <= height)
+    top_i = 1.0 * (ax >= wall_x) * (az > height)
+    top_j = 1.0 * (bx >= wall_x) * (bz > height)
+    orient = front_i * top_j - top_i * front_j  # +1: i in front, j above; -1: the reverse
+    across = front_i * top_j + top_i * front_j
+    signed = -(ux * wz - uz * wx) * orient / uu**0.5
+    return signed + (1 - across) * dist - MEMBER_CLEARANCE
+
+
 def clearance_inequalities(
     pos: Any,
     surfaces: tuple[Surface, ...],
@@ -99,14 +139,20 @@ def clearance_inequalities(
     wall_x: Any,
     r: float,
     fmax: Callable[[Any, Any], Any],
+    exact_max: Callable[[Any, Any], Any] | None = None,
 ) -> list[tuple[str, Any]]:
-    """Nodes, wheels and member sample points outside the step block and above the ground.
+    """Nodes, wheels, member sample points and members near the edge outside the step block
+    and above the ground.
 
     The block is {x >= wall_x, z <= H}; a point of radius rho is clear of it when
     max(wall_x - x - rho, z - H - rho) >= 0, and clear of the ground when z - rho >= 0.
     A wheel supported on the wall or the top is placed by its contact equality and support
-    inequality instead (its rim touches the block by definition).
+    inequality instead (its rim touches the block by definition).  Each member's tube also
+    keeps rho from the step edge along its whole length (:func:`edge_clearance`, which clamps
+    with ``exact_max``, default ``fmax``): the sample points alone let the segment between a
+    sample above the top and the next one in front of the wall cut the corner.
     """
+    clamp_max = fmax if exact_max is None else exact_max
     out = []
     wheel_nodes = set(WHEEL_NODES)
     on_block = {
@@ -123,6 +169,9 @@ def clearance_inequalities(
             )
         out.append((f"node {n} above ground", pos[n, 2] - rad))
     for e, (i, j) in enumerate(MEMBERS):
+        out.append(
+            (f"member {e} clear of step edge", edge_clearance(pos, i, j, height, wall_x, clamp_max))
+        )
         for f in MEMBER_SAMPLES:
             px = (1 - f) * pos[i, 0] + f * pos[j, 0]
             pz = (1 - f) * pos[i, 2] + f * pos[j, 2]

@@ -332,7 +332,7 @@ class _CompiledProblem:
             dq = pos - anc
             ge(trust * trust - ca.sum2(dq * dq))
         smax = lambda a, b: smooth_max_conservative(a, b, ca.sqrt)  # noqa: E731
-        for _, expr in clearance_inequalities(pos, prob.surfaces, h, wall, r, smax):
+        for _, expr in clearance_inequalities(pos, prob.surfaces, h, wall, r, smax, ca.fmax):
             ge(expr)
         # quasi-static balance at beta_req (eq. static_balance), tension positive
         wg = gravity_wrench(params)
