@@ -19,6 +19,7 @@ MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
 MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions checked for clearance
 TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
 SMOOTH_MAX_WIDTH = 0.01  # m, rounding of the step corner in the NLP's smooth clearance
+EDGE_CLEARANCE_CAP = 0.05  # m, edge clearance above which the row is constant (no gradient)
 EDGE_SEGMENT_EPS = 1e-4  # m, regularises the edge distance of a member that is a point in x-z
 
 
@@ -111,6 +112,11 @@ def edge_clearance(
     of C to move a member that cuts the corner, where an unsigned distance would push it
     further into the block.  Members along y (FL-FR, ML-MR, RL-RR) are points in x-z:
     EDGE_SEGMENT_EPS regularises the divisions.
+
+    The value is capped at EDGE_CLEARANCE_CAP: a member farther from the edge gives a constant
+    row with no gradient, so IPOPT's iterates, and the local solution a knot converges to, are
+    those of the problem without the row wherever no member comes near the edge (the same
+    feasible set: min(g, cap) >= 0 iff g >= 0).
     """
     ax, az = pos[i, 0], pos[i, 2]
     bx, bz = pos[j, 0], pos[j, 2]
@@ -129,7 +135,8 @@ def edge_clearance(
     orient = front_i * top_j - top_i * front_j  # +1: i in front, j above; -1: the reverse
     across = front_i * top_j + top_i * front_j
     signed = -(ux * wz - uz * wx) * orient / uu**0.5
-    return signed + (1 - across) * dist - MEMBER_CLEARANCE
+    clear = signed + (1 - across) * dist - MEMBER_CLEARANCE
+    return -fmax(-clear, -EDGE_CLEARANCE_CAP + 0.0 * clear)
 
 
 def clearance_inequalities(

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from geotruss_core.truss.constraints import (
+    EDGE_CLEARANCE_CAP,
     MEMBER_CLEARANCE,
     MEMBER_SAMPLES,
     edge_clearance,
@@ -78,9 +79,9 @@ def test_continuous_where_a_member_stops_crossing_the_corner() -> None:
 
 def test_beyond_the_segment_the_nearest_end_counts() -> None:
     """The corner lies beyond MB on the axis' extension: the distance is to MB, not the line."""
-    p = _member_through(np.zeros(2), 1.2)  # the member ends 0.2 of its length before the corner
+    p = _member_through(np.zeros(2), 1.05)  # the member ends 0.05 of its length before the corner
     end = np.hypot(p[MB, 0] - WALL, p[MB, 2] - H)
-    assert _distance(edge_clearance(p, RL, MB, H, WALL, np.maximum)) == pytest.approx(end)
+    assert _distance(edge_clearance(p, RL, MB, H, WALL, np.maximum)) == pytest.approx(end, abs=1e-6)
 
 
 def test_member_along_y_has_finite_derivatives() -> None:
@@ -90,10 +91,11 @@ def test_member_along_y_has_finite_derivatives() -> None:
     expr = edge_clearance(pos, FL, FR, H, WALL, ca.fmax)
     f = ca.Function("f", [q], [expr, ca.jacobian(expr, q), ca.hessian(expr, q)[0]])
     p = nominal_nodes().copy()
-    p[FL, 0] = p[FR, 0] = WALL - 0.1
+    p[FL, 0] = p[FR, 0] = WALL - 0.03
+    p[FL, 2] = p[FR, 2] = H + 0.03
     val, jac, hess = (np.asarray(v, dtype=float) for v in f(p.reshape(-1)))
-    d = np.hypot(0.1, p[FL, 2] - H)
-    assert _distance(float(val.item())) == pytest.approx(d, rel=1e-6)
+    d = np.hypot(0.03, 0.03)
+    assert _distance(float(val.item())) == pytest.approx(d, abs=1e-6)
     assert np.all(np.isfinite(jac)) and np.all(np.isfinite(hess))
 
 
@@ -107,3 +109,18 @@ def test_casadi_and_numpy_agree() -> None:
         p = nominal_nodes() + rng.normal(0.0, 0.2, (9, 3))
         ref = edge_clearance(p, RL, MB, H, WALL, np.maximum)
         assert float(f(p.reshape(-1))) == pytest.approx(ref, abs=1e-12)
+
+
+def test_far_from_the_edge_the_row_is_constant() -> None:
+    """The nominal truss on the ground 0.3 m before the wall: every member's edge clearance is
+    the cap, with no gradient (IPOPT's path is the one without the row)."""
+    q = ca.SX.sym("q", 27)
+    pos = ca.reshape(q, 3, 9).T
+    p = nominal_nodes().copy()
+    p[:, 0] += WALL - 0.3 - p[FL, 0]
+    for i, j in ((RL, MB), (FL, FR), (FL, MB)):
+        expr = edge_clearance(pos, i, j, H, WALL, ca.fmax)
+        f = ca.Function("f", [q], [expr, ca.jacobian(expr, q)])
+        val, jac = (np.asarray(v, dtype=float) for v in f(p.reshape(-1)))
+        assert float(val.item()) == EDGE_CLEARANCE_CAP
+        assert np.all(jac == 0.0)
