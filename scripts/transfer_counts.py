@@ -1,9 +1,9 @@
 """Objective evaluations of the paper's two transfers (0.10 -> 0.075 m; 0.20 -> 0.30 m at the
 1.5 cm support distance, the source with its alternates), Primitive and Full, as the planner
-tests run them (tests/planner/test_core.py).  Run it once per code version to compare them
-(for example with PYTHONPATH pointing at an older geotruss_core):
+tests run them (tests/planner/test_core.py), without and (``--edge-clearance``) with the
+member-to-step-edge row of truss.constraints:
 
-    .venv/bin/python scripts/transfer_counts.py --label NAME --json OUT.json
+    .venv/bin/python scripts/transfer_counts.py --label NAME [--edge-clearance] --json OUT.json
 """
 
 from __future__ import annotations
@@ -43,12 +43,15 @@ def _timed(fn, *args):  # type: ignore[no-untyped-def]
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--label", required=True)
+    ap.add_argument("--edge-clearance", action="store_true")
     ap.add_argument("--json", type=Path, required=True)
     a = ap.parse_args()
+    constraints.MEMBER_EDGE_CLEARANCE = a.edge_clearance
     out: dict[str, object] = {
         "label": a.label,
         "constraints_module": constraints.__file__,
-        "member_edge_clearance": hasattr(constraints, "edge_clearance"),
+        "member_edge_clearance": constraints.MEMBER_EDGE_CLEARANCE,
+        "edge_clearance_cap_m": constraints.EDGE_CLEARANCE_CAP,
         "transfers": {},
     }
     low = PlannerOptions()

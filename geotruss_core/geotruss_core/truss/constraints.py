@@ -19,6 +19,11 @@ MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
 MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions checked for clearance
 TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
 SMOOTH_MAX_WIDTH = 0.01  # m, rounding of the step corner in the NLP's smooth clearance
+#: Whether clearance_inequalities adds the edge row of every member (edge_clearance).  Off: as
+#: an NLP row it makes IPOPT report local infeasibility at knots where it is active (the 0.20 m
+#: source's P4 at s = 0.72, the 0.195 m P3 at s = 0.60); scripts/plan_with_edge_clearance.py
+#: plans with it.
+MEMBER_EDGE_CLEARANCE = False
 EDGE_CLEARANCE_CAP = 0.05  # m, edge clearance above which the row is constant (no gradient)
 EDGE_SEGMENT_EPS = 1e-4  # m, regularises the edge distance of a member that is a point in x-z
 
@@ -148,16 +153,17 @@ def clearance_inequalities(
     fmax: Callable[[Any, Any], Any],
     exact_max: Callable[[Any, Any], Any] | None = None,
 ) -> list[tuple[str, Any]]:
-    """Nodes, wheels, member sample points and members near the edge outside the step block
-    and above the ground.
+    """Nodes, wheels and member sample points (and, with MEMBER_EDGE_CLEARANCE, members near
+    the edge) outside the step block and above the ground.
 
     The block is {x >= wall_x, z <= H}; a point of radius rho is clear of it when
     max(wall_x - x - rho, z - H - rho) >= 0, and clear of the ground when z - rho >= 0.
     A wheel supported on the wall or the top is placed by its contact equality and support
-    inequality instead (its rim touches the block by definition).  Each member's tube also
-    keeps rho from the step edge along its whole length (:func:`edge_clearance`, which clamps
-    with ``exact_max``, default ``fmax``): the sample points alone let the segment between a
-    sample above the top and the next one in front of the wall cut the corner.
+    inequality instead (its rim touches the block by definition).  With MEMBER_EDGE_CLEARANCE
+    each member's tube also keeps rho from the step edge along its whole length
+    (:func:`edge_clearance`, which clamps with ``exact_max``, default ``fmax``): the sample
+    points alone let the segment between a sample above the top and the next one in front of
+    the wall cut the corner.
     """
     clamp_max = fmax if exact_max is None else exact_max
     out = []
@@ -176,9 +182,9 @@ def clearance_inequalities(
             )
         out.append((f"node {n} above ground", pos[n, 2] - rad))
     for e, (i, j) in enumerate(MEMBERS):
-        out.append(
-            (f"member {e} clear of step edge", edge_clearance(pos, i, j, height, wall_x, clamp_max))
-        )
+        if MEMBER_EDGE_CLEARANCE:
+            edge = edge_clearance(pos, i, j, height, wall_x, clamp_max)
+            out.append((f"member {e} clear of step edge", edge))
         for f in MEMBER_SAMPLES:
             px = (1 - f) * pos[i, 0] + f * pos[j, 0]
             pz = (1 - f) * pos[i, 2] + f * pos[j, 2]

@@ -7,16 +7,20 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import geotruss_core.truss.constraints as constraints
 from geotruss_core.truss.constraints import (
     EDGE_CLEARANCE_CAP,
     MEMBER_CLEARANCE,
     MEMBER_SAMPLES,
+    clearance_inequalities,
     edge_clearance,
 )
-from geotruss_core.truss.geometry import FL, FR, MB, RL, nominal_nodes
+from geotruss_core.truss.contact import Surface
+from geotruss_core.truss.geometry import FL, FR, MB, MEMBERS, RL, nominal_nodes
 
 H, WALL = 0.195, 0.30
 RHO = MEMBER_CLEARANCE
+MEMBER_INDEX = {(int(i), int(j)): e for e, (i, j) in enumerate(MEMBERS)}
 
 
 def _member_through(offset: np.ndarray, f_corner: float) -> np.ndarray:
@@ -124,3 +128,17 @@ def test_far_from_the_edge_the_row_is_constant() -> None:
         val, jac = (np.asarray(v, dtype=float) for v in f(p.reshape(-1)))
         assert float(val.item()) == EDGE_CLEARANCE_CAP
         assert np.all(jac == 0.0)
+
+
+def test_the_edge_rows_are_added_only_when_switched_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Off by default (the planner's NLP and membership test as without it); switched on,
+    one row per member, and the membership test rejects a member through the corner."""
+    p = _member_through(np.zeros(2), 0.5625)
+    surfaces = (Surface.NONE,) * 4
+    rows = clearance_inequalities(p, surfaces, H, WALL, 0.0925, np.maximum)
+    assert not any("edge" in label for label, _ in rows)
+    monkeypatch.setattr(constraints, "MEMBER_EDGE_CLEARANCE", True)
+    rows = clearance_inequalities(p, surfaces, H, WALL, 0.0925, np.maximum)
+    edge = {label: v for label, v in rows if "edge" in label}
+    assert len(edge) == len(MEMBERS)
+    assert edge[f"member {MEMBER_INDEX[(RL, MB)]} clear of step edge"] < 0.0

@@ -1,0 +1,68 @@
+"""Plan with the member-to-step-edge row (an experiment, not the planner's setting):
+``geotruss-plan --target H`` with ``truss.constraints.MEMBER_EDGE_CLEARANCE`` on (optionally
+another ``EDGE_CLEARANCE_CAP`` [m]; ``--cap inf``: uncapped), in this process only.  Then
+report each phase's member axis closest to the step edge.
+
+    .venv/bin/python scripts/plan_with_edge_clearance.py H [--cap C] --json OUT.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from member_clearance import edge_distance
+
+import geotruss_core.truss.constraints as constraints
+from geotruss_core.truss.geometry import MEMBER_NAMES
+from geotruss_planner import plan_cli
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("height", type=float)
+    ap.add_argument("--cap", type=float, default=constraints.EDGE_CLEARANCE_CAP)
+    ap.add_argument("--json", type=Path, required=True)
+    a = ap.parse_args()
+    constraints.MEMBER_EDGE_CLEARANCE = True
+    constraints.EDGE_CLEARANCE_CAP = a.cap
+    plan_json = a.json.with_suffix(".plan.json")
+    t0 = time.time()
+    rc = plan_cli.main(["--target", str(a.height), "--json", str(plan_json)])
+    wall = time.time() - t0
+    d = json.loads(plan_json.read_text())
+    edge = {}
+    for ph in d["phases"]:
+        best = (np.inf, "", -1)
+        for k, kn in enumerate(ph["knots"]):
+            p = np.array(kn["nodes"])
+            for e in range(21):
+                v = edge_distance(p, e, a.height, d["step_distance"])
+                if v < best[0]:
+                    best = (v, MEMBER_NAMES[e], k)
+        edge[ph["name"]] = {
+            "axis_to_edge_m": best[0],
+            "member": best[1],
+            "knot": best[2],
+            "method": ph["method"],
+        }
+    out = {
+        "edge_clearance_cap_m": a.cap,
+        "target_height": a.height,
+        "exit_code": rc,
+        "feasible": d.get("feasible"),
+        "evaluations": d.get("evaluations"),
+        "planning_wall_s": wall,
+        "closest_member_to_step_edge_by_phase": edge,
+    }
+    a.json.write_text(json.dumps(out, indent=1) + "\n")
+    plan_json.unlink()
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
