@@ -50,6 +50,7 @@ controller:
     knot_task_tolerance: 0.01      # [m]
     knot_angle_tolerance: 0.03     # [rad] roll/pitch
     knot_yaw_tolerance: 0.1        # [rad]
+    squaring_yaw_threshold: 0.0087 # [rad] start yaw above which the robot first turns square
     knot_lateral_tolerance: 0.5    # [m] (lateral position is not tracked: sanity bound only)
     lag_length_max: 0.004          # [m]
     lag_task_max: 0.03             # [m]

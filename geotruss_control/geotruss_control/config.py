@@ -297,6 +297,16 @@ SCHEMA = Schema(
             unit="rad",
             description="advance when the body yaw error is below",
         ),
+        "squaring_yaw_threshold": Param(
+            float,
+            0.0087,
+            min=0.0,
+            max=3.15,
+            unit="rad",
+            description="a robot whose wheels start turned by more than this against the "
+            "plan's start pose is first turned square by rolling (geotruss_control.squaring); "
+            "3.15 = never",
+        ),
         "knot_lateral_tolerance": Param(
             float,
             0.5,
@@ -398,6 +408,7 @@ class ControllerConfig:
     knot_task_tolerance: float = 0.01
     knot_angle_tolerance: float = 0.03
     knot_yaw_tolerance: float = 0.1
+    squaring_yaw_threshold: float = 0.0087
     knot_lateral_tolerance: float = 0.5
     lag_length_max: float = 0.004
     lag_task_max: float = 0.03

@@ -83,6 +83,7 @@ from geotruss_core.truss.tasks import N_TASK, task_outputs
 from .config import ControllerConfig
 from .errors import StateError
 from .plan_checks import N_PHASES, plan_knot_surfaces, validate_plan
+from .squaring import squaring_knots
 from .task_error import POSITION_ROWS, ROTATION_ROWS, rotation_between, task_error
 
 #: Rows checked against knot_task_tolerance / lag_task_max: every position and span row except
@@ -209,6 +210,8 @@ class Sequencer:
         #: next cycle's lag check is at that tau (tau advances after the check): reused
         self._ref_at: tuple[float, tuple[FloatArray, FloatArray, FloatArray]] | None = None
         self._ff = np.zeros(N_TASK)
+        self._n_approach = 0
+        self.approach_names: tuple[str, ...] = ()
 
     # -- public -----------------------------------------------------------------------------------
 
@@ -246,6 +249,7 @@ class Sequencer:
         if not self._started:
             self._contact = list(raw)
             self._candidate = list(raw)
+            self._add_squaring(nodes, tuple(raw))
             self._start_segment(0, lengths, nodes, tuple(raw))
             self._started = True
         else:
@@ -348,8 +352,9 @@ class Sequencer:
         Re-targets the sequencer: the segment starts at the previous knot (the plan's nominal for
         knot 0) and the measured contacts are taken from ``state`` without debouncing.
         """
-        if not 0 <= knot < self.n_knots:
-            raise IndexError(f"knot {knot} outside [0, {self.n_knots})")
+        if not 0 <= knot < self.n_knots - self._n_approach:
+            raise IndexError(f"knot {knot} outside [0, {self.n_knots - self._n_approach})")
+        knot += self._n_approach
         if knot == 0:
             surf0 = PHASE_SURFACES[ContactPhase.GROUND]
             self._start_segment(0, self.plan.nominal.lengths, self.plan.nominal.nodes, surf0)
@@ -378,7 +383,45 @@ class Sequencer:
             approach=approach,
         )
 
+    @property
+    def n_approach(self) -> int:
+        """Number of squaring knots in front of the plan's first knot (0: none)."""
+        return self._n_approach
+
     # -- internals ------------------------------------------------------------------------------
+
+    def _add_squaring(self, nodes: FloatArray, surfaces: tuple[Surface, ...]) -> None:
+        """Put the squaring knots (:mod:`.squaring`) in front of the plan's knots when the robot
+        starts on the ground turned against the plan's start pose."""
+        ground = PHASE_SURFACES[ContactPhase.GROUND]
+        if tuple(surfaces) != ground or self.knots[0].phase != 0:
+            return
+        approach = squaring_knots(
+            self.plan.nominal.nodes,
+            nodes,
+            yaw_threshold=self.config.squaring_yaw_threshold,
+            margin=2.0 * self.config.stroke_margin,
+            params=self.params,
+        )
+        if not approach:
+            return
+        extra = tuple(
+            _Knot(
+                0,
+                0.0,
+                0.0,
+                k.lengths,
+                k.nodes,
+                task_outputs(k.nodes, self.params),
+                ground,
+                int(ContactPhase.GROUND),
+            )
+            for k in approach
+        )
+        self.knots = extra + self.knots
+        self._n_approach = len(extra)
+        self.approach_names = tuple(k.name for k in approach)
+
 
     @staticmethod
     def _raw_contacts(state: TrussStateSample) -> list[Surface]:
@@ -492,7 +535,7 @@ class Sequencer:
             approach=approach,
             plan_phase=FINISHED_PHASE if finished else kn.phase,
             progress=1.0 if finished else kn.s_prev + tau * (kn.s - kn.s_prev),
-            knot=self._k,
+            knot=self._k - self._n_approach,
             contact_phase=kn.contact_phase,
             mode=mode,
             note=note,
