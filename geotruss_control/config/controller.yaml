@@ -24,7 +24,7 @@ controller:
     angular_correction_max: 0.05   # [rad/s]
 
     # support inequalities A_sigma u <= b_sigma + xi
-    support_tolerance: 2.0e-4      # [m/s] |contact-velocity residual| per wheel and direction
+    support_tolerance: 1.0e-5      # [m/s] |contact-velocity residual| per wheel and direction
     approach_speed: 0.002          # [m/s] approach of a wheel whose planned contact is missing
 
     # limits

@@ -422,7 +422,6 @@ class Sequencer:
         self._n_approach = len(extra)
         self.approach_names = tuple(k.name for k in approach)
 
-
     @staticmethod
     def _raw_contacts(state: TrussStateSample) -> list[Surface]:
         surf = np.asarray(state.wheel_surface).reshape(-1)
