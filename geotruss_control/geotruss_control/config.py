@@ -163,12 +163,14 @@ SCHEMA = Schema(
         # --- support inequalities A_sigma u <= b_sigma + xi ---
         "support_tolerance": Param(
             float,
-            2e-4,
+            1e-5,
             min=0.0,
             max=0.01,
             unit="m/s",
             description="allowed |contact-velocity residual| per support "
-            "wheel and direction (normal, rolling, lateral)",
+            "wheel and direction (normal, rolling, lateral); a lateral residual is a commanded "
+            "sideways slide, so it is kept far below the 5 mm-per-phase slip bound "
+            "(2e-4 m/s let the QP spend 0.1-0.2 mm/s of slide per wheel under length noise)",
         ),
         "approach_speed": Param(
             float,
@@ -392,7 +394,7 @@ class ControllerConfig:
     task_gain: float = 1.0
     task_correction_max: float = 0.01
     angular_correction_max: float = 0.05
-    support_tolerance: float = 2e-4
+    support_tolerance: float = 1e-5
     approach_speed: float = 0.002
     member_rate_limit: float = _P.member_rate_max
     wheel_speed_limit: float = _P.wheel_speed_max

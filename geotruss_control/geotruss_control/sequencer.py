@@ -47,6 +47,14 @@ the step is a straight wall, and with three or four wheels on parallel axles and
 the robot corrects heading only by reshaping, against the primitive reference.  After the last
 knot of the restoration phase the sequencer is FINISHED.
 
+Squaring approach
+-----------------
+A robot that starts on the ground turned against the plan's start pose by more than
+squaring_yaw_threshold first tracks the squaring knots of :mod:`.squaring` (back-up, steer,
+reverse arc about the ICR, unsteer: every wheel rolls, none slides), put in front of the plan's
+first knot when the first state arrives.  They count as plan phase 0 (P1) at progress 0;
+``Reference.knot`` is negative on them (the plan's knots keep their indices).
+
 ``gate_lengths`` (the ControllerCore sets it for PG-QP only): the length conditions (lag and
 knot tolerance) apply only to a controller that tracks member lengths in full.  RF-QP has no
 length reference and PS-QP can only reach l + span(B); for them a knot is reached when the task
