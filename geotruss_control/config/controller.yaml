@@ -40,7 +40,7 @@ controller:
 
     # measurement filter (shared): member lengths predicted with the last command and
     # corrected with the measurement, forces low-passed; 0 = raw measurement
-    state_filter_time_constant: 0.2  # [s]
+    state_filter_time_constant: 1.0  # [s]
 
     # sequencer
     reference_rate_fraction: 0.8

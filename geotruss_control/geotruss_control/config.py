@@ -236,7 +236,7 @@ SCHEMA = Schema(
         # --- measurement filter (shared; see measurement_filter) ---
         "state_filter_time_constant": Param(
             float,
-            0.2,
+            1.0,
             min=0.0,
             max=5.0,
             unit="s",
@@ -402,7 +402,7 @@ class ControllerConfig:
     member_force_limit: float = 54.0
     force_guard_start: float = 0.85
     force_guard_full: float = 0.95
-    state_filter_time_constant: float = 0.2
+    state_filter_time_constant: float = 1.0
     reference_rate_fraction: float = 0.8
     reference_task_speed: float = 0.015
     reference_angular_speed: float = 0.05

@@ -17,6 +17,14 @@ mismatch between command and motion (servo lag, stall, compliance) is absorbed w
 Member forces, which have no such model, are low-passed with the same alpha.  The same filter
 serves all three formulations; tau = 0 hands the raw measurement through.
 
+tau = 1 s: what is left of the noise still reaches the deadbeat term at 1/dt, as a rate demand
+of sd sigma sqrt(alpha / (2 - alpha)) / dt (0.2 mm: 2.2 mm/s at tau = 0.2 s, 1.0 mm/s at 1 s).
+The members follow that jitter through their servos while the wheels hold the floor, and in the
+perturbed 0.075 m scenario it made the wheels creep sideways (largest slip of a wheel in P1-P2
+of ``perturbed_no_yaw``, ROS-free loop: 3.5 mm at tau = 0.2 s, 2.4 mm at 1 s).  The price is a
+slower correction of a command mismatch (a stalled member's estimate runs ahead by about
+tau * rate).
+
 """
 
 from __future__ import annotations

@@ -145,7 +145,7 @@ def test_random_loads_every_formulation_feasible_and_guarded(plan: StepPlan, nam
 
 
 def test_filter_passes_commanded_motion_and_attenuates_noise() -> None:
-    cfg = ControllerConfig()  # tau 0.2 s at 50 Hz
+    cfg = ControllerConfig()  # tau 1 s at 50 Hz
     filt = MeasurementFilter(cfg)
     rng = np.random.default_rng(14)
     rate = np.linspace(-0.005, 0.005, 21)
