@@ -24,7 +24,7 @@ controller:
     angular_correction_max: 0.05   # [rad/s]
 
     # support inequalities A_sigma u <= b_sigma + xi
-    support_tolerance: 2.0e-4      # [m/s] |contact-velocity residual| per wheel and direction
+    support_tolerance: 1.0e-5      # [m/s] |contact-velocity residual| per wheel and direction
     approach_speed: 0.002          # [m/s] approach of a wheel whose planned contact is missing
 
     # limits
@@ -40,7 +40,7 @@ controller:
 
     # measurement filter (shared): member lengths predicted with the last command and
     # corrected with the measurement, forces low-passed; 0 = raw measurement
-    state_filter_time_constant: 0.2  # [s]
+    state_filter_time_constant: 1.0  # [s]
 
     # sequencer
     reference_rate_fraction: 0.8
@@ -50,6 +50,7 @@ controller:
     knot_task_tolerance: 0.01      # [m]
     knot_angle_tolerance: 0.03     # [rad] roll/pitch
     knot_yaw_tolerance: 0.1        # [rad]
+    squaring_yaw_threshold: 0.0087 # [rad] start yaw above which the robot first turns square
     knot_lateral_tolerance: 0.5    # [m] (lateral position is not tracked: sanity bound only)
     lag_length_max: 0.004          # [m]
     lag_task_max: 0.03             # [m]

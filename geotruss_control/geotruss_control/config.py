@@ -163,12 +163,14 @@ SCHEMA = Schema(
         # --- support inequalities A_sigma u <= b_sigma + xi ---
         "support_tolerance": Param(
             float,
-            2e-4,
+            1e-5,
             min=0.0,
             max=0.01,
             unit="m/s",
             description="allowed |contact-velocity residual| per support "
-            "wheel and direction (normal, rolling, lateral)",
+            "wheel and direction (normal, rolling, lateral); a lateral residual is a commanded "
+            "sideways slide, so it is kept far below the 5 mm-per-phase slip bound "
+            "(2e-4 m/s let the QP spend 0.1-0.2 mm/s of slide per wheel under length noise)",
         ),
         "approach_speed": Param(
             float,
@@ -234,7 +236,7 @@ SCHEMA = Schema(
         # --- measurement filter (shared; see measurement_filter) ---
         "state_filter_time_constant": Param(
             float,
-            0.2,
+            1.0,
             min=0.0,
             max=5.0,
             unit="s",
@@ -296,6 +298,16 @@ SCHEMA = Schema(
             max=1.0,
             unit="rad",
             description="advance when the body yaw error is below",
+        ),
+        "squaring_yaw_threshold": Param(
+            float,
+            0.0087,
+            min=0.0,
+            max=3.15,
+            unit="rad",
+            description="a robot whose wheels start turned by more than this against the "
+            "plan's start pose is first turned square by rolling (geotruss_control.squaring); "
+            "3.15 = never",
         ),
         "knot_lateral_tolerance": Param(
             float,
@@ -382,7 +394,7 @@ class ControllerConfig:
     task_gain: float = 1.0
     task_correction_max: float = 0.01
     angular_correction_max: float = 0.05
-    support_tolerance: float = 2e-4
+    support_tolerance: float = 1e-5
     approach_speed: float = 0.002
     member_rate_limit: float = _P.member_rate_max
     wheel_speed_limit: float = _P.wheel_speed_max
@@ -390,7 +402,7 @@ class ControllerConfig:
     member_force_limit: float = 54.0
     force_guard_start: float = 0.85
     force_guard_full: float = 0.95
-    state_filter_time_constant: float = 0.2
+    state_filter_time_constant: float = 1.0
     reference_rate_fraction: float = 0.8
     reference_task_speed: float = 0.015
     reference_angular_speed: float = 0.05
@@ -398,6 +410,7 @@ class ControllerConfig:
     knot_task_tolerance: float = 0.01
     knot_angle_tolerance: float = 0.03
     knot_yaw_tolerance: float = 0.1
+    squaring_yaw_threshold: float = 0.0087
     knot_lateral_tolerance: float = 0.5
     lag_length_max: float = 0.004
     lag_task_max: float = 0.03
