@@ -21,8 +21,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- mcap, mcap-ros2-support, rosbags: no rosdep keys; pip requirements in
-       docker/requirements-docker.txt -->
+  <!-- mcap, mcap-ros2-support, rosbags, foxglove-sdk (the live view): no rosdep keys; pip
+       requirements in docker/requirements-docker.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -28,6 +28,7 @@ setup(
             "geotruss-analyze = geotruss_recording.analyze:main",
             "geotruss-replay = geotruss_recording.replay:main",
             "geotruss-bag-recover = geotruss_recording.bag_recover:main",
+            "geotruss-live-view-node = geotruss_recording.live_view_node:main",
         ],
     },
 )

@@ -2,7 +2,8 @@
 # The main job: set up, then plan the 0.10 m source step, climb it in MuJoCo through the ROS graph
 # (planner, controller, sim bridge, recorder as separate processes), record it to MCAP, judge it,
 # analyse the recording and render an animation.  Extra arguments go to geotruss-sim-run
-# (e.g. --height 0.075 --scenario perturbed --controller rf).
+# (e.g. --height 0.075 --scenario perturbed --controller rf; --live serves the run to Foxglove
+# on ws://127.0.0.1:8765 while it runs, see the README).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"

@@ -38,6 +38,7 @@ Each node runs in its own process group with the DDS rule of :mod:`geotruss_core
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import importlib.util
 import os
@@ -316,9 +317,32 @@ def _ros_arg_value(v: Any) -> str:
     )
 
 
+def check_namespace(text: str) -> str:
+    """A ROS namespace for every node of a graph: ``robot_a`` or ``/robot_a/arm`` ->
+    ``/robot_a/arm`` ("" or "/": the root namespace, "")."""
+    ns = "/" + text.strip().strip("/")
+    if ns == "/":
+        return ""
+    for token in ns[1:].split("/"):
+        if not token or not (token[0].isalpha() or token[0] == "_") or not all(
+            c.isalnum() or c == "_" for c in token
+        ):
+            raise GraphError(
+                f"namespace {text!r}: each '/'-separated part must be letters, digits and '_', "
+                "not starting with a digit (e.g. robot_a or /fleet/robot_a)"
+            )
+    return ns
+
+
 def resolve_node(
-    spec: NodeSpec, graph: Graph, params_dir: Path | None, base_env: Mapping[str, str]
+    spec: NodeSpec,
+    graph: Graph,
+    params_dir: Path | None,
+    base_env: Mapping[str, str],
+    namespace: str = "",
 ) -> ResolvedNode:
+    """The node's checked command line; ``namespace`` (see :func:`check_namespace`) is given to
+    the node as ``-r __ns:=`` and its params-file keys must match it (``/**/name`` does)."""
     errors: list[str] = []
     argv: list[str] = []
     if spec.command is not None:
@@ -345,7 +369,7 @@ def resolve_node(
     if errors:
         raise GraphError("\n  ".join(errors))
     try:
-        values, origin = params_for_node(files, spec.name)
+        values, origin = params_for_node(files, spec.name, namespace or "/")
         for k, v in spec.parameters.items():
             where = f"{graph.file}: graphs.{graph.name} node '{spec.name}' parameters.{k}"
             check_ros_value(v, where)
@@ -356,6 +380,8 @@ def resolve_node(
     except ParamError as exc:
         raise GraphError(str(exc)) from None
     ros_args = ["--ros-args"]
+    if namespace:
+        ros_args += ["-r", f"__ns:={namespace}"]
     if spec.remap_name:
         ros_args += ["-r", f"__node:={spec.name}"]
     for pf in files:
@@ -369,13 +395,14 @@ def resolve_node(
 
 
 def resolve_graph(
-    graph: Graph, params_dir: Path | None, base_env: Mapping[str, str]
+    graph: Graph, params_dir: Path | None, base_env: Mapping[str, str], namespace: str = ""
 ) -> list[ResolvedNode]:
-    """Resolve every node; all problems are collected and raised together."""
+    """Resolve every node (all in ``namespace``, "" = root); all problems are collected and
+    raised together."""
     out, errors = [], []
     for spec in graph.nodes:
         try:
-            out.append(resolve_node(spec, graph, params_dir, base_env))
+            out.append(resolve_node(spec, graph, params_dir, base_env, namespace))
         except GraphError as exc:
             errors.append(str(exc))
     if errors:
@@ -383,3 +410,25 @@ def resolve_graph(
             "\n  ".join([f"graph '{graph.name}' has {len(errors)} problem(s):"] + errors)
         )
     return out
+
+
+# --- the live view (geotruss-launch GRAPH --live) ---
+
+LIVE_VIEW_NODE = NodeSpec(
+    name="live_view",
+    package="geotruss_recording",
+    executable="geotruss-live-view-node",
+    params=["live_view.yaml"],
+    schema="geotruss_recording.live_view_params:SCHEMA",
+)
+
+
+def with_live_view(graph: Graph, port: int) -> Graph:
+    """``graph`` plus the live-view node (a Foxglove WebSocket server on ``port``)."""
+    spec = next((n for n in graph.nodes if n.name == LIVE_VIEW_NODE.name), None)
+    nodes = list(graph.nodes)
+    if spec is None:
+        spec = dataclasses.replace(LIVE_VIEW_NODE, parameters={})
+        nodes.append(spec)
+    spec.parameters["port"] = int(port)
+    return dataclasses.replace(graph, nodes=nodes)

@@ -1,7 +1,12 @@
 """``geotruss-launch``: start a named node graph as separate processes, with YAML parameters.
 
     geotruss-launch GRAPH [--params-dir DIR] [--domain-id N] [--discovery-range LOCALHOST|SUBNET]
-                          [--graph-file FILE] [--dry-run]
+                          [--namespace NS] [--live [--live-port PORT]] [--graph-file FILE]
+                          [--dry-run]
+
+``--namespace NS`` starts every node in namespace ``/NS`` (topics, services and node names
+resolve under it; ``/clock``, ``/rosout``, ``/tf`` stay global). ``--live`` adds the live-view
+node (:data:`.graph_table.LIVE_VIEW_NODE`): a Foxglove WebSocket server on ``--live-port``.
 
 The graphs are data: ``geotruss_bringup/config/graphs.yaml`` (or ``--graph-file``)::
 
@@ -28,10 +33,12 @@ from .graph_table import (
     EXIT_OK,
     PROG,
     GraphError,
+    check_namespace,
     default_graph_file,
     load_graphs,
     log,
     resolve_graph,
+    with_live_view,
 )
 from .process_supervisor import Supervisor
 
@@ -102,6 +109,26 @@ def build_parser(graph_file: Path) -> argparse.ArgumentParser:
         "the robot computer)",
     )
     ap.add_argument(
+        "--namespace",
+        metavar="NS",
+        default="",
+        help="ROS namespace of every node, e.g. robot_a (default: the root namespace); "
+        "a second robot on the same domain needs its own",
+    )
+    ap.add_argument(
+        "--live",
+        action="store_true",
+        help="also start the live view: a Foxglove WebSocket server (3D truss, wheel loads, "
+        "phase, member forces); open ws://127.0.0.1:PORT in Foxglove",
+    )
+    ap.add_argument(
+        "--live-port",
+        metavar="PORT",
+        type=int,
+        default=8765,
+        help="port of the live view's WebSocket server (default 8765, Foxglove's default)",
+    )
+    ap.add_argument(
         "--graph-file",
         metavar="FILE",
         type=Path,
@@ -137,8 +164,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         graph = graphs[args.graph]
         if args.params_dir is not None and not args.params_dir.is_dir():
             raise GraphError(f"--params-dir {args.params_dir}: no such directory")
+        namespace = check_namespace(args.namespace)
+        if args.live:
+            graph = with_live_view(graph, args.live_port)
         env = rosenv.ros_env(discovery_range=args.discovery_range, domain_id=args.domain_id)
-        nodes = resolve_graph(graph, args.params_dir, env)
+        nodes = resolve_graph(graph, args.params_dir, env, namespace)
     except GraphError as exc:
         log(f"error: {exc}")
         return EXIT_BAD_INPUT
@@ -155,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "note: ROS_AUTOMATIC_DISCOVERY_RANGE from the environment is ignored; nodes use "
             "LOCALHOST (pass --discovery-range SUBNET to widen discovery)"
         )
-    log(f"graph '{graph.name}': {rosenv.describe(env)}")
+    log(f"graph '{graph.name}': {rosenv.describe(env)}, namespace '{namespace or '/'}'")
     for rn in nodes:
         files = ", ".join(str(f) for f in rn.params_files) or "(none)"
         log(f"node '{rn.spec.name}': params {files}")

@@ -1,7 +1,8 @@
 r"""ROS 2 launch file for the 'sim' graph (Docker image / a ROS install with colcon):
 
     ros2 launch geotruss_bringup sim.launch.py \
-        [params_dir:=DIR] [domain_id:=N] [discovery_range:=SUBNET]
+        [params_dir:=DIR] [domain_id:=N] [discovery_range:=SUBNET] \
+        [namespace:=robot_a] [live:=true] [live_port:=8765]
 
 The nodes, executables and parameter files come from geotruss_bringup/config/graphs.yaml, the same
 table that `geotruss-launch sim` uses; parameters are checked the same way before anything starts,

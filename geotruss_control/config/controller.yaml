@@ -1,7 +1,7 @@
 # Parameters of the controller node (geotruss-controller-node), checked against
 # geotruss_control.config:SCHEMA by the launcher, by the node at start-up and on every
 # `param set`. Units and meanings: geotruss_control/geotruss_control/config.py.
-controller:
+/**/controller:  # any namespace (geotruss-launch --namespace)
   ros__parameters:
     controller: pg                 # pg | ps | rf
     rate_hz: 50.0                  # [Hz] loop rate, QP step dt = 1/rate_hz (read-only)

@@ -66,7 +66,8 @@ class LiveRun:
 
 
 def truth_topic_of(scenario: Scenario) -> str:
-    """The noise-free state topic of a sim run: /sim/truth when the scenario adds noise."""
+    """The noise-free state topic of a sim run, as recorded in the root namespace: /sim/truth
+    when the scenario adds noise (the watch subscribes to it relative, so a namespace applies)."""
     return "/sim/truth" if scenario.noise.enabled else "/truss_state"
 
 
@@ -170,9 +171,9 @@ def _open_watch(
     node = rclpy.create_node("sim_run", enable_rosout=False)
     feed = _Feed()
     # deep enough to hold every state between two polls (0.1 s wall at RTF up to ~20)
-    node.create_subscription(TrussState, truth_topic, feed.on_state, STATE_QUEUE_DEPTH)
-    node.create_subscription(ControllerStatus, "/controller_status", feed.on_status, 1)
-    client = node.create_client(PlanStep, "/plan_step")
+    node.create_subscription(TrussState, truth_topic.lstrip("/"), feed.on_state, STATE_QUEUE_DEPTH)
+    node.create_subscription(ControllerStatus, "controller_status", feed.on_status, 1)
+    client = node.create_client(PlanStep, "plan_step")
     return _Watch(rclpy, node, client, feed, sup, live, t_wall0, wall_timeout)
 
 

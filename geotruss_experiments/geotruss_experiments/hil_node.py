@@ -225,11 +225,11 @@ class HilBridgeNode(HwBridgeNode):
         super().__init__(physics=physics, **kwargs)
         if not self._values["emulate"] or self._values["interface"] != "virtual":
             raise ConfigError(f"{PROG} needs emulate: true and interface: virtual")
-        self._truth_pub = self.create_publisher(TrussState, "/sim/truth", QoSProfile(depth=10))
+        self._truth_pub = self.create_publisher(TrussState, "sim/truth", QoSProfile(depth=10))
         self._simdiag_pub = self.create_publisher(
-            Float64MultiArray, "/sim/diagnostics", QoSProfile(depth=10)
+            Float64MultiArray, "sim/diagnostics", QoSProfile(depth=10)
         )
-        self.create_subscription(StepPlanMsg, "/step_plan", self._on_plan, LATCHED)
+        self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
         self.create_timer(0.2, self._slow_tick)
 
     # -- bus sniffing (statistics) ----------------------------------------------------------

@@ -55,13 +55,13 @@ HIL_EXECUTABLE = "geotruss-hil-bridge-node"
 GRAPH_NODES = ("recorder", "hw_bridge", "planner", "controller")
 TRUTH_TOPIC = "/sim/truth"
 RECORDED_TOPICS = [
-    "/truss_state:geotruss_msgs/msg/TrussState",
-    "/sim/truth:geotruss_msgs/msg/TrussState",
-    "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
-    "/controller_status:geotruss_msgs/msg/ControllerStatus",
-    "/step_plan:geotruss_msgs/msg/StepPlan",
-    "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
-    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+    "truss_state:geotruss_msgs/msg/TrussState",
+    "sim/truth:geotruss_msgs/msg/TrussState",
+    "actuator_command:geotruss_msgs/msg/ActuatorCommand",
+    "controller_status:geotruss_msgs/msg/ControllerStatus",
+    "step_plan:geotruss_msgs/msg/StepPlan",
+    "sim/diagnostics:std_msgs/msg/Float64MultiArray",
+    "diagnostics:diagnostic_msgs/msg/DiagnosticArray",
 ]
 
 

@@ -107,6 +107,15 @@ def build_parser() -> argparse.ArgumentParser:
         "delay, as on the CAN bus, and a higher real-time factor on two cores (default: on; "
         "--no-pipelined answers every state before stepping)",
     )
+    ap.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the run to Foxglove while it runs (the live view node: 3D truss, wheel "
+        "loads, phase, member forces); open ws://127.0.0.1:PORT in Foxglove",
+    )
+    ap.add_argument(
+        "--live-port", type=int, default=8765, help="the live view's WebSocket port (8765)"
+    )
     return ap
 
 
@@ -142,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
             pipelined=args.pipelined,
             support_distance=args.support_distance,
         )
+        if args.live:
+            graph = graph_table.with_live_view(graph, args.live_port)
     except graph_table.GraphError as err:
         log(f"error: {err}")
         return EXIT_BAD_INPUT
@@ -157,6 +168,8 @@ def main(argv: list[str] | None = None) -> int:
             f"logs in {out_dir / 'logs'}"
         )
         sup = LogFileSupervisor(graph, nodes, out_dir / "logs")
+        if args.live:
+            log(f"live view: ws://127.0.0.1:{args.live_port} (Foxglove: Open connection)")
         live = LiveRun()
         try:
             if sup.start():

@@ -1,7 +1,7 @@
 # Parameters of the CAN hardware bridge (geotruss-hw-bridge-node, node name "hw_bridge").
 # Checked by geotruss_hw.bridge_params.SCHEMA (types and ranges; wrong values are refused with a reason).
 # A "period" is one cycle of rate_hz (20 ms at 50 Hz).
-hw_bridge:
+/**/hw_bridge:  # any namespace (geotruss-launch --namespace)
   ros__parameters:
     # Bus. The robot: socketcan on can0, with the bit rate, automatic bus-off restart and a
     # transmit queue for the 26-frame burst per period set on the link:

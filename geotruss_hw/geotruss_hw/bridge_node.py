@@ -132,9 +132,9 @@ class HwBridgeNode(LifecycleNode):
         self.cycles = 0
         self.start_error: str | None = None
         self._diag_pub = self.create_publisher(
-            DiagnosticArray, "/diagnostics", QoSProfile(depth=10)
+            DiagnosticArray, "diagnostics", QoSProfile(depth=10)
         )
-        self.create_service(Trigger, "/emergency_stop", self._on_emergency_stop)
+        self.create_service(Trigger, "emergency_stop", self._on_emergency_stop)
         self.create_service(Trigger, "~/reset", self._on_reset)
         if self._values["autostart"]:
             self._autostart()
@@ -216,9 +216,9 @@ class HwBridgeNode(LifecycleNode):
         if self._estop_pending:
             self.bridge.emergency_stop(self._now(), "emergency stop requested before configure")
             self._estop_pending = False
-        self._state_pub = self.create_publisher(TrussState, "/truss_state", QoSProfile(depth=10))
+        self._state_pub = self.create_publisher(TrussState, "truss_state", QoSProfile(depth=10))
         self._cmd_sub = self.create_subscription(
-            ActuatorCommandMsg, "/actuator_command", self._on_command, QoSProfile(depth=10)
+            ActuatorCommandMsg, "actuator_command", self._on_command, QoSProfile(depth=10)
         )
         self._diag_timer = self.create_timer(
             1.0 / self._values["diagnostics_rate_hz"], self._publish_diagnostics

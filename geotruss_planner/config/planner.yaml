@@ -1,5 +1,5 @@
 # Primitive planner node (geotruss-planner-node). Checked against geotruss_planner.planner_params.
-planner:
+/**/planner:  # any namespace (geotruss-launch --namespace)
   ros__parameters:
     source_height: 0.10        # m, solved on start (eq. source_solve)
     max_height: 0.46           # m, requests above are rejected at once

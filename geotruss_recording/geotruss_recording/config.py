@@ -21,13 +21,13 @@ from .schema import normalize_type_name
 NODE_NAME = "recorder"
 
 DEFAULT_TOPICS: tuple[str, ...] = (
-    "/truss_state:geotruss_msgs/msg/TrussState",
-    "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
-    "/controller_status:geotruss_msgs/msg/ControllerStatus",
-    "/step_plan:geotruss_msgs/msg/StepPlan",
+    "truss_state:geotruss_msgs/msg/TrussState",
+    "actuator_command:geotruss_msgs/msg/ActuatorCommand",
+    "controller_status:geotruss_msgs/msg/ControllerStatus",
+    "step_plan:geotruss_msgs/msg/StepPlan",
     "/clock:rosgraph_msgs/msg/Clock",
-    "/truss_markers:visualization_msgs/msg/MarkerArray",
-    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+    "truss_markers:visualization_msgs/msg/MarkerArray",
+    "diagnostics:diagnostic_msgs/msg/DiagnosticArray",
     "/rosout:rcl_interfaces/msg/Log",
 )
 
@@ -45,11 +45,14 @@ SCHEMA = Schema(
         "topics": Param(
             "str[]",
             list(DEFAULT_TOPICS),
-            description=("recorded topics as 'topic:package/msg/Type' pairs"),
+            description=(
+                "recorded topics as 'topic:package/msg/Type' pairs (relative names take the "
+                "node's namespace; the bag holds the resolved names)"
+            ),
         ),
         "transient_local_topics": Param(
             "str[]",
-            ["/step_plan", "/rosout"],
+            ["step_plan", "/rosout"],
             description=("topics subscribed with transient-local durability (latched publishers)"),
         ),
         "best_effort_topics": Param(
@@ -102,9 +105,9 @@ SCHEMA = Schema(
             unit="Hz",
             description="cap on markers per wall-clock second",
         ),
-        "marker_topic": Param(str, "/truss_markers", description="topic of the markers"),
-        "state_topic": Param(str, "/truss_state", description="truss state topic (markers)"),
-        "plan_topic": Param(str, "/step_plan", description="step plan topic (plan metadata)"),
+        "marker_topic": Param(str, "truss_markers", description="topic of the markers"),
+        "state_topic": Param(str, "truss_state", description="truss state topic (markers)"),
+        "plan_topic": Param(str, "step_plan", description="step plan topic (plan metadata)"),
         "step_height": Param(
             float,
             0.0,
@@ -182,8 +185,10 @@ class RecorderConfig:
 
 
 def _check_topic_name(name: str, where: str) -> str:
-    if not name.startswith("/") or " " in name or name.endswith("/") or "//" in name:
-        raise ConfigError(f"{where}: {name!r} is not an absolute ROS topic name")
+    """A ROS topic name, absolute (``/clock``) or relative (``truss_state``: resolved in the
+    node's namespace when subscribed)."""
+    if not name.strip("/~") or " " in name or name.endswith("/") or "//" in name:
+        raise ConfigError(f"{where}: {name!r} is not a ROS topic name")
     return name
 
 

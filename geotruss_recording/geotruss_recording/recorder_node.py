@@ -123,10 +123,15 @@ class RecorderNode(Node):
         self._last_marker_stamp: float | None = None
         self._last_marker_wall = -1e9
         self._marker_errors = 0
+        # the bag holds resolved names: a relative topic takes this node's namespace
+        self._recorded_name = {
+            name: self.resolve_topic_name(name)
+            for name in [*(t.topic for t in self.cfg.topics), self.cfg.marker_topic]
+        }
 
         for spec in self.cfg.topics:
             self.writer.add_channel(
-                spec.topic,
+                self._recorded_name[spec.topic],
                 spec.type_name,
                 offered_qos_profiles=offered_qos_yaml(
                     reliable=not spec.best_effort,
@@ -162,8 +167,9 @@ class RecorderNode(Node):
             marker_type = self._types.get(self.cfg.marker_topic) or import_message_type(
                 "visualization_msgs/msg/MarkerArray"
             )
-            if not self.writer.has_channel(self.cfg.marker_topic):
-                self.writer.add_channel(self.cfg.marker_topic, "visualization_msgs/msg/MarkerArray")
+            marker_name = self._recorded_name[self.cfg.marker_topic]
+            if not self.writer.has_channel(marker_name):
+                self.writer.add_channel(marker_name, "visualization_msgs/msg/MarkerArray")
             self._marker_pub = self.create_publisher(marker_type, self.cfg.marker_topic, 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = min(0.25, self.cfg.writer.flush_period_s / 2.0)
@@ -190,7 +196,7 @@ class RecorderNode(Node):
         recv = int(info.get("received_timestamp", 0) or 0) if isinstance(info, dict) else 0
         src = int(info.get("source_timestamp", 0) or 0) if isinstance(info, dict) else 0
         log_time = recv or now
-        self.writer.write(topic, data, log_time, src or log_time)
+        self.writer.write(self._recorded_name[topic], data, log_time, src or log_time)
         if topic == self.cfg.state_topic:
             self._maybe_publish_markers(data)
         elif topic == self.cfg.plan_topic:
@@ -232,7 +238,9 @@ class RecorderNode(Node):
             return
         self._marker_pub.publish(markers)
         now = time.time_ns()
-        self.writer.write(self.cfg.marker_topic, serialize_message(markers), now, now)
+        self.writer.write(
+            self._recorded_name[self.cfg.marker_topic], serialize_message(markers), now, now
+        )
 
     def busy_entities(self) -> tuple[list[Any], list[Any]]:
         """For :func:`geotruss_rclpy.spin_wait.spin`: every subscription (the recorded ones

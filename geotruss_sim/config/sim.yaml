@@ -1,6 +1,6 @@
 # MuJoCo sim bridge (geotruss-sim-node, node name "sim"). Checked by geotruss_sim.sim_params.SCHEMA.
 # World parameters (scenario ... member_force_limit) take effect on configure or on /sim/reset.
-sim:
+/**/sim:  # any namespace (geotruss-launch --namespace)
   ros__parameters:
     scenario: "source"          # name in geotruss_sim/config/scenarios.yaml
     scenario_file: ""           # "" = the package's scenarios.yaml

@@ -191,27 +191,29 @@ class SimNode(LifecycleNode):
         except SimError as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
-        self._state_pub = self.create_publisher(TrussState, "/truss_state", 10)
-        self._truth_pub = self.create_publisher(TrussState, "/sim/truth", 10)
+        self._state_pub = self.create_publisher(TrussState, "truss_state", 10)
+        self._truth_pub = self.create_publisher(TrussState, "sim/truth", 10)
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self._diag_pub = self.create_publisher(Float64MultiArray, "/sim/diagnostics", 10)
+        self._diag_pub = self.create_publisher(Float64MultiArray, "sim/diagnostics", 10)
         # use_global_arguments=False: a command-line "-r __node:=NAME" renames every node of a
-        # process; the helper node keeps its own name (and ignores command-line remaps)
+        # process; the helper node keeps its own name (and ignores command-line remaps), and
+        # takes this node's namespace so that its relative topic follows a `__ns` remap
         self._io: Any = rclpy.create_node(
             f"{self.get_name()}_io",
+            namespace=self.get_namespace(),
             context=self.context,
             start_parameter_services=False,
             enable_rosout=False,
             use_global_arguments=False,
         )
-        self._cmd_taker = _Taker(self._io, ActuatorCommand, "/actuator_command")
+        self._cmd_taker = _Taker(self._io, ActuatorCommand, "actuator_command")
         self._entities = [
             self._state_pub,
             self._truth_pub,
             self._clock_pub,
             self._diag_pub,
-            self.create_subscription(StepPlanMsg, "/step_plan", self._on_plan, LATCHED),
-            self.create_service(Trigger, "/sim/reset", self._on_reset),
+            self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED),
+            self.create_service(Trigger, "sim/reset", self._on_reset),
         ]
         return TransitionCallbackReturn.SUCCESS
 

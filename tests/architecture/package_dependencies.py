@@ -60,6 +60,7 @@ PIP_ONLY: dict[str, str] = {
     "mcap": "mcap",
     "mcap_ros2": "mcap-ros2-support",
     "rosbags": "rosbags",
+    "foxglove": "foxglove-sdk",
 }
 
 #: the documented pip requirements (``name==version  # pkg, pkg: reason``)

@@ -60,7 +60,7 @@ class Rig:
         self.publishing = True
         self.last_state_stamp = 0.0
         self.node.create_timer(PERIOD, self._tick)
-        self.param_cli = self.node.create_client(SetParameters, "/controller/set_parameters")
+        self.param_cli = self.node.create_client(SetParameters, "controller/set_parameters")
 
     def _tick(self) -> None:
         if self.cmds and not self.cmds[-1][1].stop:

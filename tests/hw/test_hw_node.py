@@ -59,13 +59,13 @@ class Graph:
             parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
         )
         self.test = Node("hw_test", context=self.ctx)
-        self.cmd_pub = self.test.create_publisher(ActuatorCommand, "/actuator_command", 10)
+        self.cmd_pub = self.test.create_publisher(ActuatorCommand, "actuator_command", 10)
         self.states: list[TrussState] = []
         self.diags: list[DiagnosticArray] = []
-        self.test.create_subscription(TrussState, "/truss_state", self.states.append, 50)
-        self.test.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, 50)
-        self.estop = self.test.create_client(Trigger, "/emergency_stop")
-        self.reset = self.test.create_client(Trigger, "/hw_bridge/reset")
+        self.test.create_subscription(TrussState, "truss_state", self.states.append, 50)
+        self.test.create_subscription(DiagnosticArray, "diagnostics", self.diags.append, 50)
+        self.estop = self.test.create_client(Trigger, "emergency_stop")
+        self.reset = self.test.create_client(Trigger, "hw_bridge/reset")
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.bridge)
         self.executor.add_node(self.test)
@@ -269,7 +269,7 @@ def test_node_process_sigint(domain_id: int) -> None:
     try:
         node = Node("hw_test_listener", context=ctx)
         got: list[TrussState] = []
-        node.create_subscription(TrussState, "/truss_state", got.append, 10)
+        node.create_subscription(TrussState, "truss_state", got.append, 10)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
         deadline = time.monotonic() + 15.0

@@ -33,7 +33,7 @@ def main() -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("fake_controller")
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(ActuatorCommand, "/actuator_command", qos)
+    pub = node.create_publisher(ActuatorCommand, "actuator_command", qos)
     received = 0
 
     def on_state(msg: TrussState) -> None:
@@ -45,7 +45,7 @@ def main() -> int:
         cmd.member_rates, cmd.wheel_speeds = command_for_stamp(t)
         pub.publish(cmd)
 
-    node.create_subscription(TrussState, "/truss_state", on_state, qos)
+    node.create_subscription(TrussState, "truss_state", on_state, qos)
     print("ready", flush=True)
     try:
         while not stop:

@@ -47,10 +47,10 @@ class Publisher(Node):
         super().__init__("recording_test_publisher")
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.pubs = {
-            "/truss_state": self.create_publisher(TrussState, "/truss_state", qos),
-            "/actuator_command": self.create_publisher(ActuatorCommand, "/actuator_command", qos),
+            "/truss_state": self.create_publisher(TrussState, "truss_state", qos),
+            "/actuator_command": self.create_publisher(ActuatorCommand, "actuator_command", qos),
             "/controller_status": self.create_publisher(
-                ControllerStatus, "/controller_status", qos
+                ControllerStatus, "controller_status", qos
             ),
         }
         latched = QoSProfile(
@@ -58,7 +58,7 @@ class Publisher(Node):
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
-        self.plan_pub = self.create_publisher(StepPlan, "/step_plan", latched)
+        self.plan_pub = self.create_publisher(StepPlan, "step_plan", latched)
         self.counts = {k: 0 for k in [*self.pubs, "/step_plan"]}
         self.n_cycles = int(round(rate * duration))
         self.period = 1.0 / rate

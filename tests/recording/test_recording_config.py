@@ -43,7 +43,8 @@ def test_output_resolution() -> None:
     ("values", "message"),
     [
         ({"topics": ["/truss_state"]}, "is not 'topic:package/msg/Type'"),
-        ({"topics": ["truss_state:geotruss_msgs/msg/TrussState"]}, "not an absolute ROS topic"),
+        ({"topics": ["truss state:geotruss_msgs/msg/TrussState"]}, "not a ROS topic name"),
+        ({"topics": ["/:geotruss_msgs/msg/TrussState"]}, "not a ROS topic name"),
         ({"topics": ["/a:geotruss_msgs/srv/X"]}, "bad message type name"),
         ({"topics": ["/a:std_msgs/msg/Bool", "/a:std_msgs/msg/Bool"]}, "listed twice"),
         ({"compression": "gzip"}, "compression"),

@@ -1,3 +1,3 @@
 listener:
   ros__parameters:
-    topic: /truss_state
+    topic: truss_state

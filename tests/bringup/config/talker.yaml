@@ -1,4 +1,4 @@
 talker:
   ros__parameters:
-    topic: /truss_state
+    topic: truss_state
     rate_hz: 20.0

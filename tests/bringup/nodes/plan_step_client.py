@@ -32,7 +32,7 @@ def main() -> int:
     node = None
     try:
         node = rclpy.create_node("plan_step_test_client")
-        client = node.create_client(PlanStep, "/plan_step")
+        client = node.create_client(PlanStep, "plan_step")
         if not client.wait_for_service(timeout_sec=20.0):
             print("client: /plan_step not available", flush=True)
             return 1

@@ -54,7 +54,7 @@ def main() -> int:
             res.message = f"{nonce}: synthetic plan for {h:.3f} m"
             return res
 
-        node.create_service(PlanStep, "/plan_step", handle)
+        node.create_service(PlanStep, "plan_step", handle)
         print("server: ready", flush=True)
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

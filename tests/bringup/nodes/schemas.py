@@ -5,7 +5,7 @@ from geotruss_core.param_schema import Param, Schema
 TALKER = Schema(
     "talker",
     {
-        "topic": Param(str, "/truss_state", description="topic to publish TrussState on"),
+        "topic": Param(str, "truss_state", description="topic to publish TrussState on"),
         "rate_hz": Param(float, 20.0, min=1.0, max=200.0, unit="Hz", description="publish rate"),
         "nonce": Param(
             str,
@@ -30,7 +30,7 @@ TALKER = Schema(
 LISTENER = Schema(
     "listener",
     {
-        "topic": Param(str, "/truss_state", description="topic to subscribe to"),
+        "topic": Param(str, "truss_state", description="topic to subscribe to"),
         "nonce": Param(str, "", description="accept only messages whose frame_id equals this"),
         "count": Param(
             int,

@@ -37,10 +37,10 @@ class Client:
         self.clock = -1.0
         self.respond: ActuatorCommandSample | None = None
         self.bad_next = False
-        self.pub = self.node.create_publisher(ActuatorCommand, "/actuator_command", 10)
-        self.node.create_subscription(TrussState, "/truss_state", self._on_state, 50)
+        self.pub = self.node.create_publisher(ActuatorCommand, "actuator_command", 10)
+        self.node.create_subscription(TrussState, "truss_state", self._on_state, 50)
         self.node.create_subscription(Clock, "/clock", self._on_clock, 10)
-        self.reset = self.node.create_client(Trigger, "/sim/reset")
+        self.reset = self.node.create_client(Trigger, "sim/reset")
 
     def _on_clock(self, msg: Clock) -> None:
         self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
@@ -61,7 +61,7 @@ class Client:
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
-        cli = self.node.create_client(SetParameters, "/sim/set_parameters")
+        cli = self.node.create_client(SetParameters, "sim/set_parameters")
         if not cli.wait_for_service(timeout_sec=10.0):
             return [False, "no service"]
         v = ParameterValue()
