@@ -29,6 +29,7 @@ setup(
             "geotruss-replay = geotruss_recording.replay:main",
             "geotruss-bag-recover = geotruss_recording.bag_recover:main",
             "geotruss-live-view-node = geotruss_recording.live_view_node:main",
+            "geotruss-foxglove-export = geotruss_recording.live_export:main",
         ],
     },
 )

@@ -169,19 +169,14 @@ def scene_update(scene: TrussScene) -> SceneUpdate:
     return SceneUpdate(entities=entities)
 
 
-class LiveServer:
-    """The Foxglove WebSocket server and the live view's three channels."""
+class LiveChannels:
+    """The live view's three channels, in ``context`` (None: the global one, which the
+    WebSocket server serves; a :class:`foxglove.Context` of its own for an MCAP file)."""
 
-    def __init__(self, host: str, port: int, name: str = "geotruss live view") -> None:
-        self.server = foxglove.start_server(name=name, host=host, port=port)
-        self.scene = SceneUpdateChannel(SCENE_TOPIC)
-        self.state = foxglove.Channel(STATE_TOPIC, schema=STATE_SCHEMA)
-        self.status = foxglove.Channel(STATUS_TOPIC, schema=STATUS_SCHEMA)
-
-    @property
-    def port(self) -> int:
-        """The port the server listens on (the free one chosen for port 0)."""
-        return int(self.server.port)
+    def __init__(self, context: foxglove.Context | None = None) -> None:
+        self.scene = SceneUpdateChannel(SCENE_TOPIC, context=context)
+        self.state = foxglove.Channel(STATE_TOPIC, schema=STATE_SCHEMA, context=context)
+        self.status = foxglove.Channel(STATUS_TOPIC, schema=STATUS_SCHEMA, context=context)
 
     def log_scene(self, scene: TrussScene, record: dict[str, Any], log_time_ns: int) -> None:
         self.scene.log(scene_update(scene), log_time=log_time_ns)
@@ -190,8 +185,37 @@ class LiveServer:
     def log_status(self, record: dict[str, Any], log_time_ns: int) -> None:
         self.status.log(record, log_time=log_time_ns)
 
-    def stop(self) -> None:
+    def close(self) -> None:
         for ch in (self.scene, self.state, self.status):
             ch.close()
-        self.server.stop()
 
+
+def status_record(msg: Any) -> dict[str, Any]:
+    """The plotted fields of a ControllerStatus-like ``msg`` as a JSON-able dict."""
+    return {
+        "controller": str(msg.controller),
+        "contact_phase": int(msg.contact_phase),
+        "plan_phase": int(msg.plan_phase),
+        "progress": float(msg.progress),
+        "tracking_error": float(msg.tracking_error),
+        "fault_code": int(msg.fault_code),
+        "fault_text": str(msg.fault_text),
+        "note": str(msg.note),
+    }
+
+
+class LiveServer(LiveChannels):
+    """The Foxglove WebSocket server on ``host:port`` (0: a free port) and the channels."""
+
+    def __init__(self, host: str, port: int, name: str = "geotruss live view") -> None:
+        self.server = foxglove.start_server(name=name, host=host, port=port)
+        super().__init__()
+
+    @property
+    def port(self) -> int:
+        """The port the server listens on (the free one chosen for port 0)."""
+        return int(self.server.port)
+
+    def stop(self) -> None:
+        self.close()
+        self.server.stop()

@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from geotruss_msgs.msg import ControllerStatus, StepPlan, TrussState
 from geotruss_rclpy.node_parameters import declare_parameters
 
-from .live_foxglove import LiveServer
+from .live_foxglove import LiveServer, status_record
 from .live_scene import build_scene, state_record
 from .live_view_params import SCHEMA
 
@@ -99,19 +99,7 @@ class LiveViewNode(Node):
         if wall - self._last_status < self._period_s:
             return
         self._last_status = wall
-        self.live.log_status(
-            {
-                "controller": str(msg.controller),
-                "contact_phase": int(msg.contact_phase),
-                "plan_phase": int(msg.plan_phase),
-                "progress": float(msg.progress),
-                "tracking_error": float(msg.tracking_error),
-                "fault_code": int(msg.fault_code),
-                "fault_text": str(msg.fault_text),
-                "note": str(msg.note),
-            },
-            _stamp_ns(msg),
-        )
+        self.live.log_status(status_record(msg), _stamp_ns(msg))
 
     def close(self) -> None:
         self.live.stop()

@@ -339,7 +339,14 @@ def _fake_launch_modules(monkeypatch) -> None:
     import types
 
     class LaunchConfiguration:
-        values = {"params_dir": "", "domain_id": "9", "discovery_range": "LOCALHOST"}
+        values = {
+            "params_dir": "",
+            "domain_id": "9",
+            "discovery_range": "LOCALHOST",
+            "namespace": "",
+            "live": "false",
+            "live_port": "8765",
+        }
 
         def __init__(self, name):
             self.name = name
@@ -378,7 +385,7 @@ def test_launch_files_load(monkeypatch, graph) -> None:
     path = Path(launcher.__file__).resolve().parents[1] / "launch" / f"{graph}.launch.py"
     ld = runpy.run_path(str(path))["generate_launch_description"]()
     names = [type(a).__name__ for a in ld.args[0]]
-    assert names.count("DeclareLaunchArgument") == 3 and names[-1] == "OpaqueFunction"
+    assert names.count("DeclareLaunchArgument") == 6 and names[-1] == "OpaqueFunction"
 
 
 def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
@@ -413,3 +420,51 @@ def test_launch_description_builds_the_nodes(monkeypatch, tmp_path) -> None:
     _write(cfg, "talker:\n  ros__parameters:\n    rate_hz: 1000.0\n")
     with pytest.raises(ParamError, match="outside the valid range"):
         opaque.kwargs["function"](None)
+
+
+def test_launch_description_namespace_and_live_view(monkeypatch) -> None:
+    _fake_launch_modules(monkeypatch)
+    import launch.substitutions as subst
+
+    values = subst.LaunchConfiguration.values
+    monkeypatch.setitem(values, "namespace", "robot_a")
+    monkeypatch.setitem(values, "live", "true")
+    monkeypatch.setitem(values, "live_port", "9001")
+    ld = launch_description.generate_launch_description("sim")
+    actions = ld.args[0][-1].kwargs["function"](None)
+    nodes = {a.kwargs["executable"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+    assert all(n["namespace"] == "/robot_a" for n in nodes.values())
+    live = nodes["geotruss-live-view-node"]
+    assert live["package"] == "geotruss_recording" and {"port": 9001} in live["parameters"]
+
+
+def test_namespace_and_live_view_on_the_real_sim_graph(capsys) -> None:
+    rc, out = _run(["sim", "--dry-run", "--namespace", "robot_a", "--live", "--live-port", "0"], capsys)
+    assert rc == 0, out
+    lines = [x for x in out.splitlines() if "--ros-args" in x]
+    assert len(lines) == 5, out  # recorder, sim, planner, controller, live view
+    assert all(" --ros-args -r __ns:=/robot_a " in x for x in lines), lines
+    live = next(x for x in lines if "geotruss-live-view-node" in x)
+    assert "live_view.yaml" in live and "-p port:=0" in live
+    assert "namespace '/robot_a'" in out
+
+
+@pytest.mark.parametrize(
+    ("text", "expect"),
+    [("robot_a", "/robot_a"), ("/fleet/robot_a/", "/fleet/robot_a"), ("", ""), ("/", "")],
+)
+def test_namespaces_are_normalised(text, expect) -> None:
+    assert launcher.check_namespace(text) == expect
+
+
+@pytest.mark.parametrize("text", ["robot a", "2robot", "robot-a", "a//b"])
+def test_bad_namespace_exits_2_naming_the_rule(tmp_path, capsys, text) -> None:
+    rc, out = _run(["g", "--graph-file", str(_graph(tmp_path)), "--dry-run", "--namespace", text], capsys)
+    assert rc == 2
+    assert f"namespace {text!r}" in out and "letters, digits and '_'" in out
+
+
+def test_a_params_key_without_wildcard_does_not_match_under_a_namespace(tmp_path, capsys) -> None:
+    """As in rcl: key 'talker' means /talker, so a namespaced talker would not get its values."""
+    rc, out = _run(["g", "--graph-file", str(_graph(tmp_path)), "--dry-run", "--namespace", "r"], capsys)
+    assert rc == 2 and "no entry for node 'talker'" in out, out

@@ -92,6 +92,7 @@ def test_markdown_table() -> None:
         "geotruss_sim.sim_params",
         "geotruss_recording.config",
         "geotruss_hw.bridge_params",
+        "geotruss_recording.live_view_params",
     ],
 )
 def test_readme_parameter_tables_are_the_schemas(module: str) -> None:

@@ -31,7 +31,7 @@ TRUSS_STATE_MSG = REPO / "geotruss_msgs" / "msg" / "TrussState.msg"
 
 def _state(nodes: np.ndarray | None = None, forces: Any = None, **over: Any) -> SimpleNamespace:
     p = nominal_nodes() if nodes is None else nodes
-    f = np.linspace(-60.0, 60.0, 21) if forces is None else forces
+    f = np.linspace(-50.0, 50.0, 21) if forces is None else forces  # within the 54 N scale
     fields = {
         "header": SimpleNamespace(
             stamp=SimpleNamespace(sec=12, nanosec=500_000_000), frame_id="world"
@@ -92,8 +92,10 @@ def test_scene_geometry_follows_the_state() -> None:
 def test_bad_states_are_refused_with_the_reason() -> None:
     with pytest.raises(ValueError, match="21 member forces"):
         build_scene(_state(forces=np.zeros(20)))
+    short = _state()
+    short.nodes = short.nodes[:8]
     with pytest.raises(ValueError, match="9 nodes"):
-        build_scene(_state(nodes=nominal_nodes()[:8]))
+        build_scene(short)
     bad = nominal_nodes().copy()
     bad[3, 2] = np.nan
     with pytest.raises(ValueError, match="non-finite node"):
@@ -147,3 +149,32 @@ def test_the_committed_layout_is_the_generated_one_and_plots_truss_state_fields(
     layout = json.loads(text)
     assert layout["content"]["type"] == "split"
     assert '"/truss_scene"' in text and '"/truss_markers"' in text and ".phase" in text
+
+
+def test_a_recorded_run_exports_to_the_live_views_channels(tmp_path: Path) -> None:
+    pytest.importorskip("mcap_ros2")
+    from mcap.reader import make_reader
+    from recording_synth import state_dict, write_synthetic_run
+
+    from geotruss_recording.live_export import export_run, main
+
+    run = tmp_path / "run" / "run.mcap"
+    run.parent.mkdir()
+    write_synthetic_run(run, duration_s=4.0, rate_hz=50.0, height=0.12)
+    s = export_run(run, rate_hz=10.0)
+    assert s.path == tmp_path / "run_foxglove.mcap"
+    assert s.states == 201 and s.scenes == 41  # 4 s of stamps at 10 Hz, both ends
+    with open(s.path, "rb") as f:
+        msgs: dict[str, list[Any]] = {}
+        schemas: dict[str, str] = {}
+        for schema, channel, message in make_reader(f).iter_messages():
+            msgs.setdefault(channel.topic, []).append(message)
+            schemas[channel.topic] = schema.name if schema else ""
+    assert schemas["/truss_scene"] == "foxglove.SceneUpdate"
+    assert len(msgs["/truss_scene"]) == len(msgs["/truss_state"]) == 41
+    assert len(msgs["/controller_status"]) == s.statuses > 0
+    last = json.loads(msgs["/truss_state"][-1].data)
+    assert last["forces"] == pytest.approx(state_dict(4.0, 0.12)["forces"])
+    assert msgs["/truss_state"][-1].log_time == 4_000_000_000 + msgs["/truss_state"][0].log_time
+    assert b"step" in msgs["/truss_scene"][-1].data  # the recorded plan's step
+    assert main([str(tmp_path / "nothing.mcap")]) == 2
