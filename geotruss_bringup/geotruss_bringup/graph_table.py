@@ -324,8 +324,10 @@ def check_namespace(text: str) -> str:
     if ns == "/":
         return ""
     for token in ns[1:].split("/"):
-        if not token or not (token[0].isalpha() or token[0] == "_") or not all(
-            c.isalnum() or c == "_" for c in token
+        if (
+            not token
+            or not (token[0].isalpha() or token[0] == "_")
+            or not all(c.isalnum() or c == "_" for c in token)
         ):
             raise GraphError(
                 f"namespace {text!r}: each '/'-separated part must be letters, digits and '_', "

@@ -25,8 +25,8 @@ def generate_launch_description(graph_name: str, graph_file: str | Path | None =
     """A ``launch.LaunchDescription`` for a graph of the same graph file (used by
     ``launch/<graph>.launch.py``). Launch arguments: ``params_dir``, ``domain_id``,
     ``discovery_range`` (LOCALHOST unless given), ``namespace`` (of every node), ``live``
-    (``true``: add the Foxglove live view) and ``live_port``. The parameters are checked exactly as by
-    ``geotruss-launch``; any node's exit shuts the whole launch down."""
+    (``true``: add the Foxglove live view) and ``live_port``. The parameters are checked
+    exactly as by ``geotruss-launch``; any node's exit shuts the whole launch down."""
     # (in the venv, mypy and Python see geotruss_bringup/launch/ as a namespace package `launch`)
     from launch import LaunchDescription  # type: ignore[attr-defined,unused-ignore]
     from launch.actions import (

@@ -131,9 +131,7 @@ class HwBridgeNode(LifecycleNode):
         self._cmd_sub: Any = None
         self.cycles = 0
         self.start_error: str | None = None
-        self._diag_pub = self.create_publisher(
-            DiagnosticArray, "diagnostics", QoSProfile(depth=10)
-        )
+        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", QoSProfile(depth=10))
         self.create_service(Trigger, "emergency_stop", self._on_emergency_stop)
         self.create_service(Trigger, "~/reset", self._on_reset)
         if self._values["autostart"]:

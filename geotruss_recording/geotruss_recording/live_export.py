@@ -61,7 +61,9 @@ def export_run(
     if not rate_hz > 0.0:
         raise RecordingError(f"--rate must be > 0 Hz, got {rate_hz}")
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    state_t, plan_t, status_t = (f"{ns}/{t}" for t in ("truss_state", "step_plan", "controller_status"))
+    state_t, plan_t, status_t = (
+        f"{ns}/{t}" for t in ("truss_state", "step_plan", "controller_status")
+    )
     rec = read_recording(run, topics=[state_t, plan_t, status_t])
     states = rec.decoded(state_t)
     if not states:
@@ -112,7 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     except (RecordingError, ValueError) as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
-    print(f"{PROG}: wrote {s.path}: {s.scenes} scenes from {s.states} states, {s.statuses} statuses")
+    print(
+        f"{PROG}: wrote {s.path}: {s.scenes} scenes from {s.states} states, {s.statuses} statuses"
+    )
     return 0
 
 

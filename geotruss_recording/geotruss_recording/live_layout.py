@@ -1,4 +1,4 @@
-"""The Foxglove layout of a GeoTrussRover run, live or recorded (``docs/foxglove/geotruss_run.json``).
+"""The Foxglove layout of a run, live or recorded (``docs/foxglove/geotruss_run.json``).
 
     python -m geotruss_recording.live_layout [OUT.json]    # default: print it
 

@@ -34,7 +34,6 @@ from geotruss_core.truss.geometry import (
     N_WHEELS,
     WHEEL_AXLE_MEMBER,
     WHEEL_NODES,
-    WHEEL_RADIUS,
 )
 
 from .markers import (
@@ -43,10 +42,8 @@ from .markers import (
     NEUTRAL_RGBA,
     PHASE_NAMES,
     STEP_DEPTH,
-    STEP_RGBA,
     STEP_WIDTH,
     SURFACE_RGBA,
-    WHEEL_WIDTH,
     z_to_direction_quaternion,
 )
 
@@ -158,8 +155,10 @@ def build_scene(
         axles[w] = d / max(float(np.linalg.norm(d)), 1e-12)
     surfaces = list(getattr(state, "wheel_surface", [0] * N_WHEELS))
     wheel_rgba = np.array(
-        [SURFACE_RGBA.get(int(surfaces[w]) if w < len(surfaces) else 0, SURFACE_RGBA[0])
-         for w in range(N_WHEELS)]
+        [
+            SURFACE_RGBA.get(int(surfaces[w]) if w < len(surfaces) else 0, SURFACE_RGBA[0])
+            for w in range(N_WHEELS)
+        ]
     )
     phase = int(getattr(state, "phase", 255))
     return TrussScene(

@@ -439,7 +439,9 @@ def test_launch_description_namespace_and_live_view(monkeypatch) -> None:
 
 
 def test_namespace_and_live_view_on_the_real_sim_graph(capsys) -> None:
-    rc, out = _run(["sim", "--dry-run", "--namespace", "robot_a", "--live", "--live-port", "0"], capsys)
+    rc, out = _run(
+        ["sim", "--dry-run", "--namespace", "robot_a", "--live", "--live-port", "0"], capsys
+    )
     assert rc == 0, out
     lines = [x for x in out.splitlines() if "--ros-args" in x]
     assert len(lines) == 5, out  # recorder, sim, planner, controller, live view
@@ -459,12 +461,16 @@ def test_namespaces_are_normalised(text, expect) -> None:
 
 @pytest.mark.parametrize("text", ["robot a", "2robot", "robot-a", "a//b"])
 def test_bad_namespace_exits_2_naming_the_rule(tmp_path, capsys, text) -> None:
-    rc, out = _run(["g", "--graph-file", str(_graph(tmp_path)), "--dry-run", "--namespace", text], capsys)
+    rc, out = _run(
+        ["g", "--graph-file", str(_graph(tmp_path)), "--dry-run", "--namespace", text], capsys
+    )
     assert rc == 2
     assert f"namespace {text!r}" in out and "letters, digits and '_'" in out
 
 
 def test_a_params_key_without_wildcard_does_not_match_under_a_namespace(tmp_path, capsys) -> None:
     """As in rcl: key 'talker' means /talker, so a namespaced talker would not get its values."""
-    rc, out = _run(["g", "--graph-file", str(_graph(tmp_path)), "--dry-run", "--namespace", "r"], capsys)
+    rc, out = _run(
+        ["g", "--graph-file", str(_graph(tmp_path)), "--dry-run", "--namespace", "r"], capsys
+    )
     assert rc == 2 and "no entry for node 'talker'" in out, out

@@ -49,9 +49,7 @@ class Publisher(Node):
         self.pubs = {
             "/truss_state": self.create_publisher(TrussState, "truss_state", qos),
             "/actuator_command": self.create_publisher(ActuatorCommand, "actuator_command", qos),
-            "/controller_status": self.create_publisher(
-                ControllerStatus, "controller_status", qos
-            ),
+            "/controller_status": self.create_publisher(ControllerStatus, "controller_status", qos),
         }
         latched = QoSProfile(
             depth=1,

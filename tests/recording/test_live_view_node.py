@@ -57,7 +57,14 @@ def graph(ros_env: dict[str, str], tmp_path: Path) -> Iterator[tuple[int, _Proc]
         [sys.executable, str(HERE / "recording_live_stub.py"), *ns], ros_env, tmp_path / "stub.log"
     )
     live = _Proc(
-        [str(VENV_BIN / "geotruss-live-view-node"), *ns, "-p", "port:=0", "-p", "max_rate_hz:=50.0"],
+        [
+            str(VENV_BIN / "geotruss-live-view-node"),
+            *ns,
+            "-p",
+            "port:=0",
+            "-p",
+            "max_rate_hz:=50.0",
+        ],
         ros_env,
         tmp_path / "live.log",
     )

@@ -249,3 +249,40 @@ def test_bad_parameters_exit_2_naming_the_problem(
     assert rec.returncode == 2, out
     assert message in out
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_a_namespaced_recorder_records_the_resolved_names(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """Under -r __ns:=/robot_r the relative topics resolve in /robot_r and the bag holds those
+    names; /clock and /rosout stay global."""
+    out = tmp_path / "ns.mcap"
+    ns = ["--ros-args", "-r", "__ns:=/robot_r"]
+    rec = subprocess.Popen(
+        [PY, "-m", "geotruss_recording.recorder_node", *ns, "-p", f"output:={out}"],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    stub = subprocess.Popen(
+        [PY, str(HERE / "recording_live_stub.py"), *ns],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        time.sleep(6.0)
+    finally:
+        _stop(stub)
+        log = _stop(rec)
+    assert rec.returncode == 0, log
+    recording = read_recording(out)
+    names = set(recording.channels)
+    for topic in ("truss_state", "actuator_command", "controller_status", "step_plan"):
+        assert f"/robot_r/{topic}" in names and f"/{topic}" not in names, (topic, names)
+    assert {"/clock", "/rosout", "/robot_r/truss_markers", "/robot_r/diagnostics"} <= names
+    assert recording.count("/robot_r/truss_state") > 50, log
+    assert recording.count("/robot_r/step_plan") == 1
+    assert recording.count("/robot_r/truss_markers") > 5

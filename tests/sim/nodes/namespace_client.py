@@ -38,9 +38,7 @@ def main() -> int:
             pub.publish(command_to_msg(ActuatorCommandSample(s.stamp, np.zeros(21), command)))
 
     for r in ROBOTS:
-        node.create_subscription(
-            TrussState, f"/{r}/truss_state", lambda m, r=r: on_state(r, m), 50
-        )
+        node.create_subscription(TrussState, f"/{r}/truss_state", lambda m, r=r: on_state(r, m), 50)
     end = time.monotonic() + 30.0  # both sims up and publishing
     while time.monotonic() < end and not all(states[r] for r in ROBOTS):
         rclpy.spin_once(node, timeout_sec=0.05)
