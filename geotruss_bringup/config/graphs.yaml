@@ -1,7 +1,8 @@
 # Node graphs started by `geotruss-launch GRAPH` (and by launch/GRAPH.launch.py in the Docker image).
 # Each node is a separate process: its console script with
 #   --ros-args --params-file <file>... [-p <name>:=<value>...]
-# `name` is the name the node gives itself (and its key in the params file); nodes are not renamed.
+# `name` is the name the node gives itself (its params-file key is `/**/<name>`, any namespace);
+# nodes are not renamed. `geotruss-launch --namespace NS` puts every node in /NS.
 # Relative params files are looked up in --params-dir, then in <package>/config/.
 # `schema: module:ATTR` names the node's geotruss_core.param_schema.Schema; the launcher checks every
 # value against it before any process starts. Package owners: add your node's schema here.
