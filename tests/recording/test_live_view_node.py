@@ -1,5 +1,5 @@
-"""The live view across processes: a Foxglove WebSocket client (the ``foxglove.websocket.v1``
-protocol, with ``websockets``) connects to ``geotruss-live-view-node`` in a namespace, fed by a
+"""The live view across processes: a Foxglove WebSocket client (``websockets``, offering the
+SDK's ``foxglove.sdk.v1`` subprotocol and the older ``foxglove.websocket.v1``) connects to ``geotruss-live-view-node`` in a namespace, fed by a
 stand-in robot in the same namespace, and receives the 3D scene and the state channels."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ pytestmark = pytest.mark.slow
 HERE = Path(__file__).resolve().parent
 VENV_BIN = Path(sys.executable).parent
 NAMESPACE = "/robot_live"
-SUBPROTOCOL = "foxglove.websocket.v1"
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 OP_MESSAGE_DATA = 0x01
 
 
@@ -92,9 +92,9 @@ async def _collect(port: int, topics: tuple[str, ...], want: int, timeout: float
     sub_topic: dict[int, str] = {}
     server_info: dict[str, Any] = {}
     async with websockets.connect(
-        f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], max_size=None
+        f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, max_size=None
     ) as ws:
-        assert ws.subprotocol == SUBPROTOCOL
+        assert ws.subprotocol in SUBPROTOCOLS
         end = time.monotonic() + timeout
         while time.monotonic() < end and not all(len(v) >= want for v in got.values()):
             try:
