@@ -273,7 +273,10 @@ def test_a_namespaced_recorder_records_the_resolved_names(
         text=True,
     )
     try:
-        time.sleep(6.0)
+        end = time.monotonic() + 60.0  # the recorder opens its file once it is up
+        while time.monotonic() < end and not out.exists() and rec.poll() is None:
+            time.sleep(0.1)
+        time.sleep(5.0)
     finally:
         _stop(stub)
         log = _stop(rec)
