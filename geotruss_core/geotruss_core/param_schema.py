@@ -37,8 +37,8 @@ found and the valid range, e.g.::
 
 from __future__ import annotations
 
-import fnmatch
 import math
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -301,7 +301,9 @@ def node_key_matches(key: str, node_name: str, namespace: str = "/") -> bool:
     k = key if key.startswith("/") else "/" + key  # rcl reads 'node' as '/node'
     if "*" not in k:
         return k == fq
-    return fnmatch.fnmatchcase(fq, k.replace("**", "*"))
+    # as rcl: '/**' is zero or more name tokens ('/**/node' matches '/node'), '/*' exactly one
+    pattern = re.escape(k).replace(r"/\*\*", "(?:/[^/]+)*").replace(r"/\*", "/[^/]+")
+    return re.fullmatch(pattern, fq) is not None
 
 
 def params_for_node(

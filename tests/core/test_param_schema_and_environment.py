@@ -166,6 +166,9 @@ def test_node_key_matching() -> None:
     assert node_key_matches("ctl", "ctl") and node_key_matches("/ctl", "ctl")
     assert node_key_matches("/**", "ctl") and node_key_matches("/**/ctl", "ctl", "/robot")
     assert node_key_matches("/robot/ctl", "ctl", "/robot")
+    # rcl: '/**' is zero or more tokens, '/*' exactly one (checked against rclpy's own matching)
+    assert node_key_matches("/**/ctl", "ctl") and node_key_matches("/**/ctl", "ctl", "/a/b")
+    assert not node_key_matches("/*/ctl", "ctl") and node_key_matches("/*/ctl", "ctl", "/a")
     assert not node_key_matches("ctl", "ctl", "/robot") and not node_key_matches("/x", "ctl")
 
 

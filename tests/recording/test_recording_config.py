@@ -23,11 +23,11 @@ def test_shipped_yaml_matches_defaults() -> None:
     cfg = load_config(YAML)
     assert SCHEMA.load(YAML) == SCHEMA.defaults()
     assert [f"{t.topic}:{t.type_name}" for t in cfg.topics] == list(DEFAULT_TOPICS)
-    assert cfg.topic("/step_plan").transient_local  # type: ignore[union-attr]
+    assert cfg.topic("step_plan").transient_local  # type: ignore[union-attr]
     assert cfg.topic("/clock").best_effort  # type: ignore[union-attr]
     assert cfg.writer.compression == "zstd" and cfg.writer.chunk_size == 256 * 1024
     # the recorder writes its own markers: it does not subscribe to them
-    assert "/truss_markers" not in [t.topic for t in cfg.recorded_by_subscription]
+    assert "truss_markers" not in [t.topic for t in cfg.recorded_by_subscription]
 
 
 def test_output_resolution() -> None:
@@ -52,7 +52,7 @@ def test_output_resolution() -> None:
         ({"flush_period_s": 1}, "expected float, got int"),
         ({"output": "  "}, "output: empty"),
         ({"marker_rate_hz": 0.0}, "marker_rate_hz"),
-        ({"best_effort_topics": ["/step_plan"]}, "both transient-local and best-effort"),
+        ({"best_effort_topics": ["step_plan"]}, "both transient-local and best-effort"),
         ({"no_such": 1}, "unknown parameter"),
     ],
 )
