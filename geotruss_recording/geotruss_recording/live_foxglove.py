@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import foxglove
+import numpy as np
 from foxglove.channels import SceneUpdateChannel
 from foxglove.messages import (
     Color,
@@ -37,6 +38,8 @@ from geotruss_core.truss.geometry import WHEEL_RADIUS
 
 from .live_scene import TrussScene, segment_pose
 from .markers import NODE_RGBA, STEP_RGBA, WHEEL_WIDTH
+
+Vec = Sequence[float] | np.ndarray  # 3 (or 4) numbers
 
 SCENE_TOPIC = "/truss_scene"
 STATE_TOPIC = "/truss_state"
@@ -80,11 +83,11 @@ def _color(c: Sequence[float]) -> Color:
     return Color(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=float(c[3]))
 
 
-def _vec(v: Sequence[float]) -> Vector3:
+def _vec(v: Vec) -> Vector3:
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
-def _pose(position: Sequence[float], q: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> Pose:
+def _pose(position: Vec, q: Vec = (0.0, 0.0, 0.0, 1.0)) -> Pose:
     return Pose(
         position=_vec(position),
         orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
