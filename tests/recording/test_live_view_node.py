@@ -1,6 +1,7 @@
 """The live view across processes: a Foxglove WebSocket client (``websockets``, offering the
-SDK's ``foxglove.sdk.v1`` subprotocol and the older ``foxglove.websocket.v1``) connects to ``geotruss-live-view-node`` in a namespace, fed by a
-stand-in robot in the same namespace, and receives the 3D scene and the state channels."""
+SDK's ``foxglove.sdk.v1`` subprotocol and the older ``foxglove.websocket.v1``) connects to
+``geotruss-live-view-node`` in a namespace, fed by a stand-in robot in the same namespace, and
+receives the 3D scene and the state channels."""
 
 from __future__ import annotations
 
