@@ -29,6 +29,8 @@ setup(
             "geotruss-replay = geotruss_recording.replay:main",
             "geotruss-bag-recover = geotruss_recording.bag_recover:main",
             "geotruss-state-publisher = geotruss_recording.state_publisher_node:main",
+            "geotruss-live-view-node = geotruss_recording.live_view_node:main",
+            "geotruss-foxglove-export = geotruss_recording.live_export:main",
         ],
     },
 )

@@ -60,13 +60,13 @@ GRAPH_NODES = ("recorder", "hw_bridge", "planner", "controller")
 TRUTH_TOPIC = "/sim/truth"
 CAN_LOG_NAME = "can.log"
 RECORDED_TOPICS = [
-    "/truss_state:geotruss_msgs/msg/TrussState",
-    "/sim/truth:geotruss_msgs/msg/TrussState",
-    "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
-    "/controller_status:geotruss_msgs/msg/ControllerStatus",
-    "/step_plan:geotruss_msgs/msg/StepPlan",
-    "/sim/diagnostics:std_msgs/msg/Float64MultiArray",
-    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+    "truss_state:geotruss_msgs/msg/TrussState",
+    "sim/truth:geotruss_msgs/msg/TrussState",
+    "actuator_command:geotruss_msgs/msg/ActuatorCommand",
+    "controller_status:geotruss_msgs/msg/ControllerStatus",
+    "step_plan:geotruss_msgs/msg/StepPlan",
+    "sim/diagnostics:std_msgs/msg/Float64MultiArray",
+    "diagnostics:diagnostic_msgs/msg/DiagnosticArray",
     *STANDARD_TOPICS,
 ]
 

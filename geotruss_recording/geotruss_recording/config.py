@@ -21,22 +21,23 @@ from .schema import normalize_type_name
 NODE_NAME = "recorder"
 
 #: the standard topics of geotruss-state-publisher, recorded in every run (sim, HIL, robot);
-#: /tf_static is transient-local (latched), and has no publisher until a fixed frame exists
+#: /tf and /tf_static are absolute by tf2 convention; /tf_static is transient-local (latched),
+#: and has no publisher until a fixed frame exists
 STANDARD_TOPICS: tuple[str, ...] = (
-    "/joint_states:sensor_msgs/msg/JointState",
+    "joint_states:sensor_msgs/msg/JointState",
     "/tf:tf2_msgs/msg/TFMessage",
     "/tf_static:tf2_msgs/msg/TFMessage",
 )
 STANDARD_TRANSIENT_LOCAL: tuple[str, ...] = ("/tf_static",)
 
 DEFAULT_TOPICS: tuple[str, ...] = (
-    "/truss_state:geotruss_msgs/msg/TrussState",
-    "/actuator_command:geotruss_msgs/msg/ActuatorCommand",
-    "/controller_status:geotruss_msgs/msg/ControllerStatus",
-    "/step_plan:geotruss_msgs/msg/StepPlan",
+    "truss_state:geotruss_msgs/msg/TrussState",
+    "actuator_command:geotruss_msgs/msg/ActuatorCommand",
+    "controller_status:geotruss_msgs/msg/ControllerStatus",
+    "step_plan:geotruss_msgs/msg/StepPlan",
     "/clock:rosgraph_msgs/msg/Clock",
-    "/truss_markers:visualization_msgs/msg/MarkerArray",
-    "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+    "truss_markers:visualization_msgs/msg/MarkerArray",
+    "diagnostics:diagnostic_msgs/msg/DiagnosticArray",
     "/rosout:rcl_interfaces/msg/Log",
 ) + STANDARD_TOPICS
 
@@ -54,11 +55,14 @@ SCHEMA = Schema(
         "topics": Param(
             "str[]",
             list(DEFAULT_TOPICS),
-            description=("recorded topics as 'topic:package/msg/Type' pairs"),
+            description=(
+                "recorded topics as 'topic:package/msg/Type' pairs (relative names take the "
+                "node's namespace; the bag holds the resolved names)"
+            ),
         ),
         "transient_local_topics": Param(
             "str[]",
-            ["/step_plan", "/rosout", *STANDARD_TRANSIENT_LOCAL],
+            ["step_plan", "/rosout", *STANDARD_TRANSIENT_LOCAL],
             description=("topics subscribed with transient-local durability (latched publishers)"),
         ),
         "best_effort_topics": Param(
@@ -111,9 +115,9 @@ SCHEMA = Schema(
             unit="Hz",
             description="cap on markers per wall-clock second",
         ),
-        "marker_topic": Param(str, "/truss_markers", description="topic of the markers"),
-        "state_topic": Param(str, "/truss_state", description="truss state topic (markers)"),
-        "plan_topic": Param(str, "/step_plan", description="step plan topic (plan metadata)"),
+        "marker_topic": Param(str, "truss_markers", description="topic of the markers"),
+        "state_topic": Param(str, "truss_state", description="truss state topic (markers)"),
+        "plan_topic": Param(str, "step_plan", description="step plan topic (plan metadata)"),
         "step_height": Param(
             float,
             0.0,
@@ -191,8 +195,10 @@ class RecorderConfig:
 
 
 def _check_topic_name(name: str, where: str) -> str:
-    if not name.startswith("/") or " " in name or name.endswith("/") or "//" in name:
-        raise ConfigError(f"{where}: {name!r} is not an absolute ROS topic name")
+    """A ROS topic name, absolute (``/clock``) or relative (``truss_state``: resolved in the
+    node's namespace when subscribed)."""
+    if not name.strip("/~") or " " in name or name.endswith("/") or "//" in name:
+        raise ConfigError(f"{where}: {name!r} is not a ROS topic name")
     return name
 
 

@@ -62,6 +62,7 @@ PIP_ONLY: dict[str, str] = {
     "rosbags": "rosbags",
     "dask": "dask",
     "distributed": "distributed",
+    "foxglove": "foxglove-sdk",
 }
 
 #: the documented pip requirements (``name==version  # pkg, pkg: reason``)

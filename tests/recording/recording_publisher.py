@@ -47,18 +47,16 @@ class Publisher(Node):
         super().__init__("recording_test_publisher")
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.pubs = {
-            "/truss_state": self.create_publisher(TrussState, "/truss_state", qos),
-            "/actuator_command": self.create_publisher(ActuatorCommand, "/actuator_command", qos),
-            "/controller_status": self.create_publisher(
-                ControllerStatus, "/controller_status", qos
-            ),
+            "/truss_state": self.create_publisher(TrussState, "truss_state", qos),
+            "/actuator_command": self.create_publisher(ActuatorCommand, "actuator_command", qos),
+            "/controller_status": self.create_publisher(ControllerStatus, "controller_status", qos),
         }
         latched = QoSProfile(
             depth=1,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
-        self.plan_pub = self.create_publisher(StepPlan, "/step_plan", latched)
+        self.plan_pub = self.create_publisher(StepPlan, "step_plan", latched)
         self.counts = {k: 0 for k in [*self.pubs, "/step_plan"]}
         self.n_cycles = int(round(rate * duration))
         self.period = 1.0 / rate
