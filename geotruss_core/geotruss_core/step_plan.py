@@ -13,6 +13,12 @@ import numpy as np
 
 from .truss.geometry import N_MEMBERS, N_NODES, N_WHEELS, FloatArray, TrussModelError
 
+#: where a field group of a TrussState comes from (geotruss_msgs/TrussState SOURCE_*)
+SOURCE_NONE = 0
+SOURCE_SIMULATED = 1
+SOURCE_MEASURED = 2
+SOURCE_ESTIMATED = 3
+
 PHASE_ORDER: tuple[str, ...] = (
     "P1_front_right_seating",
     "P2_front_left_seating",
@@ -135,6 +141,14 @@ class TrussStateSample:
     stamp [s]; nodes (9, 3) m; lengths, rates (21,) m, m/s; forces (21,) N tension +;
     wheel_speeds (4,) rad/s; wheel_contact (4,) bool; wheel_surface (4,) Surface values;
     wheel_normal_forces (4,) N; axle_loads (2,) N front, rear; phase: ContactPhase value or 255.
+
+    Provenance and validity (the message's SOURCE_* per field group and its flags): the
+    defaults describe a model or simulator state (shape, pose, contacts and loads SIMULATED and
+    valid, no tangential forces).  The hardware bridge sets every one of them.  pose_position
+    (3,) m and pose_orientation (4,) quaternion x y z w of base_link in the state's frame; None:
+    derived from ``nodes`` (:func:`geotruss_core.truss.frames.base_frame`) where needed.
+    pose_covariance (6, 6) over x y z [m] and the rotation vector [rad]; load_chi2 [-] with
+    load_dof degrees of freedom (0: no test); wheel_rolling_forces, wheel_lateral_forces (4,) N.
     """
 
     stamp: float
@@ -148,6 +162,21 @@ class TrussStateSample:
     wheel_normal_forces: FloatArray = field(default_factory=lambda: np.zeros(N_WHEELS))
     axle_loads: FloatArray = field(default_factory=lambda: np.zeros(2))
     phase: int = 255
+    source_shape: int = SOURCE_SIMULATED
+    source_pose: int = SOURCE_SIMULATED
+    source_contacts: int = SOURCE_SIMULATED
+    source_loads: int = SOURCE_SIMULATED
+    source_tangential: int = SOURCE_NONE
+    pose_valid: bool = True
+    loads_valid: bool = True
+    wheel_valid: np.ndarray = field(default_factory=lambda: np.ones(N_WHEELS, dtype=bool))
+    load_dof: int = 0
+    pose_position: FloatArray | None = None
+    pose_orientation: FloatArray | None = None
+    pose_covariance: FloatArray = field(default_factory=lambda: np.zeros((6, 6)))
+    load_chi2: float = 0.0
+    wheel_rolling_forces: FloatArray = field(default_factory=lambda: np.zeros(N_WHEELS))
+    wheel_lateral_forces: FloatArray = field(default_factory=lambda: np.zeros(N_WHEELS))
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from geotruss_core.step_plan import (
     TrussStateSample,
     wheel_surfaces,
 )
+from geotruss_core.truss.frames import base_pose_quaternion
 from geotruss_core.truss.geometry import N_MEMBERS, N_NODES, N_WHEELS, TrussModelError
 from geotruss_msgs.msg import (
     ActuatorCommand,
@@ -75,8 +76,26 @@ def _array_to_points(a: np.ndarray) -> list[Point]:
     ]
 
 
+def _bools(name: str, values: Any, n: int) -> np.ndarray:
+    a = np.array(list(values), dtype=bool)
+    if a.shape != (n,):
+        raise ConversionError(f"{name} must have {n} values, got {a.size}")
+    return a
+
+
+def _pose_of(s: TrussStateSample) -> tuple[np.ndarray, np.ndarray]:
+    """(position (3,), quaternion x y z w) of a sample: its own, or base_link of its nodes."""
+    if s.pose_position is not None and s.pose_orientation is not None:
+        return (
+            np.asarray(s.pose_position, dtype=float).reshape(3),
+            np.asarray(s.pose_orientation, dtype=float).reshape(4),
+        )
+    return base_pose_quaternion(np.asarray(s.nodes, dtype=float))
+
+
 def state_from_msg(msg: TrussState) -> TrussStateSample:
     """TrussState -> TrussStateSample (validated)."""
+    pose = msg.pose.pose
     return TrussStateSample(
         stamp=stamp_to_seconds(msg.header.stamp),
         nodes=_points_to_array("nodes", list(msg.nodes)),
@@ -89,6 +108,27 @@ def state_from_msg(msg: TrussState) -> TrussStateSample:
         wheel_normal_forces=_array("wheel_normal_forces", msg.wheel_normal_forces, N_WHEELS),
         axle_loads=_array("axle_loads", msg.axle_loads, 2),
         phase=int(msg.phase),
+        source_shape=int(msg.source_shape),
+        source_pose=int(msg.source_pose),
+        source_contacts=int(msg.source_contacts),
+        source_loads=int(msg.source_loads),
+        source_tangential=int(msg.source_tangential),
+        pose_valid=bool(msg.pose_valid),
+        loads_valid=bool(msg.loads_valid),
+        wheel_valid=_bools("wheel_valid", msg.wheel_valid, N_WHEELS),
+        load_dof=int(msg.load_dof),
+        pose_position=_array(
+            "pose.position", [pose.position.x, pose.position.y, pose.position.z], 3
+        ),
+        pose_orientation=_array(
+            "pose.orientation",
+            [pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w],
+            4,
+        ),
+        pose_covariance=_array("pose.covariance", msg.pose.covariance, 36).reshape(6, 6),
+        load_chi2=float(_array("load_chi2", [msg.load_chi2], 1)[0]),
+        wheel_rolling_forces=_array("wheel_rolling_forces", msg.wheel_rolling_forces, N_WHEELS),
+        wheel_lateral_forces=_array("wheel_lateral_forces", msg.wheel_lateral_forces, N_WHEELS),
     )
 
 
@@ -107,6 +147,23 @@ def state_to_msg(s: TrussStateSample, frame_id: str = "world") -> TrussState:
     msg.wheel_normal_forces = np.asarray(s.wheel_normal_forces, dtype=float)
     msg.axle_loads = np.asarray(s.axle_loads, dtype=float)
     msg.phase = int(s.phase)
+    msg.source_shape = int(s.source_shape)
+    msg.source_pose = int(s.source_pose)
+    msg.source_contacts = int(s.source_contacts)
+    msg.source_loads = int(s.source_loads)
+    msg.source_tangential = int(s.source_tangential)
+    msg.pose_valid = bool(s.pose_valid)
+    msg.loads_valid = bool(s.loads_valid)
+    msg.wheel_valid = [bool(v) for v in s.wheel_valid]
+    msg.load_dof = int(s.load_dof)
+    pos, quat = _pose_of(s)
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in pos)
+    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    msg.pose.covariance = np.asarray(s.pose_covariance, dtype=float).reshape(36)
+    msg.load_chi2 = float(s.load_chi2)
+    msg.wheel_rolling_forces = np.asarray(s.wheel_rolling_forces, dtype=float)
+    msg.wheel_lateral_forces = np.asarray(s.wheel_lateral_forces, dtype=float)
     return msg
 
 
@@ -116,12 +173,14 @@ def state_to_msg(s: TrussStateSample, frame_id: str = "world") -> TrussState:
 # sends; a 4-byte encapsulation header, alignment counted from the end of it) is: int32 sec,
 # uint32 nanosec, string frame_id (uint32 length with the NUL, the bytes), padding to 8, 94
 # float64 (nodes 27, lengths 21, rates 21, forces 21, wheel_speeds 4), bool[4] wheel_contact,
-# uint8[4] wheel_surface, 6 float64 (wheel_normal_forces 4, axle_loads 2), uint8 phase, and up
-# to 3 bytes of padding from the middleware.  state_from_cdr / state_to_cdr read and write this
-# with numpy: the same sample and the same bytes as deserialize_message + state_from_msg and
-# serialize_message(state_to_msg(...)) (tests/planner/test_conversions.py) without building a
-# Python message (a header, a Time and nine Point objects each way).  Any other encoding goes
-# the generic way.
+# uint8[4] wheel_surface, 6 float64 (wheel_normal_forces 4, axle_loads 2), 13 bytes (phase, the
+# 5 sources, pose_valid, loads_valid, wheel_valid[4], load_dof), padding to 8, 52 float64 (pose:
+# position 3, orientation 4, covariance 36; load_chi2 1; wheel_rolling_forces 4,
+# wheel_lateral_forces 4), and up to 3 bytes of padding from the middleware.  state_from_cdr /
+# state_to_cdr read and write this with numpy: the same sample and the same bytes as
+# deserialize_message + state_from_msg and serialize_message(state_to_msg(...))
+# (tests/planner/test_conversions.py) without building a Python message (a header, a Time,
+# nine Point objects and a pose each way).  Any other encoding goes the generic way.
 #
 # The layout is checked against the installed message when this module is imported: if
 # TrussState's fields or types are not TRUSS_STATE_CDR_LAYOUT, both functions use
@@ -142,19 +201,36 @@ TRUSS_STATE_CDR_LAYOUT: dict[str, str] = {
     "wheel_normal_forces": "double[4]",
     "axle_loads": "double[2]",
     "phase": "uint8",
+    "source_shape": "uint8",
+    "source_pose": "uint8",
+    "source_contacts": "uint8",
+    "source_loads": "uint8",
+    "source_tangential": "uint8",
+    "pose_valid": "boolean",
+    "loads_valid": "boolean",
+    "wheel_valid": "boolean[4]",
+    "load_dof": "uint8",
+    "pose": "geometry_msgs/PoseWithCovariance",
+    "load_chi2": "double",
+    "wheel_rolling_forces": "double[4]",
+    "wheel_lateral_forces": "double[4]",
 }
 _HAND_CDR = dict(TrussState.get_fields_and_field_types()) == TRUSS_STATE_CDR_LAYOUT
 
 _CDR_LE = b"\x00\x01"
 _HEAD_F8 = 3 * N_NODES + 3 * N_MEMBERS + N_WHEELS  # 94 float64 before the contacts
 _TAIL_F8 = N_WHEELS + 2  # 6 float64 after them
+_FLAG_BYTES = 13  # phase, 5 sources, pose_valid, loads_valid, wheel_valid[4], load_dof
+_POSE_F8 = 3 + 4 + 36 + 1 + 2 * N_WHEELS  # 52 float64 at the end
 
 
-def _cdr_layout(frame_len: int) -> tuple[int, int]:
-    """(byte offset of the first float64, exact message size) for a frame_id of ``frame_len``
-    bytes (with the NUL)."""
+def _cdr_layout(frame_len: int) -> tuple[int, int, int, int]:
+    """Byte offsets for a frame_id of ``frame_len`` bytes (with the NUL): (first float64 of the
+    head, the 13 flag bytes, the last 52 float64, exact message size)."""
     start = 4 + ((12 + frame_len + 7) & ~7)
-    return start, start + 8 * _HEAD_F8 + 8 + 8 * _TAIL_F8 + 1
+    flags = start + 8 * _HEAD_F8 + 8 + 8 * _TAIL_F8
+    pose = 4 + ((flags - 4 + _FLAG_BYTES + 7) & ~7)
+    return start, flags, pose, pose + 8 * _POSE_F8
 
 
 def _check_finite(name: str, a: np.ndarray) -> None:
@@ -168,19 +244,25 @@ def state_from_cdr(data: bytes) -> TrussStateSample:
     n = len(data)
     if _HAND_CDR and n >= 16 and data[:2] == _CDR_LE:
         sec, nsec, frame_len = struct.unpack_from("<iII", data, 4)
-        start, size = _cdr_layout(frame_len)
+        start, fo, po, size = _cdr_layout(frame_len)
         if size <= n <= size + 3:
             head = np.frombuffer(data, "<f8", _HEAD_F8, start).astype(float)
             k = start + 8 * _HEAD_F8
             flags = np.frombuffer(data, np.uint8, 8, k)
             tail = np.frombuffer(data, "<f8", _TAIL_F8, k + 8).astype(float)
+            more = np.frombuffer(data, np.uint8, _FLAG_BYTES, fo)
+            last = np.frombuffer(data, "<f8", _POSE_F8, po).astype(float)
             nodes = head[: 3 * N_NODES].reshape(N_NODES, 3)
             i = 3 * N_NODES
             lengths, rates, forces = (
                 head[i + j * N_MEMBERS : i + (j + 1) * N_MEMBERS] for j in range(3)
             )
             wheel_speeds = head[i + 3 * N_MEMBERS :]
-            if not (np.isfinite(head).all() and np.isfinite(tail).all()):
+            rolling = last[44 : 44 + N_WHEELS]
+            lateral = last[44 + N_WHEELS :]
+            if not (
+                np.isfinite(head).all() and np.isfinite(tail).all() and np.isfinite(last).all()
+            ):
                 for name, a in (
                     ("nodes", nodes),
                     ("lengths", lengths),
@@ -189,6 +271,12 @@ def state_from_cdr(data: bytes) -> TrussStateSample:
                     ("wheel_speeds", wheel_speeds),
                     ("wheel_normal_forces", tail[:N_WHEELS]),
                     ("axle_loads", tail[N_WHEELS:]),
+                    ("pose.position", last[:3]),
+                    ("pose.orientation", last[3:7]),
+                    ("pose.covariance", last[7:43]),
+                    ("load_chi2", last[43:44]),
+                    ("wheel_rolling_forces", rolling),
+                    ("wheel_lateral_forces", lateral),
                 ):
                     _check_finite(name, a)
             return TrussStateSample(
@@ -202,7 +290,22 @@ def state_from_cdr(data: bytes) -> TrussStateSample:
                 wheel_surface=flags[N_WHEELS:].copy(),
                 wheel_normal_forces=tail[:N_WHEELS],
                 axle_loads=tail[N_WHEELS:],
-                phase=int(data[size - 1]),
+                phase=int(more[0]),
+                source_shape=int(more[1]),
+                source_pose=int(more[2]),
+                source_contacts=int(more[3]),
+                source_loads=int(more[4]),
+                source_tangential=int(more[5]),
+                pose_valid=bool(more[6]),
+                loads_valid=bool(more[7]),
+                wheel_valid=more[8:12] != 0,
+                load_dof=int(more[12]),
+                pose_position=last[:3],
+                pose_orientation=last[3:7],
+                pose_covariance=last[7:43].reshape(6, 6),
+                load_chi2=float(last[43]),
+                wheel_rolling_forces=rolling,
+                wheel_lateral_forces=lateral,
             )
     from rclpy.serialization import deserialize_message
 
@@ -224,7 +327,7 @@ def state_to_cdr(s: TrussStateSample, frame_id: str = "world") -> bytes:
     if ns < 0:
         raise ConversionError(f"stamp must be >= 0 s, got {s.stamp}")
     frame = frame_id.encode() + b"\x00"
-    start, size = _cdr_layout(len(frame))
+    start, fo, po, size = _cdr_layout(len(frame))
     out = bytearray(size)
     out[:4] = b"\x00\x01\x00\x00"
     struct.pack_into("<iII", out, 4, ns // 1_000_000_000, ns % 1_000_000_000, len(frame))
@@ -242,7 +345,27 @@ def state_to_cdr(s: TrussStateSample, frame_id: str = "world") -> bytes:
     tail = np.frombuffer(out, "<f8", _TAIL_F8, k + 8)
     tail[:N_WHEELS] = np.asarray(s.wheel_normal_forces, dtype=float)
     tail[N_WHEELS:] = np.asarray(s.axle_loads, dtype=float)
-    out[size - 1] = int(s.phase) & 0xFF
+    more = np.frombuffer(out, np.uint8, _FLAG_BYTES, fo)
+    more[:8] = [
+        int(s.phase) & 0xFF,
+        int(s.source_shape) & 0xFF,
+        int(s.source_pose) & 0xFF,
+        int(s.source_contacts) & 0xFF,
+        int(s.source_loads) & 0xFF,
+        int(s.source_tangential) & 0xFF,
+        bool(s.pose_valid),
+        bool(s.loads_valid),
+    ]
+    more[8:12] = [bool(v) for v in s.wheel_valid]
+    more[12] = int(s.load_dof) & 0xFF
+    last = np.frombuffer(out, "<f8", _POSE_F8, po)
+    pos, quat = _pose_of(s)
+    last[:3] = pos
+    last[3:7] = quat
+    last[7:43] = np.asarray(s.pose_covariance, dtype=float).reshape(36)
+    last[43] = float(s.load_chi2)
+    last[44 : 44 + N_WHEELS] = np.asarray(s.wheel_rolling_forces, dtype=float)
+    last[44 + N_WHEELS :] = np.asarray(s.wheel_lateral_forces, dtype=float)
     return bytes(out)
 
 

@@ -32,7 +32,13 @@ from dataclasses import dataclass, replace
 import mujoco
 import numpy as np
 
-from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample
+from geotruss_core.step_plan import (
+    SOURCE_NONE,
+    SOURCE_SIMULATED,
+    ActuatorCommandSample,
+    StepPlan,
+    TrussStateSample,
+)
 from geotruss_core.truss.contact import PHASE_UNKNOWN, Surface, classify_phase
 from geotruss_core.truss.geometry import (
     ACTUATOR_OUTER_DIAMETER,
@@ -527,6 +533,16 @@ class TrussSim:
             wheel_normal_forces=normal,
             axle_loads=np.array([normal[0] + normal[1], normal[2] + normal[3]]),
             phase=PHASE_UNKNOWN if phase is None else int(phase),
+            # every group from the simulator, exact; the pose is base_link of the published
+            # nodes (None: derived where it is written); no tangential contact forces
+            source_shape=SOURCE_SIMULATED,
+            source_pose=SOURCE_SIMULATED,
+            source_contacts=SOURCE_SIMULATED,
+            source_loads=SOURCE_SIMULATED,
+            source_tangential=SOURCE_NONE,
+            pose_valid=True,
+            loads_valid=True,
+            wheel_valid=np.ones(N_WHEELS, dtype=bool),
         )
 
     def _wheel_surfaces(self, nodes: FloatArray) -> tuple[np.ndarray, np.ndarray]:

@@ -86,11 +86,34 @@ def _state(rng: np.random.Generator, t: float = 12.34) -> TrussStateSample:
         wheel_normal_forces=rng.uniform(0, 40, 4),
         axle_loads=rng.uniform(0, 80, 2),
         phase=int(rng.choice([0, 1, 2, 3, 4, 255])),
+        source_shape=int(rng.integers(0, 4)),
+        source_pose=int(rng.integers(0, 4)),
+        source_contacts=int(rng.integers(0, 4)),
+        source_loads=int(rng.integers(0, 4)),
+        source_tangential=int(rng.integers(0, 4)),
+        pose_valid=bool(rng.integers(0, 2)),
+        loads_valid=bool(rng.integers(0, 2)),
+        wheel_valid=rng.integers(0, 2, 4).astype(bool),
+        load_dof=int(rng.integers(0, 13)),
+        pose_position=rng.normal(0, 0.3, 3),
+        pose_orientation=np.array([0.0, 0.0, 0.0, 1.0]),
+        pose_covariance=np.diag(rng.uniform(0, 1e-4, 6)),
+        load_chi2=float(rng.uniform(0, 30)),
+        wheel_rolling_forces=rng.normal(0, 5.0, 4),
+        wheel_lateral_forces=rng.normal(0, 2.0, 4),
     )
 
 
 def _same_sample(a: TrussStateSample, b: TrussStateSample) -> None:
     assert a.stamp == b.stamp and a.phase == b.phase
+    for name in ("source_shape", "source_pose", "source_contacts", "source_loads"):
+        assert getattr(a, name) == getattr(b, name), name
+    assert (a.source_tangential, a.pose_valid, a.loads_valid) == (
+        b.source_tangential,
+        b.pose_valid,
+        b.loads_valid,
+    )
+    assert (a.load_dof, a.load_chi2) == (b.load_dof, b.load_chi2)
     for name in (
         "nodes",
         "lengths",
@@ -101,6 +124,12 @@ def _same_sample(a: TrussStateSample, b: TrussStateSample) -> None:
         "wheel_surface",
         "wheel_normal_forces",
         "axle_loads",
+        "wheel_valid",
+        "pose_position",
+        "pose_orientation",
+        "pose_covariance",
+        "wheel_rolling_forces",
+        "wheel_lateral_forces",
     ):
         x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
         assert x.shape == y.shape and x.dtype == y.dtype, name
@@ -115,6 +144,7 @@ def test_truss_state_cdr_matches_the_generic_path(frame_id: str) -> None:
 
     from geotruss_msgs.msg import TrussState
     from geotruss_rclpy.msg_conversions import (
+        _cdr_layout,
         state_from_cdr,
         state_from_msg,
         state_to_cdr,
@@ -126,11 +156,13 @@ def test_truss_state_cdr_matches_the_generic_path(frame_id: str) -> None:
         s = _state(rng, t)
         raw = serialize_message(state_to_msg(s, frame_id))
         fast = state_to_cdr(s, frame_id)
-        # the same bytes except the alignment padding after frame_id (left unset by the
-        # generic serializer)
+        # the same bytes except the alignment padding after frame_id and after the flag bytes
+        # (left unset by the generic serializer)
         pad = slice(16 + len(frame_id) + 1, 4 + ((12 + len(frame_id) + 1 + 7) & ~7))
+        _, flags, pose, _ = _cdr_layout(len(frame_id) + 1)
         assert len(fast) == len(raw) and fast[: pad.start] == raw[: pad.start]
-        assert fast[pad.stop :] == raw[pad.stop :]
+        assert fast[pad.stop : flags + 13] == raw[pad.stop : flags + 13]
+        assert fast[pose:] == raw[pose:]
         ref = state_from_msg(deserialize_message(raw, TrussState))
         _same_sample(state_from_msg(deserialize_message(fast, TrussState)), ref)
         for pad in (b"", b"\x00", b"\x00\x00\x00"):

@@ -35,6 +35,12 @@ def _values(type_name: str, seed: int) -> Any:
         )
     if type_name == "uint8":
         return int(rng.integers(1, 255))
+    if type_name == "boolean":
+        return True
+    if type_name == "double":
+        return float(rng.normal(0.0, 10.0))
+    if type_name == "geometry_msgs/PoseWithCovariance":
+        return rng.normal(0.0, 1.0, 3), rng.normal(0.0, 1.0, 4), rng.normal(0.0, 1.0, 36)
     m = _ARRAY.match(type_name)
     assert m, f"TrussState field type {type_name!r}: extend the hand-written CDR path and this test"
     base, n = m.group(1), int(m.group(2))
@@ -59,6 +65,12 @@ def _filled_message(seed: int) -> TrussState:
             msg.header.frame_id, msg.header.stamp.sec, msg.header.stamp.nanosec = v
         elif type_name.startswith("geometry_msgs/Point"):
             setattr(msg, name, [Point(x=p[0], y=p[1], z=p[2]) for p in v])
+        elif type_name == "geometry_msgs/PoseWithCovariance":
+            pos, quat, cov = v
+            p, o = msg.pose.pose.position, msg.pose.pose.orientation
+            p.x, p.y, p.z = (float(x) for x in pos)
+            o.x, o.y, o.z, o.w = (float(x) for x in quat)
+            msg.pose.covariance = cov
         else:
             setattr(msg, name, v)
     return msg
@@ -70,6 +82,9 @@ def _field(msg: TrussState, name: str) -> Any:
         return (v.frame_id, v.stamp.sec, v.stamp.nanosec)
     if name == "nodes":
         return [(p.x, p.y, p.z) for p in v]
+    if name == "pose":
+        p, o = v.pose.position, v.pose.orientation
+        return [p.x, p.y, p.z, o.x, o.y, o.z, o.w, *np.asarray(v.covariance).tolist()]
     return np.asarray(v).tolist()
 
 
@@ -95,9 +110,28 @@ def test_every_field_round_trips_through_the_library(seed: int) -> None:
         "wheel_surface",
         "wheel_normal_forces",
         "axle_loads",
+        "wheel_valid",
+        "pose_position",
+        "pose_orientation",
+        "pose_covariance",
+        "wheel_rolling_forces",
+        "wheel_lateral_forces",
     ):
         assert np.array_equal(getattr(sample, name), getattr(ref, name)), name
-    assert sample.stamp == ref.stamp and sample.phase == ref.phase
+    for name in (
+        "stamp",
+        "phase",
+        "source_shape",
+        "source_pose",
+        "source_contacts",
+        "source_loads",
+        "source_tangential",
+        "pose_valid",
+        "loads_valid",
+        "load_dof",
+        "load_chi2",
+    ):
+        assert getattr(sample, name) == getattr(ref, name), name
     # the hand-written writer's bytes, read by the library, give every field back
     back = deserialize_message(conv.state_to_cdr(sample, msg.header.frame_id), TrussState)
     for name in TrussState.get_fields_and_field_types():

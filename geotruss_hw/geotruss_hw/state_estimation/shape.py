@@ -3,7 +3,7 @@
 base_link is fixed to the middle triangle ML-MR-MB (shared by both octahedral cells, so it is the
 truss's own centre and its members change the least during a climb): origin at the centroid, x
 along the triangle's unit normal pointing to the front triangle's top node FT, y along ML - MR
-made orthogonal to x, z = x cross y.
+made orthogonal to x, z = x cross y (:func:`geotruss_core.truss.frames.base_frame`).
 """
 
 from __future__ import annotations
@@ -12,25 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geotruss_core.truss.geometry import FT, MB, ML, MR, FloatArray, TrussParams
+from geotruss_core.truss.frames import base_frame
+from geotruss_core.truss.geometry import FloatArray, TrussParams
 from geotruss_core.truss.kinematics import as_nodes, forward_kinematics
 
 from .types import StateEstimationError
-
-
-def base_frame(nodes: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """base_link of a configuration (9, 3) given in any frame F: (R_F_base (3, 3), origin (3,))."""
-    p = as_nodes(nodes)
-    origin = p[[ML, MR, MB]].mean(axis=0)
-    normal = np.cross(p[MR] - p[ML], p[MB] - p[ML])
-    normal /= np.linalg.norm(normal)
-    if normal @ (p[FT] - origin) < 0.0:
-        normal = -normal
-    y = p[ML] - p[MR]
-    y -= (y @ normal) * normal
-    y /= np.linalg.norm(y)
-    z = np.cross(normal, y)
-    return np.column_stack([normal, y, z]), origin
 
 
 def to_base(nodes: FloatArray) -> FloatArray:
