@@ -54,6 +54,7 @@ controller:
     lag_length_max: 0.004          # [m]
     lag_task_max: 0.03             # [m]
     contact_debounce_cycles: 2
+    invalid_state_periods: 5       # pose / active contacts invalid longer than this -> hold
     contact_gap_threshold: 0.003   # [m]
 
     # solver and metrics

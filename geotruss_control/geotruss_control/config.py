@@ -328,6 +328,15 @@ SCHEMA = Schema(
             max=100,
             description="a measured contact change counts after this many consecutive cycles",
         ),
+        "invalid_state_periods": Param(
+            int,
+            5,
+            min=0,
+            max=500,
+            description="a truss state whose pose or active-knot contacts are flagged "
+            "invalid for more than this many consecutive periods stops every actuator "
+            "(hold, FAULT_BAD_STATE) until they are valid again",
+        ),
         "contact_gap_threshold": Param(
             float,
             0.003,
@@ -402,6 +411,7 @@ class ControllerConfig:
     lag_length_max: float = 0.004
     lag_task_max: float = 0.03
     contact_debounce_cycles: int = 2
+    invalid_state_periods: int = 5
     contact_gap_threshold: float = 0.003
     solver_eps_abs: float = 1e-7
     solver_max_iter: int = 200

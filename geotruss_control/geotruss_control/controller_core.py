@@ -7,9 +7,13 @@ directly).  Per cycle (:meth:`ControllerCore.tick`), in order of precedence:
    time on the node clock): every actuator zero, ``stop`` = true, FAULT_STALE_STATE;
 2. last state malformed or non-finite: stop, FAULT_BAD_STATE;
 3. no valid plan: stop, FAULT_NO_PLAN (FAULT_BAD_PLAN when plans arrived but all were rejected);
-4. the sequencer gives the reference; finished plans command zero rates (``stop`` = false);
-5. the QP is built and solved; a solver failure stops the actuators with FAULT_QP;
-6. otherwise the command is the QP solution.  A rejected plan while a good one is tracked is
+4. the state's pose, or the contact of a wheel the current segment acts on
+   (:meth:`Sequencer.active_wheels`), flagged invalid (or not provided: SOURCE_NONE) for more
+   than invalid_state_periods consecutive cycles: stop (hold), FAULT_BAD_STATE, the sequencer
+   not advanced, until they are valid again (a hardware state carries the estimator's flags);
+5. the sequencer gives the reference; finished plans command zero rates (``stop`` = false);
+6. the QP is built and solved; a solver failure stops the actuators with FAULT_QP;
+7. otherwise the command is the QP solution.  A rejected plan while a good one is tracked is
    reported as FAULT_BAD_PLAN (informational: the previous plan is kept and tracked).
 
 When the actuators were stopped, u_prev restarts from zero (the smoothing term then ramps the
@@ -24,7 +28,12 @@ from enum import IntEnum
 
 import numpy as np
 
-from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample
+from geotruss_core.step_plan import (
+    SOURCE_NONE,
+    ActuatorCommandSample,
+    StepPlan,
+    TrussStateSample,
+)
 from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
     N_INPUTS,
@@ -89,6 +98,22 @@ class Watchdog:
 
     def reset(self) -> None:
         self._last = None
+
+
+def invalid_reason(state: TrussStateSample, wheels: tuple[int, ...]) -> str:
+    """Why ``state`` cannot be acted on ("" if it can): its pose, or the contact of one of
+    ``wheels``, is flagged invalid or not provided."""
+    reasons = []
+    if state.source_pose == SOURCE_NONE or not state.pose_valid:
+        reasons.append("pose invalid")
+    if state.source_contacts == SOURCE_NONE:
+        reasons.append("contacts not provided")
+    else:
+        valid = np.asarray(state.wheel_valid, dtype=bool).reshape(-1)
+        bad = [w for w in wheels if w < valid.size and not valid[w]]
+        if bad:
+            reasons.append(f"contact of wheel(s) {bad} invalid")
+    return ", ".join(reasons)
 
 
 def check_state(state: TrussStateSample) -> None:
@@ -164,6 +189,7 @@ class ControllerCore:
         self._state_error = ""
         self._u_prev = np.zeros(N_INPUTS)
         self._filter = MeasurementFilter(config)
+        self._invalid_cycles = 0
         self.run = RunMetrics()
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -301,9 +327,18 @@ class ControllerCore:
             if self._plan_error:
                 return self._stop(now, Fault.BAD_PLAN, self._plan_error)
             return self._stop(now, Fault.NO_PLAN, "no plan received yet")
+        pl = self._plan
+        why = invalid_reason(self._state, pl.sequencer.active_wheels())
+        self._invalid_cycles = self._invalid_cycles + 1 if why else 0
+        if self._invalid_cycles > self.config.invalid_state_periods:
+            return self._stop(
+                now,
+                Fault.BAD_STATE,
+                f"truss state {why} for {self._invalid_cycles} cycles "
+                f"(> {self.config.invalid_state_periods}): holding",
+            )
         # filtered lengths and forces (MeasurementFilter), predicted with the last command
         state = self._filter.update(self._state, self._u_prev[:N_MEMBERS])
-        pl = self._plan
         # the measured task outputs, shared by the sequencer and the QP (check_state: finite)
         y_meas = task_outputs(state.nodes, self.params)
         try:

@@ -228,6 +228,20 @@ class Sequencer:
     def set_config(self, config: ControllerConfig) -> None:
         self.config = config
 
+    def active_wheels(self) -> tuple[int, ...]:
+        """Wheels whose contact the current segment acts on: a support at its start or its
+        target knot (all four before the first update, none once finished)."""
+        if self._finished:
+            return ()
+        if not self._started:
+            return tuple(range(N_WHEELS))
+        kn = self.knots[self._k]
+        return tuple(
+            w
+            for w in range(N_WHEELS)
+            if self._surf_s[w] != Surface.NONE or kn.surfaces[w] != Surface.NONE
+        )
+
     def update(
         self, state: TrussStateSample, measured_outputs: FloatArray | None = None
     ) -> Reference:

@@ -10,22 +10,15 @@ of the scenario (:class:`HilPhysics`).  Everything the controller gets about the
 goes over the virtual CAN bus: set-point frames out, encoder/force/wheel-speed feedback frames
 in, member lengths from the encoders and node positions from the bridge's forward kinematics.
 
-What CAN cannot carry, and where it comes from here (stand-ins for sensors the prototype would
-need; nothing on the bus measures them):
+The emulated modules report through the sensor model (``sensor_model: true``, the bridge's
+default: noise, bias, quantisation and one period of latency, :mod:`geotruss_hw.sensor_model`),
+and ``/truss_state`` is the bridge's own state estimate (:mod:`geotruss_hw.bridge_estimation`):
+pose in odom, wheel contacts, surfaces, loads and phase, each with its validity.  Nothing of the
+sim's truth reaches it.
 
-- **pose**: forward kinematics of member lengths gives the truss's shape, not where it stands.
-  The FK nodes are rigidly aligned (Kabsch, rotation + translation only) onto the sim's true
-  nodes, as a motion-capture / odometry+IMU localisation would place them.  The shape stays the
-  CAN-measured one; ``max_alignment_residual_m`` in the statistics says how far it is from the
-  sim's true shape.
-- **wheel contacts** (contact flags, surfaces, normal forces, axle loads, contact phase): from
-  the sim, as contact sensors would report them.
-
-Also published (for the runner's verdict, like the sim node's): ``/sim/truth`` (noise-free
-TrussState from the sim, same stamp as the matching ``/truss_state``) and ``/sim/diagnostics``
-(the sim node's layout, :func:`geotruss_sim.sim.diagnostics_vector`).  ``/sim/truth`` starts
-only once a plan has been received and the
-robot placed at the plan's start pose and settled (like the sim node's ``wait_for_plan``).
+The truth is used only to judge: published on ``/sim/truth`` for the verdict and scored against
+the estimate of each cycle (:class:`geotruss_experiments.hil_scoring.TruthScorer`, lag = the
+sensor latency): the scores are in the statistics file (``state_estimation``).
 
 Placement: a new ``/step_plan`` builds a fresh TrussSim (wall at the plan's step distance),
 places it at the plan's start pose and settles it (``--settle-s``, the sim node's ``settle_s``)
@@ -54,7 +47,6 @@ import sys
 import threading
 import time
 from collections import Counter
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +59,8 @@ from std_msgs.msg import Float64MultiArray
 
 from geotruss_core.param_schema import ParamError
 from geotruss_core.step_plan import ActuatorCommandSample, StepPlan, TrussStateSample
+from geotruss_experiments.hil_scoring import TruthScorer
+from geotruss_hw.bridge_estimation import EstimationOutcome
 from geotruss_hw.bridge_node import NODE_NAME, HwBridgeNode
 from geotruss_hw.bridge_values import StateSample
 from geotruss_hw.bus_load import frame_bits
@@ -82,7 +76,7 @@ from geotruss_hw.protocol import (
 )
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
 from geotruss_msgs.msg import TrussState
-from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_msg
+from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_cdr
 
 PROG = "geotruss-hil-bridge-node"
 EXIT_UNSTABLE = 3
@@ -107,18 +101,6 @@ def frame_kind(arbitration_id: int) -> str:
         if lo <= arbitration_id < hi:
             return name
     return "other"
-
-
-def rigid_align(src: FloatArray, dst: FloatArray) -> tuple[FloatArray, float]:
-    """``src`` (N, 3) moved rigidly (rotation + translation, Kabsch) onto ``dst``; the moved
-    points and the largest remaining point distance [m]."""
-    cs, cd = src.mean(axis=0), dst.mean(axis=0)
-    h = (src - cs).T @ (dst - cd)
-    u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    moved = (src - cs) @ r.T + cd
-    return moved, float(np.max(np.linalg.norm(moved - dst, axis=1)))
 
 
 class HilPhysics:
@@ -212,9 +194,7 @@ class HilBridgeNode(HwBridgeNode):
         self.frames: Counter[str] = Counter()
         self.bits_nominal = 0
         self.bits_worst = 0
-        self.max_residual = 0.0
-        self.sum_residual = 0.0
-        self.n_aligned = 0
+        self.scorer = TruthScorer(lag=0)
         self.wall0 = time.monotonic()
         self.sim0 = physics.time()
         self._sniffer: can.BusABC | None = None
@@ -237,6 +217,8 @@ class HilBridgeNode(HwBridgeNode):
     def on_configure(self, state: Any) -> Any:
         ret = super().on_configure(state)
         if self.emulator is not None:
+            sensors = self.emulator.config.sensors
+            self.scorer = TruthScorer(lag=0 if sensors is None else sensors.latency_periods)
             self.emulator.stop()  # no free-running thread: stepped in lockstep by _tick
             if self._sniffer is None:
                 self._sniffer = can.Bus(interface="virtual", channel=self._values["channel"])
@@ -290,32 +272,18 @@ class HilBridgeNode(HwBridgeNode):
             f"settled for {self.hil.settle_s:g} s (took {wall:.2f} s of wall time)"
         )
 
-    # -- state: CAN shape + external pose and contacts --------------------------------------
+    # -- state: the bridge's estimate out, the truth to the judge only ------------------------
 
-    def _state_msg(self, s: StateSample) -> TrussState:
-        msg = super()._state_msg(s)
-        truth = self.hil.truth()
-        nodes = np.asarray(s.nodes, dtype=float)
-        if nodes.shape == truth.nodes.shape and np.all(np.isfinite(nodes)):
-            nodes, resid = rigid_align(nodes, np.asarray(truth.nodes, dtype=float))
-            if self.hil.placed:
-                self.max_residual = max(self.max_residual, resid)
-                self.sum_residual += resid
-                self.n_aligned += 1
-        measured = replace(
-            truth,
-            nodes=nodes,
-            lengths=np.asarray(s.lengths, dtype=float),
-            rates=np.asarray(s.rates, dtype=float),
-            forces=np.asarray(s.forces, dtype=float),
-            wheel_speeds=np.asarray(s.wheel_speeds, dtype=float),
-        )
-        out = state_to_msg(measured, str(self._values["frame_id"]))
-        out.header = msg.header
+    def _state_msg(self, s: StateSample, estimation: EstimationOutcome | None) -> bytes:
+        out = super()._state_msg(s, estimation)
         if self.hil.placed:
+            truth = self.hil.truth()
             # stamped with sim (robot) time: the verdict's times are robot times, as in the
             # sim runs, and the runner's real-time factor is sim time over wall time
-            self._truth_pub.publish(state_to_msg(truth, str(self._values["frame_id"])))
+            self._truth_pub.publish(state_to_cdr(truth, str(self._values["frame_id"])))
+            bridge = self.bridge
+            if estimation is not None and bridge is not None and bridge.estimation.started:
+                self.scorer.add(truth, estimation)
         return out
 
     def _handle_events(self, events: Any) -> None:
@@ -396,11 +364,9 @@ class HilBridgeNode(HwBridgeNode):
             "fault_events": self.events,
             "latched_now": [] if status is None else [e.describe() for e in status.latched],
             "warnings_now": [] if status is None else [e.describe() for e in status.warnings],
-            "pose_alignment": {
-                "samples": self.n_aligned,
-                "max_residual_m": self.max_residual,
-                "mean_residual_m": self.sum_residual / self.n_aligned if self.n_aligned else None,
-            },
+            "state_estimation": self.scorer.summary(),
+            "sensor_model": bool(self._values["sensor_model"]),
+            "sensor_seed": int(self._values["sensor_seed"]),
             "placed": self.hil.placed,
             "sim_error": self.hil.error,
         }

@@ -22,9 +22,13 @@ feedback frames -> bridge -> ``/truss_state`` -> controller.
    kind, measured bus load, bridge / emulator counters and fault events (from the HIL node's
    statistics file).  /sim/truth is stamped with sim time: the real-time factor is sim time
    over wall time.
+4. Beside the verdict, ``state_estimation``: the bridge's estimate scored against the sim's
+   truth over the whole run (:mod:`geotruss_experiments.hil_scoring`): contact-flag and surface
+   agreement, largest pose error, largest wheel-load error, estimator update time.
 
-What goes over CAN and what does not (pose, wheel contacts): see
-:mod:`geotruss_experiments.hil_node`.
+The controller sees only the bridge's ``/truss_state``: the measured shape and the state
+estimator's pose, contacts and loads, from sensor-model feedback (see
+:mod:`geotruss_experiments.hil_node`).  The sim's truth goes only to the verdict and the scorer.
 
 ``--duration S`` stops the run S wall seconds after it started (smoke tests); the verdict is
 then normally a fail ("did not reach the top") and ``stop_reason`` says why it stopped.
@@ -254,10 +258,11 @@ def main(argv: list[str] | None = None) -> int:
     result = run_evaluation.evaluate(scenario, args.controller, live, mcap, truth_topic=TRUTH_TOPIC)
     result["path"] = (
         "controller -> /actuator_command -> hw_bridge -> virtual CAN -> 25 emulated "
-        "modules -> MuJoCo TrussSim; state: member lengths/rates/forces and wheel "
-        "speeds from CAN feedback, nodes = bridge FK of the encoder lengths "
-        "rigidly aligned to the sim pose (localisation stand-in), wheel contacts "
-        "from the sim (contact-sensing stand-in)"
+        "modules -> MuJoCo TrussSim; feedback through the sensor model (noise, bias, "
+        "quantisation, 1 period latency); the controller's state: member lengths/rates/"
+        "forces and wheel speeds from CAN feedback, pose (odom), wheel contacts, surfaces, "
+        "loads and phase from the bridge's state estimator; sim truth only to the verdict "
+        "and the estimator's score"
     )
     result["clock"] = (
         "ROS graph on the wall clock; emulated modules and physics stepped in "
@@ -265,6 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         "verdict times are sim (robot) time; RTF = sim time / wall time"
     )
     result["can"] = can_summary(stats)
+    result["state_estimation"] = result["can"].pop("state_estimation", None)
     if args.duration > 0:
         result["duration_limit_s"] = args.duration
     text = json.dumps(sim_run._clean(result), indent=2, allow_nan=False)
@@ -294,6 +300,19 @@ def main(argv: list[str] | None = None) -> int:
         )
     else:
         print(f"  CAN: {can['error']}")
+    est = result["state_estimation"] or {}
+    sc = est.get("score") or {}
+    if sc:
+        print(
+            f"  state estimate vs sim truth: contact flags agree "
+            f"{100 * est['contact_agreement_all']:.2f} % of {sc['cycles']} cycles (target "
+            f"{100 * est['contact_target']:g} %), surfaces {100 * sc['surface_agreement']:.2f} %, "
+            f"largest pose error {fmt(1e3 * sc['max_position_error'])} mm / "
+            f"{fmt(math.degrees(sc['max_angle_error']))} deg, largest wheel-load error "
+            f"{fmt(sc['max_normal_force_error'], 'N')}"
+        )
+    else:
+        print("  state estimate: not scored (no estimate while the robot was placed)")
     print(f"  recording: {mcap}")
     if args.json is not None:
         print(f"  result: {args.json}")

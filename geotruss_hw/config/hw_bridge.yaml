@@ -16,7 +16,9 @@ hw_bridge:
     autostart: true                  # configure + activate at start (no lifecycle manager)
     rate_hz: 50.0                    # Hz, set-points out / feedback in / truss state out
     heartbeat_hz: 10.0               # Hz, the bridge's own heartbeat (0x700)
-    frame_id: "world"                # frame_id of /truss_state
+    frame_id: "odom"                 # frame_id of truss_state (the estimator's odom, REP-105)
+    sensor_model: true               # with emulate: feedback through geotruss_hw.sensor_model
+    sensor_seed: 0                   # with emulate: the sensor model's seed
     diagnostics_rate_hz: 2.0         # Hz, periodic /diagnostics (also published on every fault)
     # Command limits (clamped and reported).
     member_rate_max: 0.0065          # m/s

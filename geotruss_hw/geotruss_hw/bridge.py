@@ -15,7 +15,11 @@ the time passed in, so it is deterministic under test.  Per cycle it
    arrived for ``command_timeout_periods``), the bridge heartbeat, and the e-stop frame while an
    e-stop is latched;
 4. builds a :class:`StateSample` when every module has fresh feedback: pin-to-pin lengths from the
-   encoders (0.342 m + extension + 2 hub offsets) and node positions through forward kinematics.
+   encoders (0.342 m + extension + 2 hub offsets) and node positions through forward kinematics;
+5. runs the state estimator on it (:mod:`geotruss_hw.bridge_estimation`, started per climb by
+   :meth:`~HardwareBridge.start_estimation`): the truss state in odom with each field's source
+   and validity.  An estimator error is a reported fault (``estimator_failed``, not latched: the
+   state goes out flagged invalid, and the controller holds on it).
 
 Safety policy.  Faults that stop motion are *latched*: every module holds until :meth:`reset`
 succeeds (it refuses while the cause persists).  Latched: e-stop, silent module, lost feedback,
@@ -41,6 +45,7 @@ import can
 import numpy as np
 
 from geotruss_core.truss.geometry import N_MEMBERS, N_WHEELS, nominal_nodes
+from geotruss_hw.bridge_estimation import BridgeEstimation, EstimationOutcome
 from geotruss_hw.bridge_params import BridgeConfig
 from geotruss_hw.bridge_values import (
     BridgeStatus,
@@ -84,6 +89,7 @@ from geotruss_hw.protocol import (
     wheel_index,
 )
 from geotruss_hw.setpoint_limits import BoolArray, limit_setpoints
+from geotruss_hw.state_estimation import EstimatorConfig
 
 __all__ = ["BusFactory", "HardwareBridge"]
 
@@ -143,6 +149,8 @@ class HardwareBridge:
         self._overflow_streak = 0
         self.last_sent_rates = np.zeros(N_MEMBERS)
         self.last_sent_speeds = np.zeros(N_WHEELS)
+        self.estimation = BridgeEstimation()
+        self._expected_surfaces: tuple[int, int, int, int] | None = None
         self.counters: dict[str, int] = {
             k: 0
             for k in (
@@ -163,6 +171,8 @@ class HardwareBridge:
                 "estops",
                 "fk_failures",
                 "samples",
+                "estimates",
+                "estimator_errors",
             )
         }
 
@@ -593,6 +603,39 @@ class HardwareBridge:
         self.last_sent_speeds = np.array(cmd.wheel_speeds, dtype=float)
         return sent
 
+    # -- state estimation -----------------------------------------------------------------------
+
+    def start_estimation(self, config: EstimatorConfig) -> None:
+        """(Re)start the state estimator at a climb's start stance (odom = the step's frame)."""
+        self.estimation.start(config)
+        self._expected_surfaces = None
+
+    def set_expected_surfaces(self, surfaces: tuple[int, int, int, int] | None) -> None:
+        """The active plan knot's surface per wheel (Surface values, 0 = lifted), or None."""
+        self._expected_surfaces = None if surfaces is None else tuple(int(v) for v in surfaces)  # type: ignore[assignment]
+
+    def _estimate(self, sample: StateSample) -> EstimationOutcome:
+        out = self.estimation.step(sample, sample.stamp, self._expected_surfaces)
+        if out.error:
+            self.counters["estimator_errors"] += 1
+            key = (FaultCode.ESTIMATOR_FAILED, None)
+            if key not in self._warnings:
+                ev = FaultEvent(
+                    self._now,
+                    FaultCode.ESTIMATOR_FAILED,
+                    Severity.ERROR,
+                    f"{out.error}; truss state published invalid",
+                )
+                self._warnings[key] = ev
+                self._events.append(ev)
+            return out
+        if out.estimate is None:
+            return out
+        self.counters["estimates"] += 1
+        # an estimate the estimator flags invalid is not a fault: the flags travel in the state
+        self._unwarn(FaultCode.ESTIMATOR_FAILED, None, "state estimator running again")
+        return out
+
     # -- cycle ---------------------------------------------------------------------------------
 
     def cycle(self, now: float) -> CycleResult:
@@ -617,7 +660,10 @@ class HardwareBridge:
             self._send_outputs(hold)
         self._watch_tx_overflow()
         sample = self._sample(now) if self.bus is not None else None
-        return CycleResult(sample, self.drain_events(), self.counters["frames_tx"] - tx0, hold)
+        estimation = self._estimate(sample) if sample is not None else None
+        return CycleResult(
+            sample, self.drain_events(), self.counters["frames_tx"] - tx0, hold, estimation
+        )
 
     def _command_fresh(self, now: float) -> bool:
         c = self.config
@@ -682,7 +728,7 @@ class HardwareBridge:
         arrays = self._feedback_arrays(now)
         if arrays is None:
             return None
-        lengths, rates, forces, speeds, torques = arrays
+        lengths, rates, forces, force_ok, speeds, torques, angles = arrays
         nodes, ok, residual, message = self._forward_kinematics(lengths)
         self.counters["samples"] += 1
         return StateSample(
@@ -697,20 +743,28 @@ class HardwareBridge:
             residual,
             message,
             self.motion_allowed,
+            angles,
+            force_ok,
         )
 
     def _feedback_arrays(
         self, now: float
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray] | None:
-        """(lengths, rates, forces) (21,) and (wheel speeds, torques) (4,) from the last valid
-        feedback of every module; None when one is missing or older than the feedback timeout."""
+    ) -> (
+        tuple[FloatArray, FloatArray, FloatArray, BoolArray, FloatArray, FloatArray, FloatArray]
+        | None
+    ):
+        """(lengths, rates, forces, force_ok) (21,) and (wheel speeds, torques, angles) (4,) from
+        the last valid feedback of every module; None when one is missing or older than the
+        feedback timeout.  force_ok is False for a member module in FAULT or with fault bits."""
         c, p = self.config, self.config.params
         fb_limit = c.feedback_timeout_periods * c.period + 1e-9
         lengths = np.empty(N_MEMBERS)
         rates = np.empty(N_MEMBERS)
         forces = np.empty(N_MEMBERS)
+        force_ok = np.ones(N_MEMBERS, dtype=bool)
         speeds = np.empty(N_WHEELS)
         torques = np.empty(N_WHEELS)
+        angles = np.empty(N_WHEELS)
         for n, t in self._tracks.items():
             fb = t.feedback
             if fb is None or now - t.last_feedback > fb_limit:
@@ -720,11 +774,13 @@ class HardwareBridge:
                 lengths[i] = p.length_min + fb.position  # 0.342 + extension + 2 hub offsets
                 rates[i] = fb.velocity
                 forces[i] = fb.force
+                force_ok[i] = fb.status.state != ModuleState.FAULT and not fb.status.faults
             else:
                 k = wheel_index(n)
                 speeds[k] = fb.speed
                 torques[k] = fb.torque
-        return lengths, rates, forces, speeds, torques
+                angles[k] = fb.angle
+        return lengths, rates, forces, force_ok, speeds, torques, angles
 
     def _forward_kinematics(self, lengths: FloatArray) -> tuple[FloatArray, bool, float, str]:
         """(nodes (9, 3), success, residual, message); on failure the previous nodes, a warning

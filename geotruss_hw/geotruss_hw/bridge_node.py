@@ -9,7 +9,12 @@ the node configures and activates itself, since no lifecycle manager runs here.
 Interfaces::
 
     sub  /actuator_command   geotruss_msgs/ActuatorCommand  (member rates, wheel speeds, stop)
-    pub  /truss_state        geotruss_msgs/TrussState       (from module feedback, FK nodes)
+    sub  step_plan           geotruss_msgs/StepPlan         (latched; a new plan restarts the
+                                                           state estimator at its start stance)
+    pub  /truss_state        geotruss_msgs/TrussState       (measured shape + the state
+                                                           estimator's pose, contacts and loads
+                                                           in odom, each with source and
+                                                           validity: geotruss_hw.bridge_estimation)
     pub  /diagnostics        diagnostic_msgs/DiagnosticArray (bridge + one status per module;
                                                            at diagnostics_rate_hz and on faults)
     srv  /emergency_stop     std_srvs/Trigger  latch e-stop, broadcast the e-stop frame
@@ -29,33 +34,40 @@ import importlib
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import can
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from geotruss_core.param_schema import ParamError
 from geotruss_hw.bridge import BusFactory, HardwareBridge
+from geotruss_hw.bridge_estimation import EstimationOutcome, estimator_config_for_plan
 from geotruss_hw.bridge_params import NODE_ONLY_PARAMS, SCHEMA, BridgeConfig
 from geotruss_hw.bridge_values import BridgeStatus, ModuleSetpoints, StateSample
 from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend
 from geotruss_hw.errors import BusError, ConfigError, HardwareError
 from geotruss_hw.fault_events import FaultEvent, Severity
 from geotruss_hw.protocol import module_name
+from geotruss_hw.sensor_model import SensorFigures
 from geotruss_msgs.msg import ActuatorCommand as ActuatorCommandMsg
+from geotruss_msgs.msg import StepPlan as StepPlanMsg
 from geotruss_msgs.msg import TrussState
+from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_cdr
 from geotruss_rclpy.node_parameters import declare_parameters
 from geotruss_rclpy.spin_wait import shutting_down
 
 NODE_NAME = SCHEMA.node_name  # "hw_bridge"
+PLAN_QOS = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 
 #: Parameters applied to a running bridge at once (the others at the next configure).
 LIVE_PARAMS = frozenset(
@@ -136,6 +148,10 @@ class HwBridgeNode(LifecycleNode):
         )
         self.create_service(Trigger, "/emergency_stop", self._on_emergency_stop)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self._estimator_plan: Any = None  # (cache_key, stamp, height) of the plan it started on
+        self._estimator_config: Any = None
+        self.last_estimation: EstimationOutcome | None = None
+        self.create_subscription(StepPlanMsg, "step_plan", self._on_plan_for_estimator, PLAN_QOS)
         if self._values["autostart"]:
             self._autostart()
 
@@ -200,9 +216,14 @@ class HwBridgeNode(LifecycleNode):
                 physics = self._physics or load_physics(self._values["physics"])
             except HardwareError as err:
                 return self._fail(f"configure: {err}")
+            emu_config = self._emulator_config or EmulatorConfig(
+                rate_hz=config.rate_hz,
+                sensors=SensorFigures() if self._values["sensor_model"] else None,
+                sensor_seed=int(self._values["sensor_seed"]),
+            )
             self.emulator = ModuleEmulator(
                 can.Bus(interface="virtual", channel=config.channel),
-                config=self._emulator_config or EmulatorConfig(rate_hz=config.rate_hz),
+                config=emu_config,
                 physics=physics,
             )
             self.emulator.start()
@@ -216,6 +237,8 @@ class HwBridgeNode(LifecycleNode):
         if self._estop_pending:
             self.bridge.emergency_stop(self._now(), "emergency stop requested before configure")
             self._estop_pending = False
+        if self._estimator_config is not None:
+            self.bridge.start_estimation(self._estimator_config)
         self._state_pub = self.create_publisher(TrussState, "/truss_state", QoSProfile(depth=10))
         self._cmd_sub = self.create_subscription(
             ActuatorCommandMsg, "/actuator_command", self._on_command, QoSProfile(depth=10)
@@ -312,9 +335,32 @@ class HwBridgeNode(LifecycleNode):
             return
         self.cycles += 1
         result = self.bridge.cycle(self._now())
+        if result.estimation is not None:
+            self.last_estimation = result.estimation
         if result.sample is not None and self._state_pub is not None:
-            self._state_pub.publish(self._state_msg(result.sample))
+            self._state_pub.publish(self._state_msg(result.sample, result.estimation))
         self._handle_events(result.events)
+
+    def _on_plan_for_estimator(self, msg: StepPlanMsg) -> None:
+        """A new plan is a new climb from its start stance: the estimator restarts there (odom =
+        the step's frame).  The same plan received again changes nothing."""
+        key = (msg.cache_key, msg.header.stamp.sec, msg.header.stamp.nanosec, msg.target_height)
+        if key == self._estimator_plan:
+            return
+        try:
+            plan = plan_from_msg(msg)
+            config = estimator_config_for_plan(plan)
+        except (ConversionError, ValueError) as err:
+            self.get_logger().error(f"state estimator: plan rejected: {err}")
+            return
+        self._estimator_plan = key
+        self._estimator_config = config
+        if self.bridge is not None:
+            self.bridge.start_estimation(config)
+        self.get_logger().info(
+            f"state estimator started at the plan's start stance (step {plan.target_height:.3f} "
+            f"m at x = {plan.step_distance:.3f} m in odom)"
+        )
 
     def _on_emergency_stop(self, request: Any, response: Any) -> Any:
         if self.bridge is None:
@@ -346,22 +392,14 @@ class HwBridgeNode(LifecycleNode):
 
     # -- output -----------------------------------------------------------------------------------
 
-    def _state_msg(self, s: StateSample) -> TrussState:
-        msg = TrussState()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = str(self._values["frame_id"])
-        msg.nodes = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in s.nodes]
-        msg.lengths = np.asarray(s.lengths, dtype=np.float64)
-        msg.rates = np.asarray(s.rates, dtype=np.float64)
-        msg.forces = np.asarray(s.forces, dtype=np.float64)
-        msg.wheel_speeds = np.asarray(s.wheel_speeds, dtype=np.float64)
-        # Not measured on the hardware path: no contact sensing.
-        msg.wheel_contact = [False] * 4
-        msg.wheel_surface = np.full(4, TrussState.SURFACE_NONE, dtype=np.uint8)
-        msg.wheel_normal_forces = np.zeros(4)
-        msg.axle_loads = np.zeros(2)
-        msg.phase = TrussState.PHASE_UNKNOWN
-        return msg
+    def _state_msg(self, s: StateSample, estimation: EstimationOutcome | None) -> bytes:
+        """The serialized TrussState of a cycle: the estimator's state (measured shape, the rest
+        estimated, each group with its source and validity), stamped with the node clock."""
+        if estimation is None:  # the bridge estimates every sample it builds
+            raise HardwareError("a bridge sample without its estimation outcome")
+        stamp = self.get_clock().now().nanoseconds * 1e-9
+        state = replace(estimation.state, stamp=stamp)
+        return state_to_cdr(state, str(self._values["frame_id"]))
 
     def _handle_events(self, events: Sequence[FaultEvent]) -> None:
         if not events:

@@ -146,14 +146,33 @@ SCHEMA = Schema(
                 "emulator's PhysicsBackend (hardware-in-the-loop); empty: ideal lead screws"
             ),
         ),
-        "frame_id": Param(str, "world", description="frame_id of /truss_state"),
+        "frame_id": Param(
+            str, "odom", description="frame_id of truss_state (the estimator's odom, REP-105)"
+        ),
+        "sensor_model": Param(
+            bool,
+            True,
+            description="with emulate: the emulated modules report through the sensor model "
+            "(noise, bias, quantisation, latency of geotruss_hw.sensor_model); false: exact",
+        ),
+        "sensor_seed": Param(
+            int, 0, min=0, max=2**31 - 1, description="with emulate: the sensor model's seed"
+        ),
         "diagnostics_rate_hz": Param(
             float, 2.0, min=0.1, max=50.0, unit="Hz", description="periodic /diagnostics rate"
         ),
     },
 )
 
-NODE_ONLY_PARAMS = ("autostart", "emulate", "physics", "frame_id", "diagnostics_rate_hz")
+NODE_ONLY_PARAMS = (
+    "autostart",
+    "emulate",
+    "physics",
+    "frame_id",
+    "diagnostics_rate_hz",
+    "sensor_model",
+    "sensor_seed",
+)
 
 
 @dataclass(frozen=True)

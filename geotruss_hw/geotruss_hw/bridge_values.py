@@ -7,6 +7,7 @@ Arrays are in the order of ``geotruss_core.truss.geometry`` (21 members, 4 wheel
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,6 +58,8 @@ class StateSample:
     fk_residual: float
     fk_message: str
     motion_allowed: bool
+    wheel_angles: FloatArray  # (4,) [rad], mod 2 pi as on the bus
+    force_ok: NDArray[np.bool_]  # (21,) False where the member module reports a fault
 
 
 @dataclass(frozen=True)
@@ -98,3 +101,6 @@ class CycleResult:
     events: tuple[FaultEvent, ...]
     frames_sent: int
     holding: bool  # every module was told to hold this cycle
+    #: the state estimator's outcome for ``sample`` (geotruss_hw.bridge_estimation
+    #: .EstimationOutcome; None when there is no sample)
+    estimation: Any = None

@@ -9,6 +9,14 @@ Motion is integrated internally (ideal rate-limited lead screws, no load), or by
 physics callback (:data:`PhysicsBackend`, e.g. the MuJoCo simulation for hardware-in-the-loop
 runs) that receives the rates the modules apply and returns what their sensors measure.
 
+With ``EmulatorConfig.sensors`` set, what the modules report is what real sensors would give:
+the true lengths, member forces, wheel angles and speeds go through
+:class:`geotruss_hw.sensor_model.SensorModel` (noise, bias, gain, drag residual, quantisation,
+homing offset, latency of ``latency_periods`` feedback periods; the constant errors drawn once
+from ``sensor_seed``: one robot) before the feedback frames are encoded.  Member rates and
+wheel torques are reported as the physics gives them.  None: the exact values (quantised to the
+encoder resolution).
+
 It runs in its own thread at a fixed rate (:meth:`ModuleEmulator.start`), or is stepped
 deterministically with :meth:`ModuleEmulator.step` (tests).  python-can's ``virtual`` interface
 only connects buses of one process, so the emulator lives in the bridge's process.
@@ -65,6 +73,7 @@ from geotruss_hw.protocol import (
     member_index,
     wheel_index,
 )
+from geotruss_hw.sensor_model import SensorFigures, SensorModel, TruthSample
 
 FloatArray = NDArray[np.float64]
 
@@ -140,6 +149,8 @@ class EmulatorConfig:
     overcurrent_factor: float = 1.5  # injected over-current, times the rated force / torque
     seed: int = 0  # garbling randomness
     params: TrussParams = DEFAULT_PARAMS
+    sensors: SensorFigures | None = None  # None: exact feedback (module docstring)
+    sensor_seed: int = 0  # the sensor model's random errors
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "heartbeat_hz", "setpoint_timeout", "encoder_resolution"):
@@ -206,6 +217,8 @@ class ModuleEmulator:
         self.tx_errors = 0
         self.estop_frames = 0
         self._hb_every = max(1, round(self.config.rate_hz / self.config.heartbeat_hz))
+        s = self.config.sensors
+        self.sensors = None if s is None else SensorModel(s, seed=self.config.sensor_seed)
 
     # -- faults ---------------------------------------------------------------------------
 
@@ -451,17 +464,47 @@ class ModuleEmulator:
             counter=m.fb_counter,
         )
 
-    def _feedback(self, m: _Module) -> can.Message:
+    def _measured(self) -> dict[int, tuple[float, float]] | None:
+        """Per module, the (position, force) / (angle, speed) its sensors report this step, from
+        the sensor model (None without one)."""
+        if self.sensors is None:
+            return None
+        p = self.config.params
+        members = [self._modules[n] for n in MEMBER_NODE_IDS]
+        wheels = [self._modules[n] for n in WHEEL_NODE_IDS]
+        truth = TruthSample(
+            self.time,
+            np.array([m.position for m in members]) + p.length_min,
+            np.array([m.force for m in members]),
+            np.array([m.velocity for m in members]),
+            np.array([m.position for m in wheels]),
+            np.array([m.velocity for m in wheels]),
+        )
+        meas = self.sensors.measure(truth)
+        out: dict[int, tuple[float, float]] = {}
+        for n in MEMBER_NODE_IDS:
+            i = member_index(n)
+            out[n] = (float(meas.lengths[i]) - p.length_min, float(meas.forces[i]))
+        for n in WHEEL_NODE_IDS:
+            k = wheel_index(n)
+            out[n] = (float(meas.wheel_angles[k]), float(meas.wheel_speeds[k]))
+        return out
+
+    def _feedback(self, m: _Module, measured: dict[int, tuple[float, float]] | None) -> can.Message:
         status = self._status(m)
         m.fb_counter = (m.fb_counter + 1) & 0xF
         if is_member(m.node_id):
-            res = self.config.encoder_resolution
-            position = round(m.position / res) * res
-            return self.codec.encode(
-                MemberFeedback(m.node_id, position, m.velocity, m.force, status)
-            )
-        angle = round(m.position / WHEEL_ANGLE_LSB) * WHEEL_ANGLE_LSB
-        return self.codec.encode(WheelFeedback(m.node_id, angle, m.velocity, m.force, status))
+            if measured is not None:
+                position, force = measured[m.node_id]
+            else:
+                res = self.config.encoder_resolution
+                position, force = round(m.position / res) * res, m.force
+            return self.codec.encode(MemberFeedback(m.node_id, position, m.velocity, force, status))
+        if measured is not None:
+            angle, speed = measured[m.node_id]
+        else:
+            angle, speed = round(m.position / WHEEL_ANGLE_LSB) * WHEEL_ANGLE_LSB, m.velocity
+        return self.codec.encode(WheelFeedback(m.node_id, angle, speed, m.force, status))
 
     def _garble(self, msg: can.Message) -> can.Message:
         data = bytes(msg.data)
@@ -486,10 +529,11 @@ class ModuleEmulator:
 
     def _transmit(self) -> None:
         heartbeat = self.steps % self._hb_every == 0
+        measured = self._measured()
         for m in self._modules.values():
             if EmulatedFault.SILENT in m.injected:
                 continue
-            self._send(m, self._feedback(m))
+            self._send(m, self._feedback(m, measured))
             if heartbeat:
                 m.hb_counter = (m.hb_counter + 1) & 0xFF
                 self._send(m, self.codec.encode(Heartbeat(m.node_id, m.state, m.hb_counter)))

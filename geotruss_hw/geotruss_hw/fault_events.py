@@ -42,6 +42,7 @@ class FaultCode(StrEnum):
     COMMAND_INVALID = "command_invalid"
     COMMAND_TIMEOUT = "command_timeout"
     FK_FAILED = "fk_failed"
+    ESTIMATOR_FAILED = "estimator_failed"  # the state estimator raised: state published invalid
     RESET = "reset"
 
 
