@@ -14,7 +14,7 @@ from hw_rig import Rig
 collect_ignore = (
     []
     if all(importlib.util.find_spec(m) is not None for m in ("rclpy", "geotruss_msgs"))
-    else ["test_hw_node.py"]
+    else ["test_hw_node.py", "test_hw_estimation_node.py"]
 )
 
 # The in-process node reads the discovery range at rclpy.init: DDS stays on this machine even when
