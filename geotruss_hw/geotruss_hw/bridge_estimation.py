@@ -13,7 +13,11 @@ the node publishes, with every field group's source and validity:
 
 The estimator needs the step (height, wall x in odom) and the start stance, which come with the
 plan (:meth:`start`, from the plan's nominal configuration): odom is the step's frame at the start
-of the climb.  Before a plan, and after an estimator error, the sample carries the measured shape
+of the climb.  It is also told the surfaces of the knot the controller is heading for
+(:func:`expected_surfaces`, from the controller's status), which it uses only to tell a wheel
+unloaded and lifted in place from a lightly loaded one in a four-wheel support.
+
+Before a plan, and after an estimator error, the sample carries the measured shape
 with FK nodes and every estimated group flagged invalid (pose source NONE before a plan), never
 zeros presented as data.  ROS-free and deterministic.
 """
@@ -73,6 +77,26 @@ def estimator_config_for_plan(
         params=params,
         **settings,  # type: ignore[arg-type]
     )
+
+
+def expected_surfaces(
+    plan: StepPlan, plan_phase: int, progress: float
+) -> tuple[int, int, int, int] | None:
+    """The surfaces of the knot the controller is heading for, from its status: in plan phase
+    ``plan_phase`` (0..4; 5 = finished: the last knot) the first knot whose progress is at or
+    beyond ``progress`` (the sequencer's s lies between the previous knot's and its target's).
+    None when the phase index is out of range."""
+    phases = plan.phases
+    if plan_phase >= len(phases):
+        last = phases[-1].knot_surfaces[-1] if phases else None
+        return None if last is None else tuple(int(v) for v in last)  # type: ignore[return-value]
+    if plan_phase < 0:
+        return None
+    ph = phases[plan_phase]
+    prog = np.asarray(ph.knot_progress, dtype=float)
+    k = int(np.searchsorted(prog, float(progress) - 1e-9))
+    k = min(k, len(ph.knot_surfaces) - 1)
+    return tuple(int(v) for v in ph.knot_surfaces[k])  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ Interfaces::
     sub  /actuator_command   geotruss_msgs/ActuatorCommand  (member rates, wheel speeds, stop)
     sub  step_plan           geotruss_msgs/StepPlan         (latched; a new plan restarts the
                                                            state estimator at its start stance)
+    sub  controller_status   geotruss_msgs/ControllerStatus (the knot the controller heads for:
+                                                           its surfaces, for the estimator)
     pub  /truss_state        geotruss_msgs/TrussState       (measured shape + the state
                                                            estimator's pose, contacts and loads
                                                            in odom, each with source and
@@ -49,7 +51,11 @@ from std_srvs.srv import Trigger
 
 from geotruss_core.param_schema import ParamError
 from geotruss_hw.bridge import BusFactory, HardwareBridge
-from geotruss_hw.bridge_estimation import EstimationOutcome, estimator_config_for_plan
+from geotruss_hw.bridge_estimation import (
+    EstimationOutcome,
+    estimator_config_for_plan,
+    expected_surfaces,
+)
 from geotruss_hw.bridge_params import NODE_ONLY_PARAMS, SCHEMA, BridgeConfig
 from geotruss_hw.bridge_values import BridgeStatus, ModuleSetpoints, StateSample
 from geotruss_hw.emulator import EmulatorConfig, ModuleEmulator, PhysicsBackend
@@ -58,6 +64,7 @@ from geotruss_hw.fault_events import FaultEvent, Severity
 from geotruss_hw.protocol import module_name
 from geotruss_hw.sensor_model import SensorFigures
 from geotruss_msgs.msg import ActuatorCommand as ActuatorCommandMsg
+from geotruss_msgs.msg import ControllerStatus as ControllerStatusMsg
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
 from geotruss_msgs.msg import TrussState
 from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_cdr
@@ -152,6 +159,10 @@ class HwBridgeNode(LifecycleNode):
         self._estimator_config: Any = None
         self.last_estimation: EstimationOutcome | None = None
         self.create_subscription(StepPlanMsg, "step_plan", self._on_plan_for_estimator, PLAN_QOS)
+        self._estimator_step_plan: Any = None
+        self.create_subscription(
+            ControllerStatusMsg, "controller_status", self._on_controller_status, 10
+        )
         if self._values["autostart"]:
             self._autostart()
 
@@ -341,6 +352,16 @@ class HwBridgeNode(LifecycleNode):
             self._state_pub.publish(self._state_msg(result.sample, result.estimation))
         self._handle_events(result.events)
 
+    def _on_controller_status(self, msg: ControllerStatusMsg) -> None:
+        """The surfaces of the knot the controller is heading for, to the estimator (a status
+        with a fault carries no progress: the last known knot stays)."""
+        plan = self._estimator_step_plan
+        if plan is None or self.bridge is None or msg.fault_code not in (0, 3):
+            return
+        self.bridge.set_expected_surfaces(
+            expected_surfaces(plan, int(msg.plan_phase), float(msg.progress))
+        )
+
     def _on_plan_for_estimator(self, msg: StepPlanMsg) -> None:
         """A new plan is a new climb from its start stance: the estimator restarts there (odom =
         the step's frame).  The same plan received again changes nothing."""
@@ -355,6 +376,7 @@ class HwBridgeNode(LifecycleNode):
             return
         self._estimator_plan = key
         self._estimator_config = config
+        self._estimator_step_plan = plan
         if self.bridge is not None:
             self.bridge.start_estimation(config)
         self.get_logger().info(

@@ -177,3 +177,17 @@ def test_without_the_sensor_model_the_feedback_is_exact() -> None:
         assert np.allclose(s.lengths, LENGTHS, atol=POSITION_LSB)
     finally:
         r.close()
+
+
+def test_a_contact_is_reported_on_the_highest_priority_surface_it_touches() -> None:
+    """As TrussState states (and the sim reports): top > wall > ground when a wheel touches
+    several; a wheel on the ground clear of the wall is on the ground."""
+    from geotruss_hw.state_estimation.contacts import reported_surface
+
+    step, r = Step(0.10, 0.5), BridgeConfig().params.wheel_radius
+    corner = np.array([0.5 - r - 0.001, 0.0, r])
+    assert reported_surface(corner, Surface.GROUND, step, r, 0.002) == Surface.WALL
+    clear = np.array([0.5 - r - 0.01, 0.0, r])
+    assert reported_surface(clear, Surface.GROUND, step, r, 0.002) == Surface.GROUND
+    edge = np.array([0.5 + 0.001, 0.0, 0.10 + r + 0.0005])  # over the edge, on the top
+    assert reported_surface(edge, Surface.WALL, step, r, 0.002) == Surface.TOP

@@ -10,7 +10,10 @@ surface's friction cone.  The ground/top cone (about +z) and the wall cone (abou
 90 degrees apart and each only 2 atan(mu) = 77 degrees wide at mu = 0.8, so the force direction
 separates the wall from the horizontal surfaces even with several degrees of attitude error;
 ground and top differ only in height, which the geometry separates (the step is at least
-several centimetres).  A wheel keeps its surface while it stays in contact.
+several centimetres).  A wheel keeps its surface while it stays in contact (the pose solve
+keeps using it); it is *reported* on the highest-priority surface it touches
+(:func:`reported_surface`: top > wall > ground, as TrussState states), so a wheel in the corner
+of the ground and the wall is on the wall.
 """
 
 from __future__ import annotations
@@ -86,6 +89,28 @@ def choose_surface(
         if score < best.score:
             best = SurfaceChoice(s, gap, cone, score)
     return best
+
+
+#: surfaces in the order a TrussState reports them when a wheel touches several (the message's
+#: "highest-priority one"): top, then wall, then ground
+PRIORITY = (Surface.TOP, Surface.WALL, Surface.GROUND)
+
+
+def reported_surface(
+    point: FloatArray, surface: Surface, step: Step, r: float, touch_gap: float
+) -> Surface:
+    """The surface a contact is reported on: a wheel on ``surface`` whose rim (centred at
+    ``point`` (3,) odom) is also within ``touch_gap`` [m] of a higher-priority surface (a wheel
+    in the corner of ground and wall, or on the wall at the edge) touches that one too, and the
+    message reports the highest-priority surface touched."""
+    for s in PRIORITY:
+        if s == surface:
+            return surface
+        if surface_allowed(point, s, step, r, touch_gap) and (
+            abs(surface_gap(point, s, step, r)) <= touch_gap
+        ):
+            return s
+    return surface
 
 
 def contact_phase(contact: np.ndarray, surface: np.ndarray) -> int:

@@ -8,7 +8,8 @@ Per sample, as named steps:
    increments, with their surfaces and the gravity direction -> odom pose (:mod:`.pose`);
 4. contacts: hysteresis flags on the normal force in odom; a wheel that touches down gets its
    surface from geometry and force direction (:mod:`.contacts`);
-5. final pose with every contacting wheel; wheel forces projected onto their friction cones;
+5. final pose with every contacting wheel; wheel forces projected onto their friction cones
+   (a contact is reported on the highest-priority surface it touches: top > wall > ground);
    in a four-wheel support the three others place each wheel: more than ``lift_gap`` off its
    surface is lifted, on it is a contact (also when lightly loaded);
 6. odometry drift added to the x, y, yaw covariance; anchors kept for the next sample.
@@ -22,6 +23,7 @@ except that a wheel on the wall fixes x.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -35,7 +37,7 @@ from geotruss_core.truss.geometry import (
 )
 from geotruss_core.truss.kinematics import member_lengths
 
-from .contacts import choose_surface, contact_flag, contact_phase
+from .contacts import choose_surface, contact_flag, contact_phase, reported_surface
 from .loads import estimate_loads, fit_cone, surface_tangents
 from .pose import PoseProblem, PoseSolution, rpy_of, solve_pose, surface_gap
 from .shape import base_pose, shape_from_lengths, to_base
@@ -202,7 +204,24 @@ class StateEstimator:
         wheels = self._wheel_forces(body, loads, pose, contact, surface, gaps)
 
         self._commit(m, body, pose, contact, surface, kept, rolled)
+        wheels = self._reported(body, pose, wheels)
         return self._estimate(m, shape.closure_residual, shape.success, body, pose, loads, wheels)
+
+    def _reported(
+        self, body: FloatArray, pose: PoseSolution, wheels: WheelContactEstimate
+    ) -> WheelContactEstimate:
+        """The wheels with each contact on the highest-priority surface it touches
+        (:func:`~.contacts.reported_surface`); the estimator keeps its own surfaces."""
+        c = self.config
+        out = wheels.surface.copy()
+        for w in range(N_WHEELS):
+            if wheels.contact[w] and out[w]:
+                point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
+                s = reported_surface(
+                    point, Surface(int(out[w])), c.step, c.params.wheel_radius, c.touch_gap
+                )
+                out[w] = int(s)
+        return replace(wheels, surface=out)
 
     def _contacts(
         self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution, stance: dict[int, Surface]

@@ -108,6 +108,7 @@ class EstimatorConfig:
     contact_off: float = 1.5  # N, ... below which the flag clears (hysteresis)
     surface_gate: float = 0.03  # m, largest wheel-to-surface gap accepted for a touchdown
     lift_gap: float = 0.004  # m, rim clear of its surface (placed by three others): lifted
+    touch_gap: float = 0.002  # m, rim this close to a higher-priority surface also touches it
     surface_sigma: float = 0.001  # m, wheel-on-surface fit (tyre deflection)
     anchor_sigma: float = 0.002  # m, stance-wheel contact-point repeatability per period
     slip_per_metre: float = 0.02  # m of odometry error per m rolled (1-sigma, x/y)
@@ -127,6 +128,7 @@ class EstimatorConfig:
             "contact_off",
             "surface_gate",
             "lift_gap",
+            "touch_gap",
             "surface_sigma",
             "anchor_sigma",
             "prior_sigma_position",
