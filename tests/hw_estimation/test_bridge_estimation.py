@@ -191,3 +191,8 @@ def test_a_contact_is_reported_on_the_highest_priority_surface_it_touches() -> N
     assert reported_surface(clear, Surface.GROUND, step, r, 0.002) == Surface.GROUND
     edge = np.array([0.5 + 0.001, 0.0, 0.10 + r + 0.0005])  # over the edge, on the top
     assert reported_surface(edge, Surface.WALL, step, r, 0.002) == Surface.TOP
+    # a step lower than the wheel radius: the rim rests on its edge, beside the centre: wall
+    low = Step(0.075, 0.5)
+    d = np.sqrt(r**2 - (r - 0.075) ** 2)
+    on_edge = np.array([0.5 - d, 0.0, r])
+    assert reported_surface(on_edge, Surface.GROUND, low, r, 0.002) == Surface.WALL

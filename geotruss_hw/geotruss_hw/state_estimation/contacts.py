@@ -13,11 +13,12 @@ ground and top differ only in height, which the geometry separates (the step is 
 several centimetres).  A wheel keeps its surface while it stays in contact (the pose solve
 keeps using it); it is *reported* on the highest-priority surface it touches
 (:func:`reported_surface`: top > wall > ground, as TrussState states), so a wheel in the corner
-of the ground and the wall is on the wall.
+of the ground and the wall, or on the edge of a step lower than the wheel radius, is on the wall.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,20 +97,28 @@ def choose_surface(
 PRIORITY = (Surface.TOP, Surface.WALL, Surface.GROUND)
 
 
+def step_touch(point: FloatArray, step: Step, r: float, touch_gap: float) -> Surface:
+    """The step surface a rim centred at ``point`` (3,) odom touches, or NONE: the step is the
+    solid x >= wall_x, 0 <= z <= height; a rim within ``touch_gap`` [m] of it touches its top
+    where the nearest point lies more above than beside the centre, else its wall (so a wheel
+    on the edge of a step lower than its radius is on the wall, as the sim reports it)."""
+    x, z = float(point[0]), float(point[2])
+    near_x, near_z = max(x, step.wall_x), min(max(z, 0.0), step.height)
+    dx, dz = x - near_x, z - near_z
+    if math.hypot(dx, dz) - r > touch_gap:
+        return Surface.NONE
+    return Surface.TOP if abs(dz) >= abs(dx) else Surface.WALL
+
+
 def reported_surface(
     point: FloatArray, surface: Surface, step: Step, r: float, touch_gap: float
 ) -> Surface:
-    """The surface a contact is reported on: a wheel on ``surface`` whose rim (centred at
-    ``point`` (3,) odom) is also within ``touch_gap`` [m] of a higher-priority surface (a wheel
-    in the corner of ground and wall, or on the wall at the edge) touches that one too, and the
-    message reports the highest-priority surface touched."""
-    for s in PRIORITY:
-        if s == surface:
-            return surface
-        if surface_allowed(point, s, step, r, touch_gap) and (
-            abs(surface_gap(point, s, step, r)) <= touch_gap
-        ):
-            return s
+    """The surface a contact on ``surface`` is reported on: the highest-priority one of it and
+    the step surface the rim touches (:func:`step_touch`): a wheel in the corner of the ground
+    and the wall, or on a low step's edge, is on the wall."""
+    touched = step_touch(point, step, r, touch_gap)
+    if touched != Surface.NONE and PRIORITY.index(touched) < PRIORITY.index(surface):
+        return touched
     return surface
 
 
