@@ -9,8 +9,10 @@ directly).  Per cycle (:meth:`ControllerCore.tick`), in order of precedence:
 3. no valid plan: stop, FAULT_NO_PLAN (FAULT_BAD_PLAN when plans arrived but all were rejected);
 4. the state's pose, or the contact of a wheel the current segment acts on
    (:meth:`Sequencer.active_wheels`), flagged invalid (or not provided: SOURCE_NONE) for more
-   than invalid_state_periods consecutive cycles: stop (hold), FAULT_BAD_STATE, the sequencer
-   not advanced, until they are valid again (a hardware state carries the estimator's flags);
+   than invalid_state_periods consecutive cycles, or at all before the plan's first segment has
+   started (it starts at the state it is first given): stop (hold), FAULT_BAD_STATE, the
+   sequencer not advanced, until they are valid again (a hardware state carries the
+   estimator's flags);
 5. the sequencer gives the reference; finished plans command zero rates (``stop`` = false);
 6. the QP is built and solved; a solver failure stops the actuators with FAULT_QP;
 7. otherwise the command is the QP solution.  A rejected plan while a good one is tracked is
@@ -330,6 +332,9 @@ class ControllerCore:
         pl = self._plan
         why = invalid_reason(self._state, pl.sequencer.active_wheels())
         self._invalid_cycles = self._invalid_cycles + 1 if why else 0
+        if why and not pl.sequencer.started:
+            # the first segment starts at the state it is first updated with: never an invalid one
+            return self._stop(now, Fault.BAD_STATE, f"truss state {why}: the plan waits for it")
         if self._invalid_cycles > self.config.invalid_state_periods:
             return self._stop(
                 now,

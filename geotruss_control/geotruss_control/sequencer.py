@@ -228,6 +228,11 @@ class Sequencer:
     def set_config(self, config: ControllerConfig) -> None:
         self.config = config
 
+    @property
+    def started(self) -> bool:
+        """Whether the first segment has started (at the first state it was updated with)."""
+        return self._started
+
     def active_wheels(self) -> tuple[int, ...]:
         """Wheels whose contact the current segment acts on: a support at its start or its
         target knot (all four before the first update, none once finished)."""

@@ -91,3 +91,16 @@ def test_active_wheels_of_a_segment_that_lifts_one(plan: StepPlan) -> None:
     kn = seq.knots[0]
     seq.knots = (dataclasses.replace(kn, surfaces=lifted), *seq.knots[1:])  # ... to one too
     assert seq.active_wheels() == (0, 2, 3)
+
+
+def test_the_plan_does_not_start_on_an_invalid_state(plan: StepPlan) -> None:
+    """The first segment starts at the first state the sequencer sees: an invalid one (e.g. a
+    bridge's FK shape before its estimator has a pose) stops at once and does not start it."""
+    core = ControllerCore(ControllerConfig(invalid_state_periods=5))
+    core.set_plan(plan)
+    robot = KinematicTruss(plan.nominal.nodes, plan.nominal.lengths)
+    out, t = _run(core, robot, 0.0, 1, pose_valid=False)
+    assert out.command.stop and out.status.fault_code == Fault.BAD_STATE
+    assert not core._plan.sequencer.started  # noqa: SLF001
+    out, _ = _run(core, robot, t, 1)
+    assert not out.command.stop and core._plan.sequencer.started  # noqa: SLF001
