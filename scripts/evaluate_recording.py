@@ -2,7 +2,10 @@
 to an existing recording, e.g. of a run whose runner was interrupted before it wrote its JSON.
 
     .venv/bin/python scripts/evaluate_recording.py RUN.mcap --height H [--scenario NAME]
-        [--truth-topic /sim/truth] --stop-reason TEXT --json OUT.json
+        [--truth-topic /sim/truth] [--can-stats can_stats.json] --stop-reason TEXT --json OUT.json
+
+``--can-stats``: a geotruss-hil-run's HIL statistics file; its CAN summary goes in ``can`` and its
+state-estimator score in ``state_estimation``, as geotruss-hil-run writes them.
 
 The run's start is the first truth sample after the plan was recorded; live-only fields (wall
 times, real-time factor, the controller's last status) are left empty.
@@ -26,6 +29,7 @@ def main() -> int:
     ap.add_argument("--scenario", default=None)
     ap.add_argument("--controller", default="pg")
     ap.add_argument("--truth-topic", default="")
+    ap.add_argument("--can-stats", type=Path, default=None)
     ap.add_argument("--stop-reason", required=True)
     ap.add_argument("--json", type=Path, required=True)
     a = ap.parse_args()
@@ -45,6 +49,11 @@ def main() -> int:
     )
     out = run_evaluation.evaluate(sc, a.controller, live, a.mcap, truth_topic=topic)
     out["evaluated_after_the_run"] = True
+    if a.can_stats is not None:
+        from geotruss_experiments import hil_run
+
+        out["can"] = hil_run.can_summary(a.can_stats)
+        out["state_estimation"] = out["can"].pop("state_estimation", None)
     a.json.write_text(json.dumps(sim_run._clean(out), indent=2, allow_nan=False) + "\n")
     print(("PASS" if out["passed"] else "FAIL") + ": " + out["reason"])
     return 0
