@@ -49,6 +49,9 @@ class Graph:
             "interface": "virtual",
             "channel": f"node-{uuid.uuid4().hex}",
             "emulate": True,
+            # exact feedback: these tests check the bridge against the modules' encoders (the
+            # sensor model's errors are tests/hw_estimation/test_bridge_estimation.py's)
+            "sensor_model": False,
             # Threads and timers on a loaded 2-core CI machine: 0.5 s before a module is silent.
             "heartbeat_timeout_periods": 25,
             "feedback_timeout_periods": 25,
