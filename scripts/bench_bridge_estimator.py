@@ -64,7 +64,9 @@ def rig(seed: int, estimate: bool) -> tuple[HardwareBridge, ModuleEmulator]:
     bridge.open(0.0)
     bridge.enable(0.0)
     if estimate:
-        bridge.start_estimation(EstimatorConfig(step=Step(0.10), initial_nodes=nominal_nodes()))
+        bridge.start_estimation(
+            EstimatorConfig(step=Step(0.10, 2.0), initial_nodes=nominal_nodes())  # wall ahead
+        )
     return bridge, emu
 
 

@@ -78,7 +78,9 @@ def rig() -> Iterator[Rig]:
 
 
 def start(r: Rig) -> None:
-    r.bridge.start_estimation(EstimatorConfig(step=Step(0.10), initial_nodes=NODES))
+    r.bridge.start_estimation(
+        EstimatorConfig(step=Step(0.10, 2.0), initial_nodes=NODES)
+    )  # wall 2 m ahead
 
 
 def test_before_a_plan_the_state_says_nothing_is_estimated(rig: Rig) -> None:
