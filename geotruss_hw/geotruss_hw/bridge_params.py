@@ -146,7 +146,18 @@ SCHEMA = Schema(
                 "emulator's PhysicsBackend (hardware-in-the-loop); empty: ideal lead screws"
             ),
         ),
-        "frame_id": Param(str, "world", description="frame_id of /truss_state"),
+        "frame_id": Param(
+            str, "odom", description="frame_id of truss_state (the estimator's odom, REP-105)"
+        ),
+        "sensor_model": Param(
+            bool,
+            True,
+            description="with emulate: the emulated modules report through the sensor model "
+            "(noise, bias, quantisation, latency of geotruss_hw.sensor_model); false: exact",
+        ),
+        "sensor_seed": Param(
+            int, 0, min=0, max=2**31 - 1, description="with emulate: the sensor model's seed"
+        ),
         "can_log": Param(
             str,
             "",
@@ -168,6 +179,8 @@ NODE_ONLY_PARAMS = (
     "frame_id",
     "diagnostics_rate_hz",
     "can_log",
+    "sensor_model",
+    "sensor_seed",
 )
 
 

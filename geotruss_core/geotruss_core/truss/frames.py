@@ -138,3 +138,28 @@ class WheelAngles:
                 self._angles = self._angles + 0.5 * (stamp - t0) * (w0 + w)
         self._last = (float(stamp), w.copy())
         return self._angles.copy()
+
+
+def base_frame(nodes: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """base_link of a configuration (9, 3) given in any frame F: (R_F_base (3, 3), origin (3,))
+    [m], the frame of :func:`base_pose` (the one TF publishes and the estimator's pose is of)."""
+    pose = base_pose(nodes)
+    return pose.rotation, pose.position
+
+
+def base_pose_quaternion(nodes: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """base_link of nodes (9, 3) in their frame: (position (3,) m, quaternion (x, y, z, w))."""
+    pose = base_pose(nodes)
+    return pose.position, pose.quaternion
+
+
+def rotation_from_quaternion(q: FloatArray) -> FloatArray:
+    """Quaternion (x, y, z, w), normalised here -> rotation matrix (3, 3)."""
+    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
