@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
-from tf2_msgs.msg import TFMessage
 
 from geotruss_core.step_plan import TrussStateSample
 from geotruss_core.truss import frames
 from geotruss_core.truss.geometry import N_WHEELS
+from tf2_msgs.msg import TFMessage
 
 from .msg_conversions import seconds_to_stamp
 

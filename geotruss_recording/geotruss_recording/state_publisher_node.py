@@ -30,7 +30,6 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from tf2_msgs.msg import TFMessage
 
 from geotruss_core import ros_environment as rosenv
 from geotruss_core.param_schema import ParamError
@@ -40,6 +39,7 @@ from geotruss_msgs.msg import TrussState
 from geotruss_rclpy.msg_conversions import state_from_msg
 from geotruss_rclpy.node_parameters import declare_parameters
 from geotruss_rclpy.standard_msgs import joint_state, tf_message
+from tf2_msgs.msg import TFMessage
 
 from .state_publisher_params import SCHEMA
 
