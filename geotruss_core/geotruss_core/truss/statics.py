@@ -26,6 +26,7 @@ from .geometry import (
     node_masses,
 )
 from .kinematics import rigidity_matrix
+from .lp_highs import solve_equality_lp
 
 BETA_CAP = 100.0  # beta is reported as at most this (a support that needs no member force)
 
@@ -109,7 +110,8 @@ def load_multiplier(
     mu: float | None = None,
     n_facets: int = 8,
 ) -> LoadResult:
-    """Largest gravity scale beta with an admissible equilibrium (eq. static_balance), HiGHS LP.
+    """Largest gravity scale beta with an admissible equilibrium (eq. static_balance), HiGHS LP
+    (given to HiGHS directly, :mod:`.lp_highs`).
 
     force_limit: |t_e| bound [N] (default params.member_force_max); mu: friction coefficient
     (default params.friction); n_facets: generators per linearised cone (>= 8 recommended).
@@ -118,8 +120,10 @@ def load_multiplier(
     fl = params.member_force_max if force_limit is None else float(force_limit)
     m = params.friction if mu is None else float(mu)
     frames, gens, a_eq, bounds, cost = _lp_data(nodes, surfaces, params, fl, m, n_facets)
-    res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(N_COORDS), bounds=bounds, method="highs")
-    if res.status != 0:
+    lower = np.array([-np.inf if lo is None else lo for lo, _ in bounds])
+    upper = np.array([np.inf if hi is None else hi for _, hi in bounds])
+    res = solve_equality_lp(cost, a_eq, np.zeros(N_COORDS), lower, upper)
+    if not res.optimal or res.x is None:
         return LoadResult(
             0.0,
             np.zeros(N_MEMBERS),
