@@ -4,7 +4,7 @@
   <name>geotruss_msgs</name>
   <version>0.1.0</version>
   <description>Messages and services of the GeoTrussRover graph: truss state, actuator command,
-    controller status, step plans and the PlanStep service.</description>
+    controller status, step plans, the PlanStep service and the ExecuteStep action.</description>
   <maintainer email="geotruss@example.com">GeoTrussRover maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,8 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
+  <depend>unique_identifier_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -103,7 +103,7 @@ fi
 # --- 3. geotruss_msgs ----------------------------------------------------------------------------
 msgs_files=("$ROOT/geotruss_msgs/CMakeLists.txt" "$ROOT/geotruss_msgs/package.xml")
 while IFS= read -r -d '' f; do msgs_files+=("$f"); done \
-  < <(find "$ROOT/geotruss_msgs/msg" "$ROOT/geotruss_msgs/srv" -type f \( -name '*.msg' -o -name '*.srv' \) -print0 | LC_ALL=C sort -z)
+  < <(find "$ROOT/geotruss_msgs/msg" "$ROOT/geotruss_msgs/srv" "$ROOT/geotruss_msgs/action" -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' \) -print0 | LC_ALL=C sort -z)
 msgs_hash="$(hash_of "${msgs_files[@]}")-$deps_hash"
 if stamp_ok msgs "$msgs_hash" && "$VPY" -c 'import geotruss_msgs.msg' 2>/dev/null; then
   say "geotruss_msgs up to date"
@@ -126,7 +126,7 @@ else
     tail -n 40 "$log" >&2
     die "geotruss_msgs build failed (full log: $log)"
   fi
-  "$VPY" -c 'from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep' \
+  "$VPY" -c 'from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep; from geotruss_msgs.action import ExecuteStep' \
     || die "geotruss_msgs was built but cannot be imported from the venv"
   stamp_write msgs "$msgs_hash"
 fi

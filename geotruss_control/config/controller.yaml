@@ -7,6 +7,8 @@ controller:
     rate_hz: 50.0                  # [Hz] loop rate, QP step dt = 1/rate_hz (read-only)
     sched_priority: 20             # SCHED_FIFO priority of the control thread, 0 = off (read-only)
     watchdog_periods: 3.0          # state older than this many periods -> stop + FAULT_STALE_STATE
+    autostart: true                # configure + activate at start; moves only for an ExecuteStep goal
+    diagnostics_rate_hz: 1.0       # [Hz] diagnostics (also on every change of hold reason / fault)
 
     # eq. (qp) weights; every cost term is in (m/s)^2 (see config.py)
     # Q, TASK_NAMES order: com x y z, omega x y z, front axle x z, rear axle x z, front/rear span

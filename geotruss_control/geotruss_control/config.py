@@ -104,6 +104,24 @@ SCHEMA = Schema(
             description="truss state older than this many periods stops "
             "every actuator (FAULT_STALE_STATE)",
         ),
+        # --- node only (not in ControllerConfig) ---
+        "autostart": Param(
+            bool,
+            True,
+            read_only=True,
+            description="configure and activate at start (no lifecycle manager); an active "
+            "controller still moves the robot only for an ExecuteStep goal",
+        ),
+        "diagnostics_rate_hz": Param(
+            float,
+            1.0,
+            min=0.1,
+            max=50.0,
+            unit="Hz",
+            read_only=True,
+            description="periodic diagnostics (also published when the hold reason or the "
+            "fault changes)",
+        ),
         # --- eq. (qp) weights ---
         "task_weights": Param(
             "float[]",

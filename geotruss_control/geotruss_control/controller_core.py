@@ -228,6 +228,14 @@ class ControllerCore:
         """Record a plan rejected before it became a StepPlan (e.g. by the message converter)."""
         self._plan_error = reason
 
+    def clear_plan(self) -> None:
+        """Stop tracking: no plan from now on (every cycle stops the actuators, FAULT_NO_PLAN),
+        u_prev and the measurement filter restart from rest.  The node calls it when an
+        execution ends (finished, cancelled, aborted) so that the robot holds."""
+        self._plan = None
+        self._u_prev = np.zeros(N_INPUTS)
+        self._filter.reset()
+
     def feed_state(self, state: TrussStateSample, t_rx: float) -> None:
         """A new measured state received at ``t_rx`` (node clock) [s]."""
         try:

@@ -1,23 +1,57 @@
-"""Controller node: /truss_state + /step_plan in, /actuator_command + /controller_status out.
+"""Controller node: truss_state + step_plan in, actuator_command + controller_status out.
 
-A thin rclpy wrapper around :class:`geotruss_control.controller_core.ControllerCore`:
+A thin rclpy lifecycle node around :class:`geotruss_control.controller_core.ControllerCore`.
 
-- a timer at ``rate_hz`` on the node clock (ROS time: it follows /clock under use_sim_time)
-  runs one control cycle and publishes one ActuatorCommand and one ControllerStatus;
-- ``truss_state`` (TrussState, reliable, depth 10) feeds the watchdog with its receive time on
-  the node clock; a state older than ``watchdog_periods`` periods stops every actuator
-  (``stop`` = true, FAULT_STALE_STATE) until fresh state arrives;
-- ``step_plan`` (StepPlan, transient-local, reliable, depth 1, as the planner publishes it):
-  a plan that does not convert or validate is rejected with the reason logged; the last good
-  plan stays in use and the status reports FAULT_BAD_PLAN;
-- parameters from ``config/controller.yaml`` (:data:`geotruss_control.config.SCHEMA`), checked at
-  start-up and on every set (wrong type or range rejected with the reason); ``controller``
-  (pg | ps | rf) switches the formulation at run time.
+Execute, don't auto-run.  A plan on ``step_plan`` (StepPlan, transient-local, reliable, depth 1,
+as the planner publishes it) is checked and *stored*; it never moves the robot by itself, so a
+restarted controller that receives the latched plan again only holds.  The robot moves only
+while an ``execute_step`` goal (geotruss_msgs/action/ExecuteStep) executes the stored plan:
 
-Message <-> core conversions are :mod:`geotruss_rclpy.msg_conversions`.  The node is spun by
-:func:`geotruss_rclpy.spin_wait.spin`: state, /clock and the control timer from a direct
-wait (:meth:`ControllerNode.busy_entities`), parameters, services and plans through the executor
-every 50 ms of wall time.
+- the goal starts the plan at the measured state (:func:`geotruss_control.execution.start_problem`
+  says why it cannot: inactive, another goal, no plan, height mismatch, no fresh state; the goal
+  is then aborted with that message);
+- feedback (contact phase, plan phase, progress, fault, note) every ``FEEDBACK_EVERY`` cycles and
+  on every change of phase;
+- the result is the verdict: FINISHED when the sequencer finished the plan, CANCELED, or ABORTED
+  (deactivate, shutdown, or ``ABORT_AFTER_STOPPED_S`` of stopped cycles), with the counts of
+  stopped cycles, QP failures, slack and saturation;
+- cancelling stops every member and wheel at once (a stop command from the cancel callback,
+  then stop in every cycle), and the robot holds.  The executor serves the action (and
+  services, parameters, plans) every ``EXECUTOR_PERIOD_S`` of wall time, so a cancel reaches
+  the actuators within one 20 ms control period.
+
+Without an executing goal every cycle sends ``stop`` = true (hold every member, stop every
+wheel).  The status reports why: FAULT_NONE with the note "holding: plan stored ..." when a plan
+waits for its goal, FAULT_NO_PLAN / FAULT_BAD_PLAN / FAULT_STALE_STATE / FAULT_BAD_STATE
+otherwise.  While a goal executes, the core's rules apply (watchdog, QP failure: stop that cycle).
+
+Lifecycle (``autostart``, default true, configures and activates, as the bridge and sim do):
+configure creates the topics and the action server, activate starts the control timer,
+deactivate aborts a running goal, sends an explicit stop and stops the timer, cleanup drops the
+topics and the stored plan.  On SIGINT/SIGTERM :func:`main` takes the node through its shutdown
+transition *before* the ROS context goes down (rclpy's own signal handlers are not installed),
+so the final explicit stop is published and acknowledged while it can still reach the bridge.
+
+Clocks.  Under ``use_sim_time`` the control timer and the watchdog run on ROS time (/clock).
+Otherwise (the robot) they run on the steady clock, so a system-clock step (NTP) forward or
+back never stalls or bursts the loop; message stamps are ROS time in both cases.
+
+Topics (relative names)::
+
+    sub  truss_state        geotruss_msgs/TrussState      (raw CDR, feeds the watchdog)
+    sub  step_plan          geotruss_msgs/StepPlan        (latched: stored, not executed)
+    pub  actuator_command   geotruss_msgs/ActuatorCommand (every cycle)
+    pub  controller_status  geotruss_msgs/ControllerStatus (every cycle)
+    pub  diagnostics        diagnostic_msgs/DiagnosticArray (diagnostics_rate_hz, and at once
+                            when the hold reason or the fault changes): QP failures, slack use,
+                            saturated inputs, hold reason, execution state
+    act  execute_step       geotruss_msgs/action/ExecuteStep
+
+Parameters: ``config/controller.yaml`` (:data:`geotruss_control.config.SCHEMA`), checked at
+start-up and on every set; ``controller`` (pg | ps | rf) switches the formulation at run time.
+
+The node is spun by :func:`geotruss_rclpy.spin_wait.spin`: state, /clock and the control timer
+from a direct wait (:meth:`ControllerNode.busy_entities`), the rest through the executor.
 
 BLAS runs single-threaded (``OMP_NUM_THREADS`` = ``OPENBLAS_NUM_THREADS`` = 1, the process
 defaults of the venv's start-up hook, :func:`geotruss_core.ros_environment.pth_line`; they must
@@ -28,8 +62,10 @@ simulation it runs in lockstep with.
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import os
+import signal
 import sys
 import time
 from collections import deque
@@ -37,13 +73,21 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from geotruss_core import ros_environment as rosenv
 from geotruss_core.param_schema import ParamError
+from geotruss_core.step_plan import StepPlan
+from geotruss_msgs.action import ExecuteStep
 from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
 from geotruss_rclpy import spin_wait
@@ -60,6 +104,8 @@ from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_ca
 from .config import SCHEMA, ControllerConfig
 from .controller_core import ControllerCore, CycleOutput, Fault, StatusSample
 from .errors import ConfigError, ControlError, PlanError
+from .execution import Execution, LoopWindow, Outcome, hold_reason, start_problem
+from .sequencer import SequencerMode
 
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
@@ -71,6 +117,16 @@ STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: The latched /step_plan subscription, where a QoS mismatch is the likely mistake, keeps them.
 NO_EVENTS_PUB = PublisherEventCallbacks(use_default_callbacks=False)
 NO_EVENTS_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
+#: Wall time between executor passes (action goals and cancels, services, parameters, plans) [s]:
+#: under one control period, so that a cancel stops the actuators within one period.
+EXECUTOR_PERIOD_S = 0.01
+#: Feedback every this many executing cycles (5 = 10 Hz at 50 Hz), and on every phase change.
+FEEDBACK_EVERY = 5
+#: How long the final stop may wait for the subscribers' acknowledgement on shutdown [s].
+STOP_ACK_TIMEOUT_S = 0.2
+
+_SUCCESS = TransitionCallbackReturn.SUCCESS
+_FAILURE = TransitionCallbackReturn.FAILURE
 
 
 def status_to_msg(s: StatusSample) -> ControllerStatus:
@@ -94,8 +150,18 @@ def status_to_msg(s: StatusSample) -> ControllerStatus:
     return msg
 
 
-class ControllerNode(Node):
-    """The 50 Hz controller (see the module docstring)."""
+def stop_command(stamp: Any) -> ActuatorCommand:
+    """The explicit stop: every member rate and wheel speed zero, ``stop`` = true."""
+    msg = ActuatorCommand()
+    msg.header.stamp = stamp
+    msg.member_rates = np.zeros(21)
+    msg.wheel_speeds = np.zeros(4)
+    msg.stop = True
+    return msg
+
+
+class ControllerNode(LifecycleNode):
+    """The 50 Hz controller lifecycle node (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("controller", **kwargs)
@@ -106,35 +172,42 @@ class ControllerNode(Node):
             self.config = ControllerConfig.from_values(values)
         except ConfigError as err:
             raise ParamError(str(err)) from err
+        self._diag_every = max(1, round(self.config.rate_hz / values["diagnostics_rate_hz"]))
         self.core = ControllerCore(self.config)
         self.add_on_set_parameters_callback(set_parameters_callback(SCHEMA, self._apply))
-        self._cmd_pub = self.create_publisher(
-            ActuatorCommand, "actuator_command", STREAM, event_callbacks=NO_EVENTS_PUB
-        )
-        self._status_pub = self.create_publisher(
-            ControllerStatus, "controller_status", STREAM, event_callbacks=NO_EVENTS_PUB
-        )
-        # raw: the CDR bytes are read straight into a TrussStateSample (conversions.state_from_cdr)
-        self._state_sub = self.create_subscription(
-            TrussState,
-            "truss_state",
-            self._on_state,
-            STREAM,
-            event_callbacks=NO_EVENTS_SUB,
-            raw=True,
-        )
-        self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
-        self._timer = self.create_timer(self.config.dt, self._on_timer)  # node clock
+        self._cmd_pub: Any = None
+        self._status_pub: Any = None
+        self._diag_pub: Any = None
+        self._state_sub: Any = None
+        self._plan_sub: Any = None
+        self._action: Any = None
+        self._timer: Any = None
+        #: the loop's clock: ROS time under use_sim_time, else the steady clock (set at configure)
+        self.loop_clock: Clock = self.get_clock()
+        self._active = False
+        self.stored_plan: StepPlan | None = None
+        self._plan_rejection = ""  # why the last plan that arrived was rejected ("" = none)
+        self.execution: Execution | None = None
+        self._goal: Any = None  # the ServerGoalHandle of self.execution
+        self._done: Future | None = None  # completed when self.execution ends
+        self.window = LoopWindow()
+        self._diag_key: tuple[int, str] = (-1, "")
         self._set_priority(self.config.sched_priority)
         self._last_fault = -1
         self._last_note = ""
         #: steady-clock time of every timer callback (period statistics), last 10 min at 50 Hz
         self.tick_times: deque[float] = deque(maxlen=30000)
         self.cycle_ms: deque[float] = deque(maxlen=30000)
+        self.start_error: str | None = None
         self.get_logger().info(
             f"controller '{self.config.controller}' at {self.config.rate_hz:g} Hz "
             f"({rosenv.describe()})"
         )
+        if values["autostart"]:
+            if self.trigger_configure() != _SUCCESS:
+                self.start_error = self.start_error or "configure failed"
+            elif self.trigger_activate() != _SUCCESS:
+                self.start_error = self.start_error or "activate failed"
 
     def _set_priority(self, prio: int) -> None:
         """SCHED_FIFO for the thread that spins the executor (the timer runs on it)."""
@@ -162,10 +235,115 @@ class ControllerNode(Node):
             self.get_logger().info(f"controller switched to '{cfg.controller}'")
         self.config = cfg
 
+    # -- lifecycle ------------------------------------------------------------------------------
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.loop_clock = self.get_clock() if sim_time else Clock(clock_type=ClockType.STEADY_TIME)
+        self.core = ControllerCore(self.config)  # a fresh watchdog on this loop clock
+        self._cmd_pub = self.create_publisher(
+            ActuatorCommand, "actuator_command", STREAM, event_callbacks=NO_EVENTS_PUB
+        )
+        self._status_pub = self.create_publisher(
+            ControllerStatus, "controller_status", STREAM, event_callbacks=NO_EVENTS_PUB
+        )
+        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", QoSProfile(depth=10))
+        # raw: the CDR bytes are read straight into a TrussStateSample (conversions.state_from_cdr)
+        self._state_sub = self.create_subscription(
+            TrussState,
+            "truss_state",
+            self._on_state,
+            STREAM,
+            event_callbacks=NO_EVENTS_SUB,
+            raw=True,
+        )
+        self._plan_sub = self.create_subscription(StepPlanMsg, "step_plan", self._on_plan, LATCHED)
+        self._action = ActionServer(
+            self,
+            ExecuteStep,
+            "execute_step",
+            execute_callback=self._execute,
+            goal_callback=lambda _goal: GoalResponse.ACCEPT,
+            cancel_callback=self._on_cancel,
+        )
+        clock = "ROS time (/clock)" if sim_time else "the steady clock"
+        self.get_logger().info(f"configured: control loop on {clock}; plans are stored, not run")
+        return _SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._timer = self.create_timer(self.config.dt, self._on_timer, clock=self.loop_clock)
+        self._active = True
+        self.get_logger().info(
+            f"active: holding at {self.config.rate_hz:g} Hz until an execute_step goal"
+        )
+        return _SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._halt(Outcome.ABORTED, "controller deactivated: actuators stopped")
+        self._active = False
+        self._send_stop(wait_ack=True)
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        self.get_logger().info("inactive: explicit stop sent, no commands until activated")
+        return _SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._teardown()
+        self.stored_plan, self._plan_rejection = None, ""
+        self.get_logger().info("cleaned up: topics and the stored plan dropped")
+        return _SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._halt(Outcome.ABORTED, "controller shutting down: actuators stopped")
+        self._active = False
+        if self._send_stop(wait_ack=True):
+            self.get_logger().info("shutdown: explicit stop sent")
+        self._teardown()
+        return _SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._halt(Outcome.ABORTED, "controller error: actuators stopped")
+        self._send_stop(wait_ack=False)
+        self._teardown()
+        return _SUCCESS
+
+    def _teardown(self) -> None:
+        """Timer, action server, subscriptions and publishers destroyed (idempotent)."""
+        self._active = False
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if self._action is not None:
+            self._action.destroy()
+            self._action = None
+        for sub in (self._state_sub, self._plan_sub):
+            if sub is not None:
+                self.destroy_subscription(sub)
+        self._state_sub = self._plan_sub = None
+        for pub in (self._cmd_pub, self._status_pub, self._diag_pub):
+            if pub is not None:
+                self.destroy_publisher(pub)
+        self._cmd_pub = self._status_pub = self._diag_pub = None
+
+    def _send_stop(self, wait_ack: bool) -> bool:
+        """Publish the explicit stop (and wait for the reliable subscribers' acknowledgement)."""
+        if self._cmd_pub is None or not self.context.ok():
+            return False
+        try:
+            self._cmd_pub.publish(stop_command(self.get_clock().now().to_msg()))
+            if wait_ack:
+                self._cmd_pub.wait_for_all_acked(Duration(seconds=STOP_ACK_TIMEOUT_S))
+        except Exception as err:  # noqa: BLE001 - best effort on the way down
+            self.get_logger().error(f"explicit stop could not be sent: {err!r}")
+            return False
+        return True
+
     # -- inputs -------------------------------------------------------------------------------
 
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        """Loop time [s]: the steady clock, or ROS time under use_sim_time."""
+        return self.loop_clock.now().nanoseconds * 1e-9
 
     def _on_state(self, msg: TrussState | bytes) -> None:
         now = self._now()
@@ -177,18 +355,154 @@ class ControllerNode(Node):
         self.core.feed_state(state, now)
 
     def _on_plan(self, msg: StepPlanMsg) -> None:
+        """Check and store a plan (never start it)."""
         try:
             plan = plan_from_msg(msg)
-            self.core.set_plan(plan)
+            ControllerCore(self.config, self.core.params).set_plan(plan)  # the core's checks
         except (ConversionError, PlanError) as err:
-            self.core.reject_plan(f"plan rejected: {err}")
-            kept = "keeping the previous plan" if self.core.plan is not None else "no plan"
+            reason = f"plan rejected: {err}"
+            self._plan_rejection = reason
+            if self.execution is not None:
+                self.core.reject_plan(reason)  # informational FAULT_BAD_PLAN while tracking
+            kept = "keeping the stored plan" if self.stored_plan is not None else "no plan"
             self.get_logger().error(f"plan rejected ({kept}): {err}")
             return
+        self.stored_plan, self._plan_rejection = plan, ""
+        running = " (the executing goal keeps its plan)" if self.execution is not None else ""
         self.get_logger().info(
-            f"plan accepted: {plan.source_height:.3f} -> {plan.target_height:.3f} m, "
-            f"{sum(len(p.knots) for p in plan.phases)} knots"
+            f"plan stored: {plan.source_height:.3f} -> {plan.target_height:.3f} m, "
+            f"{sum(len(p.knots) for p in plan.phases)} knots; waiting for an execute_step "
+            f"goal{running}"
         )
+
+    # -- the execute step ---------------------------------------------------------------------
+
+    async def _execute(self, goal_handle: Any) -> ExecuteStep.Result:
+        """The goal's coroutine: start the stored plan, wait for the outcome, report it."""
+        problem = start_problem(
+            active=self._active,
+            executing=self.execution is not None,
+            plan=self.stored_plan,
+            target_height=float(goal_handle.request.target_height),
+            state_fresh=not self.core.watchdog.stale(self._now()),
+        )
+        if problem:
+            self.get_logger().warning(f"execute_step refused: {problem}")
+            goal_handle.abort()
+            return ExecuteStep.Result(success=False, outcome=int(Outcome.ABORTED), message=problem)
+        plan = self.stored_plan
+        assert plan is not None
+        try:
+            self.core.set_plan(plan)  # the sequencer starts at the measured state
+        except PlanError as err:
+            goal_handle.abort()
+            return ExecuteStep.Result(
+                success=False, outcome=int(Outcome.ABORTED), message=f"plan rejected: {err}"
+            )
+        now = self._now()
+        ex = Execution(plan, t_start=now, t_last=now)
+        done = Future()
+        self.execution, self._goal, self._done = ex, goal_handle, done
+        self.get_logger().info(f"executing the plan for H = {plan.target_height:.3f} m")
+        await done
+        result = self._result(ex)
+        if ex.outcome == Outcome.FINISHED:
+            goal_handle.succeed()
+        elif ex.outcome == Outcome.CANCELED and goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        self.get_logger().info(f"execute_step {ex.summary()}")
+        return result
+
+    def _on_cancel(self, goal_handle: Any) -> CancelResponse:
+        """Stop at once: zero command now, hold from the next cycle on."""
+        if goal_handle is self._goal:
+            self._halt(Outcome.CANCELED, "cancelled by the client: actuators stopped")
+        return CancelResponse.ACCEPT
+
+    def _halt(self, outcome: Outcome, message: str) -> None:
+        """End the running execution (if any): the core drops its plan, a stop goes out now."""
+        ex, done = self.execution, self._done
+        if ex is None:
+            return
+        ex.end(outcome, message)
+        self.core.clear_plan()
+        self.execution, self._goal, self._done = None, None, None
+        if outcome != Outcome.FINISHED:
+            self._send_stop(wait_ack=False)
+        if done is not None and not done.done():
+            done.set_result(outcome)
+
+    @staticmethod
+    def _result(ex: Execution) -> ExecuteStep.Result:
+        return ExecuteStep.Result(
+            success=ex.outcome == Outcome.FINISHED,
+            outcome=int(ex.outcome if ex.outcome is not None else Outcome.ABORTED),
+            message=ex.summary(),
+            target_height=float(ex.plan.target_height),
+            plan_phase=int(ex.plan_phase) & 0xFF,
+            progress=float(ex.progress),
+            duration_s=float(ex.duration_s),
+            cycles=int(ex.cycles),
+            stopped_cycles=int(ex.stopped_cycles),
+            qp_failures=int(ex.qp_failures),
+            max_slack_norm=float(ex.max_slack_norm),
+            saturated_cycles=int(ex.saturated_cycles),
+        )
+
+    def _track(self, out: CycleOutput, now: float) -> CycleOutput:
+        """Count an executing cycle, publish feedback, end the execution when it is over."""
+        ex = self.execution
+        assert ex is not None
+        phase_before = (ex.plan_phase, ex.contact_phase)
+        ex.record(out.status)
+        if self._goal is not None and (
+            ex.cycles % FEEDBACK_EVERY == 1 or (ex.plan_phase, ex.contact_phase) != phase_before
+        ):
+            self._goal.publish_feedback(
+                ExecuteStep.Feedback(
+                    contact_phase=ex.contact_phase & 0xFF,
+                    plan_phase=ex.plan_phase & 0xFF,
+                    progress=ex.progress,
+                    elapsed_s=ex.duration_s,
+                    fault_code=ex.fault_code & 0xFF,
+                    note=ex.note,
+                )
+            )
+        finished = out.reference is not None and out.reference.mode == SequencerMode.FINISHED
+        if finished:
+            self._halt(Outcome.FINISHED, "the sequencer finished the plan (restoration done)")
+        elif ex.stopped_too_long(now):
+            self._halt(
+                Outcome.ABORTED,
+                f"actuators stopped for {now - (ex.stopped_since or now):.1f} s "
+                f"({Fault(ex.fault_code).name}: {ex.note}): execution aborted, robot holding",
+            )
+        else:
+            return out
+        return self._hold(out, now)
+
+    def _hold(self, out: CycleOutput, now: float) -> CycleOutput:
+        """A cycle without an executing goal: stop every actuator; the status says why."""
+        st = out.status
+        if st.fault_code in (Fault.NO_PLAN, Fault.BAD_PLAN):
+            if self._plan_rejection:
+                code, text = Fault.BAD_PLAN, self._plan_rejection
+            elif self.stored_plan is not None:
+                code, text = Fault.NONE, ""
+            else:
+                code, text = Fault.NO_PLAN, "no plan received yet"
+            st = dataclasses.replace(st, fault_code=int(code), fault_text=text)
+        note = hold_reason(st, False, self.stored_plan)
+        st = dataclasses.replace(st, note=f"holding: {note}" if note else "holding")
+        cmd = dataclasses.replace(
+            out.command,
+            member_rates=np.zeros_like(out.command.member_rates),
+            wheel_speeds=np.zeros_like(out.command.wheel_speeds),
+            stop=True,
+        )
+        return CycleOutput(cmd, st, reference=out.reference)
 
     # -- the cycle ------------------------------------------------------------------------------
 
@@ -196,35 +510,36 @@ class ControllerNode(Node):
         t0 = time.perf_counter()
         self.tick_times.append(time.monotonic())
         now = self._now()
+        stamp = self.get_clock().now().to_msg()
         try:
             out = self.core.tick(now)
+            out = self._track(out, now) if self.execution is not None else self._hold(out, now)
         except Exception as err:  # noqa: BLE001 - never leave the actuators running on a bug
             self.get_logger().error(f"control cycle failed: {err!r}")
-            self._publish_stop(now)
+            self._halt(Outcome.ABORTED, f"control cycle failed: {err!r}")
+            self._cmd_pub.publish(stop_command(stamp))
             return
-        self._publish(out)
+        self._publish(out, stamp)
         self.cycle_ms.append((time.perf_counter() - t0) * 1e3)
         self._log(out)
+        self._diagnose(out, stamp)
 
-    def _publish(self, out: CycleOutput) -> None:
+    def _publish(self, out: CycleOutput, stamp: Any) -> None:
         cmd = command_to_msg(out.command)
+        cmd.header.stamp = stamp
         self._cmd_pub.publish(cmd)
-        self._status_pub.publish(status_to_msg(out.status))
-
-    def _publish_stop(self, now: float) -> None:
-        msg = ActuatorCommand()
-        msg.header.stamp = seconds_to_stamp(max(now, 0.0))
-        msg.member_rates = np.zeros(21)
-        msg.wheel_speeds = np.zeros(4)
-        msg.stop = True
-        self._cmd_pub.publish(msg)
+        status = status_to_msg(out.status)
+        status.header.stamp = stamp
+        self._status_pub.publish(status)
 
     def _log(self, out: CycleOutput) -> None:
         code = out.status.fault_code
         if code != self._last_fault:
             text = out.status.fault_text
             if code == Fault.NONE:
-                self.get_logger().info("controller running")
+                self.get_logger().info(
+                    "controller running" if self.execution is not None else out.status.note
+                )
             else:
                 self.get_logger().warning(f"{Fault(code).name}: {text}")
             self._last_fault = code
@@ -233,6 +548,87 @@ class ControllerNode(Node):
             if note:
                 self.get_logger().info(note)
             self._last_note = note
+
+    # -- diagnostics ----------------------------------------------------------------------------
+
+    def _diagnose(self, out: CycleOutput, stamp: Any) -> None:
+        """Count the cycle; publish every diagnostics period and when the hold reason or the
+        fault changes."""
+        self.window.add(out.status)
+        executing = self.execution is not None
+        reason = hold_reason(out.status, executing, self.stored_plan)
+        key = (int(out.status.fault_code), reason)
+        if key != self._diag_key or self.window.cycles >= self._diag_every:
+            self._diag_key = key
+            self._publish_diagnostics(out.status, reason, stamp)
+            self.window.restart()
+
+    def _publish_diagnostics(self, st: StatusSample, reason: str, stamp: Any) -> None:
+        w, ex = self.window, self.execution
+        code = Fault(st.fault_code)
+        if code in (Fault.STALE_STATE, Fault.BAD_STATE, Fault.QP) or w.qp_failures:
+            level = DiagnosticStatus.ERROR
+        elif code == Fault.BAD_PLAN or w.slack_cycles or w.saturated_cycles:
+            level = DiagnosticStatus.WARN
+        else:
+            level = DiagnosticStatus.OK
+        if ex is not None and not reason:
+            message = f"executing: plan phase {ex.plan_phase}, progress {ex.progress:.2f}"
+        else:
+            message = f"HOLD: {reason}" if reason else "HOLD"
+        extra = []
+        if w.qp_failures:
+            extra.append(f"{w.qp_failures} QP failures")
+        if w.slack_cycles:
+            extra.append(f"slack used in {w.slack_cycles} cycles (max {w.max_slack_norm:.2g})")
+        if w.saturated_cycles:
+            extra.append(f"saturated: {', '.join(w.saturated_names()[:4])}")
+        if extra:
+            message += " | " + "; ".join(extra)
+        kv = {
+            "state": "executing" if ex is not None else ("holding" if self._active else "inactive"),
+            "controller": st.controller,
+            "hold_reason": reason,
+            "fault_code": f"{int(code)} ({code.name})",
+            "fault_text": st.fault_text,
+            "note": st.note,
+            "stored_plan_height_m": (
+                f"{self.stored_plan.target_height:.3f}" if self.stored_plan is not None else ""
+            ),
+            "plan_rejection": self._plan_rejection,
+            "window_cycles": str(w.cycles),
+            "qp_failures": str(w.qp_failures),
+            "qp_failures_total": str(w.total_qp_failures),
+            "slack_cycles": str(w.slack_cycles),
+            "slack_cycles_total": str(w.total_slack_cycles),
+            "max_slack_norm": f"{w.max_slack_norm:.3g}",
+            "saturated_cycles": str(w.saturated_cycles),
+            "saturated_cycles_total": str(w.total_saturated_cycles),
+            "saturated_inputs": ",".join(w.saturated_names()),
+            "max_qp_solve_ms": f"{w.max_solve_ms:.3f}",
+            "cycles_total": str(w.total_cycles),
+        }
+        if ex is not None:
+            kv.update(
+                plan_phase=str(ex.plan_phase),
+                progress=f"{ex.progress:.3f}",
+                execution_cycles=str(ex.cycles),
+                execution_stopped_cycles=str(ex.stopped_cycles),
+            )
+        arr = DiagnosticArray()
+        arr.header.stamp = stamp
+        arr.status = [
+            DiagnosticStatus(
+                level=level,
+                name=f"{self.get_name()}: control loop",
+                message=message,
+                hardware_id=f"controller {st.controller}",
+                values=[KeyValue(key=k, value=v) for k, v in kv.items()],
+            )
+        ]
+        self._diag_pub.publish(arr)
+
+    # -- spinning ---------------------------------------------------------------------------------
 
     def busy_entities(self) -> tuple[list[Any], list[Any]]:
         """The control path for :func:`geotruss_rclpy.spin_wait.spin`: /clock (under
@@ -243,8 +639,11 @@ class ControllerNode(Node):
         half a millisecond of Python per cycle.  Waited on directly, the timer is checked right
         after the clock callback, and a cycle normally costs one wait.
         """
-        hot = ("/clock", self._state_sub.topic_name)
-        return [s for s in self.subscriptions if s.topic_name in hot], [self._timer]
+        hot = {"/clock"}
+        if self._state_sub is not None:
+            hot.add(self._state_sub.topic_name)
+        subs = [s for s in self.subscriptions if s.topic_name in hot]
+        return subs, [self._timer] if self._timer is not None else []
 
     def period_stats(self) -> dict[str, float]:
         """Timer period statistics over the recorded callbacks (steady clock) [ms]."""
@@ -260,6 +659,24 @@ class ControllerNode(Node):
             "max_ms": float(p.max()),
             "p99_abs_dev_ms": float(np.percentile(dev, 99)),
         }
+
+    def shutdown_transition(self) -> None:
+        """Called by :func:`main` on the way out, before the context goes down: the lifecycle
+        shutdown transition (explicit stop, acknowledged) from whatever state the node is in."""
+        try:
+            self.trigger_shutdown()
+        except Exception as err:  # noqa: BLE001 - already finalized, or a transition in progress
+            self.get_logger().warning(f"shutdown transition: {err!r}; sending the stop directly")
+            self._halt(Outcome.ABORTED, "controller shutting down")
+            self._send_stop(wait_ack=True)
+
+
+class StopSignal(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like SIGINT's KeyboardInterrupt."""
+
+
+def _raise_stop(signum: int, _frame: Any) -> None:
+    raise StopSignal(signal.Signals(signum).name)
 
 
 def requested_priority(argv: list[str]) -> int:
@@ -277,30 +694,38 @@ def main(args: list[str] | None = None) -> int:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
         except (PermissionError, OSError) as err:
             print(f"geotruss-controller-node: SCHED_FIFO {prio} not permitted ({err})", flush=True)
-    rclpy.init(args=args)
+    # rclpy's signal handlers would shut the context down before the final stop could go out:
+    # SIGINT raises KeyboardInterrupt (Python's default), SIGTERM StopSignal, and the shutdown
+    # transition runs while the context is still up.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _raise_stop)
     node = None
+    code = 0
     try:
         node = ControllerNode()
-        gc.collect()
-        gc.freeze()  # start-up objects (rclpy, numpy, proxsuite) never rescanned by the GC
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spin_wait.spin(node, executor, node.busy_entities)
+        if node.start_error is not None:
+            print(f"geotruss-controller-node: {node.start_error}", flush=True)
+            code = 1
+        else:
+            gc.collect()
+            gc.freeze()  # start-up objects (rclpy, numpy, proxsuite) never rescanned by the GC
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            spin_wait.spin(node, executor, node.busy_entities, service_period_s=EXECUTOR_PERIOD_S)
     except ParamError as err:
         print(f"geotruss-controller-node: {err}", flush=True)
-        return 2
+        code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the stop must not be interrupted
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
-            try:
-                if rclpy.ok():
-                    node._publish_stop(node._now())
-            except Exception:  # noqa: BLE001 - best effort on the way out
-                pass
+            node.shutdown_transition()
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
 
 
 if __name__ == "__main__":
