@@ -188,6 +188,7 @@ class ControllerNode(LifecycleNode):
         self.stored_plan: StepPlan | None = None
         self._plan_rejection = ""  # why the last plan that arrived was rejected ("" = none)
         self.execution: Execution | None = None
+        self.last_execution: Execution | None = None  # the one that ended last
         self._goal: Any = None  # the ServerGoalHandle of self.execution
         self._done: Future | None = None  # completed when self.execution ends
         self.window = LoopWindow()
@@ -290,7 +291,7 @@ class ControllerNode(LifecycleNode):
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._teardown()
-        self.stored_plan, self._plan_rejection = None, ""
+        self.stored_plan, self._plan_rejection, self.last_execution = None, "", None
         self.get_logger().info("cleaned up: topics and the stored plan dropped")
         return _SUCCESS
 
@@ -429,6 +430,7 @@ class ControllerNode(LifecycleNode):
         ex.end(outcome, message)
         self.core.clear_plan()
         self.execution, self._goal, self._done = None, None, None
+        self.last_execution = ex
         if outcome != Outcome.FINISHED:
             self._send_stop(wait_ack=False)
         if done is not None and not done.done():
@@ -484,8 +486,12 @@ class ControllerNode(LifecycleNode):
         return self._hold(out, now)
 
     def _hold(self, out: CycleOutput, now: float) -> CycleOutput:
-        """A cycle without an executing goal: stop every actuator; the status says why."""
+        """A cycle without an executing goal: stop every actuator; the status says why, and
+        keeps the plan phase and progress where the last execution ended (5 once finished)."""
         st = out.status
+        last = self.last_execution
+        if last is not None:
+            st = dataclasses.replace(st, plan_phase=last.plan_phase, progress=last.progress)
         if st.fault_code in (Fault.NO_PLAN, Fault.BAD_PLAN):
             if self._plan_rejection:
                 code, text = Fault.BAD_PLAN, self._plan_rejection

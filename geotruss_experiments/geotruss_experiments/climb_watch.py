@@ -1,15 +1,21 @@
-"""Watching a running climb: request the plan, wait for the start, decide when the run is over.
+"""Watching a running climb: request the plan, execute it, decide when the run is over.
 
 :func:`drive` runs four phases in order, each a small loop over :meth:`_Watch.take_messages`
 (sleep, then take every queued truth state and controller status):
 
-1. :func:`_wait_for_graph`: every node up and the plan service available;
-2. :func:`_request_plan`: the ``/plan_step`` call of the scenario;
-3. :func:`_wait_for_start`: the sim has placed the robot and the controller tracks the plan;
+1. :func:`_wait_for_graph`: every node up, the plan service and the controller's
+   ``execute_step`` action server available;
+2. :func:`_request_plan`: the ``plan_step`` call of the scenario;
+3. :func:`_wait_for_start`: the sim has placed the robot and the controller has stored the
+   plan (it holds: a stored plan never moves the robot); then :func:`_send_goal` sends the
+   ``ExecuteStep`` goal for the plan's height and the run starts when the goal is accepted;
 4. :func:`_run_to_verdict`: one :func:`_poll` per loop, which checks, in this order, a node
    dying, the wall-time limit, a stall of sim time, the dwell on the top (after the controller
    finished), a tip-over, the time since the controller finished, the scenario's sim-time
-   limit, and otherwise records the progress in :class:`LiveRun`.
+   limit, and otherwise records the progress in :class:`LiveRun`.  The goal's feedback
+   (phase, progress) is logged, and its result (the controller's verdict: finished, cancelled,
+   aborted, with the counts) goes into :class:`LiveRun`; an aborted goal ends the run.  A run
+   that stops before the controller finished cancels the goal, so the robot holds.
 
 The dwell on the top is updated in the state callback (:meth:`_Feed.on_state`), so every
 sample counts, as in the verdict.
@@ -30,6 +36,8 @@ from geotruss_sim.scenarios import Scenario
 
 PLAN_FINISHED = 5  # ControllerStatus.plan_phase when the plan is done
 FAULT_NO_PLAN = 2
+FAULT_BAD_PLAN = 3
+OUTCOME_NAMES = {0: "finished", 1: "cancelled", 2: "aborted"}  # ExecuteStep.Result.OUTCOME_*
 DWELL_MARGIN_S = 0.5  # s of sim time beyond the dwell before stopping a passing run
 STATE_QUEUE_DEPTH = 100  # truth states kept between two polls of the driver
 AFTER_FINISH_S = 20.0  # s of sim time to wait after the controller finished the plan
@@ -55,6 +63,11 @@ class LiveRun:
     last_contact_phase: int = 255
     last_fault: str = ""
     last_note: str = ""  # the controller's last hold/wait reason (ControllerStatus.note)
+    goal_accepted: bool = False
+    execute_outcome: str = ""  # ExecuteStep result: finished | cancelled | aborted ("" = none)
+    execute_message: str = ""  # the result's message (the controller's verdict in words)
+    execute_result: dict[str, Any] = field(default_factory=dict)  # the result's counts
+    last_feedback: dict[str, Any] = field(default_factory=dict)
     states: int = 0
     plan_phases: list[dict[str, Any]] = field(default_factory=list)
 
@@ -121,11 +134,14 @@ class _Watch:
     rclpy: Any
     node: Any
     client: Any
+    execute: Any  # ActionClient for ExecuteStep
     feed: _Feed
     sup: LogFileSupervisor
     live: LiveRun
     t_wall0: float  # monotonic wall time [s] at the start of :func:`drive`
     wall_timeout: float  # s of wall time for the whole run
+    goal: Any = None  # the accepted ClientGoalHandle
+    result_future: Any = None
 
     def take_messages(self, dt: float) -> None:
         """Sleep ``dt`` s, then run the callbacks of everything that arrived meanwhile."""
@@ -161,7 +177,9 @@ def _open_watch(
 ) -> _Watch:
     """The monitor node with its two subscriptions and the plan client (starts rclpy)."""
     import rclpy
+    from rclpy.action import ActionClient
 
+    from geotruss_msgs.action import ExecuteStep
     from geotruss_msgs.msg import ControllerStatus, TrussState
     from geotruss_msgs.srv import PlanStep
 
@@ -173,7 +191,8 @@ def _open_watch(
     node.create_subscription(TrussState, truth_topic, feed.on_state, STATE_QUEUE_DEPTH)
     node.create_subscription(ControllerStatus, "/controller_status", feed.on_status, 1)
     client = node.create_client(PlanStep, "/plan_step")
-    return _Watch(rclpy, node, client, feed, sup, live, t_wall0, wall_timeout)
+    execute = ActionClient(node, ExecuteStep, "execute_step")
+    return _Watch(rclpy, node, client, execute, feed, sup, live, t_wall0, wall_timeout)
 
 
 def drive(
@@ -201,6 +220,7 @@ def drive(
             _wait_for_graph(w, graph_nodes)
             and _request_plan(w, scenario, plan_timeout)
             and _wait_for_start(w)
+            and _send_goal(w, scenario)
         ):
             _run_to_verdict(w, scenario)
             _close_live(w)
@@ -209,6 +229,8 @@ def drive(
         live.stop_reason = "interrupted (Ctrl-C)"
         return live
     finally:
+        _cancel_goal(w)
+        w.execute.destroy()
         w.node.destroy_node()
         w.rclpy.try_shutdown()
 
@@ -224,7 +246,11 @@ def _wait_for_graph(w: _Watch, graph_nodes: tuple[str, ...]) -> bool:
         if reason:
             w.live.stop_reason = reason
             return False
-        if w.client.service_is_ready() and set(graph_nodes) <= set(w.node.get_node_names()):
+        if (
+            w.client.service_is_ready()
+            and w.execute.server_is_ready()
+            and set(graph_nodes) <= set(w.node.get_node_names())
+        ):
             return True
         w.take_messages(0.2)
 
@@ -286,30 +312,100 @@ def _take_plan_answer(live: LiveRun, resp: Any) -> None:
 
 
 def _wait_for_start(w: _Watch) -> bool:
-    """Wait until the controller tracks the plan on a state newer than the plan (False:
-    stopped); sets the run's start times."""
+    """Wait until the controller has stored the plan, on a state newer than the plan (False:
+    stopped).  The controller holds meanwhile: the plan waits for the goal."""
     t_clock_plan = w.feed.clock()
     while True:
-        reason = w.halted("wall-time limit before the run started")
+        reason = w.halted("wall-time limit before the controller stored the plan")
         if reason:
             w.live.stop_reason = reason
             return False
-        if _controller_tracking(w.feed.status) and w.feed.clock() > t_clock_plan:
-            break
+        if _plan_stored(w.feed.status) and w.feed.clock() > t_clock_plan:
+            return True
         w.take_messages(0.05)
+
+
+def _plan_stored(status: Any) -> bool:
+    """The controller has a plan stored (it holds, FAULT_NONE) and executes nothing yet."""
+    return status is not None and int(status.fault_code) not in (FAULT_NO_PLAN, FAULT_BAD_PLAN)
+
+
+def _send_goal(w: _Watch, scenario: Scenario) -> bool:
+    """Send the ExecuteStep goal for the scenario's height; the run starts when it is accepted
+    (False: refused or stopped).  Sets the run's start times."""
+    from geotruss_msgs.action import ExecuteStep
+
+    log(f"sending the ExecuteStep goal (H = {scenario.height:.3f} m)")
+    fut = w.execute.send_goal_async(
+        ExecuteStep.Goal(target_height=float(scenario.height)), feedback_callback=_feedback(w)
+    )
+    while not fut.done():
+        reason = w.halted("wall-time limit before the goal was answered")
+        if reason:
+            w.live.stop_reason = reason
+            return False
+        w.take_messages(0.02)
+    goal = fut.result()
+    if not goal.accepted:
+        w.live.stop_reason = "the controller rejected the ExecuteStep goal"
+        return False
+    w.goal, w.result_future = goal, goal.get_result_async()
+    w.live.goal_accepted = True
     w.live.t_start = w.feed.clock()  # the newest state's time
     w.live.wall_start = time.monotonic()
-    log(f"run started at sim t={w.live.t_start:.2f} s")
+    log(f"goal accepted: run started at sim t={w.live.t_start:.2f} s")
     return True
 
 
-def _controller_tracking(status: Any) -> bool:
-    """The controller has a plan and has not finished it."""
-    return (
-        status is not None
-        and int(status.fault_code) != FAULT_NO_PLAN
-        and int(status.plan_phase) < PLAN_FINISHED
-    )
+def _feedback(w: _Watch) -> Any:
+    def on_feedback(msg: Any) -> None:
+        fb = msg.feedback
+        w.live.last_feedback = {
+            "plan_phase": int(fb.plan_phase),
+            "progress": float(fb.progress),
+            "contact_phase": int(fb.contact_phase),
+            "elapsed_s": float(fb.elapsed_s),
+            "fault_code": int(fb.fault_code),
+            "note": str(fb.note),
+        }
+
+    return on_feedback
+
+
+def _take_result(w: _Watch) -> None:
+    """The goal's result into ``live`` once it has arrived."""
+    if w.result_future is None or not w.result_future.done() or w.live.execute_outcome:
+        return
+    res = w.result_future.result().result
+    w.live.execute_outcome = OUTCOME_NAMES.get(int(res.outcome), str(int(res.outcome)))
+    w.live.execute_message = str(res.message)
+    w.live.execute_result = {
+        "success": bool(res.success),
+        "plan_phase": int(res.plan_phase),
+        "progress": float(res.progress),
+        "duration_s": float(res.duration_s),
+        "cycles": int(res.cycles),
+        "stopped_cycles": int(res.stopped_cycles),
+        "qp_failures": int(res.qp_failures),
+        "max_slack_norm": float(res.max_slack_norm),
+        "saturated_cycles": int(res.saturated_cycles),
+    }
+    log(f"ExecuteStep result: {w.live.execute_message}")
+
+
+def _cancel_goal(w: _Watch) -> None:
+    """Cancel a goal still executing (the run stopped before the controller finished), so the
+    robot holds; waits briefly for the result."""
+    if w.goal is None or w.live.execute_outcome:
+        return
+    try:
+        w.goal.cancel_goal_async()
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end and not w.result_future.done():
+            w.rclpy.spin_once(w.node, timeout_sec=0.05)
+        _take_result(w)
+    except Exception as err:  # noqa: BLE001 - the graph may already be going down
+        log(f"cancelling the goal: {err}")
 
 
 # --- phase 4: run to a verdict ------------------------------------------------------------------
@@ -354,6 +450,11 @@ def _poll(w: _Watch, scenario: Scenario, progress: _Progress) -> str:
     if reason:
         return reason
     _take_status(w.live, w.feed.status, progress, t)
+    _take_result(w)
+    if w.live.execute_outcome and w.live.execute_outcome != "finished":
+        return f"ExecuteStep {w.live.execute_outcome}: {w.live.execute_message}"
+    if w.live.execute_outcome == "finished" and progress.finished_at is None:
+        progress.finished_at = t
     w.live.last_contact_phase = int(msg.phase)
     reason = _check_after_finish(progress, t) or _check_sim_time(w.live, scenario, t)
     if reason:
@@ -440,7 +541,8 @@ def _log_progress(live: LiveRun, progress: _Progress, t: float, now: float, phas
     log(
         f"sim t={t - live.t_start:6.1f} s  wall {el:6.1f} s  "
         f"RTF {(t - live.t_start) / max(el, 1e-9):4.1f}  phase {_contact_phase_name(phase)}"
-        f"  plan phase {live.last_plan_phase}"
+        f"  plan phase {live.last_feedback.get('plan_phase', live.last_plan_phase)}"
+        f"  progress {live.last_feedback.get('progress', float('nan')):.2f}"
     )
     progress.next_log = now + PROGRESS_LOG_S
 

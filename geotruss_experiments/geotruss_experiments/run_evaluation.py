@@ -107,6 +107,13 @@ def evaluate(
             "wall_s": live.plan_wall_s,
             "phases": live.plan_phases,
         },
+        # the controller's ExecuteStep answer (its own verdict; the pass rule is the recording's)
+        "execute_step": {
+            "accepted": live.goal_accepted,
+            "outcome": live.execute_outcome,
+            "message": live.execute_message,
+            **live.execute_result,
+        },
         "scenario_definition": scenario.to_dict(),
         "sim_time_s": (live.t_end - live.t_start) if math.isfinite(live.t_end) else None,
         "wall_time_s": (live.wall_end - live.wall_start) if math.isfinite(live.wall_end) else None,

@@ -4,7 +4,9 @@ Lifecycle: ``on_configure`` opens the CAN bus (and, with ``emulate: true``, star
 modules in this process on the same virtual channel), ``on_activate`` enables the modules and
 starts the cycle timer, ``on_deactivate`` holds and disables them and stops the timer,
 ``on_cleanup`` closes the bus.  With ``autostart: true`` (the default in config/hw_bridge.yaml)
-the node configures and activates itself, since no lifecycle manager runs here.
+the node configures and activates itself, since no lifecycle manager runs here.  The cycle and
+diagnostics timers run on the steady clock (ROS time only under ``use_sim_time``), so a step of
+the system clock neither stalls nor bursts the cycle.
 
 Interfaces::
 
@@ -37,6 +39,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile
@@ -174,6 +177,13 @@ class HwBridgeNode(LifecycleNode):
             return float(self.get_clock().now().nanoseconds) * 1e-9
         return time.monotonic()
 
+    def _timer_clock(self) -> Clock:
+        """The clock of the cycle and diagnostics timers: ROS time under use_sim_time, else the
+        steady clock (a system-clock step, e.g. by NTP, must not stall or burst the cycle)."""
+        if self.get_parameter("use_sim_time").value:
+            return self.get_clock()
+        return Clock(clock_type=ClockType.STEADY_TIME)
+
     # -- lifecycle ------------------------------------------------------------------------------
 
     def _autostart(self) -> None:
@@ -221,7 +231,9 @@ class HwBridgeNode(LifecycleNode):
             ActuatorCommandMsg, "/actuator_command", self._on_command, QoSProfile(depth=10)
         )
         self._diag_timer = self.create_timer(
-            1.0 / self._values["diagnostics_rate_hz"], self._publish_diagnostics
+            1.0 / self._values["diagnostics_rate_hz"],
+            self._publish_diagnostics,
+            clock=self._timer_clock(),
         )
         where = f"{config.interface}:{config.channel}"
         emu = " with 25 emulated modules in-process" if self.emulator is not None else ""
@@ -233,7 +245,9 @@ class HwBridgeNode(LifecycleNode):
         if self.bridge is None:
             return self._fail("activate: not configured")
         self.bridge.enable(self._now())
-        self._timer = self.create_timer(self.bridge.config.period, self._tick)
+        self._timer = self.create_timer(
+            self.bridge.config.period, self._tick, clock=self._timer_clock()
+        )
         self.get_logger().info(f"active: cycling at {self.bridge.config.rate_hz:g} Hz")
         return _SUCCESS
 

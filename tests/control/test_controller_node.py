@@ -1,4 +1,5 @@
-"""The controller node across processes: commands, watchdog stop/resume, bad plan, parameters.
+"""The controller node across processes: a stored plan holds until an ExecuteStep goal, then
+commands, watchdog stop/resume, bad plan, parameters.
 
 The node runs as its console script (a separate process); this test drives it from an rclpy
 context of its own on a reserved ROS domain id, closing the loop with a kinematic robot.
@@ -18,6 +19,7 @@ import pytest
 import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -28,6 +30,7 @@ from geotruss_control.kinematic_robot import (
     synthetic_plan,
 )
 from geotruss_core import ros_environment as rosenv
+from geotruss_msgs.action import ExecuteStep
 from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
 from geotruss_msgs.msg import StepPlan as StepPlanMsg
 from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg
@@ -61,6 +64,16 @@ class Rig:
         self.last_state_stamp = 0.0
         self.node.create_timer(PERIOD, self._tick)
         self.param_cli = self.node.create_client(SetParameters, "/controller/set_parameters")
+        self.execute = ActionClient(self.node, ExecuteStep, "execute_step")
+
+    def send_goal(self, target_height: float = 0.0):
+        """Send an ExecuteStep goal; returns the accepted goal handle."""
+        assert self.execute.wait_for_server(timeout_sec=10.0), "no execute_step action server"
+        fut = self.execute.send_goal_async(ExecuteStep.Goal(target_height=target_height))
+        assert self.wait_for(fut.done, 10.0), "goal not answered"
+        handle = fut.result()
+        assert handle.accepted
+        return handle
 
     def _tick(self) -> None:
         if self.cmds and not self.cmds[-1][1].stop:
@@ -125,9 +138,23 @@ def test_controller_node(tmp_path: Path) -> None:
             assert rig.wait_for(lambda: len(rig.status) > 3, 30.0), "controller never spoke"
             assert rig.cmds[-1][1].stop and rig.status[-1].fault_code in (1, 2)
             rig.plan_pub.publish(plan_to_msg(plan))
+            # a stored plan holds: FAULT_NONE, "holding: plan stored ...", stop every cycle
             assert rig.wait_for(lambda: rig.status and rig.status[-1].fault_code == 0, 10.0), (
                 rig.status[-1].fault_text
             )
+            n0 = len(rig.cmds)
+            rig.spin(0.5)
+            assert "plan stored" in rig.status[-1].note, rig.status[-1].note
+            assert all(m.stop and not np.any(m.member_rates) for _, m in rig.cmds[n0:])
+            # a goal for another height is aborted with the reason; the robot keeps holding
+            bad_goal = rig.send_goal(target_height=plan.target_height + 0.05)
+            res = bad_goal.get_result_async()
+            assert rig.wait_for(res.done, 10.0)
+            assert res.result().result.outcome == ExecuteStep.Result.OUTCOME_ABORTED
+            assert "the stored plan is for H" in res.result().result.message
+            assert rig.cmds[-1][1].stop
+            goal = rig.send_goal(target_height=plan.target_height)
+            assert rig.wait_for(lambda: not rig.cmds[-1][1].stop, 10.0)
             rig.spin(1.5)
             running = [m for _, m in rig.cmds[-40:]]
             faults = {(st.fault_code, st.fault_text) for st in rig.status[-40:]}
