@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geotruss_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geotruss_core</exec_depend>
   <exec_depend>geotruss_rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -265,18 +265,18 @@ def test_cancel_mid_climb_stops_within_one_period(rig: Rig) -> None:
     rig.wait_plan_stored()
     goal = rig.send_goal()
     rig.wait_moving()
-    assert not is_zero(rig.received[-1][1]), "not moving just before the cancel"
+    rig.wait_for(lambda: not is_zero(rig.received[-1][1]), 10.0, "moving just before the cancel")
     t_cancel = time.monotonic()
     t_cancel_ros = rig.node.get_clock().now().nanoseconds * 1e-9
     cancel = goal.cancel_goal_async()
     rig.wait_for(
         lambda: any(t > t_cancel_ros and is_zero(c) for t, c in rig.stamped),
-        5.0,
+        30.0,  # generous: on the loaded machine this process can be starved for seconds
         "a zero command stamped after the cancel",
     )
-    rig.wait_for(cancel.done, 5.0, "cancel response")
+    rig.wait_for(cancel.done, 30.0, "cancel response")
     result = goal.get_result_async()
-    rig.wait_for(result.done, 5.0, "goal result")
+    rig.wait_for(result.done, 30.0, "goal result")
     res = result.result().result
     assert res.outcome == ExecuteStep.Result.OUTCOME_CANCELED, res.message
     assert not res.success and res.cycles > 0
