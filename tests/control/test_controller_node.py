@@ -154,6 +154,7 @@ def test_controller_node(tmp_path: Path) -> None:
             assert "the stored plan is for H" in res.result().result.message
             assert rig.cmds[-1][1].stop
             goal = rig.send_goal(target_height=plan.target_height)
+            assert goal.accepted
             assert rig.wait_for(lambda: not rig.cmds[-1][1].stop, 10.0)
             rig.spin(1.5)
             running = [m for _, m in rig.cmds[-40:]]

@@ -109,12 +109,14 @@ def test_system_clock_step_forward_and_back_stalls_neither_loop(tmp_path: Path) 
     # ... and stalled the reference timer on ROS time after the step back
     assert r["back"]["ros_timer"] <= 1, r["back"]
     assert r["before"]["ros_timer"] > 0
-    # while the controller's and the bridge's loops kept their rate through both steps: each
-    # window at least half its nominal cycles (CPU contention on the 2-core machine), and
-    # about as many as before the steps
+    # while the controller's and the bridge's loops kept running through both steps, at no
+    # more than their nominal rate (a catch-up burst would exceed it).  The windows' counts
+    # vary with the load of the shared 2-core machine (20-60 of 150 nominal were seen in one
+    # window and the next alike), so "kept running" is a quarter of the first window's count.
+    nominal = WINDOW_S / PERIOD
     for loop in ("controller", "bridge"):
         before = r["before"][loop]
+        assert before >= 10, (loop, before)  # the window saw the loop running at all
         for w in ("forward", "back"):
             n = r[w][loop]
-            assert n >= 0.5 * before and n <= 1.5 * before + 2, (loop, w, n, before)
-        assert before >= 10, (loop, before)  # the window saw the loop running at all
+            assert max(10, 0.25 * before) <= n <= nominal + 2, (loop, w, n, before)
