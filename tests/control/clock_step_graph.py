@@ -1,7 +1,8 @@
 """Run under the clock-step shim (``clock_step_shim.c``): the controller node, the hw_bridge node
 (emulated modules) and a reference timer on ROS time in one process, while the process's system
 clock steps forward one hour, then back two hours.  Prints one JSON line: per window (before,
-after the forward step, after the backward step), the callbacks of the controller's control
+after the forward step, after the backward step; each at least WINDOW_S and until both loops
+ran MIN_CALLS callbacks), its wall duration and the callbacks of the controller's control
 timer, the bridge's cycle timer and the ROS-time reference timer, and how far ROS time jumped.
 
     CLOCK_STEP_FILE=F LD_PRELOAD=shim.so python clock_step_graph.py DOMAIN_ID WINDOW_S
@@ -26,6 +27,7 @@ from geotruss_control.controller_node import ControllerNode
 from geotruss_hw.bridge_node import HwBridgeNode
 
 STEP_NS = 3600 * 10**9
+MIN_CALLS = 25  # callbacks of each loop per window
 
 
 def set_offset(path: str, ns: int) -> None:
@@ -57,16 +59,23 @@ def main() -> None:
         ex.add_node(n)
 
     def spin(seconds: float) -> dict[str, float]:
+        """At least ``seconds`` of wall time, longer (up to 10x) until the controller and the
+        bridge each ran MIN_CALLS callbacks: on a starved machine a fixed window can be empty."""
         c0, b0, r0 = len(controller.tick_times), bridge.cycles, len(ref_calls)
         ros0 = ref.get_clock().now().nanoseconds * 1e-9
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        t0 = time.monotonic()
+        while True:
             ex.spin_once(timeout_sec=0.005)
+            el = time.monotonic() - t0
+            done = min(len(controller.tick_times) - c0, bridge.cycles - b0) >= MIN_CALLS
+            if el >= 10 * seconds or (el >= seconds and done):
+                break
         return {
             "controller": len(controller.tick_times) - c0,
             "bridge": bridge.cycles - b0,
             "ros_timer": len(ref_calls) - r0,
             "ros_time_start": ros0,
+            "elapsed_s": time.monotonic() - t0,
         }
 
     spin(1.0)  # start-up

@@ -19,6 +19,7 @@ In order (one controller process, restarted once):
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -59,6 +60,17 @@ HOLD_MAX_S = 60.0
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
 )
+
+
+def record(name: str, values: dict[str, Any]) -> None:
+    """Add measured values to the JSON file named by GEOTRUSS_MEASURE_OUT (if set)."""
+    out = os.environ.get("GEOTRUSS_MEASURE_OUT")
+    if not out:
+        return
+    path = Path(out)
+    data = json.loads(path.read_text()) if path.is_file() else {}
+    data[name] = {**values, "loadavg_1min": os.getloadavg()[0]}
+    path.write_text(json.dumps(data, indent=2) + "\n")
 
 
 def is_hold(cmd: ModuleSetpoints) -> bool:
@@ -258,6 +270,7 @@ def test_stored_plan_holds_without_goal_and_after_restart(rig: Rig) -> None:
     moving = [c for _, c in window if not is_hold(c)]
     assert not moving, f"after the restart, {len(moving)} commands other than hold"
     print(f"hold: {len(window)} commands in {HOLD_S:.0f} s after the restart, all stop")
+    record("hold", {"commands_after_restart": len(window), "non_hold": len(moving)})
 
 
 @pytest.mark.timeout(120)
@@ -297,6 +310,14 @@ def test_cancel_mid_climb_stops_within_one_period(rig: Rig) -> None:
         f"the cancel was sent, {moving_between} moving command(s) stamped in between; taken by "
         f"the bridge {(t_zero_rx - t_cancel) * 1e3:.1f} ms after the cancel"
     )
+    record(
+        "cancel",
+        {
+            "first_zero_stamp_after_cancel_ms": (t_zero - t_cancel_ros) * 1e3,
+            "moving_commands_stamped_after_cancel": moving_between,
+            "zero_taken_by_bridge_after_cancel_ms": (t_zero_rx - t_cancel) * 1e3,
+        },
+    )
     # within one control period: at most the one cycle that ran before the controller took the
     # cancel moves (its executor serves the action every 10 ms and first after a stall)
     assert moving_between <= 1, f"{moving_between} moving commands after the cancel"
@@ -322,7 +343,9 @@ def test_sigterm_sends_explicit_stop_before_bridge_watchdog(rig: Rig) -> None:
     assert after, "nothing reached the bridge after SIGTERM"
     t_last, last = after[-1]
     assert last.stop and is_zero(last), "the last command to reach the bridge is not a stop"
-    assert sum(not c.stop for _, c in after) <= 1, "moving commands after SIGTERM"
+    # in the controller's stamps: at most the one cycle that ran before the signal was taken
+    moving = sum(not c.stop for t, c in rig.stamped if t > t_sig_ros)
+    assert moving <= 1, f"{moving} moving commands stamped after SIGTERM"
     # the bridge's watchdog: > command_timeout_periods periods between two commands it took
     timeout = hw.config.command_timeout_periods * hw.config.period
     t_prev = max(t for t, c in rig.received if t < t_last)
@@ -338,6 +361,16 @@ def test_sigterm_sends_explicit_stop_before_bridge_watchdog(rig: Rig) -> None:
         f"the signal, {margin * 1e3:.1f} ms before its watchdog would fire; the controller "
         f"stamped it {(t_stop - prev) * 1e3:.1f} ms after its previous command (largest gap "
         f"between two commands in the 2 s before: {worst * 1e3:.1f} ms)"
+    )
+    record(
+        "sigterm",
+        {
+            "stop_taken_by_bridge_after_signal_ms": (t_last - t_sig) * 1e3,
+            "margin_to_bridge_watchdog_ms": margin * 1e3,
+            "bridge_watchdog_ms": timeout * 1e3,
+            "stop_stamp_after_previous_command_ms": (t_stop - prev) * 1e3,
+            "largest_ordinary_gap_ms": worst * 1e3,
+        },
     )
     assert margin > 0.0, f"stop taken {-margin * 1e3:.1f} ms after the watchdog deadline"
     # the controller sent it no later than its ordinary next command would have gone

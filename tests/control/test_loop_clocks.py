@@ -33,8 +33,9 @@ from geotruss_core import ros_environment as rosenv
 from geotruss_hw.bridge_node import HwBridgeNode
 
 HERE = Path(__file__).resolve().parent
-WINDOW_S = 3.0
+WINDOW_S = 2.0
 PERIOD = 0.02
+MIN_CALLS = 25  # clock_step_graph.MIN_CALLS
 
 
 def _bridge_params() -> list[Parameter]:
@@ -69,7 +70,7 @@ def test_loop_timers_use_the_steady_clock_on_the_robot_and_ros_time_on_sim(
             rclpy.try_shutdown(context=ctx)
 
 
-@pytest.mark.timeout(180)
+@pytest.mark.timeout(300)
 def test_system_clock_step_forward_and_back_stalls_neither_loop(tmp_path: Path) -> None:
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
@@ -95,7 +96,7 @@ def test_system_clock_step_forward_and_back_stalls_neither_loop(tmp_path: Path) 
             env=env,
             capture_output=True,
             text=True,
-            timeout=150,
+            timeout=280,
         )
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     r = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -109,14 +110,14 @@ def test_system_clock_step_forward_and_back_stalls_neither_loop(tmp_path: Path) 
     # ... and stalled the reference timer on ROS time after the step back
     assert r["back"]["ros_timer"] <= 1, r["back"]
     assert r["before"]["ros_timer"] > 0
-    # while the controller's and the bridge's loops kept running through both steps, at no
-    # more than their nominal rate (a catch-up burst would exceed it).  The windows' counts
-    # vary with the load of the shared 2-core machine (20-60 of 150 nominal were seen in one
-    # window and the next alike), so "kept running" is a quarter of the first window's count.
-    nominal = WINDOW_S / PERIOD
-    for loop in ("controller", "bridge"):
-        before = r["before"][loop]
-        assert before >= 10, (loop, before)  # the window saw the loop running at all
-        for w in ("forward", "back"):
+    # while the controller's and the bridge's loops kept running through both steps (each
+    # window ends once both ran MIN_CALLS callbacks: on the shared 2-core machine the rate
+    # itself varies with the load), at no more than their nominal rate: a catch-up burst would
+    # exceed it.  The reference timer on ROS time did not fire in all that time after the back
+    # step.
+    for w in ("before", "forward", "back"):
+        el = r[w]["elapsed_s"]
+        for loop in ("controller", "bridge"):
             n = r[w][loop]
-            assert max(10, 0.25 * before) <= n <= nominal + 2, (loop, w, n, before)
+            assert MIN_CALLS <= n <= el / PERIOD + 2, (loop, w, n, el)
+    assert r["back"]["elapsed_s"] >= MIN_CALLS * PERIOD

@@ -94,4 +94,9 @@ def test_source_step_traversal_through_the_ros_graph(
     pve = r["plan_vs_executed"]
     assert pve["knots_reached"] == pve["knots_planned"] > 0
     assert r["force_margin_N"] > 0.0
+    # the climb ran through the controller's execute_step action, and its result says it
+    # finished the plan
+    es = r["execute_step"]
+    assert es["accepted"] and es["outcome"] == "finished" and es["success"], es
+    assert es["cycles"] > 0 and es["plan_phase"] == 5
     assert proc.returncode == 0
