@@ -2,8 +2,9 @@
 
 The node (``geotruss-controller-node``) runs on a reserved ROS domain (discovery LOCALHOST),
 closed over :class:`~geotruss_control.kinematic_robot.KinematicStepTruss` by an in-process rig
-that publishes /truss_state at 50 Hz; periods are the differences of the command header stamps
-(the node clock at each timer callback).  rclpy and the messages are imported when the loop is
+that publishes /truss_state at 50 Hz and sends the ExecuteStep goal for the plan (a stored
+plan only holds); periods are the differences of the command header stamps (ROS time at each
+callback of the node's steady-clock timer).  rclpy and the messages are imported when the loop is
 timed, so that the solve-time benchmark runs where ROS is not installed.
 """
 
@@ -40,10 +41,12 @@ def loop_timing(
     """Run the controller node for ``duration`` s against a 50 Hz kinematic rig."""
     try:
         import rclpy
+        from rclpy.action import ActionClient
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
         from geotruss_core import ros_environment as rosenv
+        from geotruss_msgs.action import ExecuteStep
         from geotruss_msgs.msg import ActuatorCommand, ControllerStatus, TrussState
         from geotruss_msgs.msg import StepPlan as StepPlanMsg
         from geotruss_rclpy.msg_conversions import plan_to_msg, stamp_to_seconds, state_to_msg
@@ -108,9 +111,23 @@ def loop_timing(
 
         node.create_timer(period, tick)
         plan_pub.publish(plan_to_msg(plan))
+        # a stored plan only holds: the loop is timed while an ExecuteStep goal executes it
+        execute = ActionClient(node, ExecuteStep, "execute_step")
         try:
             t_end = time.monotonic() + 30.0
-            while time.monotonic() < t_end and not stamps:
+            while time.monotonic() < t_end and not (
+                last["status"] is not None and last["status"].fault_code == 0
+            ):
+                ex.spin_once(timeout_sec=0.01)
+            if execute.wait_for_server(timeout_sec=10.0):
+                goal = execute.send_goal_async(ExecuteStep.Goal(target_height=plan.target_height))
+                t_end = time.monotonic() + 10.0
+                while time.monotonic() < t_end and not goal.done():
+                    ex.spin_once(timeout_sec=0.01)
+            t_end = time.monotonic() + 10.0
+            while time.monotonic() < t_end and not (
+                last["cmd"] is not None and not last["cmd"].stop
+            ):
                 ex.spin_once(timeout_sec=0.01)
             ex.spin_once(timeout_sec=0.1)
             stamps.clear()
@@ -121,6 +138,7 @@ def loop_timing(
             while time.monotonic() < t_end:
                 ex.spin_once(timeout_sec=0.005)
         finally:
+            execute.destroy()
             node.destroy_node()
             rclpy.try_shutdown(context=ctx)
             if proc.poll() is None:

@@ -101,6 +101,11 @@ def test_system_clock_step_forward_and_back_stalls_neither_loop(tmp_path: Path) 
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     print(json.dumps(r))
+    out = os.environ.get("GEOTRUSS_MEASURE_OUT")
+    if out:  # the measured windows beside the other execute-step measurements
+        data = json.loads(Path(out).read_text()) if Path(out).is_file() else {}
+        data["clock_step"] = {**r, "loadavg_1min": os.getloadavg()[0]}
+        Path(out).write_text(json.dumps(data, indent=2) + "\n")
     assert r["controller_timer_clock"] == "STEADY_TIME" and r["bridge_timer_clock"] == "STEADY_TIME"
     # the step reached ROS time (+1 h, then -2 h) ...
     jump_fwd = r["forward"]["ros_time_start"] - r["before"]["ros_time_start"]
