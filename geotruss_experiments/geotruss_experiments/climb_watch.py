@@ -36,7 +36,6 @@ from geotruss_sim.scenarios import Scenario
 
 PLAN_FINISHED = 5  # ControllerStatus.plan_phase when the plan is done
 FAULT_NO_PLAN = 2
-FAULT_BAD_PLAN = 3
 OUTCOME_NAMES = {0: "finished", 1: "cancelled", 2: "aborted"}  # ExecuteStep.Result.OUTCOME_*
 DWELL_MARGIN_S = 0.5  # s of sim time beyond the dwell before stopping a passing run
 STATE_QUEUE_DEPTH = 100  # truth states kept between two polls of the driver
@@ -326,8 +325,9 @@ def _wait_for_start(w: _Watch) -> bool:
 
 
 def _plan_stored(status: Any) -> bool:
-    """The controller has a plan stored (it holds, FAULT_NONE) and executes nothing yet."""
-    return status is not None and int(status.fault_code) not in (FAULT_NO_PLAN, FAULT_BAD_PLAN)
+    """The controller holds with a plan stored and fresh state (FAULT_NONE: no plan is
+    FAULT_NO_PLAN, a rejected one FAULT_BAD_PLAN, stale state FAULT_STALE_STATE)."""
+    return status is not None and int(status.fault_code) == 0
 
 
 def _send_goal(w: _Watch, scenario: Scenario) -> bool:
