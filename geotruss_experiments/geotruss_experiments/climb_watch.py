@@ -35,7 +35,6 @@ from geotruss_experiments.sim_graph import GRAPH_NODES, LogFileSupervisor, log
 from geotruss_sim.scenarios import Scenario
 
 PLAN_FINISHED = 5  # ControllerStatus.plan_phase when the plan is done
-FAULT_NO_PLAN = 2
 OUTCOME_NAMES = {0: "finished", 1: "cancelled", 2: "aborted"}  # ExecuteStep.Result.OUTCOME_*
 DWELL_MARGIN_S = 0.5  # s of sim time beyond the dwell before stopping a passing run
 STATE_QUEUE_DEPTH = 100  # truth states kept between two polls of the driver
