@@ -104,7 +104,14 @@ from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_ca
 from .config import SCHEMA, ControllerConfig
 from .controller_core import ControllerCore, CycleOutput, Fault, StatusSample
 from .errors import ConfigError, ControlError, PlanError
-from .execution import Execution, LoopWindow, Outcome, hold_reason, start_problem
+from .execution import (
+    ABORT_AFTER_STOPPED_S,
+    Execution,
+    LoopWindow,
+    Outcome,
+    hold_reason,
+    start_problem,
+)
 from .sequencer import SequencerMode
 
 LATCHED = QoSProfile(
@@ -385,7 +392,7 @@ class ControllerNode(LifecycleNode):
             executing=self.execution is not None,
             plan=self.stored_plan,
             target_height=float(goal_handle.request.target_height),
-            state_fresh=not self.core.watchdog.stale(self._now()),
+            state_fresh=self.core.watchdog.age(self._now()) < ABORT_AFTER_STOPPED_S,
         )
         if problem:
             self.get_logger().warning(f"execute_step refused: {problem}")

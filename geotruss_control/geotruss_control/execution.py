@@ -54,7 +54,10 @@ def start_problem(
     target_height: float,
     state_fresh: bool,
 ) -> str:
-    """Why an ExecuteStep goal for ``target_height`` [m] (0 = any) cannot start ("" = it can)."""
+    """Why an ExecuteStep goal for ``target_height`` [m] (0 = any) cannot start ("" = it can).
+
+    ``state_fresh``: a truss state arrived within ABORT_AFTER_STOPPED_S (a state a few periods
+    old only stops the actuators until the next one, the core's watchdog, as during a run)."""
     if not active:
         return "controller is not active (lifecycle): activate it first"
     if executing:
@@ -69,7 +72,10 @@ def start_problem(
             f"{target_height:.3f} m (tolerance {TARGET_HEIGHT_TOLERANCE * 1e3:.0f} mm)"
         )
     if not state_fresh:
-        return "no fresh truss state: the robot's state must arrive before it moves"
+        return (
+            f"no truss state in the last {ABORT_AFTER_STOPPED_S:g} s: the robot's state must "
+            "arrive before it moves"
+        )
     return ""
 
 
