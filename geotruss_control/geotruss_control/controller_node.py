@@ -685,10 +685,18 @@ class ControllerNode(LifecycleNode):
 
 
 class StopSignal(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread like SIGINT's KeyboardInterrupt."""
+    """SIGINT or SIGTERM, raised in the main thread (a KeyboardInterrupt)."""
+
+
+#: The stop signal received (0: none).  A signal raised inside a C++ call of rclpy (e.g. while
+#: the action server sends a cancel response) comes out as SystemError, not as StopSignal; with
+#: this set, :func:`main` takes either as the stop it is.
+_signalled = 0
 
 
 def _raise_stop(signum: int, _frame: Any) -> None:
+    global _signalled
+    _signalled = signum
     raise StopSignal(signal.Signals(signum).name)
 
 
@@ -708,10 +716,10 @@ def main(args: list[str] | None = None) -> int:
         except (PermissionError, OSError) as err:
             print(f"geotruss-controller-node: SCHED_FIFO {prio} not permitted ({err})", flush=True)
     # rclpy's signal handlers would shut the context down before the final stop could go out:
-    # SIGINT raises KeyboardInterrupt (Python's default), SIGTERM StopSignal, and the shutdown
-    # transition runs while the context is still up.
+    # SIGINT and SIGTERM raise StopSignal, and the shutdown transition runs while the context
+    # is still up.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _raise_stop)
     signal.signal(signal.SIGTERM, _raise_stop)
     node = None
     code = 0
@@ -731,6 +739,9 @@ def main(args: list[str] | None = None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if not _signalled:
+            raise
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the stop must not be interrupted
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
