@@ -137,7 +137,7 @@ build_interfaces() {  # build_interfaces PKG STAMP PYTHON_IMPORT_CHECK
   stamp_write "$stamp" "$hash"
 }
 build_interfaces tf2_msgs tf2_msgs 'from tf2_msgs.msg import TFMessage, TF2Error; from tf2_msgs.srv import FrameGraph'
-build_interfaces geotruss_msgs msgs 'from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep'
+build_interfaces geotruss_msgs msgs 'from geotruss_msgs.msg import *; from geotruss_msgs.srv import PlanStep; from geotruss_msgs.action import ExecuteStep'
 
 # --- 4. the Python packages (editable) and the environment hook -----------------------------
 pkg_files=()
