@@ -100,6 +100,7 @@ from geotruss_rclpy.msg_conversions import (
     state_from_msg,
 )
 from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
+from geotruss_rclpy.stream_qos import recorded_stream_qos
 
 from .config import SCHEMA, ControllerConfig
 from .controller_core import ControllerCore, CycleOutput, Fault, StatusSample
@@ -250,10 +251,16 @@ class ControllerNode(LifecycleNode):
         self.loop_clock = self.get_clock() if sim_time else Clock(clock_type=ClockType.STEADY_TIME)
         self.core = ControllerCore(self.config)  # a fresh watchdog on this loop clock
         self._cmd_pub = self.create_publisher(
-            ActuatorCommand, "actuator_command", STREAM, event_callbacks=NO_EVENTS_PUB
+            ActuatorCommand,
+            "actuator_command",
+            recorded_stream_qos(),
+            event_callbacks=NO_EVENTS_PUB,
         )
         self._status_pub = self.create_publisher(
-            ControllerStatus, "controller_status", STREAM, event_callbacks=NO_EVENTS_PUB
+            ControllerStatus,
+            "controller_status",
+            recorded_stream_qos(),
+            event_callbacks=NO_EVENTS_PUB,
         )
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", QoSProfile(depth=10))
         # raw: the CDR bytes are read straight into a TrussStateSample (conversions.state_from_cdr)

@@ -76,6 +76,7 @@ from geotruss_msgs.msg import TrussState
 from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_cdr
 from geotruss_rclpy.node_parameters import declare_parameters
 from geotruss_rclpy.spin_wait import shutting_down
+from geotruss_rclpy.stream_qos import recorded_stream_qos
 
 NODE_NAME = SCHEMA.node_name  # "hw_bridge"
 PLAN_QOS = QoSProfile(
@@ -270,7 +271,7 @@ class HwBridgeNode(LifecycleNode):
             self._estop_pending = False
         if self._estimator_config is not None:
             self.bridge.start_estimation(self._estimator_config)
-        self._state_pub = self.create_publisher(TrussState, "truss_state", QoSProfile(depth=10))
+        self._state_pub = self.create_publisher(TrussState, "truss_state", recorded_stream_qos())
         self._cmd_sub = self.create_subscription(
             ActuatorCommandMsg, "actuator_command", self._on_command, QoSProfile(depth=10)
         )

@@ -16,7 +16,7 @@
       - "truss_markers:visualization_msgs/msg/MarkerArray"
       - "diagnostics:diagnostic_msgs/msg/DiagnosticArray"
       - "/rosout:rcl_interfaces/msg/Log"
-      - "/joint_states:sensor_msgs/msg/JointState"   # from geotruss-state-publisher
+      - "joint_states:sensor_msgs/msg/JointState"    # from geotruss-state-publisher
       - "/tf:tf2_msgs/msg/TFMessage"
       - "/tf_static:tf2_msgs/msg/TFMessage"        # no fixed frames yet: no publisher
     # latched publishers: late-joining subscription (/rosout keeps each node's last 1000 lines)

@@ -82,6 +82,7 @@ from geotruss_rclpy.msg_conversions import (
 )
 from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
 from geotruss_rclpy.spin_wait import shutting_down
+from geotruss_rclpy.stream_qos import recorded_stream_qos
 
 from .errors import SimError, SimInstabilityError
 from .scenarios import Scenario
@@ -191,10 +192,12 @@ class SimNode(LifecycleNode):
         except SimError as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
-        self._state_pub = self.create_publisher(TrussState, "truss_state", 10)
-        self._truth_pub = self.create_publisher(TrussState, "sim/truth", 10)
+        self._state_pub = self.create_publisher(TrussState, "truss_state", recorded_stream_qos())
+        self._truth_pub = self.create_publisher(TrussState, "sim/truth", recorded_stream_qos())
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self._diag_pub = self.create_publisher(Float64MultiArray, "sim/diagnostics", 10)
+        self._diag_pub = self.create_publisher(
+            Float64MultiArray, "sim/diagnostics", recorded_stream_qos()
+        )
         # use_global_arguments=False: a command-line "-r __node:=NAME" renames every node of a
         # process; the helper node keeps its own name (and ignores command-line remaps), and
         # takes this node's namespace so that its relative topic follows a `__ns` remap

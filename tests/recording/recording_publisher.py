@@ -43,9 +43,9 @@ def fill_state(msg: Any, t: float) -> None:
 
 
 class Publisher(Node):
-    def __init__(self, rate: float, duration: float) -> None:
+    def __init__(self, rate: float, duration: float, depth: int = 1000) -> None:
         super().__init__("recording_test_publisher")
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         self.pubs = {
             "/truss_state": self.create_publisher(TrussState, "truss_state", qos),
             "/actuator_command": self.create_publisher(ActuatorCommand, "actuator_command", qos),
@@ -119,9 +119,10 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=50.0)
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--wait", type=float, default=15.0)
+    ap.add_argument("--depth", type=int, default=1000, help="keep-last depth of the streams")
     args = ap.parse_args()
     rclpy.init()
-    node = Publisher(args.rate, args.duration)
+    node = Publisher(args.rate, args.duration, args.depth)
     code = 0
     try:
         if not node.wait_for_subscribers(args.wait):

@@ -41,7 +41,9 @@ def _recorder(env: dict[str, str], output: Path, *params: str) -> subprocess.Pop
     )
 
 
-def _publish(env: dict[str, str], duration: float, rate: float = 50.0) -> subprocess.Popen[str]:
+def _publish(
+    env: dict[str, str], duration: float, rate: float = 50.0, depth: int = 1000
+) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [
             PY,
@@ -50,6 +52,8 @@ def _publish(env: dict[str, str], duration: float, rate: float = 50.0) -> subpro
             str(rate),
             "--duration",
             str(duration),
+            "--depth",
+            str(depth),
         ],
         env=env,
         stdout=subprocess.PIPE,
@@ -292,3 +296,29 @@ def test_a_namespaced_recorder_records_the_resolved_names(
     assert recording.count("/robot_r/truss_state") > 50, log
     assert recording.count("/robot_r/step_plan") == 1
     assert recording.count("/robot_r/truss_markers") > 5
+
+
+def test_a_starved_recorder_loses_nothing_of_the_node_streams(
+    ros_env: dict[str, str], tmp_path: Path
+) -> None:
+    """The recorder stopped (SIGSTOP) for 4 s mid-run, as a starved process is: with the nodes'
+    publisher depth (geotruss_rclpy.stream_qos) every state, command and status still arrives."""
+    from geotruss_rclpy.stream_qos import RECORDED_STREAM_DEPTH
+
+    out = tmp_path / "run.mcap"
+    rec = _recorder(ros_env, out)
+    try:
+        pub = _publish(ros_env, duration=12.0, depth=RECORDED_STREAM_DEPTH)
+        time.sleep(5.0)  # discovery, then some of the stream
+        rec.send_signal(signal.SIGSTOP)
+        time.sleep(4.0)  # 200 cycles at 50 Hz with no reader
+        rec.send_signal(signal.SIGCONT)
+        published = _published_counts(pub, timeout=60.0)
+    finally:
+        rec.send_signal(signal.SIGCONT)
+        log = _stop(rec)
+    assert rec.returncode == 0, log
+    recording = read_recording(out)
+    for topic in STREAMS:
+        assert published[topic] == 600
+        assert recording.count(topic) == published[topic], (topic, log)
