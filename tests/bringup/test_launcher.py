@@ -451,7 +451,7 @@ def test_namespace_and_live_view_on_the_real_sim_graph(capsys) -> None:
     )
     assert rc == 0, out
     lines = [x for x in out.splitlines() if "--ros-args" in x]
-    assert len(lines) == 5, out  # recorder, sim, planner, controller, live view
+    assert len(lines) == 6, out  # recorder, sim, state publisher, planner, controller, live view
     assert all(" --ros-args -r __ns:=/robot_a " in x for x in lines), lines
     live = next(x for x in lines if "geotruss-live-view-node" in x)
     assert "live_view.yaml" in live and "-p port:=0" in live
