@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from run_result_fields import RUN_RESULT_FIELDS
 
 from geotruss_recording.mcap_reader import read_recording
 
@@ -22,20 +23,7 @@ VENV_BIN = Path(sys.executable).parent
 
 pytestmark = pytest.mark.slow
 
-FIELDS = (
-    "height",
-    "scenario",
-    "controller",
-    "passed",
-    "reason",
-    "time_to_traverse_s",
-    "real_time_factor",
-    "peak_member_force_N",
-    "min_stroke_reserve_m",
-    "E_perp_over_E",
-    "qp_solve_ms",
-    "mcap",
-)
+FIELDS = RUN_RESULT_FIELDS
 
 
 @pytest.mark.timeout(330)

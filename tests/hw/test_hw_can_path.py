@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from run_result_fields import RUN_RESULT_FIELDS
 
 from geotruss_core import ros_environment as rosenv
 from geotruss_core.truss.geometry import DEFAULT_PARAMS
@@ -26,21 +27,7 @@ from geotruss_recording.mcap_reader import read_recording
 pytest.importorskip("mujoco")
 
 VENV_BIN = Path(sys.executable).parent
-FIELDS = (
-    "height",
-    "scenario",
-    "controller",
-    "passed",
-    "reason",
-    "time_to_traverse_s",
-    "real_time_factor",
-    "peak_member_force_N",
-    "min_stroke_reserve_m",
-    "E_perp_over_E",
-    "qp_solve_ms",
-    "mcap",
-    "can",
-)
+FIELDS = (*RUN_RESULT_FIELDS, "can")
 
 
 @pytest.mark.timeout(200)

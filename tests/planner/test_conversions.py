@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from run_result_fields import STATE_ARRAY_FIELDS
 
 from geotruss_core.step_plan import Configuration, PhasePlan, StepPlan, TrussStateSample
 from geotruss_core.truss.geometry import nominal_nodes
@@ -114,23 +115,7 @@ def _same_sample(a: TrussStateSample, b: TrussStateSample) -> None:
         b.loads_valid,
     )
     assert (a.load_dof, a.load_chi2) == (b.load_dof, b.load_chi2)
-    for name in (
-        "nodes",
-        "lengths",
-        "rates",
-        "forces",
-        "wheel_speeds",
-        "wheel_contact",
-        "wheel_surface",
-        "wheel_normal_forces",
-        "axle_loads",
-        "wheel_valid",
-        "pose_position",
-        "pose_orientation",
-        "pose_covariance",
-        "wheel_rolling_forces",
-        "wheel_lateral_forces",
-    ):
+    for name in STATE_ARRAY_FIELDS:
         x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
         assert x.shape == y.shape and x.dtype == y.dtype, name
         assert np.array_equal(x, y), name

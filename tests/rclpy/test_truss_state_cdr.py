@@ -17,6 +17,7 @@ import pytest
 pytest.importorskip("geotruss_msgs")
 
 from rclpy.serialization import deserialize_message, serialize_message
+from run_result_fields import STATE_ARRAY_FIELDS
 
 from geotruss_msgs.msg import TrussState
 from geotruss_rclpy import msg_conversions as conv
@@ -100,23 +101,7 @@ def test_every_field_round_trips_through_the_library(seed: int) -> None:
     sample = conv.state_from_cdr(raw)
     # the hand-written reader gives what the library's deserializer + state_from_msg give
     ref = conv.state_from_msg(deserialize_message(raw, TrussState))
-    for name in (
-        "nodes",
-        "lengths",
-        "rates",
-        "forces",
-        "wheel_speeds",
-        "wheel_contact",
-        "wheel_surface",
-        "wheel_normal_forces",
-        "axle_loads",
-        "wheel_valid",
-        "pose_position",
-        "pose_orientation",
-        "pose_covariance",
-        "wheel_rolling_forces",
-        "wheel_lateral_forces",
-    ):
+    for name in STATE_ARRAY_FIELDS:
         assert np.array_equal(getattr(sample, name), getattr(ref, name)), name
     for name in (
         "stamp",
