@@ -41,6 +41,27 @@ def edge_distance(p: np.ndarray, e: int, height: float, wall_x: float) -> float:
     return float(sd.min())
 
 
+def closest_to_edge_by_phase(plan_doc: dict, height: float) -> dict[str, dict]:
+    """Per phase of a ``geotruss-plan --json`` document: the member axis closest to the step edge
+    over its knots (``axis_to_edge_m`` [m], ``member``, ``knot``) and the phase's method."""
+    out = {}
+    for ph in plan_doc["phases"]:
+        best = (np.inf, "", -1)
+        for k, kn in enumerate(ph["knots"]):
+            p = np.array(kn["nodes"] if isinstance(kn, dict) else kn)
+            for e in range(len(MEMBERS)):
+                v = edge_distance(p, e, height, plan_doc["step_distance"])
+                if v < best[0]:
+                    best = (v, MEMBER_NAMES[e], k)
+        out[ph["name"]] = {
+            "axis_to_edge_m": best[0],
+            "member": best[1],
+            "knot": best[2],
+            "method": ph["method"],
+        }
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("mcap", nargs="+", type=Path)

@@ -13,11 +13,9 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-from member_clearance import edge_distance
+from member_clearance import closest_to_edge_by_phase
 
 import geotruss_core.truss.constraints as constraints
-from geotruss_core.truss.geometry import MEMBER_NAMES
 from geotruss_planner import plan_cli
 
 
@@ -34,21 +32,7 @@ def main() -> int:
     rc = plan_cli.main(["--target", str(a.height), "--json", str(plan_json)])
     wall = time.time() - t0
     d = json.loads(plan_json.read_text())
-    edge = {}
-    for ph in d["phases"]:
-        best = (np.inf, "", -1)
-        for k, kn in enumerate(ph["knots"]):
-            p = np.array(kn["nodes"])
-            for e in range(21):
-                v = edge_distance(p, e, a.height, d["step_distance"])
-                if v < best[0]:
-                    best = (v, MEMBER_NAMES[e], k)
-        edge[ph["name"]] = {
-            "axis_to_edge_m": best[0],
-            "member": best[1],
-            "knot": best[2],
-            "method": ph["method"],
-        }
+    edge = closest_to_edge_by_phase(d, a.height)
     out = {
         "edge_clearance_cap_m": a.cap,
         "target_height": a.height,

@@ -12,17 +12,10 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
+from member_clearance import closest_to_edge_by_phase
 
 import geotruss_core.truss.constraints as constraints
-from geotruss_core.truss.geometry import MEMBER_NAMES
 from geotruss_planner import plan_cli
-
-
-def edge_distance(p: np.ndarray, e: int, height: float, wall_x: float) -> float:
-    from member_clearance import edge_distance as ed
-
-    return ed(p, e, height, wall_x)
 
 
 def main() -> int:
@@ -37,21 +30,7 @@ def main() -> int:
     rc = plan_cli.main(["--target", str(a.height), "--json", str(plan_json)])
     wall = time.time() - t0
     d = json.loads(plan_json.read_text())
-    edge = {}
-    for ph in d["phases"]:
-        best = (np.inf, "", -1)
-        for k, kn in enumerate(ph["knots"]):
-            p = np.array(kn["nodes"] if isinstance(kn, dict) else kn)
-            for e in range(21):
-                v = edge_distance(p, e, a.height, d["step_distance"])
-                if v < best[0]:
-                    best = (v, MEMBER_NAMES[e], k)
-        edge[ph["name"]] = {
-            "axis_to_edge_m": best[0],
-            "member": best[1],
-            "knot": best[2],
-            "method": ph["method"],
-        }
+    edge = closest_to_edge_by_phase(d, a.height)
     out = {
         "member_samples": a.n - 1,
         "target_height": a.height,
