@@ -35,6 +35,10 @@ from rclpy.signals import SignalHandlerGuardCondition
 SERVICE_PERIOD_S = 0.05
 #: Callbacks the executor may run per pass (what one wait found ready).
 MAX_EXECUTOR_CALLBACKS = 50
+#: :func:`drain` ends when no message has come for this long [wall s] ...
+DRAIN_QUIET_S = 0.2
+#: ... or after this long [wall s] (within the launcher's 5 s stop time-out on a live stream).
+DRAIN_LIMIT_S = 2.0
 
 
 class DirectWait:
@@ -57,9 +61,10 @@ class DirectWait:
         self._subs, self._timers = subs, tmrs
         self._ws = _rclpy.WaitSet(len(subs), 1, len(tmrs), 0, 0, 0, self._node.context.handle)
 
-    def run_once(self, timeout_s: float) -> None:
+    def run_once(self, timeout_s: float) -> int:
         """Wait up to ``timeout_s`` [wall s] for a message or a timer, then run the callbacks:
-        every queued message (subscription order), then every timer ready at that point."""
+        every queued message (subscription order), then every timer ready at that point.
+        Returns the number of messages taken."""
         ws = self._ws
         ws.clear_entities()
         with ExitStack() as stack:
@@ -73,11 +78,13 @@ class DirectWait:
             ws.add_guard_condition(self._sigint.handle)
             ws.wait(max(int(timeout_s * 1e9), 0))
             ready = ws.get_ready_entities("subscription")
+        taken = 0
         for sub in self._subs:
             if sub.handle.pointer in ready:
-                take_all(sub)
+                taken += take_all(sub)
         for tmr in self._timers:
             fire_if_ready(tmr)
+        return taken
 
     def destroy(self) -> None:
         self._sigint.destroy()
@@ -142,8 +149,10 @@ def spin(
     executor: Executor,
     busy: Callable[[], tuple[Sequence[Any], Sequence[Any]]],
     service_period_s: float = SERVICE_PERIOD_S,
+    stop_requested: Callable[[], bool] = lambda: False,
 ) -> None:
-    """Spin ``node`` (already added to ``executor``) until the context shuts down.
+    """Spin ``node`` (already added to ``executor``) until the context shuts down or
+    ``stop_requested()`` is true (checked at least every ``service_period_s``).
 
     ``busy()`` returns the (subscriptions, timers) to wait on directly; it is called again after
     every executor pass (parameters may have added or removed entities, e.g. ``use_sim_time``
@@ -152,7 +161,7 @@ def spin(
     direct = DirectWait(node, *busy())
     next_service = time.monotonic()
     try:
-        while rclpy.ok(context=node.context):
+        while rclpy.ok(context=node.context) and not stop_requested():
             now = time.monotonic()
             if now >= next_service:
                 serve_executor(executor)
@@ -166,3 +175,29 @@ def spin(
             raise
     finally:
         direct.destroy()
+
+
+def drain(
+    node: Any,
+    subscriptions: Sequence[Any],
+    quiet_s: float = DRAIN_QUIET_S,
+    limit_s: float = DRAIN_LIMIT_S,
+) -> int:
+    """Take what is still arriving on ``subscriptions`` until none has come for ``quiet_s``
+    [wall s] or ``limit_s`` has passed (a node stopping with the context still up, so that
+    messages already delivered to it reach their callbacks).  Returns the messages taken."""
+    direct = DirectWait(node, subscriptions)
+    taken = 0
+    deadline = time.monotonic() + limit_s
+    try:
+        while rclpy.ok(context=node.context):
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                break
+            n = direct.run_once(min(quiet_s, left))
+            if n == 0:
+                break
+            taken += n
+    finally:
+        direct.destroy()
+    return taken

@@ -20,10 +20,11 @@
   (the executor's per-message cost, 0.1-0.2 ms, at five messages per 20 ms sim period of a
   faster-than-real-time run, competed with the simulation for the CPU); timers, services and
   parameters go through the executor every 50 ms of wall time.
-- SIGINT / SIGTERM: rclpy's handlers shut the context down; the spin ends and the file is
-  finished (summary, counts metadata, footer) and ``metadata.yaml`` written.  After SIGKILL the
-  file is readable up to its last complete chunk (``flush_period_s``) by :mod:`.mcap_reader`;
-  ``geotruss-bag-recover RUN`` turns it into a valid bag for every reader.
+- SIGINT / SIGTERM (:class:`geotruss_rclpy.stop_signals.StopSignals`): the spin ends, the
+  messages already delivered are taken (:func:`geotruss_rclpy.spin_wait.drain`), then the
+  file is finished (summary, counts metadata, footer) and ``metadata.yaml`` written.  After
+  SIGKILL the file is readable up to its last complete chunk (``flush_period_s``) by
+  :mod:`.mcap_reader`; ``geotruss-bag-recover RUN`` turns it into a valid bag for every reader.
 
 Parameters: :data:`geotruss_recording.config.SCHEMA`, defaults in
 ``geotruss_recording/config/recorder.yaml``.
@@ -44,10 +45,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
 
 from geotruss_core.param_schema import ParamError
 from geotruss_rclpy import spin_wait
 from geotruss_rclpy.node_parameters import declare_parameters
+from geotruss_rclpy.stop_signals import StopSignals
 
 from . import run_metadata as rmd
 from .config import SCHEMA, RecorderConfig, TopicSpec, config_from_values
@@ -276,14 +279,16 @@ def _log_summary(summary: WriterSummary) -> str:
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignals().install()
     node: RecorderNode | None = None
     code = 0
     try:
         node = RecorderNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        spin_wait.spin(node, executor, node.busy_entities)
+        spin_wait.spin(node, executor, node.busy_entities, stop_requested=stop)
+        spin_wait.drain(node, node.busy_entities()[0])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RecordingError as err:

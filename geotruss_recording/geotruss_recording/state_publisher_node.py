@@ -17,7 +17,9 @@ and the bridges stay as they are, and a replayed bag's TrussState gets the same 
 extra hop costs a DDS delivery; the control loop does not use these topics.
 
 A state that does not convert (wrong array sizes, NaN) is dropped with a throttled warning; the
-node stays up.  Parameters: :data:`geotruss_recording.state_publisher_params.SCHEMA`.
+node stays up.  On SIGINT / SIGTERM the states already delivered are still answered
+(:func:`geotruss_rclpy.spin_wait.drain`), so every state a recorder got has its JointState and
+TF.  Parameters: :data:`geotruss_recording.state_publisher_params.SCHEMA`.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from geotruss_core import ros_environment as rosenv
@@ -36,9 +39,11 @@ from geotruss_core.param_schema import ParamError
 from geotruss_core.truss.frames import WheelAngles
 from geotruss_core.truss.geometry import TrussModelError
 from geotruss_msgs.msg import TrussState
+from geotruss_rclpy import spin_wait
 from geotruss_rclpy.msg_conversions import state_from_msg
 from geotruss_rclpy.node_parameters import declare_parameters
 from geotruss_rclpy.standard_msgs import joint_state, tf_message
+from geotruss_rclpy.stop_signals import StopSignals
 from tf2_msgs.msg import TFMessage
 
 from .state_publisher_params import SCHEMA
@@ -90,16 +95,22 @@ class StatePublisherNode(Node):
         self._tf_pub.publish(tf)
         self.published += 1
 
+    def busy_entities(self) -> tuple[list[Any], list[Any]]:
+        """For :func:`geotruss_rclpy.spin_wait.spin`: the state subscription, no timer."""
+        return [self._sub], []
+
 
 def main(args: list[str] | None = None) -> int:
     rosenv.apply_for_node()
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopSignals().install()
     node = None
     try:
         node = StatePublisherNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        spin_wait.spin(node, executor, node.busy_entities, stop_requested=stop)
+        spin_wait.drain(node, node.busy_entities()[0])
     except ParamError as err:
         print(f"geotruss-state-publisher: {err}", file=sys.stderr, flush=True)
         return 2

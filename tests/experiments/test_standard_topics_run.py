@@ -4,19 +4,22 @@ back from the bag directory with the values of the states they came from.
 Processes (own ROS domain, localhost): the MuJoCo sim node, geotruss-state-publisher, the
 recorder with its default topics (recorder.yaml), and a driver that answers every state with
 the wheels at -1 rad/s (rolling backwards, away from the step) and one member
-extending, so that the wheel angles and the shape move.
+extending, so that the wheel angles and the shape move.  The driver starts once the recorder
+has a state (DDS discovery of the sim by the recorder can take seconds), and every state it
+answered must be in the bag.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
-from proc_helpers import Proc
+from proc_helpers import Proc, wait_for
 
 from geotruss_core.truss.frames import JOINT_NAMES, NODE_FRAMES
 from geotruss_core.truss.geometry import MEMBERS, WHEEL_RADIUS
@@ -80,6 +83,8 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
             f"output:={runs}",
             "-p",
             "publish_markers:=false",
+            "-p",
+            "log_period_s:=0.2",
         ],
         env,
     )
@@ -110,6 +115,7 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
         ],
         env,
     )
+    wait_for(lambda: re.search(r"/truss_state=[1-9]", rec.text()) is not None, 60.0, "a state")
     driver = spawn(
         "driver",
         [
@@ -123,7 +129,8 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
         env,
     )
     assert driver.wait(120.0) == 0, driver.text()
-    answered = json.loads(driver.text().split("RESULT ")[-1])["answered"]
+    result = json.loads(driver.text().split("RESULT ")[-1])
+    answered, driven = result["answered"], result["stamps_ns"]
     for proc in (sim, pub, rec):  # sources first, so the recorder gets everything in flight
         proc.interrupt()
         assert proc.wait(30.0) == 0, proc.text()
@@ -141,9 +148,13 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
 
     states = {_stamp(m.header): m for m in msgs["/truss_state"]}
     joints, tfs = msgs["/joint_states"], msgs["/tf"]
-    assert answered == STATES and len(states) >= answered
-    # one JointState and one TFMessage per state, none lost, none invented
-    assert len(joints) == len(tfs) == len(states), (len(joints), len(tfs), len(states))
+    assert answered == STATES == len(driven)
+    assert set(driven) <= set(states), sorted(set(driven) - set(states))[:5]
+    # one JointState and one TFMessage per state, none lost while driven, none invented
+    assert len(joints) == len(tfs), (len(joints), len(tfs))
+    by_stamp = {_stamp(j.header): (j, tf) for j, tf in zip(joints, tfs, strict=True)}
+    assert len(by_stamp) == len(joints) and set(by_stamp) <= set(states)
+    assert set(driven) <= set(by_stamp), sorted(set(driven) - set(by_stamp))[:5]
     assert "/tf_static" not in msgs  # no fixed frames
 
     gaps = []
@@ -177,13 +188,14 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
         assert rot[2, 2] > 0.99 and org[2] == pytest.approx(WHEEL_RADIUS, abs=0.01)
     assert max(gaps) < 1e-3, max(gaps)
 
-    # the wheel angles are the speeds' integral, and roll the base forward by r * angle
-    first, last = joints[0], joints[-1]
+    # over the driven states, the wheel angles are the speeds' integral, and roll the base
+    # forward by r * angle
+    (first, tf0), (last, tf1) = by_stamp[min(driven)], by_stamp[max(driven)]
     angle = float(np.mean(np.asarray(last.position[21:]) - np.asarray(first.position[21:])))
     t = (_stamp(last.header) - _stamp(first.header)) * 1e-9
     assert angle == pytest.approx(WHEEL_SPEED * t, rel=0.2), (angle, t)
-    x0 = tfs[0].transforms[0].transform.translation.x
-    x1 = tfs[-1].transforms[0].transform.translation.x
+    x0 = tf0.transforms[0].transform.translation.x
+    x1 = tf1.transforms[0].transform.translation.x
     assert x1 - x0 == pytest.approx(WHEEL_RADIUS * angle, rel=0.1)
     # the extending member grew in JointState as in TrussState
     k = JOINT_NAMES.index("member_FT_ML")

@@ -134,8 +134,12 @@ def test_a_layout_mismatch_falls_back_to_the_library(monkeypatch) -> None:
     raw = bytes(serialize_message(msg))
     sample = conv.state_from_cdr(raw)
     monkeypatch.setattr(conv, "_HAND_CDR", False)
-    assert conv.state_to_cdr(sample, "f") == bytes(
-        serialize_message(conv.state_to_msg(sample, "f"))
+    # the library leaves alignment padding uninitialised: compare what the bytes decode to
+    fallback = deserialize_message(conv.state_to_cdr(sample, "f"), TrussState)
+    library = deserialize_message(
+        bytes(serialize_message(conv.state_to_msg(sample, "f"))), TrussState
     )
+    for name in TrussState.get_fields_and_field_types():
+        assert _field(fallback, name) == _field(library, name), name
     again = conv.state_from_cdr(raw)
     assert np.array_equal(again.forces, sample.forces) and again.phase == sample.phase

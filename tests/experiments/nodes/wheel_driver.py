@@ -1,6 +1,7 @@
 """Test node: answers every TrussState with one command (all wheels at ``--wheel-speed`` rad/s,
 one member extending at ``--member-rate`` m/s) until it has answered ``--states`` states (or 90 s
-of wall time passed), then prints one RESULT json line (states answered) and exits."""
+of wall time passed), then prints one RESULT json line (states answered, their stamps in ns)
+and exits."""
 
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ def main() -> None:
     rates = np.zeros(21)
     rates[13] = args.member_rate  # FT-ML
     answered = 0
+    stamps_ns: list[int] = []
 
     def on_state(msg: TrussState) -> None:
         nonlocal answered
@@ -35,12 +37,13 @@ def main() -> None:
         wheels = np.full(4, args.wheel_speed)
         pub.publish(command_to_msg(ActuatorCommandSample(s.stamp, rates, wheels)))
         answered += 1
+        stamps_ns.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
 
     node.create_subscription(TrussState, "truss_state", on_state, 50)
     end = time.monotonic() + 90.0
     while time.monotonic() < end and answered < args.states:
         rclpy.spin_once(node, timeout_sec=0.05)
-    print("RESULT " + json.dumps({"answered": answered}), flush=True)
+    print("RESULT " + json.dumps({"answered": answered, "stamps_ns": stamps_ns}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
