@@ -147,19 +147,23 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
     assert hashes["/joint_states"] == jazzy.hash_rihs01("sensor_msgs/msg/JointState")
 
     states = {_stamp(m.header): m for m in msgs["/truss_state"]}
-    joints, tfs = msgs["/joint_states"], msgs["/tf"]
+    joints = {_stamp(j.header): j for j in msgs["/joint_states"]}
+    tfs = {_stamp(tf.transforms[0].header): tf for tf in msgs["/tf"]}
     assert answered == STATES == len(driven)
     assert set(driven) <= set(states), sorted(set(driven) - set(states))[:5]
-    # one JointState and one TFMessage per state, none lost while driven, none invented
-    assert len(joints) == len(tfs), (len(joints), len(tfs))
-    by_stamp = {_stamp(j.header): (j, tf) for j, tf in zip(joints, tfs, strict=True)}
-    assert len(by_stamp) == len(joints) and set(by_stamp) <= set(states)
-    assert set(driven) <= set(by_stamp), sorted(set(driven) - set(by_stamp))[:5]
+    # one JointState and one TFMessage per state: none lost while driven, none doubled, and
+    # none stamped where the sim published no state (each bag topic starts when the recorder
+    # discovered its publisher, so only the span of the recorded states is compared)
+    assert len(joints) == len(msgs["/joint_states"]) and len(tfs) == len(msgs["/tf"])
+    for derived in (joints, tfs):
+        assert set(driven) <= set(derived), sorted(set(driven) - set(derived))[:5]
+        inside = {t for t in derived if min(states) <= t <= max(states)}
+        assert inside <= set(states), sorted(inside - set(states))[:5]
     assert "/tf_static" not in msgs  # no fixed frames
 
     gaps = []
-    for j, tf in zip(joints, tfs, strict=True):
-        s = states[_stamp(j.header)]
+    for stamp in driven:
+        j, tf, s = joints[stamp], tfs[stamp], states[stamp]
         assert list(j.name) == list(JOINT_NAMES)
         assert len(j.name) == 25 and j.name[10] == "member_FL_MB" and j.name[21] == "wheel_FL"
         np.testing.assert_array_equal(j.position[:21], s.lengths)
@@ -168,7 +172,6 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
         np.testing.assert_array_equal(j.velocity[21:], s.wheel_speeds)
         assert np.all(np.isnan(j.effort[21:]))
         # TF: odom -> base_link -> node_<N> reproduces the state's node positions
-        assert _stamp(tf.transforms[0].header) == _stamp(j.header)
         base = tf.transforms[0]
         assert (base.header.frame_id, base.child_frame_id) == ("odom", "base_link")
         assert [t.child_frame_id for t in tf.transforms[1:]] == list(NODE_FRAMES)
@@ -190,7 +193,8 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
 
     # over the driven states, the wheel angles are the speeds' integral, and roll the base
     # forward by r * angle
-    (first, tf0), (last, tf1) = by_stamp[min(driven)], by_stamp[max(driven)]
+    first, last = joints[min(driven)], joints[max(driven)]
+    tf0, tf1 = tfs[min(driven)], tfs[max(driven)]
     angle = float(np.mean(np.asarray(last.position[21:]) - np.asarray(first.position[21:])))
     t = (_stamp(last.header) - _stamp(first.header)) * 1e-9
     assert angle == pytest.approx(WHEEL_SPEED * t, rel=0.2), (angle, t)
@@ -201,7 +205,8 @@ def test_a_sim_run_records_joint_states_and_tf_of_its_truss_states(
     k = JOINT_NAMES.index("member_FT_ML")
     assert last.position[k] - first.position[k] > 0.005
     print(
-        f"\n{len(joints)} JointState + TF for {len(states)} states over {t:.2f} s of sim time; "
+        f"\n{len(driven)} driven states, each with its JointState and TF, over {t:.2f} s of sim "
+        f"time ({len(states)} states, {len(joints)} JointState, {len(tfs)} TF recorded); "
         f"wheel angle {angle:.3f} rad, base moved {x1 - x0:.4f} m (r*angle "
         f"{WHEEL_RADIUS * angle:.4f} m); |frame distance - length| max {max(gaps) * 1e6:.2f} um"
     )
