@@ -194,9 +194,9 @@ class StateEstimator:
             stance = {w: Surface(int(self._surface[w])) for w in anchors}
         pose1 = self._solve(body, stance, anchors, gravity, gsigma)
 
-        contact, surface, gaps = self._contacts(body, loads, pose1, stance)
+        contact, surface, gaps, normals = self._contacts(body, loads, pose1, stance)
         self._four_wheel_geometry(
-            body, anchors, gravity, gsigma, contact, surface, expected_surfaces
+            body, anchors, gravity, gsigma, contact, surface, normals, expected_surfaces
         )
         on = {w: Surface(int(surface[w])) for w in range(N_WHEELS) if contact[w] and surface[w]}
         kept = {w: a for w, a in anchors.items() if w in on}
@@ -225,12 +225,15 @@ class StateEstimator:
 
     def _contacts(
         self, body: FloatArray, loads: LoadEstimate, pose: PoseSolution, stance: dict[int, Surface]
-    ) -> tuple[np.ndarray, np.ndarray, FloatArray]:
+    ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
+        """Force flags with hysteresis, each contact's surface and rim gap, and each wheel's
+        normal force estimate [N] on its known surface (NaN where the force is unknown)."""
         c = self.config
         r = c.params.wheel_radius
         contact = np.zeros(N_WHEELS, dtype=bool)
         surface = np.zeros(N_WHEELS, dtype=np.uint8)
         gaps = np.full(N_WHEELS, np.nan)
+        normals = np.full(N_WHEELS, np.nan)
         for w in range(N_WHEELS):
             f = pose.rotation @ loads.wheel_forces_body[w]
             cov = pose.rotation @ loads.wheel_covariance[w] @ pose.rotation.T
@@ -243,6 +246,7 @@ class StateEstimator:
                 normal = float(surface_normal(known) @ f)
             else:
                 normal = max(float(f[2]), float(-f[0]))
+            normals[w] = normal
             was = bool(self._contact[w]) or (self._first and w in stance)
             contact[w] = contact_flag(was, normal, c.contact_on, c.contact_off)
             if not contact[w]:
@@ -261,7 +265,7 @@ class StateEstimator:
                 # edge, an obstacle), not on a force estimate within its own error
                 sigma = float(np.sqrt(max(float(f @ cov @ f) / max(float(f @ f), 1e-12), 0.0)))
                 contact[w] = float(np.linalg.norm(f)) > c.contact_on + 3.0 * sigma
-        return contact, surface, gaps
+        return contact, surface, gaps, normals
 
     def _four_wheel_geometry(
         self,
@@ -271,14 +275,18 @@ class StateEstimator:
         gsigma: float,
         contact: np.ndarray,
         surface: np.ndarray,
+        normals: FloatArray,
         expected: tuple[int, int, int, int] | None = None,
     ) -> None:
         """In a four-wheel support the geometry, not the force, decides the flags.
 
         Candidates: every wheel with a known surface (in contact at the last sample, or touching
         down now).  With all four candidates, each wheel's rim is placed by the other three
-        (leave-one-out pose).  The wheel placed furthest off its surface, if more than
-        ``lift_gap``, is lifted, whatever its force says; the others are on their surfaces, also
+        (leave-one-out pose).  One wheel off by more than ``lift_gap`` twists the support, and the
+        shape alone does not say which corner is off: the wheel diagonally opposite is placed
+        about as far off by the other three.  Of the wheels placed more than ``lift_gap`` off,
+        the one with the smallest normal force estimate is lifted (a hovering wheel carries
+        nothing, its diagonal partner carries load); the others are on their surfaces, also
         when their force estimate is small: a four-wheel support is statically indeterminate,
         and a lightly loaded wheel (a few N, within the force error) is still a contact, unless
         the plan (``expected``) lifts it: a wheel unloaded and lifted in place has the same
@@ -303,9 +311,15 @@ class StateEstimator:
             pose = self._solve(body, others, kept, gravity, gsigma)
             point = pose.rotation @ body[WHEEL_NODES[w]] + pose.position
             gaps[w] = surface_gap(point, s, c.step, c.params.wheel_radius)
-        worst = max(gaps, key=lambda k: gaps[k])
+        off = [w for w in cand if gaps[w] > c.lift_gap]
+        unknown = math.inf  # a wheel without a force estimate is the last to be taken as off
+        lifted_wheel = min(
+            off,
+            key=lambda k: (normals[k] if np.isfinite(normals[k]) else unknown, -gaps[k]),
+            default=None,
+        )
         for w, s in cand.items():
-            lifted = w == worst and gaps[w] > c.lift_gap
+            lifted = w == lifted_wheel
             contact[w] = not lifted
             surface[w] = int(Surface.NONE) if lifted else int(s)
 
