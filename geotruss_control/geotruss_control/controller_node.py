@@ -100,6 +100,7 @@ from geotruss_rclpy.msg_conversions import (
     state_from_msg,
 )
 from geotruss_rclpy.node_parameters import declare_parameters, set_parameters_callback
+from geotruss_rclpy.steady_wake import SteadyWake
 from geotruss_rclpy.stream_qos import recorded_stream_qos
 
 from .config import SCHEMA, ControllerConfig
@@ -190,6 +191,7 @@ class ControllerNode(LifecycleNode):
         self._plan_sub: Any = None
         self._action: Any = None
         self._timer: Any = None
+        self._wake: SteadyWake | None = None
         #: the loop's clock: ROS time under use_sim_time, else the steady clock (set at configure)
         self.loop_clock: Clock = self.get_clock()
         self._active = False
@@ -286,7 +288,7 @@ class ControllerNode(LifecycleNode):
         return _SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self._timer = self.create_timer(self.config.dt, self._on_timer, clock=self.loop_clock)
+        self._start_loop()
         self._active = True
         self.get_logger().info(
             f"active: holding at {self.config.rate_hz:g} Hz until an execute_step goal"
@@ -297,9 +299,7 @@ class ControllerNode(LifecycleNode):
         self._halt(Outcome.ABORTED, "controller deactivated: actuators stopped")
         self._active = False
         self._send_stop(wait_ack=True)
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        self._stop_loop()
         self.get_logger().info("inactive: explicit stop sent, no commands until activated")
         return _SUCCESS
 
@@ -323,12 +323,26 @@ class ControllerNode(LifecycleNode):
         self._teardown()
         return _SUCCESS
 
-    def _teardown(self) -> None:
-        """Timer, action server, subscriptions and publishers destroyed (idempotent)."""
-        self._active = False
+    def _start_loop(self) -> None:
+        """The control timer on the loop clock; on the steady clock also a SteadyWake, so that
+        a system-clock step back cannot hold the wait between two cycles."""
+        self._timer = self.create_timer(self.config.dt, self._on_timer, clock=self.loop_clock)
+        if self.loop_clock.clock_type == ClockType.STEADY_TIME:
+            self._wake = SteadyWake(self, self.config.dt)
+
+    def _stop_loop(self) -> None:
+        """Timer and SteadyWake destroyed (idempotent)."""
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
+        if self._wake is not None:
+            self._wake.destroy()
+            self._wake = None
+
+    def _teardown(self) -> None:
+        """Timer, action server, subscriptions and publishers destroyed (idempotent)."""
+        self._active = False
+        self._stop_loop()
         if self._action is not None:
             self._action.destroy()
             self._action = None

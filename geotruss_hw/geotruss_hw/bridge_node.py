@@ -76,6 +76,7 @@ from geotruss_msgs.msg import TrussState
 from geotruss_rclpy.msg_conversions import ConversionError, plan_from_msg, state_to_cdr
 from geotruss_rclpy.node_parameters import declare_parameters
 from geotruss_rclpy.spin_wait import shutting_down
+from geotruss_rclpy.steady_wake import SteadyWake
 from geotruss_rclpy.stream_qos import recorded_stream_qos
 
 NODE_NAME = SCHEMA.node_name  # "hw_bridge"
@@ -152,6 +153,7 @@ class HwBridgeNode(LifecycleNode):
         self.emulator: ModuleEmulator | None = None
         self._estop_pending = False
         self._timer: Any = None
+        self._wake: SteadyWake | None = None
         self._diag_timer: Any = None
         self._state_pub: Any = None
         self._cmd_sub: Any = None
@@ -290,9 +292,12 @@ class HwBridgeNode(LifecycleNode):
         if self.bridge is None:
             return self._fail("activate: not configured")
         self.bridge.enable(self._now())
-        self._timer = self.create_timer(
-            self.bridge.config.period, self._tick, clock=self._timer_clock()
-        )
+        clock = self._timer_clock()
+        self._timer = self.create_timer(self.bridge.config.period, self._tick, clock=clock)
+        if clock.clock_type == ClockType.STEADY_TIME:
+            # a system-clock step back must not hold the wait before the next cycle: nothing
+            # else wakes it (the controller answers this cycle's state)
+            self._wake = SteadyWake(self, self.bridge.config.period)
         self.get_logger().info(f"active: cycling at {self.bridge.config.rate_hz:g} Hz")
         return _SUCCESS
 
@@ -327,6 +332,9 @@ class HwBridgeNode(LifecycleNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
+        if self._wake is not None:
+            self._wake.destroy()
+            self._wake = None
 
     def _stop_emulator(self) -> None:
         if self.emulator is not None:

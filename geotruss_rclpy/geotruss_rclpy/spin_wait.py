@@ -42,24 +42,31 @@ DRAIN_LIMIT_S = 2.0
 
 
 class DirectWait:
-    """A wait set over some subscriptions and timers of one node, plus the SIGINT guard."""
+    """A wait set over some subscriptions and timers of one node, the node's guard conditions
+    (e.g. its :class:`~geotruss_rclpy.steady_wake.SteadyWake`) and the SIGINT guard."""
 
     def __init__(self, node: Any, subscriptions: Sequence[Any], timers: Sequence[Any] = ()) -> None:
         self._node = node
         self._sigint = SignalHandlerGuardCondition(context=node.context)
         self._subs: list[Any] = []
         self._timers: list[Any] = []
+        self._guards: list[Any] = []
         self._ws: Any = None
         self.set_entities(subscriptions, timers)
 
     def set_entities(self, subscriptions: Sequence[Any], timers: Sequence[Any] = ()) -> None:
-        """Replace the waited-on entities (a no-op when they are the same objects)."""
-        subs, tmrs = list(subscriptions), list(timers)
-        ids = [id(e) for e in subs + tmrs]
-        if self._ws is not None and ids == [id(e) for e in self._subs + self._timers]:
+        """Replace the waited-on entities, the node's guard conditions read again (a no-op when
+        they are the same objects)."""
+        subs, tmrs, guards = list(subscriptions), list(timers), list(self._node.guards)
+        ids = [id(e) for e in subs + tmrs + guards]
+        if self._ws is not None and ids == [
+            id(e) for e in self._subs + self._timers + self._guards
+        ]:
             return
-        self._subs, self._timers = subs, tmrs
-        self._ws = _rclpy.WaitSet(len(subs), 1, len(tmrs), 0, 0, 0, self._node.context.handle)
+        self._subs, self._timers, self._guards = subs, tmrs, guards
+        self._ws = _rclpy.WaitSet(
+            len(subs), 1 + len(guards), len(tmrs), 0, 0, 0, self._node.context.handle
+        )
 
     def run_once(self, timeout_s: float) -> int:
         """Wait up to ``timeout_s`` [wall s] for a message or a timer, then run the callbacks:
@@ -74,6 +81,9 @@ class DirectWait:
             for tmr in self._timers:
                 stack.enter_context(tmr.handle)
                 ws.add_timer(tmr.handle)
+            for guard in self._guards:
+                stack.enter_context(guard.handle)
+                ws.add_guard_condition(guard.handle)
             stack.enter_context(self._sigint.handle)
             ws.add_guard_condition(self._sigint.handle)
             ws.wait(max(int(timeout_s * 1e9), 0))

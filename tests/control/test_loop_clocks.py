@@ -8,7 +8,9 @@ LD_PRELOAD shim (``clock_step_shim.c``, compiled here with the C compiler that
 ``scripts/setup.sh`` already needs) while ``CLOCK_MONOTONIC`` is left alone, exactly what an NTP
 step does.  The same process runs a reference timer on ROS time: it must stall after the step
 back, which shows that the step reached rcl (a shim that did nothing would let every timer
-pass).
+pass).  Fast DDS times its waits on CLOCK_REALTIME, so the shifted clock also moves the
+deadline of every rmw wait (by the step, as a real step back does): without the nodes'
+SteadyWake the process hung in 3 of 4 runs, and a hang fails this test.
 """
 
 from __future__ import annotations
@@ -99,12 +101,14 @@ def test_system_clock_step_forward_and_back_stalls_neither_loop(tmp_path: Path) 
                 text=True,
                 timeout=120,
             )
-        except subprocess.TimeoutExpired:
-            # seen in 1 of 4 runs: the process blocked in the executor's rmw wait.  The shim
-            # offsets only user-space reads of CLOCK_REALTIME; a wait whose absolute deadline
-            # was computed from a shifted reading is timed by the kernel's real clock (an
-            # artifact of the method that a real clock step would not have; not yet confirmed)
-            pytest.skip("the clock-step process hung in an rmw wait under the shim (see comment)")
+        except subprocess.TimeoutExpired as err:
+            # Fast DDS times rmw_wait on CLOCK_REALTIME: after the step the wait's deadline lies
+            # an hour (shim) or the step (a real NTP step back) in the future, and only the
+            # nodes' SteadyWake ends it (geotruss_rclpy/steady_wake.py)
+            raise AssertionError(
+                "the clock-step process hung (an rmw wait held by the clock step)\n"
+                + str(err.stderr or "")[-3000:]
+            ) from None
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     print(json.dumps(r))

@@ -65,3 +65,22 @@ def test_spin_ends_on_a_stop_request_with_the_context_up(context: Context) -> No
     assert got == [7] and context.ok()
     executor.shutdown()
     node.destroy_node()
+
+
+def test_a_steady_wake_ends_a_long_wait_within_its_period(context: Context) -> None:
+    """DirectWait waits on the node's guard conditions: a SteadyWake ends a 10 s wait that
+    nothing else would end (a wait whose deadline a system-clock step moved)."""
+    from geotruss_rclpy.steady_wake import SteadyWake
+
+    node, sub, _, _ = _pair(context)
+    wake = SteadyWake(node, 0.02)
+    direct = spin_wait.DirectWait(node, [sub])
+    try:
+        t0 = time.monotonic()
+        assert direct.run_once(10.0) == 0
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        direct.destroy()
+        wake.destroy()
+        wake.destroy()  # idempotent
+    node.destroy_node()
