@@ -198,16 +198,31 @@ def drain(
     messages already delivered to it reach their callbacks).  Returns the messages taken."""
     direct = DirectWait(node, subscriptions)
     taken = 0
-    deadline = time.monotonic() + limit_s
+    last = time.monotonic()
+    deadline = last + limit_s
     try:
         while rclpy.ok(context=node.context):
-            left = deadline - time.monotonic()
-            if left <= 0.0:
+            now = time.monotonic()
+            if now >= deadline or now - last >= quiet_s:
                 break
-            n = direct.run_once(min(quiet_s, left))
-            if n == 0:
-                break
-            taken += n
+            # a wake-up without a message (a guard condition of the node) does not end it
+            n = direct.run_once(min(last + quiet_s, deadline) - now)
+            if n:
+                taken += n
+                last = time.monotonic()
     finally:
         direct.destroy()
     return taken
+
+
+def spin_then_drain(
+    node: Any,
+    executor: Executor,
+    busy: Callable[[], tuple[Sequence[Any], Sequence[Any]]],
+    stop_requested: Callable[[], bool],
+) -> int:
+    """:func:`spin` until ``stop_requested()`` (or the context goes down), then :func:`drain`
+    the busy subscriptions: a node that stops on a signal without losing what DDS already
+    delivered to it.  Returns the messages the drain took."""
+    spin(node, executor, busy, stop_requested=stop_requested)
+    return drain(node, busy()[0])

@@ -287,8 +287,7 @@ def main(args: list[str] | None = None) -> int:
         node = RecorderNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        spin_wait.spin(node, executor, node.busy_entities, stop_requested=stop)
-        spin_wait.drain(node, node.busy_entities()[0])
+        spin_wait.spin_then_drain(node, executor, node.busy_entities, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RecordingError as err:

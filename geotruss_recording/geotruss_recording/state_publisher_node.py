@@ -109,8 +109,7 @@ def main(args: list[str] | None = None) -> int:
         node = StatePublisherNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        spin_wait.spin(node, executor, node.busy_entities, stop_requested=stop)
-        spin_wait.drain(node, node.busy_entities()[0])
+        spin_wait.spin_then_drain(node, executor, node.busy_entities, stop)
     except ParamError as err:
         print(f"geotruss-state-publisher: {err}", file=sys.stderr, flush=True)
         return 2
