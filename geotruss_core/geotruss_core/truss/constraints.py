@@ -12,11 +12,23 @@ from collections.abc import Callable
 from typing import Any
 
 from .contact import Surface
-from .geometry import MEMBERS, N_NODES, N_WHEELS, WHEEL_NODES
+from .geometry import MEMBERS, N_NODES, N_WHEELS, WHEEL_AXLE_MEMBER, WHEEL_NODES
 
 NODE_CLEARANCE = 0.04  # m, radius of a node hub for clearance
 MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
 MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions checked for clearance
+#: m kept from the step on top of MEMBER_CLEARANCE by every member but the two axle members, a
+#: margin for the sim's tracking error (0: the planner's setting), and by the axle members (FL-FR,
+#: RL-RR), whose position near the edge is that of their wheels on the lift path.
+#: scripts/diag_step_corner.py measures both.
+MEMBER_CLEARANCE_MARGIN = 0.0
+AXLE_CLEARANCE_MARGIN = 0.0
+#: m each outer node of a cell keeps from the shared triangle's plane (cell_side_rows; 0 = no
+#: rows, the planner's setting).  scripts/diag_step_corner.py measures it.
+CELL_HEIGHT_MIN = 0.0
+SHARED_TRIANGLE = (3, 4, 5)  # ML, MR, MB
+#: outer nodes and their side of the shared triangle (+1: the front cell's FL, FR, FT)
+CELL_OUTER_NODES = ((0, 1.0), (1, 1.0), (2, 1.0), (6, -1.0), (7, -1.0), (8, -1.0))
 TOP_SEAT_MARGIN = 0.5  # a wheel on the top has its centre >= this * r beyond the edge
 SMOOTH_MAX_WIDTH = 0.01  # m, rounding of the step corner in the NLP's smooth clearance
 #: Whether clearance_inequalities adds the edge row of every member (edge_clearance).  Off: as
@@ -26,6 +38,13 @@ SMOOTH_MAX_WIDTH = 0.01  # m, rounding of the step corner in the NLP's smooth cl
 MEMBER_EDGE_CLEARANCE = False
 EDGE_CLEARANCE_CAP = 0.05  # m, edge clearance above which the row is constant (no gradient)
 EDGE_SEGMENT_EPS = 1e-4  # m, regularises the edge distance of a member that is a point in x-z
+
+
+def member_clearance(e: int) -> float:
+    """Clearance radius [m] member ``e`` keeps from the step block: its tube, plus
+    AXLE_CLEARANCE_MARGIN for an axle member (FL-FR, RL-RR), else MEMBER_CLEARANCE_MARGIN."""
+    axle = e in WHEEL_AXLE_MEMBER
+    return MEMBER_CLEARANCE + (AXLE_CLEARANCE_MARGIN if axle else MEMBER_CLEARANCE_MARGIN)
 
 
 def smooth_max_conservative(a: Any, b: Any, sqrt: Callable[[Any], Any]) -> Any:
@@ -91,11 +110,34 @@ def shape_inequalities(pos: Any, r: float) -> list[tuple[str, Any]]:
         ("front cell ahead of middle", cx[0] - cx[1] - FOLD_MARGIN),
         ("middle cell ahead of rear", cx[1] - cx[2] - FOLD_MARGIN),
     ]
+    if CELL_HEIGHT_MIN > 0.0:
+        out += cell_side_rows(pos)
     front, rear = WHEEL_NODES[:2], WHEEL_NODES[2:]
     for i in front:
         for j in rear:
             d2 = sum((pos[i, a] - pos[j, a]) ** 2 for a in range(3))
             out.append((f"wheels {i} and {j} apart (m^2)", d2 - (2 * r + WHEEL_GAP) ** 2))
+    return out
+
+
+def cell_side_rows(pos: Any) -> list[tuple[str, Any]]:
+    """Each outer node at least CELL_HEIGHT_MIN [m] on its own side of the shared triangle's
+    plane (ML, MR, MB; front nodes ahead of it, rear nodes behind, as in the nominal morphology,
+    0.40 m each side).  A cell turned through that plane is a mirror-folded branch of the
+    closure that the cells' centroid order (FOLD_MARGIN) does not exclude once the shared
+    triangle tilts, and the way there passes near a singular configuration, where the truss
+    moves with its members held (scripts/diag_step_corner.py reports both)."""
+    a, b, c = (pos[k, :] for k in SHARED_TRIANGLE)
+    u = [b[i] - a[i] for i in range(3)]
+    v = [c[i] - a[i] for i in range(3)]
+    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) ** 0.5
+    out = []
+    for node, side in CELL_OUTER_NODES:
+        dist = sum(n[i] * (pos[node, i] - a[i]) for i in range(3)) / norm
+        out.append(
+            (f"node {node} on its side of the shared triangle", side * dist - CELL_HEIGHT_MIN)
+        )
     return out
 
 
@@ -185,10 +227,11 @@ def clearance_inequalities(
         if MEMBER_EDGE_CLEARANCE:
             edge = edge_clearance(pos, i, j, height, wall_x, clamp_max)
             out.append((f"member {e} clear of step edge", edge))
+        rho = member_clearance(e)
         for f in MEMBER_SAMPLES:
             px = (1 - f) * pos[i, 0] + f * pos[j, 0]
             pz = (1 - f) * pos[i, 2] + f * pos[j, 2]
-            clear = fmax(wall_x - px - MEMBER_CLEARANCE, pz - height - MEMBER_CLEARANCE)
+            clear = fmax(wall_x - px - rho, pz - height - rho)
             out.append((f"member {e} at {f:.2f} clear of step", clear))
             out.append((f"member {e} at {f:.2f} above ground", pz - MEMBER_CLEARANCE))
     return out

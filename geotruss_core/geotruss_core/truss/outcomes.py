@@ -52,6 +52,9 @@ START_GAP = 0.015  # m, front wheel rims to the wall at the start (> planner GRO
 LIFT_CLEARANCE = 0.03  # m between a lifted wheel rim and the top surface while it passes over
 LIFT_BACKOFF = 0.01  # m a lifted wheel moves away from the wall before rising
 SEAT_BEYOND_EDGE = 0.6  # seated wheel centre this many wheel radii beyond the edge
+#: knots over which a lifted wheel crosses from above the wall to above its seat (each knot
+#: moves it a 1/LIFT_OVER_KNOTS share of the way; more knots: shorter motions between them)
+LIFT_OVER_KNOTS = 2
 REAR_APPROACH_GAP = 0.015  # m, rear wheel rims to the wall at the end of P3 (> the same)
 MB_ELEVATION = 0.06  # m of the middle bottom node above the step top during P3
 #: m past the edge the middle bottom node reaches at the end of P3 (negative: it stops before
@@ -212,8 +215,7 @@ def _lift(
         (float(start[0]), z0),  # wheel unloaded in place (the weight has moved off it)
         (x0, 0.5 * (z0 + zc)),
         (x0, zc),
-        (0.5 * (x0 + x1), zc),
-        (x1, zc),
+        *(((1 - f) * x0 + f * x1, zc) for f in np.linspace(0.0, 1.0, LIFT_OVER_KNOTS + 1)[1:]),
         (x1, height + r),  # seated
     ]
     n_shift = len(UNLOAD_FRACTIONS)

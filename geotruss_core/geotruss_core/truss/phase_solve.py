@@ -137,6 +137,11 @@ class ConfigProblem:
     #: planning margin: a wheel planned at the wall touches it in the sim, and its wall
     #: friction then holds the lift that follows)
     wall_gap: float = 0.0
+    #: largest turn [rad] about the vertical of an axle with a supporting wheel on the ground or
+    #: the top, from ``q_anchor`` to this knot (with ``rolling``; inf = no bound).  The rolling
+    #: constraint is a trapezoidal step: it holds at the knots, and a wheel that turns while it
+    #: rolls between them drifts off it by about (step length) x (turn) / 8.
+    axle_yaw_step: float = float("inf")
 
     def caps(self) -> FloatArray:
         """load_cap as a (4,) array (inf where uncapped)."""
@@ -156,11 +161,16 @@ class ConfigProblem:
             self.com_margin > 0.0,
             self.rolls(),
             self.wall_gap > 0.0,
+            self.bounds_axle_yaw(),
         )
 
     def rolls(self) -> bool:
         """Whether the rolling form of the no-slip condition applies (see ``rolling``)."""
         return self.rolling and self.q_anchor is not None
+
+    def bounds_axle_yaw(self) -> bool:
+        """Whether the axle turn bound applies (see ``axle_yaw_step``)."""
+        return self.rolls() and bool(np.isfinite(self.axle_yaw_step))
 
     def has_trust(self) -> bool:
         """Whether the trust-region constraint is active."""
@@ -257,7 +267,7 @@ class _CompiledProblem:
         beta, fmax, mu, eps = ca.SX.sym("beta"), ca.SX.sym("fmax"), ca.SX.sym("mu"), ca.SX.sym("e")
         caps, fmin = ca.SX.sym("caps", N_WHEELS), ca.SX.sym("fmin")
         qanc, trust = ca.SX.sym("qanc", N_COORDS), ca.SX.sym("trust")
-        dcom, gap = ca.SX.sym("dcom"), ca.SX.sym("gap")
+        dcom, gap, sin2yaw = ca.SX.sym("dcom"), ca.SX.sym("gap"), ca.SX.sym("sin2yaw")
         p = ca.vertcat(
             h,
             wall,
@@ -278,6 +288,7 @@ class _CompiledProblem:
             trust,
             dcom,
             gap,
+            sin2yaw,
         )
         self.n_targets = nt
         self.active = active
@@ -322,6 +333,13 @@ class _CompiledProblem:
                 eq(pos[n, 1] - yfix[w])
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
+        if prob.bounds_axle_yaw():  # |sin(turn)| <= sin(axle_yaw_step), per rolling axle
+            for w in (0, 2):  # the first wheel of each axle (FL, RL) names it
+                pair = [v for v in range(N_WHEELS) if WHEEL_AXLE_MEMBER[v] == WHEEL_AXLE_MEMBER[w]]
+                if any(prob.surfaces[v] in (Surface.GROUND, Surface.TOP) for v in pair):
+                    a0, a1 = axle(anc, w)[:2], axle(pos, w)[:2]
+                    turn = a0[0] * a1[1] - a0[1] * a1[0]
+                    ge(sin2yaw * ca.sumsqr(a0) * ca.sumsqr(a1) - turn * turn)
         if prob.wall_gap > 0.0:
             for w in active:
                 if prob.surfaces[w] == Surface.GROUND:
@@ -490,6 +508,7 @@ def _param_vector(prob: ConfigProblem) -> FloatArray:
             else np.zeros(N_COORDS),
             [prob.trust_radius if prob.has_trust() else 0.0],
             [prob.com_margin, prob.wall_gap],
+            [np.sin(min(prob.axle_yaw_step, 0.5 * np.pi)) ** 2 if prob.bounds_axle_yaw() else 1.0],
         ]
     )
 

@@ -102,6 +102,9 @@ class PlannerOptions:
     support_distance: float = 0.035
     continuation_barrier: str = "monotone"
     continuation_warm: bool = False
+    #: [rad] largest turn of a rolling axle from one knot to the next (ConfigProblem.axle_yaw_step;
+    #: inf = no bound, the planner's setting)
+    axle_yaw_step: float = float("inf")
 
     def __post_init__(self) -> None:
         for name in (
@@ -132,6 +135,10 @@ class PlannerOptions:
             raise PlannerError(
                 f"recompute_policy must be one of {RECOMPUTE_POLICIES}, "
                 f"got {self.recompute_policy!r}"
+            )
+        if not self.axle_yaw_step > 0:
+            raise PlannerError(
+                f"axle_yaw_step must be > 0 rad (inf: off), got {self.axle_yaw_step!r}"
             )
         if not np.isfinite(self.wall_x):
             raise PlannerError(f"wall_x must be finite, got {self.wall_x!r}")
@@ -270,6 +277,7 @@ def _planning_margins(params: TrussParams, opt: PlannerOptions) -> dict[str, Any
         "com_margin": opt.support_distance,
         "rolling": True,
         "wall_gap": GROUND_WALL_GAP,
+        "axle_yaw_step": opt.axle_yaw_step,
     }
 
 
