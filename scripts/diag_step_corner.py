@@ -2,7 +2,8 @@
 """What it takes to keep the truss off the step corner at one height: plan with a variant of the
 clearance and continuation settings (in this process only; the planner's own settings are the
 defaults), check every knot's member axes against the step edge, and execute the plan ROS-free
-(TrussSim + ControllerCore, pipelined, the plain scenario's noise, as scripts/ros_free_climb.py).
+(TrussSim + ControllerCore, pipelined, with the noise of the first scenario of that height,
+or of a plain step, as scripts/ros_free_climb.py).
 
     .venv/bin/python scripts/diag_step_corner.py --height 0.195 --samples 24 --trust 0.12 \\
         --rear-first --member-margin 0.01 --wall-gap 0.02 --json OUT.json
