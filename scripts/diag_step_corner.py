@@ -24,12 +24,13 @@ Knobs (each off at its default):
   --mb-beyond-edge X outcomes.MB_BEYOND_EDGE_LOW [m]: where P3 carries MB below MB_STOP_HEIGHT
   --over-knots K     outcomes.LIFT_OVER_KNOTS
 
-With --plan-only the climb is left out.  The run stops when the plan finishes, at --tmax
-simulated seconds, or after --stall-s simulated seconds without a new knot.  The JSON holds the
-plan's verdict per phase, the member axis closest to the step edge per phase, the cells'
-conditioning (conditioning()), and the climb: the last knot reached, the controller's note, the
-peak member force, per-phase sideways slip, the task error rows at the end, and every member or
-hub touching the world at the end.
+With --plan-only the climb is left out; --check-plan FILE checks a plan that geotruss-plan
+wrote (the plans the planner serves are projections of its source library) and nothing else.
+The run stops when the plan finishes, at --tmax simulated seconds, or after --stall-s simulated
+seconds without a new knot.  The JSON holds the plan's verdict per phase, the member axis closest
+to the step edge per phase, the cells' conditioning (conditioning()), and the climb: the last
+knot reached, the controller's note, the peak member force, per-phase sideways slip, the task
+error rows at the end, and every member or hub touching the world at the end.
 """
 
 from __future__ import annotations
@@ -97,18 +98,34 @@ def plan(a: argparse.Namespace, opt: core.PlannerOptions) -> tuple[dict[str, Any
             for p in src.phases
         ],
         "closest_to_edge": closest_to_edge_by_phase(doc, a.height),
-        "conditioning": conditioning(step_plan),
+        "conditioning": conditioning(knot_nodes(doc)),
     }
     return summary, step_plan
 
 
-def conditioning(step_plan: StepPlan) -> dict[str, Any]:
+def knot_nodes(doc: dict[str, Any]) -> list[np.ndarray]:
+    """Every knot's nodes (9, 3) [m] of a ``geotruss-plan --json`` document, in order."""
+    return [np.asarray(k["nodes"], dtype=float) for ph in doc["phases"] for k in ph["knots"]]
+
+
+def check_plan(path: Path) -> dict[str, Any]:
+    """The clearance and conditioning checks of a plan written by ``geotruss-plan --json``."""
+    doc = json.loads(path.read_text())
+    return {
+        "checked_plan": str(path),
+        "target_height": doc["target_height"],
+        "phases": [{"name": p["name"], "method": p["method"]} for p in doc["phases"]],
+        "closest_to_edge": closest_to_edge_by_phase(doc, doc["target_height"]),
+        "conditioning": conditioning(knot_nodes(doc)),
+    }
+
+
+def conditioning(knots: list[np.ndarray]) -> dict[str, Any]:
     """Over the knots (flattened index): the smallest signed distance of a cell's outer node from
     the shared triangle's plane [m] (positive on its own side), its knot, and the first knot with
     a cell turned through the plane (None: none); the smallest 21st singular value of the
     rigidity matrix on the straight node path between consecutive knots (11 points per step)
     and the knot that ends that step."""
-    knots = [k.nodes for ph in step_plan.phases for k in ph.knots]
     sides = [
         min(float(v) for _, v in constraints.cell_side_rows(q)) + constraints.CELL_HEIGHT_MIN
         for q in knots
@@ -203,7 +220,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--height", type=float, required=True, help="step height [m]")
+    ap.add_argument("--height", type=float, help="step height [m]")
+    ap.add_argument(
+        "--check-plan",
+        type=Path,
+        help="only check a plan written by geotruss-plan --json (the knobs are ignored)",
+    )
     ap.add_argument(
         "--samples", type=int, default=0, help="member sample intervals N (0: planner's)"
     )
@@ -221,6 +243,14 @@ def main() -> int:
     ap.add_argument("--plan-only", action="store_true", help="plan and check, no climb")
     ap.add_argument("--json", type=Path, required=True)
     a = ap.parse_args()
+    if a.check_plan is not None:
+        result = check_plan(a.check_plan)
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(result, indent=1))
+        print(f"wrote {a.json}")
+        return 0
+    if a.height is None:
+        ap.error("--height is required unless --check-plan is given")
     if a.samples and a.samples < 2:
         ap.error("--samples must be >= 2")
     opt = apply_variant(a)

@@ -120,6 +120,11 @@ def main(argv: list[str] | None = None) -> int:
         help="recompute policy for phases that fail projection",
     )
     a = ap.parse_args(argv)
+    if a.json:  # before the solve: a bad path fails now, not after it
+        try:
+            a.json.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            ap.error(f"--json {a.json}: cannot create its directory: {err}")
     try:
         opt = PlannerOptions(
             force_limit=a.force_limit,
