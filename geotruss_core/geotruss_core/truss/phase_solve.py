@@ -139,8 +139,8 @@ class ConfigProblem:
     wall_gap: float = 0.0
     #: largest turn [rad] about the vertical of an axle with a supporting wheel on the ground or
     #: the top, from ``q_anchor`` to this knot (with ``rolling``; inf = no bound).  The rolling
-    #: constraint is a trapezoidal step: it holds at the knots, and a wheel that turns while it
-    #: rolls between them drifts off it by about (step length) x (turn) / 8.
+    #: constraint is a trapezoidal step, exact for a wheel that keeps its heading between two
+    #: knots; the bound keeps the heading change between them small.
     axle_yaw_step: float = float("inf")
 
     def caps(self) -> FloatArray:
