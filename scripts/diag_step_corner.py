@@ -28,7 +28,7 @@ With --plan-only the climb is left out; --check-plan FILE checks a plan that geo
 wrote (the plans the planner serves are projections of its source library) and nothing else.
 The run stops when the plan finishes, at --tmax simulated seconds, or after --stall-s simulated
 seconds without a new knot.  The JSON holds the plan's verdict per phase, the member axis closest
-to the step edge per phase, the cells' conditioning (conditioning()), and the climb: the last
+to the step edge per phase, the cells' conditioning (truss.conditioning), and the climb: the last
 knot reached, the controller's note, the peak member force, per-phase sideways slip, the task
 error rows at the end, and every member or hub touching the world at the end.
 """
@@ -40,6 +40,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -53,8 +54,8 @@ import geotruss_planner.planning.core as core
 from geotruss_control.config import default_config_path, load_config
 from geotruss_control.controller_core import ControllerCore
 from geotruss_core.step_plan import ActuatorCommandSample, StepPlan
+from geotruss_core.truss.conditioning import plan_conditioning
 from geotruss_core.truss.geometry import WHEEL_NAMES
-from geotruss_core.truss.kinematics import rigidity_matrix
 from geotruss_core.truss.tasks import task_outputs
 from geotruss_planner.plan_cli import plan_to_json
 from geotruss_sim.scenarios import get_scenario
@@ -98,7 +99,7 @@ def plan(a: argparse.Namespace, opt: core.PlannerOptions) -> tuple[dict[str, Any
             for p in src.phases
         ],
         "closest_to_edge": closest_to_edge_by_phase(doc, a.height),
-        "conditioning": conditioning(knot_nodes(doc)),
+        "conditioning": asdict(plan_conditioning(knot_nodes(doc))),
     }
     return summary, step_plan
 
@@ -116,33 +117,7 @@ def check_plan(path: Path) -> dict[str, Any]:
         "target_height": doc["target_height"],
         "phases": [{"name": p["name"], "method": p["method"]} for p in doc["phases"]],
         "closest_to_edge": closest_to_edge_by_phase(doc, doc["target_height"]),
-        "conditioning": conditioning(knot_nodes(doc)),
-    }
-
-
-def conditioning(knots: list[np.ndarray]) -> dict[str, Any]:
-    """Over the knots (flattened index): the smallest signed distance of a cell's outer node from
-    the shared triangle's plane [m] (positive on its own side), its knot, and the first knot with
-    a cell turned through the plane (None: none); the smallest 21st singular value of the
-    rigidity matrix on the straight node path between consecutive knots (11 points per step)
-    and the knot that ends that step."""
-    sides = [
-        min(float(v) for _, v in constraints.cell_side_rows(q)) + constraints.CELL_HEIGHT_MIN
-        for q in knots
-    ]
-    worst = (np.inf, -1)
-    for k in range(len(knots) - 1):
-        for t in np.linspace(0.0, 1.0, 11):
-            q = (1 - t) * knots[k] + t * knots[k + 1]
-            worst = min(
-                worst, (float(np.linalg.svd(rigidity_matrix(q), compute_uv=False)[20]), k + 1)
-            )
-    return {
-        "min_cell_side_m": min(sides),
-        "cell_side_at_knot": int(np.argmin(sides)),
-        "first_turned_knot": next((k for k, v in enumerate(sides) if v < 0.0), None),
-        "min_sigma_between_knots": worst[0],
-        "at_knot": worst[1],
+        "conditioning": asdict(plan_conditioning(knot_nodes(doc))),
     }
 
 

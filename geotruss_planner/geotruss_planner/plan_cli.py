@@ -7,12 +7,14 @@ import json
 import math
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from geotruss_core.step_plan import StepPlan
+from geotruss_core.truss.conditioning import plan_conditioning
 from geotruss_core.truss.contact import GEOMETRIC_HEIGHT_LIMIT
 from geotruss_core.truss.geometry import MEMBERS, TrussModelError
 
@@ -193,6 +195,9 @@ def main(argv: list[str] | None = None) -> int:
             f"full feasible: {full.feasible}"
         )
     print(f"plan feasible: {tgt.feasible}")
+    cond = plan_conditioning([k.nodes for ph in plan.phases for k in ph.knots])
+    for w in cond.warnings():
+        print(f"warning: {w}", file=sys.stderr)
     if a.json:
         doc = plan_to_json(
             plan, full.stats.objective_evaluations if full else None, full.time_s if full else None
@@ -202,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
         # evaluations.primitive (the transfer's own solves, failed attempts included); a
         # planner node solves it once at start-up and shares it between requests
         doc["library"] = library
+        doc["conditioning"] = asdict(cond)
         a.json.write_text(json.dumps(doc, indent=1))
         print(f"wrote {a.json}")
     return 0 if tgt.feasible else 1

@@ -120,25 +120,31 @@ def shape_inequalities(pos: Any, r: float) -> list[tuple[str, Any]]:
     return out
 
 
-def cell_side_rows(pos: Any) -> list[tuple[str, Any]]:
-    """Each outer node at least CELL_HEIGHT_MIN [m] on its own side of the shared triangle's
-    plane (ML, MR, MB; front nodes ahead of it, rear nodes behind, as in the nominal morphology,
-    0.40 m each side).  A cell turned through that plane is a mirror-folded branch of the
-    closure that the cells' centroid order (FOLD_MARGIN) does not exclude once the shared
-    triangle tilts, and the way there passes near a singular configuration, where the truss
-    moves with its members held (scripts/diag_step_corner.py reports both)."""
+def cell_side_distances(pos: Any) -> list[Any]:
+    """Signed distance [m] of each outer node (CELL_OUTER_NODES order) from the shared
+    triangle's plane (ML, MR, MB), positive on its own side: front nodes ahead of the plane,
+    rear nodes behind it, 0.40 m each in the nominal morphology."""
     a, b, c = (pos[k, :] for k in SHARED_TRIANGLE)
     u = [b[i] - a[i] for i in range(3)]
     v = [c[i] - a[i] for i in range(3)]
     n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
     norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) ** 0.5
-    out = []
-    for node, side in CELL_OUTER_NODES:
-        dist = sum(n[i] * (pos[node, i] - a[i]) for i in range(3)) / norm
-        out.append(
-            (f"node {node} on its side of the shared triangle", side * dist - CELL_HEIGHT_MIN)
-        )
-    return out
+    return [
+        side * sum(n[i] * (pos[node, i] - a[i]) for i in range(3)) / norm
+        for node, side in CELL_OUTER_NODES
+    ]
+
+
+def cell_side_rows(pos: Any) -> list[tuple[str, Any]]:
+    """Each outer node at least CELL_HEIGHT_MIN [m] on its own side of the shared triangle's
+    plane (:func:`cell_side_distances`).  A cell turned through that plane is a mirror-folded
+    branch of the closure that the cells' centroid order (FOLD_MARGIN) does not exclude once
+    the shared triangle tilts, and the way there passes near a singular configuration, where
+    the truss moves with its members held (:mod:`.conditioning` measures both)."""
+    return [
+        (f"node {node} on its side of the shared triangle", d - CELL_HEIGHT_MIN)
+        for (node, _), d in zip(CELL_OUTER_NODES, cell_side_distances(pos), strict=True)
+    ]
 
 
 def edge_clearance(
