@@ -98,15 +98,19 @@ def plan(a: argparse.Namespace, opt: core.PlannerOptions) -> tuple[dict[str, Any
             {"name": p.name, "feasible": p.feasible, "knots": len(p.knots), "failure": p.failure()}
             for p in src.phases
         ],
-        "closest_to_edge": closest_to_edge_by_phase(doc, a.height),
-        "conditioning": asdict(plan_conditioning(knot_nodes(doc))),
+        **plan_checks(doc),
     }
     return summary, step_plan
 
 
-def knot_nodes(doc: dict[str, Any]) -> list[np.ndarray]:
-    """Every knot's nodes (9, 3) [m] of a ``geotruss-plan --json`` document, in order."""
-    return [np.asarray(k["nodes"], dtype=float) for ph in doc["phases"] for k in ph["knots"]]
+def plan_checks(doc: dict[str, Any]) -> dict[str, Any]:
+    """The member axis closest to the step edge per phase and the plan's conditioning, for a
+    ``geotruss-plan --json`` document."""
+    knots = [np.asarray(k["nodes"], dtype=float) for ph in doc["phases"] for k in ph["knots"]]
+    return {
+        "closest_to_edge": closest_to_edge_by_phase(doc, doc["target_height"]),
+        "conditioning": asdict(plan_conditioning(knots)),
+    }
 
 
 def check_plan(path: Path) -> dict[str, Any]:
@@ -116,8 +120,7 @@ def check_plan(path: Path) -> dict[str, Any]:
         "checked_plan": str(path),
         "target_height": doc["target_height"],
         "phases": [{"name": p["name"], "method": p["method"]} for p in doc["phases"]],
-        "closest_to_edge": closest_to_edge_by_phase(doc, doc["target_height"]),
-        "conditioning": asdict(plan_conditioning(knot_nodes(doc))),
+        **plan_checks(doc),
     }
 
 

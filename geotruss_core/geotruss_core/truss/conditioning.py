@@ -20,7 +20,7 @@ from .geometry import N_MEMBERS, FloatArray, TrussModelError
 from .kinematics import rigidity_matrix
 
 #: sigma_21 below which a plan is reported as passing near a singular configuration.  The
-#: planner's 0.10 m source stays >= 0.248; the plans that turn a cell reach 0.0000-0.0055
+#: planner's 0.10 m source stays >= 0.248; the plans that turn a cell reach 4e-05-0.0055
 #: (docs/RESULTS.md, "0.195 m with the step corner and the cells kept").
 SIGMA_WARN = 0.02
 PATH_SAMPLES = 11  # points per straight path between two knots, both ends included

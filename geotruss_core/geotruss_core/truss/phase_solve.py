@@ -334,10 +334,9 @@ class _CompiledProblem:
         for _, expr in support_inequalities(pos, prob.surfaces, h, wall, r):
             ge(expr)
         if prob.bounds_axle_yaw():  # |sin(turn)| <= sin(axle_yaw_step), per rolling axle
-            for w in (0, 2):  # the first wheel of each axle (FL, RL) names it
-                pair = [v for v in range(N_WHEELS) if WHEEL_AXLE_MEMBER[v] == WHEEL_AXLE_MEMBER[w]]
+            for pair in ((0, 1), (2, 3)):  # the wheels of the front and of the rear axle
                 if any(prob.surfaces[v] in (Surface.GROUND, Surface.TOP) for v in pair):
-                    a0, a1 = axle(anc, w)[:2], axle(pos, w)[:2]
+                    a0, a1 = axle(anc, pair[0])[:2], axle(pos, pair[0])[:2]
                     turn = a0[0] * a1[1] - a0[1] * a1[0]
                     ge(sin2yaw * ca.sumsqr(a0) * ca.sumsqr(a1) - turn * turn)
         if prob.wall_gap > 0.0:
