@@ -5,11 +5,12 @@ defaults), check every knot's member axes against the step edge, and execute the
 (TrussSim + ControllerCore, pipelined, with the noise of the first scenario of that height,
 or of a plain step, as scripts/ros_free_climb.py).
 
-    .venv/bin/python scripts/diag_step_corner.py --height 0.195 --samples 24 --trust 0.12 \\
-        --rear-first --member-margin 0.01 --wall-gap 0.02 --json OUT.json
+    .venv/bin/python scripts/diag_step_corner.py --height 0.195 --rear-first \\
+        --member-margin 0.01 --wall-gap 0.02 --json OUT.json
 
-Knobs (each off at its default):
-  --samples N        member clearance rows at k / N, k = 1..N-1 (planner: 8, so 7 rows).  With
+Knobs (each at the planner's setting by default; the planner before the corner rows, the cell
+rows and the wider rear offset: --samples 8 --cell-height 0 --trust 0.24 --rear-offset -0.21):
+  --samples N        member clearance rows at k / N, k = 1..N-1 (planner: 24, so 23 rows).  With
                      rows closer than the tube's diameter (N >= 24 on a 0.50 m member) the axis
                      between two rows cannot reach the corner.
   --member-margin M  constraints.MEMBER_CLEARANCE_MARGIN [m] (every member but the axles)
@@ -23,6 +24,9 @@ Knobs (each off at its default):
   --yaw-step DEG     PlannerOptions.axle_yaw_step
   --mb-beyond-edge X outcomes.MB_BEYOND_EDGE_LOW [m]: where P3 carries MB below MB_STOP_HEIGHT
   --over-knots K     outcomes.LIFT_OVER_KNOTS
+  --rear-offset Y    outcomes.REAR_OFFSET [m]: the rear axle's sideways offset in the start stance
+  --support-distance D  PlannerOptions.support_distance [m]
+  --force-limit F    PlannerOptions.force_limit [N]
 
 With --plan-only the climb is left out; --check-plan FILE checks a plan that geotruss-plan
 wrote (the plans the planner serves are projections of its source library) and nothing else.
@@ -70,7 +74,8 @@ def apply_variant(a: argparse.Namespace) -> core.PlannerOptions:
         constraints.MEMBER_SAMPLES = tuple(k / a.samples for k in range(1, a.samples))
     constraints.MEMBER_CLEARANCE_MARGIN = a.member_margin
     constraints.AXLE_CLEARANCE_MARGIN = a.axle_margin
-    constraints.CELL_HEIGHT_MIN = a.cell_height
+    if a.cell_height is not None:
+        constraints.CELL_HEIGHT_MIN = a.cell_height
     if a.wall_gap is not None:
         core.GROUND_WALL_GAP = a.wall_gap
         outcomes.START_GAP = a.wall_gap + 0.005
@@ -81,8 +86,15 @@ def apply_variant(a: argparse.Namespace) -> core.PlannerOptions:
         outcomes.MB_BEYOND_EDGE_LOW = a.mb_beyond_edge
     if a.over_knots:
         outcomes.LIFT_OVER_KNOTS = a.over_knots
+    if a.rear_offset is not None:
+        outcomes.REAR_OFFSET = a.rear_offset
     yaw = math.radians(a.yaw_step) if a.yaw_step else float("inf")
-    return core.PlannerOptions(trust_radius=a.trust, axle_yaw_step=yaw)
+    return core.PlannerOptions(
+        trust_radius=a.trust,
+        axle_yaw_step=yaw,
+        support_distance=a.support_distance,
+        force_limit=a.force_limit,
+    )
 
 
 def plan(a: argparse.Namespace, opt: core.PlannerOptions) -> tuple[dict[str, Any], StepPlan]:
@@ -209,13 +221,28 @@ def main() -> int:
     )
     ap.add_argument("--member-margin", type=float, default=0.0, help="[m] (0: planner's)")
     ap.add_argument("--axle-margin", type=float, default=0.0, help="[m] (0: planner's)")
-    ap.add_argument("--cell-height", type=float, default=0.0, help="[m] (0: planner's)")
+    ap.add_argument(
+        "--cell-height", type=float, default=None, help="[m] (default: planner's; 0: no rows)"
+    )
     ap.add_argument("--trust", type=float, default=core.PlannerOptions.trust_radius, help="[m]")
     ap.add_argument("--wall-gap", type=float, default=None, help="[m] (default: planner's)")
     ap.add_argument("--rear-first", action="store_true", help="RL-first rear recovery")
+    ap.add_argument(
+        "--support-distance",
+        type=float,
+        default=core.PlannerOptions.support_distance,
+        help="[m] PlannerOptions.support_distance",
+    )
+    ap.add_argument(
+        "--force-limit",
+        type=float,
+        default=core.PlannerOptions.force_limit,
+        help="[N] PlannerOptions.force_limit (the sim's members keep the robot's limit)",
+    )
     ap.add_argument("--yaw-step", type=float, default=0.0, help="[deg] (0: no bound)")
     ap.add_argument("--mb-beyond-edge", type=float, default=None, help="[m] (default: planner's)")
     ap.add_argument("--over-knots", type=int, default=0, help="(0: planner's)")
+    ap.add_argument("--rear-offset", type=float, default=None, help="[m] (default: planner's)")
     ap.add_argument("--tmax", type=float, default=1200.0, help="simulated s")
     ap.add_argument("--stall-s", type=float, default=120.0, help="simulated s without a new knot")
     ap.add_argument("--plan-only", action="store_true", help="plan and check, no climb")

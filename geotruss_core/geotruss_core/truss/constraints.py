@@ -16,7 +16,12 @@ from .geometry import MEMBERS, N_NODES, N_WHEELS, WHEEL_AXLE_MEMBER, WHEEL_NODES
 
 NODE_CLEARANCE = 0.04  # m, radius of a node hub for clearance
 MEMBER_CLEARANCE = 0.02  # m, radius of a member tube for clearance
-MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions checked for clearance
+#: Fractions of each member checked for clearance: k / 24, k = 1..23.  Rows spaced closer than
+#: the tube's diameter (0.68 m / 24 = 28 mm < 40 mm) keep the member's axis off the step corner
+#: between two rows; with 7 rows the 0.195 m plan's RL-MB axis passed 0.4 mm beyond the edge
+#: line and its climb held with that tube on the top (docs/RESULTS.md, "0.195 m with the step
+#: corner and the cells kept").
+MEMBER_SAMPLES = tuple(k / 24 for k in range(1, 24))
 #: m kept from the step on top of MEMBER_CLEARANCE by every member but the two axle members, a
 #: margin for the sim's tracking error (0: the planner's setting), and by the axle members (FL-FR,
 #: RL-RR), whose position near the edge is that of their wheels on the lift path.
@@ -24,8 +29,10 @@ MEMBER_SAMPLES = (0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875)  # fractions chec
 MEMBER_CLEARANCE_MARGIN = 0.0
 AXLE_CLEARANCE_MARGIN = 0.0
 #: m each outer node of a cell keeps from the shared triangle's plane (cell_side_rows; 0 = no
-#: rows, the planner's setting).  scripts/diag_step_corner.py measures it.
-CELL_HEIGHT_MIN = 0.0
+#: rows).  Without the rows, plans with the corner kept turned the rear cell through the shared
+#: triangle, past a near-singular shape (sigma_21 down to 0.0004), and their climbs stopped
+#: where the cell turned.  scripts/diag_step_corner.py measures it.
+CELL_HEIGHT_MIN = 0.10
 SHARED_TRIANGLE = (3, 4, 5)  # ML, MR, MB
 #: outer nodes and their side of the shared triangle (+1: the front cell's FL, FR, FT)
 CELL_OUTER_NODES = ((0, 1.0), (1, 1.0), (2, 1.0), (6, -1.0), (7, -1.0), (8, -1.0))

@@ -119,10 +119,10 @@ class KnotSpec:
 #: over a 0.15-0.20 m edge with RL on the ground needs the rear axle shifted beside the front
 #: one (with the rear wheels straight behind the front ones no RR-seated configuration exists
 #: there).  The robot takes this stance on the flat before the step (a lane change of the rear
-#: axle); the plan and the sim start in it.  Measured with the source solve on a 1 cm grid: 0
-#: plans 0.05-0.14 m; -0.21 plans 0.05-0.14, 0.16, 0.195 and 0.20 m; -0.10 and -0.15 plan fewer
-#: heights.
-REAR_OFFSET = -0.21
+#: axle); the plan and the sim start in it.  Measured at 0.195 m with the step corner kept
+#: (constraints.MEMBER_SAMPLES) and the cells on their sides (CELL_HEIGHT_MIN): -0.15, -0.21 and
+#: -0.24 jam RL's lift-off with 11-13 members at a stroke limit; -0.27 and -0.30 plan.
+REAR_OFFSET = -0.27
 
 
 def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArray:

@@ -74,7 +74,8 @@ class PlannerOptions:
     (recompute failing phases), "never", "always" (recompute every phase: the full method);
     force_limit [N]; friction [-]; wall_x [m]; trust_radius [m]: no node moves further than
     this between two consecutive knots (a trust region about the previous knot; the real truss
-    moves members at 6.5 mm/s, so a long jump between knots would be a long unplanned motion).
+    moves members at 6.5 mm/s, so a long jump between knots would be a long unplanned motion;
+    0.12 m: with the step corner kept, 0.24 m let the 0.195 m source fail in P3 at s = 0.60).
     continuation_barrier: IPOPT's barrier strategy in the knot-after-knot solves of the source
     and of Full, "monotone" or "adaptive" (the projection's warm starts always use the adaptive
     one; this option lets the baseline use it too).
@@ -96,7 +97,7 @@ class PlannerOptions:
     force_limit: float = DEFAULT_PARAMS.member_force_max
     friction: float = DEFAULT_PARAMS.friction
     wall_x: float = 0.0
-    trust_radius: float = 0.24
+    trust_radius: float = 0.12
     #: [m] the centre of mass stays this far inside a three-wheel support on the ground or the
     #: top (SUPPORT_DISTANCE, from the sim; lower it only knowing that the sim rocked at 1.7 cm)
     support_distance: float = 0.035
