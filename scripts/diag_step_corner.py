@@ -31,10 +31,12 @@ rows and the wider rear offset: --samples 8 --cell-height 0 --trust 0.24 --rear-
 With --plan-only the climb is left out; --check-plan FILE checks a plan that geotruss-plan
 wrote (the plans the planner serves are projections of its source library) and nothing else.
 The run stops when the plan finishes, at --tmax simulated seconds, or after --stall-s simulated
-seconds without a new knot.  The JSON holds the plan's verdict per phase, the member axis closest
-to the step edge per phase, the cells' conditioning (truss.conditioning), and the climb: the last
-knot reached, the controller's note, the peak member force, per-phase sideways slip, the task
-error rows at the end, and every member or hub touching the world at the end.
+seconds without a new knot.  The JSON holds the plan's verdict per phase (for a failed phase,
+the members at their stroke bound and the seat limits at the knot before the failure), the
+member axis closest to the step edge per phase, the cells' conditioning (truss.conditioning),
+and the climb: the last knot reached, the controller's note, the peak member force, per-phase
+sideways slip, the task error rows at the end, and every member or hub touching the world at
+the end.
 """
 
 from __future__ import annotations
@@ -59,7 +61,8 @@ from geotruss_control.config import default_config_path, load_config
 from geotruss_control.controller_core import ControllerCore
 from geotruss_core.step_plan import ActuatorCommandSample, StepPlan
 from geotruss_core.truss.conditioning import plan_conditioning
-from geotruss_core.truss.geometry import WHEEL_NAMES
+from geotruss_core.truss.geometry import DEFAULT_PARAMS, MEMBER_NAMES, WHEEL_NAMES
+from geotruss_core.truss.phase_solve import STROKE_MARGIN
 from geotruss_core.truss.tasks import task_outputs
 from geotruss_planner.plan_cli import plan_to_json
 from geotruss_sim.scenarios import get_scenario
@@ -107,12 +110,49 @@ def plan(a: argparse.Namespace, opt: core.PlannerOptions) -> tuple[dict[str, Any
         "wall_s": time.perf_counter() - t0,
         "evaluations": src.stats.objective_evaluations,
         "phases": [
-            {"name": p.name, "feasible": p.feasible, "knots": len(p.knots), "failure": p.failure()}
+            {
+                "name": p.name,
+                "feasible": p.feasible,
+                "knots": len(p.knots),
+                "failure": p.failure(),
+                "before_failure": before_failure(p, a.height),
+            }
             for p in src.phases
         ],
         **plan_checks(doc),
     }
     return summary, step_plan
+
+
+#: m within which a member counts as at its stroke margin (the NLP's bound) or a row as active
+AT_LIMIT_TOL = 1e-5
+
+
+def before_failure(phase: core.SolvedPhase, height: float) -> dict[str, Any] | None:
+    """At the last knot of ``phase`` (at step ``height`` [m]) before its first failing one:
+    which members sit at the NLP's stroke bound (length_min / length_max -/+ STROKE_MARGIN) and
+    which wheels on the top at their seat limit (constraints.TOP_SEAT_MARGIN); None when no
+    knot fails or the first one does.  The wall is at x = 0 (the planner's default)."""
+    solved = [k.solution.success and k.membership.ok for k in phase.knots]
+    if all(solved) or not solved[0]:
+        return None
+    last = phase.knots[solved.index(False) - 1]
+    p = DEFAULT_PARAMS
+    lengths = last.solution.lengths
+    low = lengths - (p.length_min + STROKE_MARGIN) < AT_LIMIT_TOL
+    high = (p.length_max - STROKE_MARGIN) - lengths < AT_LIMIT_TOL
+    seats = constraints.support_inequalities(
+        last.solution.nodes, last.spec.surfaces, height, 0.0, p.wheel_radius
+    )
+    return {
+        "s": last.spec.s,
+        "members_at_stroke_bound": [
+            f"{MEMBER_NAMES[e]} ({'min' if low[e] else 'max'})"
+            for e in range(len(lengths))
+            if low[e] or high[e]
+        ],
+        "seat_limits": [name for name, v in seats if "over the top" in name and v < AT_LIMIT_TOL],
+    }
 
 
 def plan_checks(doc: dict[str, Any]) -> dict[str, Any]:

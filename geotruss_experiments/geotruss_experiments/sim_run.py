@@ -97,8 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--support-distance",
         type=float,
         default=None,
-        help="the planner's support distance [m] (default: its configured 0.035; 0.30 m plans "
-        "only at 0.015, and the sim rocked off a wheel at 0.017)",
+        help="the planner's support distance [m] (default: its configured 0.035; the sim rocked "
+        "off a wheel at 0.017)",
     )
     ap.add_argument(
         "--member-force-limit",

@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=PlannerOptions.support_distance,
         help="m the centre of mass stays inside a three-wheel support (default "
-        "%(default)s, from the sim; 0.30 m plans only at 0.015)",
+        "%(default)s, from the sim, which rocked off a wheel at 0.017)",
     )
     ap.add_argument(
         "--policy",

@@ -11,8 +11,9 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from hw_rig import Rig, rate_command
+from hw_rig import Rig
 
+from geotruss_hw.bridge_values import ModuleSetpoints
 from geotruss_hw.emulator import physics_from_sim
 from geotruss_hw.fault_events import FaultCode, Severity
 
@@ -33,11 +34,16 @@ def test_bridge_over_emulated_modules_backed_by_mujoco(make_rig: Callable[..., R
     assert np.allclose(sample.forces, truth.forces, atol=0.006)  # force LSB 0.01 N
     assert np.any(np.abs(sample.forces) > 1.0)  # the truss carries its weight
     t0 = sim.time
-    rig.run(50, rate_command(0.003, 0.0))  # 1 s of +3 mm/s on every member
+    # 1 s of 3 mm/s on every member, each towards the end of its stroke it is further from (the
+    # sheared start stance holds some members 2 mm from an end)
+    params = sim.params
+    up = params.length_max - start.lengths > start.lengths - params.length_min
+    rates = np.where(up, 0.003, -0.003)
+    rig.run(50, ModuleSetpoints(rates, np.zeros(4), False))
     assert sim.time == pytest.approx(t0 + 50 * rig.dt)
     truth = sim.state()
-    grown = truth.lengths - start.lengths
-    assert np.all(grown > 0.0025) and np.all(grown < 0.0032)
+    moved = (truth.lengths - start.lengths) * np.sign(rates)
+    assert np.all(moved > 0.0025) and np.all(moved < 0.0032)
     sample = rig.results[-1].sample
     assert sample is not None and sample.fk_success
     assert np.allclose(sample.lengths, truth.lengths, atol=3e-6)

@@ -1,4 +1,5 @@
-"""The plan_step service across processes: bad requests answered, good ones within 2 s."""
+"""The plan_step service across processes: bad requests answered, a good one without the
+source library solved again (the node solved it at start-up)."""
 
 from __future__ import annotations
 
@@ -47,7 +48,8 @@ CLIENT = textwrap.dedent(
         r, dt = call(**bad[i % len(bad)])
         out["bad"].append([r.success, r.message])
     r, dt = call(target_height=0.075)
-    out["good"] = [r.success, r.message, dt, len(r.plan.phases), len(r.plan.primitives)]
+    out["good"] = [r.success, r.message, dt, len(r.plan.phases), len(r.plan.primitives),
+                   r.library_solve_time_s]
     print(json.dumps(out))
     rclpy.try_shutdown()
     """
@@ -83,10 +85,14 @@ def test_plan_step_service_across_processes(tmp_path: Path) -> None:
             assert not any(ok for ok, _ in out["bad"])
             named = [("range" in msg or "must be" in msg) for _, msg in out["bad"]]
             assert all(named), out["bad"][:10]
-            ok, msg, dt, nphases, nprim = out["good"]
+            ok, msg, dt, nphases, nprim, library_s = out["good"]
             assert ok, msg
             assert nphases == 5 and nprim == 84
-            assert dt < 2.0, f"0.075 m plan took {dt:.2f} s"
+            # the reply comes in well under what the library took to solve: the request paid
+            # only its projection (wall times of one process pair on one machine)
+            assert dt < 0.5 * library_s, (
+                f"0.075 m plan took {dt:.2f} s, the library {library_s:.2f} s"
+            )
             assert node.poll() is None, "planner node died"
         finally:
             os.killpg(node.pid, 15)

@@ -27,7 +27,7 @@ def test_readme_planner_core_example_runs() -> None:
     assert lines[0].startswith("True ["), lines  # feasible, with every phase's method
     plan, full = scope["plan"], scope["full"]
     assert [ph.method for ph in plan.phases] == ["projected"] * 5  # type: ignore[attr-defined]
-    assert scope["source"].alternates  # type: ignore[attr-defined]  # 0.25 m crosses the switch
+    assert not scope["source"].alternates  # type: ignore[attr-defined]  # 0.075 m: below it
     prim_ev, full_ev = (int(v) for v in lines[1].split())
     assert prim_ev == plan.stats.objective_evaluations < full_ev  # type: ignore[attr-defined]
     assert full_ev == full.stats.objective_evaluations  # type: ignore[attr-defined]

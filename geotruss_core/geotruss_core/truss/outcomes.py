@@ -249,7 +249,9 @@ PHASE_SEGMENTS_HIGH: tuple[int, ...] = (1, 1, 2, 3, 1)
 #: far back on the ground.  Rolled towards the wall first (it gets to 0.225 m: closer, the rear axle
 #: member RL-RR would cut the step corner), RR lifts off with the centre of mass 2.2 and 1.5 cm
 #: inside the support triangle, so 0.30 m plans with a support distance of 1.5 cm, not 3.5 cm
-#: (measured at 0.30 m).
+#: (measured at 0.30 m with 7 clearance rows per member, no cell rows and the -0.21 m stance).
+#: With the step corner and the cells kept, the source solves at 0.21 and 0.25 m fail (P4 at
+#: s = 0.33; P1 at s = 0.56).
 HIGH_STEP_HEIGHT = MB_STOP_HEIGHT  # m: one switch for the P3 and the P4 outcome
 HIGH_ROLL_KNOTS = 4
 

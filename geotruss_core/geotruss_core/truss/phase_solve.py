@@ -432,23 +432,43 @@ class _CompiledProblem:
         self.ubg = np.array(ubg)
         self.nx = x.numel()
         self.nc = nc
-        self.cold = ca.nlpsol("cold", "ipopt", nlp, dict(_IPOPT_COMMON))
-        self.warm = ca.nlpsol("warm", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_WARM})
-        self.local = ca.nlpsol("local", "ipopt", nlp, {**_IPOPT_COMMON, **_IPOPT_LOCAL})
         self._nlp = nlp
-        self._adaptive: dict[str, Any] = {}
+        self._solvers: dict[str, Any] = {}
         yh_out = ca.vertcat(*[yerr[i] for i in hard]) if hard else ca.SX.zeros(1)
         self.yerr_fn = ca.Function("yerr", [x, p], [yh_out])  # hard targets only
 
+    def solver(self, kind: str) -> Any:
+        """The IPOPT instance ``kind``, built on first use (each instance derives its own
+        Hessian and Jacobian functions, the larger part of building a structure): "cold",
+        "warm" (the projection's warm start), "local" (a cold start that stays near its
+        initial point), or "cold_adaptive" / "local_adaptive" (the adaptive barrier strategy
+        instead of the monotone one)."""
+        if kind not in self._solvers:
+            base, _, barrier = kind.partition("_")
+            if base not in _SOLVER_OPTIONS or barrier not in ("", "adaptive"):
+                raise TrussModelError(f"no IPOPT instance {kind!r}")
+            opts = {**_IPOPT_COMMON, **_SOLVER_OPTIONS[base]}
+            if barrier:
+                opts["ipopt.mu_strategy"] = "adaptive"
+            self._solvers[kind] = ca.nlpsol(kind, "ipopt", self._nlp, opts)
+        return self._solvers[kind]
+
+    @property
+    def cold(self) -> Any:
+        return self.solver("cold")
+
+    @property
+    def warm(self) -> Any:
+        return self.solver("warm")
+
+    @property
+    def local(self) -> Any:
+        return self.solver("local")
+
     def adaptive(self, kind: str) -> Any:
         """The cold ("cold") or near-start ("local") instance with the adaptive barrier
-        strategy instead of the monotone one (built on first use)."""
-        if kind not in self._adaptive:
-            base = {**_IPOPT_COMMON, **(_IPOPT_LOCAL if kind == "local" else {})}
-            self._adaptive[kind] = ca.nlpsol(
-                f"{kind}_adaptive", "ipopt", self._nlp, {**base, "ipopt.mu_strategy": "adaptive"}
-            )
-        return self._adaptive[kind]
+        strategy instead of the monotone one."""
+        return self.solver(f"{kind}_adaptive")
 
     def bounds(self, prob: ConfigProblem, params: TrussParams) -> tuple[FloatArray, FloatArray]:
         lo = np.full(self.nx, -np.inf)
@@ -479,6 +499,12 @@ _IPOPT_LOCAL: dict[str, Any] = {
 #: IPOPT barrier strategies a cold or local start can use (solve_configuration's ``barrier``)
 BARRIER_STRATEGIES = ("monotone", "adaptive")
 
+#: options of each IPOPT instance of a structure, on top of _IPOPT_COMMON
+_SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
+    "cold": {},
+    "warm": _IPOPT_WARM,
+    "local": _IPOPT_LOCAL,
+}
 _CACHE: dict[tuple[Any, ...], _CompiledProblem] = {}
 
 

@@ -9,9 +9,9 @@ from typing import Any
 from ..planning.core import PlannerOptions, SolvedPlan, plan_full, project_plan
 from .plan_summary import plan_failure, recomputed_phases
 
-#: (source, target, support distance [m] or None for the planner's): 0.30 m plans only with the
-#: centre of mass 1.5 cm inside the three-wheel supports (geotruss_core.truss.outcomes,
-#: HIGH_STEP_HEIGHT)
+#: (source, target, support distance [m] or None for the planner's): the paper's two transfers;
+#: 0.30 m planned only with the centre of mass 1.5 cm inside the three-wheel supports
+#: (geotruss_core.truss.outcomes, HIGH_STEP_HEIGHT) and 7 clearance rows per member
 DEFAULT_TRANSFERS: tuple[tuple[float, float, float | None], ...] = (
     (0.10, 0.075, None),
     (0.20, 0.30, 0.015),

@@ -1,7 +1,8 @@
-"""The step-corner knobs of scripts/diag_step_corner.py: the member clearance margins (axle
-members and the others apart), the bound on an axle's turn between knots, and the number of
-knots over which a lifted wheel crosses the edge, and the cells kept on their sides of the
-shared triangle.  Each is off at its default."""
+"""The step-corner settings of the planner and the knobs of scripts/diag_step_corner.py: member
+clearance rows closer than the tube's diameter and each cell kept on its side of the shared
+triangle (both on by default), the member clearance margins (axle members and the others
+apart), the bound on an axle's turn between knots, and the number of knots over which a lifted
+wheel crosses the edge (off by default)."""
 
 from __future__ import annotations
 
@@ -94,19 +95,45 @@ def test_a_lifted_wheel_crosses_the_edge_in_equal_steps(
     assert len(specs) == len(outcomes.UNLOAD_FRACTIONS) + knots + 4
 
 
-def test_cell_side_rows_are_off_by_default_and_measure_the_distance_to_the_shared_plane(
+def test_cell_side_rows_are_on_by_default_and_measure_the_distance_to_the_shared_plane(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     nominal = nominal_nodes()
-    assert not any(
-        "shared triangle" in label for label, _ in constraints.shape_inequalities(nominal, 0.0925)
-    )
-    monkeypatch.setattr(constraints, "CELL_HEIGHT_MIN", 0.10)
+    assert constraints.CELL_HEIGHT_MIN == pytest.approx(0.10)
     rows = dict(constraints.shape_inequalities(nominal, 0.0925))
     for node, _ in constraints.CELL_OUTER_NODES:
         assert float(rows[f"node {node} on its side of the shared triangle"]) == pytest.approx(
             0.40 - 0.10, abs=1e-9
         )
+    monkeypatch.setattr(constraints, "CELL_HEIGHT_MIN", 0.0)
+    assert not any(
+        "shared triangle" in label for label, _ in constraints.shape_inequalities(nominal, 0.0925)
+    )
+
+
+def _corner_cut_rows(fraction: float) -> float:
+    """The smallest step row of member RL-MB at its longest (0.6801 m), laid at 45 degrees in
+    x-z with its axis through the step corner at ``fraction`` of its length from RL [m]."""
+    height, wall, length = 0.195, 0.0, 0.6801
+    corner = np.array([wall, 0.0, height])
+    u = np.array([1.0, 0.0, 1.0]) / np.sqrt(2.0)
+    pos = nominal_nodes()
+    pos[6] = corner - fraction * length * u
+    pos[5] = corner + (1.0 - fraction) * length * u
+    rows = constraints.clearance_inequalities(pos, (G, G, G, G), height, wall, 0.0925, np.maximum)
+    return min(float(v) for label, v in rows if label.startswith("member 16 at"))
+
+
+def test_a_member_axis_through_the_corner_between_two_old_rows_fails_a_row(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # rows closer than the tube's diameter on the longest member
+    spacing = np.diff((0.0, *constraints.MEMBER_SAMPLES, 1.0)).max() * 0.6801
+    assert spacing < 2 * constraints.MEMBER_CLEARANCE
+    # the corner half-way between the old rows at 3/8 and 4/8
+    assert _corner_cut_rows(0.4375) < -0.005
+    monkeypatch.setattr(constraints, "MEMBER_SAMPLES", tuple(k / 8 for k in range(1, 8)))
+    assert _corner_cut_rows(0.4375) > 0.0, "the seven rows miss this cut: nothing is exercised"
 
 
 def test_a_rear_cell_folded_through_the_shared_triangle_fails_its_rows(

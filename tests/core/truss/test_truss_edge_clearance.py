@@ -11,7 +11,6 @@ import geotruss_core.truss.constraints as constraints
 from geotruss_core.truss.constraints import (
     EDGE_CLEARANCE_CAP,
     MEMBER_CLEARANCE,
-    MEMBER_SAMPLES,
     clearance_inequalities,
     edge_clearance,
 )
@@ -21,6 +20,7 @@ from geotruss_core.truss.geometry import FL, FR, MB, MEMBERS, RL, nominal_nodes
 H, WALL = 0.195, 0.30
 RHO = MEMBER_CLEARANCE
 MEMBER_INDEX = {(int(i), int(j)): e for e, (i, j) in enumerate(MEMBERS)}
+SEVEN_SAMPLES = tuple(k / 8 for k in range(1, 8))  # the rows between which an axis cuts
 
 
 def _member_through(offset: np.ndarray, f_corner: float) -> np.ndarray:
@@ -41,7 +41,7 @@ def _distance(clear: float) -> float:
 
 def _samples_clear(p: np.ndarray) -> bool:
     """The 7-sample check of the same member (box norm, exact max)."""
-    for f in MEMBER_SAMPLES:
+    for f in SEVEN_SAMPLES:
         x = (1 - f) * p[RL, 0] + f * p[MB, 0]
         z = (1 - f) * p[RL, 2] + f * p[MB, 2]
         if max(WALL - x - RHO, z - H - RHO) < 0.0:
