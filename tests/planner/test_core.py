@@ -601,7 +601,8 @@ class TestTheHighStepOutcomeOnTheSevenRowPlanner:
     only."""
 
     @pytest.fixture(scope="class")
-    def seven_row_settings(self) -> Iterator[None]:
+    @classmethod
+    def seven_row_settings(cls) -> Iterator[None]:
         with pytest.MonkeyPatch.context() as mp:
             mp.setattr(constraints, "MEMBER_SAMPLES", tuple(k / 8 for k in range(1, 8)))
             mp.setattr(constraints, "CELL_HEIGHT_MIN", 0.0)
@@ -611,7 +612,8 @@ class TestTheHighStepOutcomeOnTheSevenRowPlanner:
         _clear_planner_caches()
 
     @pytest.fixture(scope="class")
-    def seven_row_source(self, seven_row_settings: None) -> SolvedPlan:
+    @classmethod
+    def seven_row_source(cls, seven_row_settings: None) -> SolvedPlan:
         plan = plan_source(SOURCE_H, SEVEN_ROW_OPTIONS)
         assert plan.feasible, [ph.failure() for ph in plan.phases]
         return plan
@@ -658,7 +660,8 @@ class TestTheHighStepOutcomeOnTheSevenRowPlanner:
         assert_honest(auto)
 
     @pytest.fixture(scope="class")
-    def high_transfer(self, seven_row_settings: None) -> tuple[SolvedPlan, SolvedPlan, SolvedPlan]:
+    @classmethod
+    def high_transfer(cls, seven_row_settings: None) -> tuple[SolvedPlan, SolvedPlan, SolvedPlan]:
         """0.20 -> 0.30 m at a 1.5 cm support distance: the source with its alternates, Primitive,
         then Full, in this process with the same options."""
         opt = replace(SEVEN_ROW_OPTIONS, support_distance=0.015)

@@ -75,7 +75,8 @@ class PlannerOptions:
     force_limit [N]; friction [-]; wall_x [m]; trust_radius [m]: no node moves further than
     this between two consecutive knots (a trust region about the previous knot; the real truss
     moves members at 6.5 mm/s, so a long jump between knots would be a long unplanned motion;
-    0.12 m: with the step corner kept, 0.24 m let the 0.195 m source fail in P3 at s = 0.60).
+    0.12 m: with the step corner kept, 0.24 m let the 0.195 m source fail in P3 at s = 0.60 from
+    the -0.21 m stance).
     continuation_barrier: IPOPT's barrier strategy in the knot-after-knot solves of the source
     and of Full, "monotone" or "adaptive" (the projection's warm starts always use the adaptive
     one; this option lets the baseline use it too).
