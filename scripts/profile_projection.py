@@ -63,6 +63,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     clock = Clock()
     ps._CompiledProblem.__init__ = clock.wrap("nlp_construction", ps._CompiledProblem.__init__)
+    ps._CompiledProblem.build_solver = clock.wrap(  # IPOPT instances are built on first use
+        "nlp_construction", ps._CompiledProblem.build_solver
+    )
     fn_cpu: Counter[str] = Counter()
     solve = ps.solve_configuration
 
@@ -70,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sol = solve(prob, init, **k)
         comp = ps._compiled(prob, k.get("params", ps.DEFAULT_PARAMS))
         if k.get("warm"):
-            st = comp.warm.stats()
+            st = comp.solver("warm").stats()
             for f in FUNCTION_STATS:
                 fn_cpu[f] += float(st.get(f"t_proc_{f}", 0.0))
         return sol
@@ -108,7 +111,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "nlp_construction": clock.cpu["nlp_construction"],
                 "nlp_function_evaluation": fn,
                 "nlp_function_evaluation_by_function": dict(fn_cpu),
-                "ipopt_excluding_function_evaluation": ipopt_total - fn,
+                # the solve calls build any NLP or IPOPT instance they need first
+                "ipopt_excluding_function_evaluation": ipopt_total
+                - fn
+                - clock.cpu["nlp_construction"],
                 "membership_check": clock.cpu["membership_check"],
                 "python_rest": proj_cpu - ipopt_total - clock.cpu["membership_check"],
                 "message_conversion": conv_cpu,

@@ -438,37 +438,23 @@ class _CompiledProblem:
         self.yerr_fn = ca.Function("yerr", [x, p], [yh_out])  # hard targets only
 
     def solver(self, kind: str) -> Any:
-        """The IPOPT instance ``kind``, built on first use (each instance derives its own
-        Hessian and Jacobian functions, the larger part of building a structure): "cold",
-        "warm" (the projection's warm start), "local" (a cold start that stays near its
-        initial point), or "cold_adaptive" / "local_adaptive" (the adaptive barrier strategy
-        instead of the monotone one)."""
+        """The IPOPT instance ``kind`` (SOLVER_KINDS), built on first use: each instance derives
+        its own Hessian and Jacobian functions, the larger part of building a structure."""
         if kind not in self._solvers:
-            base, _, barrier = kind.partition("_")
-            if base not in _SOLVER_OPTIONS or barrier not in ("", "adaptive"):
-                raise TrussModelError(f"no IPOPT instance {kind!r}")
-            opts = {**_IPOPT_COMMON, **_SOLVER_OPTIONS[base]}
-            if barrier:
-                opts["ipopt.mu_strategy"] = "adaptive"
-            self._solvers[kind] = ca.nlpsol(kind, "ipopt", self._nlp, opts)
+            self._solvers[kind] = self.build_solver(kind)
         return self._solvers[kind]
 
-    @property
-    def cold(self) -> Any:
-        return self.solver("cold")
-
-    @property
-    def warm(self) -> Any:
-        return self.solver("warm")
-
-    @property
-    def local(self) -> Any:
-        return self.solver("local")
-
-    def adaptive(self, kind: str) -> Any:
-        """The cold ("cold") or near-start ("local") instance with the adaptive barrier
-        strategy instead of the monotone one."""
-        return self.solver(f"{kind}_adaptive")
+    def build_solver(self, kind: str) -> Any:
+        """A new IPOPT instance of this NLP: "cold", "warm" (the projection's warm start),
+        "local" (a cold start that stays near its initial point), or "cold_adaptive" /
+        "local_adaptive" (the adaptive barrier strategy instead of the monotone one)."""
+        if kind not in SOLVER_KINDS:
+            raise TrussModelError(f"no IPOPT instance {kind!r}; one of {SOLVER_KINDS}")
+        base, _, barrier = kind.partition("_")
+        opts = {**_IPOPT_COMMON, **_SOLVER_OPTIONS[base]}
+        if barrier:
+            opts["ipopt.mu_strategy"] = "adaptive"
+        return ca.nlpsol(kind, "ipopt", self._nlp, opts)
 
     def bounds(self, prob: ConfigProblem, params: TrussParams) -> tuple[FloatArray, FloatArray]:
         lo = np.full(self.nx, -np.inf)
@@ -505,6 +491,7 @@ _SOLVER_OPTIONS: dict[str, dict[str, Any]] = {
     "warm": _IPOPT_WARM,
     "local": _IPOPT_LOCAL,
 }
+SOLVER_KINDS = ("cold", "warm", "local", "cold_adaptive", "local_adaptive")
 _CACHE: dict[tuple[Any, ...], _CompiledProblem] = {}
 
 
@@ -608,11 +595,10 @@ def solve_configuration(
         x0[2 * N_MEMBERS + N_COORDS :] = 1.0
     args["x0"] = np.clip(x0, lo, hi)
     if warm and "lam_g0" in args:
-        solver = comp.warm
-    elif barrier == "adaptive":
-        solver = comp.adaptive("local" if local else "cold")
+        kind = "warm"
     else:
-        solver = comp.local if local else comp.cold
+        kind = ("local" if local else "cold") + ("_adaptive" if barrier == "adaptive" else "")
+    solver = comp.solver(kind)
     t0 = time.perf_counter()
     try:
         sol = solver(**args)
