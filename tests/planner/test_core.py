@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from geotruss_core.truss import constraints, outcomes, phase_solve
+from geotruss_core.truss import constraints, outcomes
 from geotruss_core.truss.contact import Surface
 from geotruss_core.truss.geometry import (
     DEFAULT_PARAMS,
@@ -580,13 +580,6 @@ def test_a_weight_shift_is_bisected_in_load_as_well() -> None:
     assert _half_step(met, first.solution, first.solution.nodes, p).unload == (1, 0.9)
 
 
-def _clear_planner_caches() -> None:
-    """The NLPs of each problem structure and the approach stance are cached under keys that do
-    not hold the module settings seven_row_settings changes."""
-    phase_solve._CACHE.clear()
-    outcomes._approach_stance.cache_clear()
-
-
 #: the trust radius of the seven-row planner
 SEVEN_ROW_OPTIONS = PlannerOptions(trust_radius=0.24)
 
@@ -607,9 +600,7 @@ class TestTheHighStepOutcomeOnTheSevenRowPlanner:
             mp.setattr(constraints, "MEMBER_SAMPLES", tuple(k / 8 for k in range(1, 8)))
             mp.setattr(constraints, "CELL_HEIGHT_MIN", 0.0)
             mp.setattr(outcomes, "REAR_OFFSET", -0.21)
-            _clear_planner_caches()
             yield
-        _clear_planner_caches()
 
     @pytest.fixture(scope="class")
     @classmethod

@@ -47,6 +47,26 @@ EDGE_CLEARANCE_CAP = 0.05  # m, edge clearance above which the row is constant (
 EDGE_SEGMENT_EPS = 1e-4  # m, regularises the edge distance of a member that is a point in x-z
 
 
+def row_settings() -> tuple[Any, ...]:
+    """The module settings that shape the rows of this module, as they are now: an NLP built
+    under other settings has other rows (phase_solve keys its compiled problems by them)."""
+    return (
+        NODE_CLEARANCE,
+        MEMBER_CLEARANCE,
+        MEMBER_SAMPLES,
+        MEMBER_CLEARANCE_MARGIN,
+        AXLE_CLEARANCE_MARGIN,
+        CELL_HEIGHT_MIN,
+        TOP_SEAT_MARGIN,
+        SMOOTH_MAX_WIDTH,
+        MEMBER_EDGE_CLEARANCE,
+        EDGE_CLEARANCE_CAP,
+        EDGE_SEGMENT_EPS,
+        FOLD_MARGIN,
+        WHEEL_GAP,
+    )
+
+
 def member_clearance(e: int) -> float:
     """Clearance radius [m] member ``e`` keeps from the step block: its tube, plus
     AXLE_CLEARANCE_MARGIN for an axle member (FL-FR, RL-RR), else MEMBER_CLEARANCE_MARGIN."""

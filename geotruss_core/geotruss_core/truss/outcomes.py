@@ -133,22 +133,22 @@ def start_nodes(wall_x: float, params: TrussParams = DEFAULT_PARAMS) -> FloatArr
     lengths as close to the nominal ones as the wheel positions allow).  A rigid shear of the
     nominal would take three members out of their stroke.
     """
-    return _approach_stance(float(wall_x), params).copy()
+    return _approach_stance(float(wall_x), params, REAR_OFFSET).copy()
 
 
 @functools.lru_cache(maxsize=16)
-def _approach_stance(wall_x: float, params: TrussParams) -> FloatArray:
+def _approach_stance(wall_x: float, params: TrussParams, rear_offset: float) -> FloatArray:
     from .geometry import ML, MR, RT, nominal_nodes
     from .kinematics import member_lengths
     from .phase_solve import ConfigProblem, solve_configuration
 
     p = nominal_nodes(params)
     p[:, 0] += wall_x - params.wheel_radius - START_GAP - p[FL, 0]
-    if REAR_OFFSET == 0.0:
+    if rear_offset == 0.0:
         return p
     guess = p.copy()
-    guess[[RL, RR, RT], 1] += REAR_OFFSET
-    guess[[ML, MR, MB], 1] += 0.5 * REAR_OFFSET
+    guess[[RL, RR, RT], 1] += rear_offset
+    guess[[ML, MR, MB], 1] += 0.5 * rear_offset
     targets = tuple(
         PointTarget(WHEEL_NODES[w], a, float(guess[WHEEL_NODES[w], a]))
         for w in range(4)
@@ -167,7 +167,7 @@ def _approach_stance(wall_x: float, params: TrussParams) -> FloatArray:
     sol = solve_configuration(prob, (guess, member_lengths(guess)), params=params, local=True)
     if not sol.success:
         raise TrussModelError(
-            f"no approach stance with the rear cell offset {REAR_OFFSET} m: {sol.message}"
+            f"no approach stance with the rear cell offset {rear_offset} m: {sol.message}"
         )
     out = sol.nodes.copy()
     out.setflags(write=False)

@@ -35,6 +35,7 @@ import numpy as np
 from .constraints import (
     clearance_inequalities,
     contact_equalities,
+    row_settings,
     shape_inequalities,
     smooth_max_conservative,
     support_inequalities,
@@ -496,7 +497,7 @@ _CACHE: dict[tuple[Any, ...], _CompiledProblem] = {}
 
 
 def _compiled(prob: ConfigProblem, params: TrussParams) -> _CompiledProblem:
-    key = (prob.structure(), params)
+    key = (prob.structure(), params, row_settings())
     if key not in _CACHE:
         _CACHE[key] = _CompiledProblem(prob, params)
     return _CACHE[key]

@@ -164,3 +164,33 @@ def test_cell_side_rows_agree_in_casadi_and_numpy() -> None:
     f = ca.Function("rows", [sym], [expr])
     want = [float(v) for _, v in constraints.cell_side_rows(q)]
     assert np.allclose(np.asarray(f(q)).ravel(), want, atol=1e-12)
+
+
+def test_changed_row_settings_and_rear_offset_build_another_nlp_and_stance(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The compiled NLPs and the approach stance are cached; a changed clearance setting or rear
+    offset must not reuse what was built under the old one."""
+    from geotruss_core.truss import phase_solve
+    from geotruss_core.truss.geometry import DEFAULT_PARAMS, RL
+
+    start = outcomes.start_nodes(0.0)
+    prob = ConfigProblem(
+        surfaces=(G, G, G, G),
+        targets=(),
+        height=0.10,
+        wall_x=0.30,
+        q_ref=start.reshape(-1),
+        l_ref=member_lengths(start),
+        fixed_y=start[[0, 1, 6, 7], 1],
+    )
+    rows = phase_solve._compiled(prob, DEFAULT_PARAMS)
+    monkeypatch.setattr(constraints, "MEMBER_SAMPLES", tuple(k / 8 for k in range(1, 8)))
+    monkeypatch.setattr(outcomes, "REAR_OFFSET", -0.21)
+    seven = phase_solve._compiled(prob, DEFAULT_PARAMS)
+    assert seven is not rows
+    assert rows.lbg.size - seven.lbg.size == 2 * len(MEMBERS) * (23 - 7)
+    assert outcomes.start_nodes(0.0)[RL, 1] == pytest.approx(start[RL, 1] + 0.06, abs=0.02)
+    monkeypatch.undo()
+    assert phase_solve._compiled(prob, DEFAULT_PARAMS) is rows
+    np.testing.assert_array_equal(outcomes.start_nodes(0.0), start)
